@@ -1,0 +1,50 @@
+# Protocol Buffers schema library (trace, scene, memory config, report) and the formats library.
+set(VOLMEM_PROTOS trace.proto scene.proto memory.proto report.proto)
+set(PROTO_SRCS "")
+set(PROTO_HDRS "")
+foreach(p ${VOLMEM_PROTOS})
+  get_filename_component(base ${p} NAME_WE)
+  set(src ${CMAKE_CURRENT_BINARY_DIR}/${base}.pb.cc)
+  set(hdr ${CMAKE_CURRENT_BINARY_DIR}/${base}.pb.h)
+  add_custom_command(
+    OUTPUT ${src} ${hdr}
+    COMMAND protobuf::protoc --cpp_out=${CMAKE_CURRENT_BINARY_DIR} -I ${CMAKE_CURRENT_SOURCE_DIR}
+            ${CMAKE_CURRENT_SOURCE_DIR}/${p}
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${p}
+    COMMENT "protoc ${p}")
+  list(APPEND PROTO_SRCS ${src})
+  list(APPEND PROTO_HDRS ${hdr})
+endforeach()
+add_library(volmem_proto STATIC ${PROTO_SRCS} ${PROTO_HDRS})
+target_include_directories(volmem_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(volmem_proto PUBLIC protobuf::libprotobuf)
+# generated code is not ours to warn about
+target_compile_options(volmem_proto PRIVATE -w)
+
+# python/ reads traces with Debian's python3-protobuf: generate its modules into the build tree
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/python/trace_pb2.py
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/python
+  COMMAND protobuf::protoc --python_out=${CMAKE_CURRENT_BINARY_DIR}/python -I ${CMAKE_CURRENT_SOURCE_DIR}
+          ${CMAKE_CURRENT_SOURCE_DIR}/trace.proto ${CMAKE_CURRENT_SOURCE_DIR}/scene.proto
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/trace.proto ${CMAKE_CURRENT_SOURCE_DIR}/scene.proto)
+add_custom_target(volmem_python_proto ALL DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/python/trace_pb2.py)
+
+# Debian 12's NIFTIConfig.cmake points at the wrong library directory, so find the library directly.
+find_library(NIFTIIO_LIBRARY niftiio REQUIRED)
+find_library(ZNZ_LIBRARY znz REQUIRED)
+find_path(NIFTI_INCLUDE_DIR nifti1_io.h PATH_SUFFIXES nifti REQUIRED)
+# Teem's CMake package in Debian 12 points at its build tree; find the library directly.
+find_library(TEEM_LIBRARY teem REQUIRED)
+find_path(TEEM_INCLUDE_DIR teem/nrrd.h REQUIRED)
+
+# Sources of the formats library; each file is one piece (container, volumes, images, text configs).
+set(FORMATS_SOURCES
+  formats_placeholder.cpp
+)
+add_library(volmem_formats STATIC ${FORMATS_SOURCES})
+target_include_directories(volmem_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(volmem_formats PUBLIC volmem_proto PkgConfig::ZSTD PkgConfig::XXHASH PNG::PNG ZLIB::ZLIB
+                      Threads::Threads
+                      PRIVATE ${NIFTIIO_LIBRARY} ${ZNZ_LIBRARY} ${TEEM_LIBRARY})
+target_include_directories(volmem_formats PRIVATE ${NIFTI_INCLUDE_DIR})

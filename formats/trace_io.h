@@ -1,0 +1,106 @@
+// The trace container (FORMAT.md): a header chunk, per frame a FRAME_INFO, SUBCUBE, VOXEL and IMAGE
+// chunk, and a trailing INDEX chunk plus footer. Each chunk is zstd-compressed and checksummed.
+#pragma once
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "image.h"
+#include "trace.pb.h"
+#include "trace_model.h"
+
+namespace volmem {
+
+enum class ChunkKind : uint8_t {
+  kHeader = 1,
+  kFrameInfo = 2,
+  kSubcube = 3,
+  kVoxel = 4,
+  kImage = 5,
+  kIndex = 6,
+};
+inline constexpr int kChunkKinds = 7;  // array size for per-kind counters (index 0 unused)
+const char* chunk_kind_name(ChunkKind k);
+
+inline constexpr uint32_t kFormatMajor = 1;
+inline constexpr uint32_t kFormatMinor = 0;
+
+// Writes a trace to "<path>.tmp.<pid>" and renames it to path in finish(). Destroying a writer that was
+// not finished removes the temporary file, so a failed or interrupted recording never leaves a file that
+// looks complete under the final name.
+class TraceWriter {
+ public:
+  TraceWriter(std::string path, const pb::TraceHeader& header);
+  ~TraceWriter();
+  TraceWriter(const TraceWriter&) = delete;
+  TraceWriter& operator=(const TraceWriter&) = delete;
+
+  // Frames must be added in order 0, 1, 2, ... The frame's info().frame must equal its position.
+  // Streams absent from the frame (has_subcubes/has_voxels false) are not written; reference may be null.
+  void add_frame(const FrameTrace& frame, const Image* reference);
+  void finish();  // writes the index and footer, fsyncs, renames; throws volmem::Error on I/O failure
+
+  struct Impl;
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// Which streams a reader should decode. A reader that asks only for sub-cubes never reads or
+// decompresses voxel or image chunks.
+struct StreamSelection {
+  bool subcubes = true;
+  bool voxels = true;
+};
+
+// Counters of what a reader did, to prove seeking and selective decoding (tests use them).
+struct ReadCounters {
+  std::atomic<uint64_t> bytes_read{0};
+  std::array<std::atomic<uint64_t>, kChunkKinds> chunks_read{};
+  std::array<std::atomic<uint64_t>, kChunkKinds> chunks_decompressed{};
+};
+
+// One chunk as listed by the index (or by the recovery scan).
+struct ChunkLocation {
+  ChunkKind kind;
+  uint32_t frame;          // 0xffffffff for header/index
+  uint64_t offset;         // of the chunk header
+  uint64_t stored_bytes;   // payload bytes on disk (compressed)
+  uint64_t raw_bytes;      // payload bytes after decompression
+};
+
+// Opens a trace, checks magic and version, reads the header and the trailing index. A missing or
+// damaged index is detected; the reader then rebuilds it by a forward scan and reports that through
+// index_recovered() / recovery_note(). Every problem throws volmem::Error whose place reads
+// "chunk <k> (frame <f>)". read_frame/read_image may be called concurrently from several threads.
+class TraceReader {
+ public:
+  explicit TraceReader(std::string path);
+  ~TraceReader();
+
+  const std::string& path() const;
+  const pb::TraceHeader& header() const;
+  uint32_t frame_count() const;
+  bool index_recovered() const;
+  const std::string& recovery_note() const;  // empty unless recovered
+  const std::vector<ChunkLocation>& chunks() const;
+
+  pb::FrameInfo read_frame_info(uint32_t frame) const;
+  FrameTrace read_frame(uint32_t frame, StreamSelection streams) const;
+  bool has_image(uint32_t frame) const;
+  Image read_image(uint32_t frame) const;
+
+  // Validates a decoded frame against the header (sample inside the volume, sub-cube id in range,
+  // counts and hashes consistent); read_frame calls it, tools may call it on frames they build.
+  void validate(const FrameTrace& frame) const;
+
+  const ReadCounters& counters() const;
+
+  struct Impl;
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace volmem

@@ -1,0 +1,49 @@
+// Volumes. Every source is exposed as quantised 16-bit voxels (the machine stores 16-bit voxels,
+// DESIGN §2.5): stored = round((v - value_lo) / (value_hi - value_lo) * 65535), clamped. Sources are read a
+// box at a time (one virtual call per box, never per voxel), so procedural volumes can be evaluated one
+// sub-cube at a time without materialising them.
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace volmem {
+
+enum class VoxelType { kUint8, kUint16, kFloat32 };
+const char* voxel_type_name(VoxelType t);
+
+struct VolumeInfo {
+  uint32_t dims[3] = {0, 0, 0};
+  VoxelType source_type = VoxelType::kUint16;
+  double value_lo = 0, value_hi = 1;   // source values mapped to 0 and 65535
+  double spacing[3] = {1, 1, 1};
+  std::string spec;                    // the spec string it was opened from
+  bool procedural = false;
+};
+
+class VolumeSource {
+ public:
+  virtual ~VolumeSource() = default;
+  virtual const VolumeInfo& info() const = 0;
+  // Writes the quantised voxels of the box [x0,x0+sx) x [y0,y0+sy) x [z0,z0+sz), x fastest, into out
+  // (sx*sy*sz values). The box must lie inside the volume. Safe to call from several threads.
+  virtual void read_box(uint32_t x0, uint32_t y0, uint32_t z0, uint32_t sx, uint32_t sy, uint32_t sz,
+                        uint16_t* out) const = 0;
+};
+
+// Opens a volume from a spec:
+//   file:PATH[,key=value...]      by extension: .nii .nii.gz .nrrd .nhdr .den .raw
+//                                 raw needs dims=XxYxZ,type=uint8|uint16|float32[,endian=little|big]
+//   marschner-lobb:size=N[,fm=6,alpha=0.25]   shepp-logan:size=N   spheres:size=N[,shells=K]
+//   (procedural sizes also as dims=XxYxZ)
+// Unknown kinds or keys throw volmem::Error listing the valid ones.
+std::unique_ptr<VolumeSource> open_volume(const std::string& spec);
+
+// The valid spec kinds and, per kind, the valid keys (for help texts and error messages).
+std::string volume_spec_help();
+
+// Reads the whole volume into memory (x fastest). Refuses volumes above max_voxels with a clear error.
+std::vector<uint16_t> materialise(const VolumeSource& v, uint64_t max_voxels = uint64_t{1} << 31);
+
+}  // namespace volmem

@@ -1,0 +1,10 @@
+# volmem_replay library and the thin 'replay' CLI on top of it.
+set(REPLAY_SOURCES
+  replay_placeholder.cpp
+)
+add_library(volmem_replay STATIC ${REPLAY_SOURCES})
+target_include_directories(volmem_replay PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(volmem_replay PUBLIC volmem_formats volmem_tracegen)
+
+add_executable(replay main.cpp)
+target_link_libraries(replay PRIVATE volmem_replay CLI11::CLI11)

@@ -1,0 +1,3 @@
+// replay CLI: placeholder until the module lands.
+#include <cstdio>
+int main() { std::fprintf(stderr, "error: replay: not implemented yet\n"); return 2; }
