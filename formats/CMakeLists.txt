@@ -39,10 +39,10 @@ find_library(TEEM_LIBRARY teem REQUIRED)
 find_path(TEEM_INCLUDE_DIR teem/nrrd.h REQUIRED)
 
 # Sources of the formats library; each file is one piece (container, volumes, images, text configs).
-set(FORMATS_SOURCES
-  formats_placeholder.cpp
-)
-add_library(volmem_formats STATIC ${FORMATS_SOURCES})
+add_library(volmem_formats STATIC formats_placeholder.cpp)
+# Source lists, one per area, so that work on one area never touches another's list.
+include(${CMAKE_CURRENT_SOURCE_DIR}/container.cmake OPTIONAL)   # trace container, hashes, info
+include(${CMAKE_CURRENT_SOURCE_DIR}/io.cmake OPTIONAL)          # volumes, images, text configs, JSON
 target_include_directories(volmem_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(volmem_formats PUBLIC volmem_proto PkgConfig::ZSTD PkgConfig::XXHASH PNG::PNG ZLIB::ZLIB
                       Threads::Threads

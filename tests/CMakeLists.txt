@@ -14,7 +14,7 @@ function(volmem_gtest name)
                        DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(sub formats tracegen replay fidelity analysis extremes interop)
+foreach(sub container formats tracegen replay reference fidelity analysis extremes interop)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()

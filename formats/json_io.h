@@ -1,0 +1,18 @@
+// Protobuf messages as JSON files (reports). Written with the proto field names (snake_case), every
+// field printed, to a temporary name and renamed; read back with errors naming the file and problem.
+#pragma once
+#include <string>
+
+#include <google/protobuf/message.h>
+
+namespace volmem {
+
+std::string to_json(const google::protobuf::Message& msg);
+void write_json_file(const std::string& path, const google::protobuf::Message& msg);
+// Throws volmem::Error("<file>: <problem>") on a missing file, a directory, bad JSON, unknown fields.
+void read_json_file(const std::string& path, google::protobuf::Message* msg);
+
+// Writes bytes to "<path>.tmp.<pid>" and renames it over path (never a half-written file under path).
+void write_file_atomically(const std::string& path, const std::string& bytes);
+
+}  // namespace volmem

@@ -1,0 +1,55 @@
+// Public API of the replay library: run a trace through a configured memory system (MODEL.md) and
+// produce a report (formats/report.proto). The replay CLI, analysis and the tests all go through this.
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "memory.pb.h"
+#include "report.pb.h"
+#include "trace_io.h"
+#include "volume.h"
+
+namespace volmem::replay {
+
+enum class Fidelity { kData, kTiming, kSubcube, kAnalytic };
+const char* fidelity_name(Fidelity f);
+Fidelity parse_fidelity(const std::string& s);  // throws volmem::Error listing the valid names
+
+struct Progress {
+  uint32_t frames_done = 0, frames_total = 0;
+  uint64_t samples_done = 0, samples_total = 0;
+  double elapsed_seconds = 0;
+};
+
+struct ReplayOptions {
+  Fidelity fidelity = Fidelity::kTiming;
+  uint32_t frame_first = 0;              // --frames A:B replays frames [A, B)
+  uint32_t frame_end = UINT32_MAX;       // clamped to the trace's frame count
+  unsigned threads = 0;                  // frames replayed in parallel; 0 = all cores
+  std::string image_dir;                 // data fidelity: write replayed frames (PNG + exact form) here
+  const VolumeSource* volume = nullptr;  // data fidelity: voxel source; null = open the trace header's spec
+  std::function<void(const Progress&)> progress;  // called from the coordinating thread, may be empty
+};
+
+// Loads a memory config (text format) and applies "--set" overrides in order, then validates it.
+// Errors name the file, line and field (or the override).
+pb::MemoryConfig load_memory_config(const std::string& path, const std::vector<std::string>& overrides);
+
+// Checks ranges and combinations (n even and >= 2, banks >= 2, bank holds at least one sub-cube,
+// clock > 0, ...). Throws volmem::Error naming `source` and the field.
+void validate_memory_config(const pb::MemoryConfig& config, const std::string& source);
+
+// Replays the trace. Refuses (volmem::Error) a trace whose sub-cube edge or volume disagrees with the
+// config, or whose access-stream hash does not match its decode.
+pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& config,
+                            const ReplayOptions& options);
+
+// SRAM cost of a configuration for a volume of the given dimensions (DESIGN §2.4).
+pb::SramCost sram_cost(const pb::MemoryConfig& config, const uint32_t dims[3]);
+
+// Bank size actually used: cache.bank_size_voxels, or the analytic bound when that is 0.
+uint64_t effective_bank_size_voxels(const pb::MemoryConfig& config, const uint32_t dims[3]);
+
+}  // namespace volmem::replay
