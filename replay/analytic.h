@@ -1,0 +1,43 @@
+// Analytic fidelity level (MODEL.md §8): a closed-form estimate of a replay from the trace's counts and
+// the memory config, without replaying samples. Owned by the "fidelity" teammate; the engine calls it.
+//
+// How the engine is meant to call it (replay::run_replay, Fidelity::kAnalytic):
+//
+//   if (options.fidelity == Fidelity::kAnalytic) {
+//     pb::ReplayReport report = estimate_analytic(trace, config, options);
+//     // then fill the fields common to every level, exactly as for the other levels:
+//     // tool_version, trace, config_name, config, sram (and hazard_log stays empty).
+//     return report;
+//   }
+//
+// estimate_analytic itself fills: fidelity ("analytic"), models, dropped, frame_first, frame_count,
+// frames (one FrameStats per replayed frame, frames [options.frame_first, options.frame_end) clamped),
+// totals (sums; fps = frames / total frame time) and replay_speed (its own wall time, samples/s,
+// threads = 1). It reads only FRAME_INFO and SUBCUBE chunks (never voxel or image chunks).
+// It validates the config (validate_memory_config) and throws volmem::Error on a trace without the
+// sub-cube stream or with a sub-cube edge different from the config's.
+//
+// estimate_analytic_frame is the per-frame formula on a decoded frame (sub-cube stream needed), for
+// tests and for callers that already hold a FrameTrace.
+#pragma once
+#include <cstdint>
+
+#include "memory.pb.h"
+#include "replay.h"
+#include "report.pb.h"
+#include "trace_io.h"
+#include "trace_model.h"
+
+namespace volmem::replay {
+
+pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryConfig& config,
+                                   const ReplayOptions& options);
+
+// dims: the volume dimensions (from the trace header), used for the effective bank size.
+pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::MemoryConfig& config,
+                                       const uint32_t dims[3]);
+
+// The effects the analytic level models and drops (for the report's models/dropped lists).
+void describe_analytic_level(pb::ReplayReport* report);
+
+}  // namespace volmem::replay
