@@ -1,10 +1,16 @@
 # volmem_analysis library and the thin 'analysis' CLI on top of it.
 set(ANALYSIS_SOURCES
-  analysis_placeholder.cpp
+  commands.cpp
+  compare.cpp
+  format_util.cpp
 )
+# The speed-versus-accuracy study (fidelity teammate) joins the library when its file exists.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fidelity.cpp)
+  list(APPEND ANALYSIS_SOURCES fidelity.cpp)
+endif()
 add_library(volmem_analysis STATIC ${ANALYSIS_SOURCES})
 target_include_directories(volmem_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(volmem_analysis PUBLIC volmem_formats volmem_replay)
+target_link_libraries(volmem_analysis PUBLIC volmem_formats volmem_replay CLI11::CLI11 Threads::Threads)
 
 add_executable(analysis main.cpp)
 target_link_libraries(analysis PRIVATE volmem_analysis CLI11::CLI11)

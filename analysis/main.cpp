@@ -1,3 +1,20 @@
-// analysis CLI: placeholder until the module lands.
-#include <cstdio>
-int main() { std::fprintf(stderr, "error: analysis: not implemented yet\n"); return 2; }
+// analysis CLI: design-space studies on replay reports (DESIGN §1, §2.4). Each subcommand registers
+// itself from its own file; add a subcommand with one line below.
+#include <CLI/CLI.hpp>
+
+#include "cli_main.h"
+#include "commands.h"
+#if __has_include("fidelity.h")
+#include "fidelity.h"  // the "fidelity" teammate's speed-versus-accuracy study
+#define VOLMEM_HAVE_FIDELITY_COMMAND 1
+#endif
+
+int main(int argc, char** argv) {
+  CLI::App app{"volmem analysis: compare reports for CI, sweeps, SRAM sizing, bank bounds, design-space reports"};
+  app.require_subcommand(1);
+  register_compare_command(app);
+#ifdef VOLMEM_HAVE_FIDELITY_COMMAND
+  register_fidelity_command(app);
+#endif
+  return volmem::run_cli(app, argc, argv, [&] { return volmem::analysis::run_selected_command(app); });
+}
