@@ -1,6 +1,6 @@
 # volmem_tracegen library and the thin 'tracegen' CLI on top of it.
 set(TRACEGEN_SOURCES
-  tracegen_placeholder.cpp
+  render_core.cpp
 )
 add_library(volmem_tracegen STATIC ${TRACEGEN_SOURCES})
 target_include_directories(volmem_tracegen PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
