@@ -69,7 +69,14 @@ struct ChunkLocation {
   uint64_t offset;         // of the chunk header
   uint64_t stored_bytes;   // payload bytes on disk (compressed)
   uint64_t raw_bytes;      // payload bytes after decompression
+  uint32_t ordinal = 0;    // chunk number k in the file (0 = header chunk); errors name it
 };
+
+// Byte layout constants of FORMAT.md (tests and foreign readers use them).
+inline constexpr size_t kFileHeaderBytes = 16;
+inline constexpr size_t kChunkHeaderBytes = 48;
+inline constexpr size_t kFooterBytes = 32;
+inline constexpr uint32_t kNoFrame = 0xffffffffu;  // frame field of HEADER and INDEX chunks
 
 // Opens a trace, checks magic and version, reads the header and the trailing index. A missing or
 // damaged index is detected; the reader then rebuilds it by a forward scan and reports that through

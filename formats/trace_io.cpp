@@ -1,0 +1,1066 @@
+// The trace container (FORMAT.md): file header, checksummed zstd chunks, trailing index and footer;
+// the columnar stream codecs (FrameTrace <-> SubcubeStream / VoxelStream); frame validation; and the
+// forward-scan recovery used when the index or footer is missing or damaged.
+#include "trace_io.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <xxhash.h>
+#include <zstd.h>
+
+#include <bit>
+#include <cerrno>
+#include <cstring>
+#include <limits>
+#include <optional>
+
+#include "status.h"
+
+namespace volmem {
+
+const char* chunk_kind_name(ChunkKind k) {
+  switch (k) {
+    case ChunkKind::kHeader: return "header";
+    case ChunkKind::kFrameInfo: return "frame_info";
+    case ChunkKind::kSubcube: return "subcube";
+    case ChunkKind::kVoxel: return "voxel";
+    case ChunkKind::kImage: return "image";
+    case ChunkKind::kIndex: return "index";
+  }
+  return "unknown";
+}
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Byte layout (FORMAT.md §File header, §Chunk header, §Footer). All integers little-endian.
+
+constexpr unsigned char kFileMagic[8] = {0x89, 'V', 'M', 'T', '\r', '\n', 0x1a, '\n'};
+constexpr unsigned char kChunkMagic[4] = {'V', 'M', 'C', 'K'};
+constexpr unsigned char kFooterMagic[8] = {0x89, 'V', 'M', 'T', 'E', 'N', 'D', '\n'};
+constexpr uint8_t kCodecZstd = 1;
+constexpr uint32_t kIncompatibleFlagsMask = 0xffff0000u;  // unknown bits here: refuse the file
+// Protobuf refuses messages of 2 GiB and more, so no chunk payload can be larger.
+constexpr uint64_t kMaxRawBytes = (uint64_t{1} << 31) - 1;
+constexpr int kZstdLevel = 3;
+
+void put_le(unsigned char* p, uint64_t v, int bytes) {
+  for (int i = 0; i < bytes; ++i) p[i] = static_cast<unsigned char>(v >> (8 * i));
+}
+uint64_t get_le(const unsigned char* p, int bytes) {
+  uint64_t v = 0;
+  for (int i = 0; i < bytes; ++i) v |= uint64_t(p[i]) << (8 * i);
+  return v;
+}
+
+struct ChunkHeader {
+  uint8_t kind = 0;
+  uint8_t codec = 0;
+  uint16_t reserved = 0;
+  uint32_t ordinal = 0;
+  uint32_t frame = kNoFrame;
+  uint64_t stored = 0;
+  uint64_t raw = 0;
+  uint64_t payload_hash = 0;
+};
+
+void encode_chunk_header(const ChunkHeader& h, unsigned char* out) {
+  std::memcpy(out, kChunkMagic, 4);
+  out[4] = h.kind;
+  out[5] = h.codec;
+  put_le(out + 6, h.reserved, 2);
+  put_le(out + 8, h.ordinal, 4);
+  put_le(out + 12, h.frame, 4);
+  put_le(out + 16, h.stored, 8);
+  put_le(out + 24, h.raw, 8);
+  put_le(out + 32, h.payload_hash, 8);
+  put_le(out + 40, XXH3_64bits(out, 40), 8);
+}
+
+// Why a chunk header is not acceptable (nullptr: it is).
+const char* decode_chunk_header(const unsigned char* in, ChunkHeader* h) {
+  if (std::memcmp(in, kChunkMagic, 4) != 0) return "no chunk magic (not at a chunk boundary)";
+  if (get_le(in + 40, 8) != XXH3_64bits(in, 40)) return "chunk header checksum mismatch";
+  h->kind = in[4];
+  h->codec = in[5];
+  h->reserved = static_cast<uint16_t>(get_le(in + 6, 2));
+  h->ordinal = static_cast<uint32_t>(get_le(in + 8, 4));
+  h->frame = static_cast<uint32_t>(get_le(in + 12, 4));
+  h->stored = get_le(in + 16, 8);
+  h->raw = get_le(in + 24, 8);
+  h->payload_hash = get_le(in + 32, 8);
+  if (h->kind < uint8_t(ChunkKind::kHeader) || h->kind > uint8_t(ChunkKind::kIndex)) return "unknown chunk kind";
+  if (h->codec != kCodecZstd) return "unknown compression codec";
+  if (h->raw > kMaxRawBytes) return "chunk raw length too large";
+  return nullptr;
+}
+
+std::string frame_text(uint32_t frame) { return frame == kNoFrame ? "-" : std::to_string(frame); }
+
+std::string chunk_place(std::optional<uint32_t> ordinal, uint32_t frame) {
+  return "chunk " + (ordinal ? std::to_string(*ordinal) : std::string("-")) + " (frame " + frame_text(frame) + ")";
+}
+
+std::string hex64(uint64_t v) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+// Thread-local zstd decompression context: read_frame may run on several threads at once.
+ZSTD_DCtx* thread_dctx() {
+  struct Holder {
+    ZSTD_DCtx* ctx = ZSTD_createDCtx();
+    ~Holder() { ZSTD_freeDCtx(ctx); }
+  };
+  thread_local Holder holder;
+  if (!holder.ctx) throw std::bad_alloc();
+  return holder.ctx;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Stream codecs (FORMAT.md §Sub-cube stream, §Voxel stream). Arithmetic on deltas wraps in uint64 so
+// that arbitrary (damaged or hostile) values never hit signed-overflow UB.
+
+inline int64_t wrap_sub(int64_t a, int64_t b) { return static_cast<int64_t>(uint64_t(a) - uint64_t(b)); }
+inline int64_t wrap_add(int64_t a, int64_t b) { return static_cast<int64_t>(uint64_t(a) + uint64_t(b)); }
+inline uint32_t zigzag32(int64_t d) {  // d fits int32 for v (v < 2^31 is checked before)
+  const int32_t x = static_cast<int32_t>(d);
+  return (uint32_t(x) << 1) ^ uint32_t(x >> 31);
+}
+inline int64_t unzigzag32(uint32_t z) { return int64_t(z >> 1) ^ -int64_t(z & 1); }
+
+// Problem found while decoding or validating; the caller turns it into a volmem::Error at its chunk.
+struct StreamProblem {
+  ChunkKind where;
+  std::string what;
+};
+[[noreturn]] void problem(ChunkKind where, std::string what) { throw StreamProblem{where, std::move(what)}; }
+
+template <class T>
+std::string num(T v) { return std::to_string(v); }
+
+// Row slice/v columns shared by both streams.
+void encode_row_order(const FrameTrace& t, google::protobuf::RepeatedField<uint32_t>* slice_col,
+                      google::protobuf::RepeatedField<uint32_t>* v_col, ChunkKind kind) {
+  slice_col->Reserve(int(t.rows.size()));
+  v_col->Reserve(int(t.rows.size()));
+  uint32_t prev_slice = 0;
+  int64_t prev_v = 0;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const RowRecord& r = t.rows[i];
+    if (r.slice < prev_slice) problem(kind, "row " + num(i) + ": slice decreases (rows must be in render order)");
+    if (r.v > uint32_t(std::numeric_limits<int32_t>::max())) problem(kind, "row " + num(i) + ": v out of range");
+    if (r.slice != prev_slice) prev_v = 0;
+    slice_col->AddAlreadyReserved(r.slice - prev_slice);
+    v_col->AddAlreadyReserved(zigzag32(int64_t(r.v) - prev_v));
+    prev_slice = r.slice;
+    prev_v = r.v;
+  }
+}
+
+void decode_row_order(const google::protobuf::RepeatedField<uint32_t>& slice_col,
+                      const google::protobuf::RepeatedField<uint32_t>& v_col, std::vector<RowRecord>& rows,
+                      bool compare, ChunkKind kind) {
+  uint64_t slice = 0;
+  int64_t v = 0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const uint64_t next_slice = slice + slice_col[int(i)];
+    if (next_slice > std::numeric_limits<uint32_t>::max()) problem(kind, "row " + num(i) + ": slice out of range");
+    if (next_slice != slice) v = 0;
+    slice = next_slice;
+    v += unzigzag32(v_col[int(i)]);
+    if (v < 0 || v > int64_t(std::numeric_limits<uint32_t>::max())) problem(kind, "row " + num(i) + ": v out of range");
+    if (compare) {
+      if (rows[i].slice != slice || rows[i].v != uint32_t(v))
+        problem(kind, "row " + num(i) + ": slice/scanline disagree with the sub-cube stream");
+    } else {
+      rows[i].slice = uint32_t(slice);
+      rows[i].v = uint32_t(v);
+    }
+  }
+}
+
+pb::SubcubeStream encode_subcubes(const FrameTrace& t) {
+  pb::SubcubeStream s;
+  s.set_frame(t.info.frame());
+  s.set_subcube_edge(t.subcube_edge);
+  encode_row_order(t, s.mutable_row_slice(), s.mutable_row_v(), ChunkKind::kSubcube);
+  s.mutable_row_samples()->Reserve(int(t.rows.size()));
+  s.mutable_row_touches()->Reserve(int(t.rows.size()));
+  s.mutable_touch_id()->Reserve(int(t.touches.size()));
+  s.mutable_touch_ordinal()->Reserve(int(t.touches.size()));
+  int64_t prev_id = 0;
+  for (const RowRecord& r : t.rows) {
+    s.add_row_samples(r.sample_count);
+    s.add_row_touches(r.touch_count);
+    uint32_t prev_ordinal = 0;
+    for (uint32_t k = 0; k < r.touch_count; ++k) {
+      const SubcubeTouch& touch = t.touches[r.touch_begin + k];
+      s.add_touch_id(wrap_sub(int64_t(touch.id), prev_id));
+      s.add_touch_ordinal(touch.ordinal - prev_ordinal);  // validated non-decreasing before encoding
+      prev_id = int64_t(touch.id);
+      prev_ordinal = touch.ordinal;
+    }
+  }
+  return s;
+}
+
+void decode_subcubes(const pb::SubcubeStream& s, FrameTrace& t) {
+  constexpr ChunkKind K = ChunkKind::kSubcube;
+  const size_t rows = size_t(s.row_slice_size());
+  if (size_t(s.row_v_size()) != rows || size_t(s.row_samples_size()) != rows || size_t(s.row_touches_size()) != rows)
+    problem(K, "row columns have different lengths");
+  if (s.touch_id_size() != s.touch_ordinal_size()) problem(K, "touch columns have different lengths");
+  uint64_t touch_total = 0;
+  for (uint32_t c : s.row_touches()) touch_total += c;
+  if (touch_total != uint64_t(s.touch_id_size()))
+    problem(K, "row touch counts sum to " + num(touch_total) + " but " + num(s.touch_id_size()) + " touches are stored");
+  t.subcube_edge = s.subcube_edge();
+  t.rows.assign(rows, RowRecord{});
+  decode_row_order(s.row_slice(), s.row_v(), t.rows, false, K);
+  t.touches.resize(size_t(touch_total));
+  uint64_t id = 0;
+  uint32_t touch = 0;
+  for (size_t i = 0; i < rows; ++i) {
+    RowRecord& r = t.rows[i];
+    r.sample_count = s.row_samples(int(i));
+    r.touch_begin = touch;
+    r.touch_count = s.row_touches(int(i));
+    uint64_t ordinal = 0;
+    for (uint32_t k = 0; k < r.touch_count; ++k, ++touch) {
+      id += uint64_t(s.touch_id(int(touch)));
+      ordinal += s.touch_ordinal(int(touch));
+      if (ordinal > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": touch ordinal out of range");
+      t.touches[touch] = SubcubeTouch{id, uint32_t(ordinal)};
+    }
+  }
+  t.has_subcubes = true;
+}
+
+// p0 prediction: linear from the two previous rows of the same slice (FORMAT.md §Voxel stream).
+inline int64_t predict_p0(const std::vector<RowRecord>& rows, size_t i, int axis) {
+  if (i == 0) return 0;
+  const RowRecord& a = rows[i - 1];
+  if (a.slice != rows[i].slice || i < 2 || rows[i - 2].slice != rows[i].slice) return a.p0[axis];
+  return wrap_sub(wrap_add(a.p0[axis], a.p0[axis]), rows[i - 2].p0[axis]);
+}
+
+pb::VoxelStream encode_voxels(const FrameTrace& t) {
+  pb::VoxelStream s;
+  s.set_frame(t.info.frame());
+  s.set_frac_bits(kFracBits);
+  encode_row_order(t, s.mutable_row_slice(), s.mutable_row_v(), ChunkKind::kVoxel);
+  google::protobuf::RepeatedField<int64_t>* p0[3] = {s.mutable_p0_x(), s.mutable_p0_y(), s.mutable_p0_z()};
+  google::protobuf::RepeatedField<int64_t>* step[3] = {s.mutable_step_x(), s.mutable_step_y(), s.mutable_step_z()};
+  const int n = int(t.rows.size());
+  for (int a = 0; a < 3; ++a) {
+    p0[a]->Reserve(n);
+    step[a]->Reserve(n);
+  }
+  s.mutable_row_runs()->Reserve(n);
+  s.mutable_run_skip()->Reserve(int(t.runs.size()));
+  s.mutable_run_length()->Reserve(int(t.runs.size()));
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const RowRecord& r = t.rows[i];
+    for (int a = 0; a < 3; ++a) {
+      p0[a]->AddAlreadyReserved(wrap_sub(r.p0[a], predict_p0(t.rows, i, a)));
+      step[a]->AddAlreadyReserved(wrap_sub(r.step[a], i ? t.rows[i - 1].step[a] : 0));
+    }
+    s.add_row_runs(r.run_count);
+    uint32_t prev_end = 0;
+    for (uint32_t k = 0; k < r.run_count; ++k) {
+      const ColumnRun& run = t.runs[r.run_begin + k];
+      s.add_run_skip(run.begin - prev_end);  // validated sorted before encoding
+      s.add_run_length(run.length);
+      prev_end = run.begin + run.length;
+    }
+  }
+  return s;
+}
+
+// Decodes into t. If t already holds rows (from the sub-cube stream), row order and sample counts
+// must agree with them.
+void decode_voxels(const pb::VoxelStream& s, FrameTrace& t, bool rows_known) {
+  constexpr ChunkKind K = ChunkKind::kVoxel;
+  if (s.frac_bits() != uint32_t(kFracBits))
+    problem(K, "unsupported fixed-point fraction bits " + num(s.frac_bits()) + " (reader supports " + num(kFracBits) + ")");
+  const size_t rows = size_t(s.row_runs_size());
+  const google::protobuf::RepeatedField<int64_t>* p0[3] = {&s.p0_x(), &s.p0_y(), &s.p0_z()};
+  const google::protobuf::RepeatedField<int64_t>* step[3] = {&s.step_x(), &s.step_y(), &s.step_z()};
+  for (int a = 0; a < 3; ++a)
+    if (size_t(p0[a]->size()) != rows || size_t(step[a]->size()) != rows) problem(K, "row columns have different lengths");
+  if (size_t(s.row_slice_size()) != rows || size_t(s.row_v_size()) != rows) problem(K, "row columns have different lengths");
+  if (s.run_skip_size() != s.run_length_size()) problem(K, "run columns have different lengths");
+  uint64_t run_total = 0;
+  for (uint32_t c : s.row_runs()) run_total += c;
+  if (run_total != uint64_t(s.run_skip_size()))
+    problem(K, "row run counts sum to " + num(run_total) + " but " + num(s.run_skip_size()) + " runs are stored");
+  if (rows_known) {
+    if (t.rows.size() != rows)
+      problem(K, num(rows) + " rows, but the sub-cube stream has " + num(t.rows.size()));
+  } else {
+    t.rows.assign(rows, RowRecord{});
+  }
+  decode_row_order(s.row_slice(), s.row_v(), t.rows, rows_known, K);
+  t.runs.resize(size_t(run_total));
+  uint32_t run = 0;
+  for (size_t i = 0; i < rows; ++i) {
+    RowRecord& r = t.rows[i];
+    for (int a = 0; a < 3; ++a) {
+      r.p0[a] = wrap_add((*p0[a])[int(i)], predict_p0(t.rows, i, a));
+      r.step[a] = wrap_add((*step[a])[int(i)], i ? t.rows[i - 1].step[a] : 0);
+    }
+    r.run_begin = run;
+    r.run_count = s.row_runs(int(i));
+    uint64_t end = 0, samples = 0;
+    for (uint32_t k = 0; k < r.run_count; ++k, ++run) {
+      const uint64_t begin = end + s.run_skip(int(run));
+      const uint32_t length = s.run_length(int(run));
+      end = begin + length;
+      if (end > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": run column out of range");
+      t.runs[run] = ColumnRun{uint32_t(begin), length};
+      samples += length;
+    }
+    if (samples > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": too many samples");
+    if (rows_known && r.sample_count != samples)
+      problem(K, "row " + num(i) + ": runs hold " + num(samples) + " samples, the sub-cube stream says " +
+                     num(r.sample_count));
+    r.sample_count = uint32_t(samples);
+  }
+  t.has_voxels = true;
+}
+
+// Row ordinals of first samples (sample_begin) and touch/run contiguity are derived, not stored.
+void assign_sample_begins(FrameTrace& t) {
+  uint64_t begin = 0;
+  for (RowRecord& r : t.rows) {
+    r.sample_begin = begin;
+    begin += r.sample_count;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Validation (FORMAT.md §Validation). Cost: per row, touch and run; never per sample.
+
+struct VolumeLimits {
+  int64_t dim[3] = {0, 0, 0};
+  uint64_t grid_cells = 0;
+};
+
+VolumeLimits volume_limits(const pb::TraceHeader& h, uint32_t edge) {
+  VolumeLimits v;
+  v.dim[0] = h.volume().dim_x();
+  v.dim[1] = h.volume().dim_y();
+  v.dim[2] = h.volume().dim_z();
+  if (edge >= 2) {
+    v.grid_cells = 1;
+    for (int a = 0; a < 3; ++a) v.grid_cells *= uint64_t((v.dim[a] + edge - 1) / edge);
+  }
+  return v;
+}
+
+// check_begins: sample_begin is derived by the reader; frames handed to the writer need not fill it.
+void validate_rows(const FrameTrace& t, const pb::FrameInfo& info, bool check_begins) {
+  const ChunkKind K = t.has_subcubes ? ChunkKind::kSubcube : ChunkKind::kVoxel;
+  const pb::SliceGeometry& g = info.geometry();
+  if (info.has_row_count() && info.row_count() != t.rows.size())
+    problem(K, num(t.rows.size()) + " rows, frame info says " + num(info.row_count()));
+  uint64_t samples = 0;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const RowRecord& r = t.rows[i];
+    if (i && r.slice < t.rows[i - 1].slice) problem(K, "row " + num(i) + ": slice decreases (rows must be in render order)");
+    if (g.slice_count() && r.slice >= g.slice_count())
+      problem(K, "row " + num(i) + ": slice " + num(r.slice) + " >= slice count " + num(g.slice_count()));
+    if (g.grid_height() && r.v >= g.grid_height())
+      problem(K, "row " + num(i) + ": scanline " + num(r.v) + " >= grid height " + num(g.grid_height()));
+    if (check_begins && r.sample_begin != samples) problem(K, "row " + num(i) + ": sample_begin is not the running sample count");
+    samples += r.sample_count;
+  }
+  if (samples != info.sample_count())
+    problem(K, "rows hold " + num(samples) + " samples, frame info says " + num(info.sample_count()));
+}
+
+void validate_subcubes(const FrameTrace& t, const pb::FrameInfo& info, const VolumeLimits& lim, uint32_t header_edge) {
+  constexpr ChunkKind K = ChunkKind::kSubcube;
+  if (t.subcube_edge < 2 || t.subcube_edge % 2) problem(K, "sub-cube edge " + num(t.subcube_edge) + " is not even and >= 2");
+  if (header_edge && t.subcube_edge != header_edge)
+    problem(K, "sub-cube edge " + num(t.subcube_edge) + " differs from the header's " + num(header_edge));
+  uint64_t touch = 0;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const RowRecord& r = t.rows[i];
+    if (r.touch_begin != touch) problem(K, "row " + num(i) + ": touches not contiguous in render order");
+    if (touch + r.touch_count > t.touches.size()) problem(K, "row " + num(i) + ": touch range outside the touch list");
+    uint32_t prev_ordinal = 0;
+    for (uint32_t k = 0; k < r.touch_count; ++k) {
+      const SubcubeTouch& s = t.touches[r.touch_begin + k];
+      if (s.id >= lim.grid_cells)
+        problem(K, "row " + num(i) + ": sub-cube id " + num(s.id) + " out of range (grid has " + num(lim.grid_cells) + ")");
+      if (s.ordinal >= r.sample_count)
+        problem(K, "row " + num(i) + ": touch ordinal " + num(s.ordinal) + " >= row samples " + num(r.sample_count));
+      if (s.ordinal < prev_ordinal) problem(K, "row " + num(i) + ": touches not in first-touch order");
+      prev_ordinal = s.ordinal;
+    }
+    touch += r.touch_count;
+  }
+  if (touch != t.touches.size()) problem(K, "touch list longer than the rows' touch counts");
+  if (info.has_subcube_touch_count() && info.subcube_touch_count() != touch)
+    problem(K, num(touch) + " touches, frame info says " + num(info.subcube_touch_count()));
+}
+
+// A row's positions are affine in the column, so each run's extreme positions are at its end columns.
+void validate_voxels(const FrameTrace& t, const pb::FrameInfo& info, const VolumeLimits& lim) {
+  constexpr ChunkKind K = ChunkKind::kVoxel;
+  const uint32_t width = info.geometry().grid_width();
+  __int128 limit[3];
+  for (int a = 0; a < 3; ++a) limit[a] = __int128(lim.dim[a] - 1) * kFixedOne;
+  uint64_t run_index = 0;
+  static const char* const kAxis[3] = {"x", "y", "z"};
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const RowRecord& r = t.rows[i];
+    if (r.run_begin != run_index) problem(K, "row " + num(i) + ": runs not contiguous in render order");
+    if (run_index + r.run_count > t.runs.size()) problem(K, "row " + num(i) + ": run range outside the run list");
+    uint64_t prev_end = 0, samples = 0;
+    for (uint32_t k = 0; k < r.run_count; ++k) {
+      const ColumnRun& run = t.runs[r.run_begin + k];
+      const uint64_t end = uint64_t(run.begin) + run.length;
+      if (run.length == 0) problem(K, "row " + num(i) + ": empty run");
+      if (run.begin < prev_end) problem(K, "row " + num(i) + ": runs overlap or are out of order");
+      if (width && end > width) problem(K, "row " + num(i) + ": run ends at column " + num(end) + " > grid width " + num(width));
+      for (int a = 0; a < 3; ++a) {
+        const __int128 first = __int128(r.p0[a]) + __int128(run.begin) * r.step[a];
+        const __int128 last = first + __int128(run.length - 1) * r.step[a];
+        if (first < 0 || first >= limit[a] || last < 0 || last >= limit[a])
+          problem(K, "row " + num(i) + ": sample outside the volume (axis " + kAxis[a] + ")");
+      }
+      prev_end = end;
+      samples += run.length;
+    }
+    if (samples != r.sample_count) problem(K, "row " + num(i) + ": runs hold " + num(samples) + " samples, row says " + num(r.sample_count));
+    run_index += r.run_count;
+  }
+  if (run_index != t.runs.size()) problem(K, "run list longer than the rows' run counts");
+}
+
+void validate_hashes(const FrameTrace& t, const pb::FrameInfo& info) {
+  if (t.has_subcubes && info.has_subcube_hash()) {
+    const uint64_t h = hash_subcube_stream(t);
+    if (h != info.subcube_hash())
+      problem(ChunkKind::kSubcube, "sub-cube stream hash mismatch (recorded " + hex64(info.subcube_hash()) +
+                                       ", decoded " + hex64(h) + ")");
+  }
+  if (t.has_voxels && info.has_voxel_hash()) {
+    const uint64_t h = hash_voxel_stream(t);
+    if (h != info.voxel_hash())
+      problem(ChunkKind::kVoxel, "voxel stream hash mismatch (recorded " + hex64(info.voxel_hash()) + ", decoded " +
+                                     hex64(h) + ")");
+  }
+}
+
+// Everything FORMAT.md §Validation lists; info is passed apart so the writer can check a completed copy.
+void validate_frame_against(const FrameTrace& t, const pb::FrameInfo& info, const pb::TraceHeader& header,
+                            bool check_begins) {
+  if (!t.has_subcubes && !t.has_voxels) return;
+  const ChunkKind K = t.has_subcubes ? ChunkKind::kSubcube : ChunkKind::kVoxel;
+  const VolumeLimits lim = volume_limits(header, t.subcube_edge);
+  if (lim.dim[0] < 2 || lim.dim[1] < 2 || lim.dim[2] < 2) problem(K, "header gives no volume dimensions (>= 2 each)");
+  validate_rows(t, info, check_begins);
+  const uint32_t header_edge = header.renderer().has_subcube_edge() ? header.renderer().subcube_edge() : 0;
+  if (t.has_subcubes) validate_subcubes(t, info, lim, header_edge);
+  if (t.has_voxels) validate_voxels(t, info, lim);
+  validate_hashes(t, info);
+}
+
+bool header_lists(const pb::TraceHeader& h, const char* level) {
+  for (const std::string& l : h.levels())
+    if (l == level) return true;
+  return false;
+}
+
+std::string sys_problem(const char* what) { return std::string(what) + ": " + std::strerror(errno); }
+
+}  // namespace
+
+// =============================================================================================
+// Writer
+
+struct TraceWriter::Impl {
+  std::string path, tmp_path;
+  int fd = -1;
+  pb::TraceHeader header;
+  uint64_t offset = 0;
+  uint32_t next_ordinal = 0;
+  uint32_t frames = 0;
+  uint64_t total_samples = 0;
+  std::vector<ChunkLocation> chunks;
+  ZSTD_CCtx* cctx = nullptr;
+  std::string compressed;
+  bool finished = false;
+
+  [[noreturn]] void fail(const std::string& place, const std::string& what) const { throw Error(path, place, what); }
+
+  void write_all(const void* data, size_t n) {
+    const char* p = static_cast<const char*>(data);
+    while (n) {
+      const ssize_t w = ::write(fd, p, n);
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) fail("", sys_problem(("cannot write " + tmp_path).c_str()));
+      p += w;
+      n -= size_t(w);
+    }
+  }
+
+  void write_chunk(ChunkKind kind, uint32_t frame, const google::protobuf::MessageLite& msg) {
+    std::string raw;
+    if (!msg.SerializeToString(&raw)) fail(chunk_place(next_ordinal, frame), "cannot serialise chunk");
+    if (raw.size() > kMaxRawBytes) fail(chunk_place(next_ordinal, frame), "chunk larger than 2 GiB");
+    compressed.resize(ZSTD_compressBound(raw.size()));
+    const size_t n = ZSTD_compressCCtx(cctx, compressed.data(), compressed.size(), raw.data(), raw.size(), kZstdLevel);
+    if (ZSTD_isError(n)) fail(chunk_place(next_ordinal, frame), std::string("zstd: ") + ZSTD_getErrorName(n));
+    ChunkHeader h;
+    h.kind = uint8_t(kind);
+    h.codec = kCodecZstd;
+    h.ordinal = next_ordinal;
+    h.frame = frame;
+    h.stored = n;
+    h.raw = raw.size();
+    h.payload_hash = XXH3_64bits(compressed.data(), n);
+    unsigned char head[kChunkHeaderBytes];
+    encode_chunk_header(h, head);
+    write_all(head, sizeof head);
+    write_all(compressed.data(), n);
+    chunks.push_back(ChunkLocation{kind, frame, offset, n, raw.size(), next_ordinal});
+    offset += sizeof head + n;
+    ++next_ordinal;
+  }
+};
+
+TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl_(std::make_unique<Impl>()) {
+  Impl& w = *impl_;
+  w.path = std::move(path);
+  w.tmp_path = w.path + ".tmp." + std::to_string(::getpid());
+  w.header = header;
+  w.header.set_format_major(kFormatMajor);
+  w.header.set_format_minor(kFormatMinor);
+  const pb::VolumeRef& v = header.volume();
+  if (v.dim_x() < 2 || v.dim_y() < 2 || v.dim_z() < 2)
+    w.fail("header", "volume dimensions missing (dim_x, dim_y, dim_z must each be >= 2)");
+  w.cctx = ZSTD_createCCtx();
+  if (!w.cctx) throw std::bad_alloc();
+  w.fd = ::open(w.tmp_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (w.fd < 0) w.fail("", sys_problem(("cannot create " + w.tmp_path).c_str()));
+  unsigned char fh[kFileHeaderBytes];
+  std::memcpy(fh, kFileMagic, 8);
+  put_le(fh + 8, kFormatMajor, 2);
+  put_le(fh + 10, kFormatMinor, 2);
+  put_le(fh + 12, 0, 4);  // flags
+  w.write_all(fh, sizeof fh);
+  w.offset = sizeof fh;
+  w.write_chunk(ChunkKind::kHeader, kNoFrame, w.header);
+}
+
+TraceWriter::~TraceWriter() {
+  if (!impl_) return;
+  if (impl_->fd >= 0) ::close(impl_->fd);
+  if (!impl_->finished) ::unlink(impl_->tmp_path.c_str());
+  ZSTD_freeCCtx(impl_->cctx);
+}
+
+void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
+  Impl& w = *impl_;
+  const std::string place = "frame " + std::to_string(w.frames);
+  if (w.finished || w.fd < 0) w.fail(place, "add_frame after finish");
+  if (frame.info.frame() != w.frames)
+    w.fail(place, "frame info says frame " + std::to_string(frame.info.frame()) + " (frames must be added in order)");
+  if (header_lists(w.header, "subcube") && !frame.has_subcubes) w.fail(place, "header lists the sub-cube stream but the frame has none");
+  if (header_lists(w.header, "voxel") && !frame.has_voxels) w.fail(place, "header lists the voxel stream but the frame has none");
+  // Fill what the caller left unset (counts, hashes) from the frame itself, then validate everything:
+  // a trace the reader would refuse is never written.
+  pb::FrameInfo info = frame.info;
+  uint64_t samples = 0;
+  for (const RowRecord& r : frame.rows) samples += r.sample_count;
+  if (!info.has_sample_count()) info.set_sample_count(samples);
+  if (!info.has_row_count() && (frame.has_subcubes || frame.has_voxels)) info.set_row_count(uint32_t(frame.rows.size()));
+  if (frame.has_subcubes && !info.has_subcube_touch_count()) info.set_subcube_touch_count(frame.touches.size());
+  try {
+    if (frame.has_subcubes && !info.has_subcube_hash()) info.set_subcube_hash(hash_subcube_stream(frame));
+    if (frame.has_voxels && !info.has_voxel_hash()) info.set_voxel_hash(hash_voxel_stream(frame));
+    validate_frame_against(frame, info, w.header, false);
+    w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
+    if (frame.has_subcubes) w.write_chunk(ChunkKind::kSubcube, w.frames, encode_subcubes(frame));
+    if (frame.has_voxels) w.write_chunk(ChunkKind::kVoxel, w.frames, encode_voxels(frame));
+    w.total_samples += info.sample_count();
+  } catch (const StreamProblem& p) {
+    w.fail(place + " (" + chunk_kind_name(p.where) + " stream)", p.what);
+  } catch (const Error& e) {
+    if (!e.file().empty()) throw;
+    w.fail(place + (e.place().empty() ? "" : ", " + e.place()), e.problem());
+  }
+  if (reference) {
+    const uint64_t values = uint64_t(reference->width) * reference->height * 4;
+    if (reference->rgba.size() != values) w.fail(place, "reference image has the wrong number of values");
+    pb::ImageData img;
+    img.set_frame(w.frames);
+    img.set_width(reference->width);
+    img.set_height(reference->height);
+    img.set_channels(4);
+    std::string* bytes = img.mutable_rgba_f32();
+    bytes->resize(values * 4);
+    static_assert(std::endian::native == std::endian::little, "image bytes are stored little-endian");
+    std::memcpy(bytes->data(), reference->rgba.data(), bytes->size());
+    w.write_chunk(ChunkKind::kImage, w.frames, img);
+  }
+  ++w.frames;
+}
+
+void TraceWriter::finish() {
+  Impl& w = *impl_;
+  if (w.finished) return;
+  if (w.header.has_frame_count() && w.header.frame_count() != w.frames)
+    w.fail("", "header announces " + std::to_string(w.header.frame_count()) + " frames but " +
+                   std::to_string(w.frames) + " were added");
+  pb::TraceIndex index;
+  for (const ChunkLocation& c : w.chunks) {
+    pb::TraceIndex::ChunkEntry* e = index.add_chunks();
+    e->set_kind(uint32_t(c.kind));
+    e->set_frame(c.frame);
+    e->set_offset(c.offset);
+    e->set_stored_bytes(c.stored_bytes);
+    e->set_raw_bytes(c.raw_bytes);
+  }
+  index.set_frame_count(w.frames);
+  index.set_total_samples(w.total_samples);
+  const uint64_t index_offset = w.offset;
+  w.write_chunk(ChunkKind::kIndex, kNoFrame, index);
+  unsigned char footer[kFooterBytes];
+  put_le(footer, index_offset, 8);
+  put_le(footer + 8, w.offset - index_offset, 8);
+  put_le(footer + 16, XXH3_64bits(footer, 16), 8);
+  std::memcpy(footer + 24, kFooterMagic, 8);
+  w.write_all(footer, sizeof footer);
+  if (::fsync(w.fd) != 0) w.fail("", sys_problem(("cannot sync " + w.tmp_path).c_str()));
+  const int fd = w.fd;
+  w.fd = -1;
+  if (::close(fd) != 0) w.fail("", sys_problem(("cannot close " + w.tmp_path).c_str()));
+  if (::rename(w.tmp_path.c_str(), w.path.c_str()) != 0) w.fail("", sys_problem("cannot rename the temporary file"));
+  w.finished = true;
+  // Make the rename itself durable.
+  std::string dir = w.path.substr(0, w.path.find_last_of('/') == std::string::npos ? 0 : w.path.find_last_of('/'));
+  if (dir.empty()) dir = w.path.find('/') == 0 ? "/" : ".";
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+}
+
+// =============================================================================================
+// Reader
+
+struct TraceReader::Impl {
+  std::string path;
+  int fd = -1;
+  uint64_t file_size = 0;
+  pb::TraceHeader header;
+  std::vector<ChunkLocation> chunks;
+  struct FrameChunks {
+    int info = -1, subcube = -1, voxel = -1, image = -1;  // into chunks
+  };
+  std::vector<FrameChunks> frames;
+  uint32_t index_ordinal = 0;  // ordinal the INDEX chunk has (or would have)
+  bool recovered = false;
+  std::string note;
+  mutable ReadCounters counters;
+
+  [[noreturn]] void fail(std::optional<uint32_t> ordinal, uint32_t frame, const std::string& what) const {
+    throw Error(path, chunk_place(ordinal, frame), what);
+  }
+  [[noreturn]] void fail_at(const ChunkLocation& c, const std::string& what) const { fail(c.ordinal, c.frame, what); }
+
+  // Reads exactly n bytes at off; false if the file ends first.
+  bool read_at(uint64_t off, void* buf, size_t n) const {
+    char* p = static_cast<char*>(buf);
+    size_t done = 0;
+    while (done < n) {
+      const ssize_t r = ::pread(fd, p + done, n - done, off_t(off + done));
+      if (r < 0 && errno == EINTR) continue;
+      if (r < 0) throw Error(path, "", sys_problem("read failed"));
+      if (r == 0) break;
+      done += size_t(r);
+    }
+    counters.bytes_read += done;
+    return done == n;
+  }
+
+  // Reads the chunk header at off and its stored payload; nullptr or the reason it is bad.
+  const char* read_chunk_raw(uint64_t off, ChunkHeader* h, std::string* stored) const {
+    unsigned char head[kChunkHeaderBytes];
+    if (off + kChunkHeaderBytes > file_size || !read_at(off, head, sizeof head)) return "truncated: chunk header cut off";
+    if (const char* why = decode_chunk_header(head, h)) return why;
+    if (h->stored > file_size - off - kChunkHeaderBytes) return "truncated: chunk payload runs past the end of the file";
+    stored->resize(size_t(h->stored));
+    if (!read_at(off + kChunkHeaderBytes, stored->data(), stored->size()))
+      return "truncated: chunk payload runs past the end of the file";
+    if (XXH3_64bits(stored->data(), stored->size()) != h->payload_hash) return "payload checksum mismatch";
+    return nullptr;
+  }
+
+  std::string decompress(const ChunkLocation& c, const ChunkHeader& h, const std::string& stored) const {
+    std::string raw(size_t(h.raw), '\0');
+    const size_t n = ZSTD_decompressDCtx(thread_dctx(), raw.data(), raw.size(), stored.data(), stored.size());
+    if (ZSTD_isError(n)) fail_at(c, std::string("zstd: ") + ZSTD_getErrorName(n));
+    if (n != h.raw) fail_at(c, "decompressed size differs from the chunk header");
+    counters.chunks_decompressed[size_t(c.kind)] += 1;
+    return raw;
+  }
+
+  // Reads, checks and decompresses the chunk c (as listed by the index), parses it into msg.
+  void load(const ChunkLocation& c, google::protobuf::MessageLite* msg) const {
+    ChunkHeader h;
+    std::string stored;
+    if (const char* why = read_chunk_raw(c.offset, &h, &stored)) fail_at(c, why);
+    counters.chunks_read[size_t(c.kind)] += 1;
+    if (h.kind != uint8_t(c.kind) || h.ordinal != c.ordinal || h.frame != c.frame || h.stored != c.stored_bytes ||
+        h.raw != c.raw_bytes)
+      fail_at(c, "chunk header disagrees with the index");
+    const std::string raw = decompress(c, h, stored);
+    if (!msg->ParseFromString(raw)) fail_at(c, std::string("payload is not a valid ") + chunk_kind_name(c.kind) + " message");
+  }
+
+  void open_file();
+  void read_file_header();
+  void read_header_chunk();
+  std::optional<std::string> load_index();  // nullopt: loaded; else why it is unusable
+  void recover(const std::string& why);
+  void index_frames(bool from_index);
+};
+
+void TraceReader::Impl::open_file() {
+  fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw Error(path, "", sys_problem("cannot open"));
+  struct stat st;
+  if (::fstat(fd, &st) != 0) throw Error(path, "", sys_problem("cannot stat"));
+  if (S_ISDIR(st.st_mode)) throw Error(path, "", "is a directory, not a trace file");
+  file_size = uint64_t(st.st_size);
+}
+
+void TraceReader::Impl::read_file_header() {
+  unsigned char fh[kFileHeaderBytes] = {};
+  const size_t have = size_t(std::min<uint64_t>(file_size, sizeof fh));
+  read_at(0, fh, have);
+  if (have == 0) fail(0, kNoFrame, "empty file, not a volmem trace");
+  if (std::memcmp(fh, kFileMagic, std::min<size_t>(have, 8)) != 0) fail(0, kNoFrame, "not a volmem trace (bad magic)");
+  if (have < sizeof fh) fail(0, kNoFrame, "truncated: file header cut off");
+  const uint32_t major = uint32_t(get_le(fh + 8, 2)), minor = uint32_t(get_le(fh + 10, 2));
+  const uint32_t flags = uint32_t(get_le(fh + 12, 4));
+  if (major != kFormatMajor)
+    fail(0, kNoFrame, "unsupported format major version " + std::to_string(major) + " (this reader reads " +
+                          std::to_string(kFormatMajor) + ".x)");
+  if (flags & kIncompatibleFlagsMask) fail(0, kNoFrame, "unsupported format flags " + hex64(flags));
+  (void)minor;  // a newer minor only adds fields and chunk contents this reader may ignore
+}
+
+void TraceReader::Impl::read_header_chunk() {
+  ChunkHeader h;
+  std::string stored;
+  if (const char* why = read_chunk_raw(kFileHeaderBytes, &h, &stored)) fail(0, kNoFrame, why);
+  if (h.kind != uint8_t(ChunkKind::kHeader) || h.ordinal != 0 || h.frame != kNoFrame)
+    fail(0, kNoFrame, "first chunk is not the header chunk");
+  counters.chunks_read[size_t(ChunkKind::kHeader)] += 1;
+  ChunkLocation c{ChunkKind::kHeader, kNoFrame, kFileHeaderBytes, h.stored, h.raw, 0};
+  const std::string raw = decompress(c, h, stored);
+  if (!header.ParseFromString(raw)) fail(0, kNoFrame, "payload is not a valid header message");
+  if (header.has_format_major() && header.format_major() != kFormatMajor)
+    fail(0, kNoFrame, "header chunk says format major " + std::to_string(header.format_major()) +
+                          ", file header says " + std::to_string(kFormatMajor));
+  chunks.push_back(c);
+}
+
+std::optional<std::string> TraceReader::Impl::load_index() {
+  const uint64_t first_after_header = chunks[0].offset + kChunkHeaderBytes + chunks[0].stored_bytes;
+  if (file_size < first_after_header + kChunkHeaderBytes + kFooterBytes) return "file too short for index and footer";
+  unsigned char footer[kFooterBytes];
+  if (!read_at(file_size - kFooterBytes, footer, sizeof footer)) return "footer unreadable";
+  if (std::memcmp(footer + 24, kFooterMagic, 8) != 0) return "no footer magic at the end of the file";
+  if (get_le(footer + 16, 8) != XXH3_64bits(footer, 16)) return "footer checksum mismatch";
+  const uint64_t index_offset = get_le(footer, 8), index_length = get_le(footer + 8, 8);
+  if (index_offset < first_after_header || index_length < kChunkHeaderBytes ||
+      index_offset > file_size - kFooterBytes || index_length != file_size - kFooterBytes - index_offset)
+    return "footer points outside the file";
+  ChunkHeader h;
+  std::string stored;
+  if (const char* why = read_chunk_raw(index_offset, &h, &stored)) return std::string("index chunk: ") + why;
+  if (h.kind != uint8_t(ChunkKind::kIndex) || h.frame != kNoFrame || kChunkHeaderBytes + h.stored != index_length)
+    return "footer does not point at an index chunk";
+  counters.chunks_read[size_t(ChunkKind::kIndex)] += 1;
+  index_ordinal = h.ordinal;
+  ChunkLocation ic{ChunkKind::kIndex, kNoFrame, index_offset, h.stored, h.raw, h.ordinal};
+  const std::string raw = decompress(ic, h, stored);
+  pb::TraceIndex index;
+  if (!index.ParseFromString(raw)) return "index payload is not a valid index message";
+
+  // The index passed its checksum, so inconsistencies in it are a writer bug: report, do not guess.
+  if (index.chunks_size() != int(h.ordinal)) fail_at(ic, "index lists " + std::to_string(index.chunks_size()) +
+                                                          " chunks but is chunk " + std::to_string(h.ordinal));
+  uint64_t expect_offset = kFileHeaderBytes;
+  for (int i = 0; i < index.chunks_size(); ++i) {
+    const pb::TraceIndex::ChunkEntry& e = index.chunks(i);
+    const std::string entry = "index entry " + std::to_string(i) + ": ";
+    if (e.kind() < uint32_t(ChunkKind::kHeader) || e.kind() >= uint32_t(ChunkKind::kIndex)) fail_at(ic, entry + "bad chunk kind");
+    if (e.offset() != expect_offset) fail_at(ic, entry + "chunks are not contiguous");
+    if (e.offset() + kChunkHeaderBytes > index_offset ||
+        e.stored_bytes() > index_offset - e.offset() - kChunkHeaderBytes || e.raw_bytes() > kMaxRawBytes)
+      fail_at(ic, entry + "chunk length out of range");
+    if (i == 0) {
+      if (e.kind() != uint32_t(ChunkKind::kHeader) || e.stored_bytes() != chunks[0].stored_bytes ||
+          e.raw_bytes() != chunks[0].raw_bytes)
+        fail_at(ic, entry + "does not describe the header chunk");
+    } else {
+      chunks.push_back(ChunkLocation{ChunkKind(e.kind()), e.frame(), e.offset(), e.stored_bytes(), e.raw_bytes(), uint32_t(i)});
+    }
+    expect_offset = e.offset() + kChunkHeaderBytes + e.stored_bytes();
+  }
+  if (expect_offset != index_offset) fail_at(ic, "index does not reach the index chunk");
+  index_frames(true);
+  if (index.frame_count() != frames.size())
+    fail_at(ic, "frame count mismatch: index says " + std::to_string(index.frame_count()) + ", lists " +
+                    std::to_string(frames.size()));
+  if (header.has_frame_count() && header.frame_count() != frames.size())
+    fail_at(ic, "frame count mismatch: header announces " + std::to_string(header.frame_count()) + " frames, index lists " +
+                    std::to_string(frames.size()));
+  return std::nullopt;
+}
+
+// Groups chunks[1..] into frames: each frame starts with FRAME_INFO, then at most one chunk of each
+// stream kind. From the index a violation is an error; from the recovery scan the caller pre-filters.
+void TraceReader::Impl::index_frames(bool from_index) {
+  frames.clear();
+  for (size_t i = 1; i < chunks.size(); ++i) {
+    const ChunkLocation& c = chunks[i];
+    if (c.kind == ChunkKind::kHeader) fail_at(c, "second header chunk");
+    if (c.kind == ChunkKind::kFrameInfo) {
+      if (c.frame != frames.size()) fail_at(c, "frame info out of order (expected frame " + std::to_string(frames.size()) + ")");
+      frames.push_back(FrameChunks{});
+      frames.back().info = int(i);
+      continue;
+    }
+    if (frames.empty() || c.frame != frames.size() - 1) fail_at(c, "stream chunk outside its frame");
+    int* slot = c.kind == ChunkKind::kSubcube ? &frames.back().subcube
+                : c.kind == ChunkKind::kVoxel ? &frames.back().voxel
+                                              : &frames.back().image;
+    if (*slot >= 0) fail_at(c, std::string("second ") + chunk_kind_name(c.kind) + " chunk in the frame");
+    *slot = int(i);
+  }
+  if (!from_index) return;
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const ChunkLocation& c = chunks[size_t(frames[f].info)];
+    if (header_lists(header, "subcube") && frames[f].subcube < 0) fail_at(c, "frame lacks the sub-cube stream the header lists");
+    if (header_lists(header, "voxel") && frames[f].voxel < 0) fail_at(c, "frame lacks the voxel stream the header lists");
+  }
+}
+
+// Forward scan (FORMAT.md §Recovery): walk chunk headers from the end of the header chunk; keep the
+// longest prefix of complete frames; on damage, resynchronise on the chunk magic to report what lies
+// beyond, but do not use it (frames must stay contiguous from 0).
+void TraceReader::Impl::recover(const std::string& why) {
+  chunks.resize(1);
+  uint64_t pos = chunks[0].offset + kChunkHeaderBytes + chunks[0].stored_bytes;
+  uint32_t expect_ordinal = 1;
+  std::string damage;           // empty: no damage met so far
+  uint64_t damage_at = 0;
+  bool clean_end = false;
+  std::vector<ChunkLocation> found;
+  while (true) {
+    if (pos == file_size) {
+      clean_end = true;
+      break;
+    }
+    ChunkHeader h;
+    std::string stored;
+    const char* bad = read_chunk_raw(pos, &h, &stored);
+    if (!bad && h.ordinal != expect_ordinal) bad = "chunk missing (ordinal gap)";
+    if (bad) {
+      damage = bad;
+      damage_at = pos;
+      break;
+    }
+    if (h.kind == uint8_t(ChunkKind::kIndex)) {
+      clean_end = true;
+      index_ordinal = h.ordinal;
+      break;
+    }
+    found.push_back(ChunkLocation{ChunkKind(h.kind), h.frame, pos, h.stored, h.raw, h.ordinal});
+    pos += kChunkHeaderBytes + h.stored;
+    ++expect_ordinal;
+  }
+  // Keep whole frames only: a frame is complete when the next chunk starts frame f+1 or the scan
+  // ended cleanly, its chunks are in order and it carries the streams the header lists.
+  size_t keep = 0;  // chunks of found[] in complete frames
+  uint32_t frame = 0;
+  size_t i = 0;
+  while (i < found.size()) {
+    if (found[i].kind != ChunkKind::kFrameInfo || found[i].frame != frame) break;
+    size_t j = i + 1;
+    bool sub = false, vox = false, ok = true, seen[kChunkKinds] = {};
+    while (j < found.size() && found[j].kind != ChunkKind::kFrameInfo) {
+      const ChunkLocation& c = found[j];
+      if (c.frame != frame || c.kind == ChunkKind::kHeader || seen[size_t(c.kind)]) ok = false;
+      seen[size_t(c.kind)] = true;
+      sub |= c.kind == ChunkKind::kSubcube;
+      vox |= c.kind == ChunkKind::kVoxel;
+      ++j;
+    }
+    const bool ended = j < found.size() || clean_end;
+    if (!ok || !ended || (header_lists(header, "subcube") && !sub) || (header_lists(header, "voxel") && !vox)) break;
+    keep = j;
+    ++frame;
+    i = j;
+  }
+  const uint32_t kept_frames = frame;
+  // Resynchronise past the damage on the chunk magic, to say how much was left behind.
+  uint64_t intact_after = 0;
+  if (!damage.empty()) {
+    uint64_t p = damage_at + 1;
+    std::string window(1 << 16, '\0');
+    while (p + kChunkHeaderBytes <= file_size) {
+      const size_t n = size_t(std::min<uint64_t>(window.size(), file_size - p));
+      if (!read_at(p, window.data(), n)) break;
+      const void* hit = memmem(window.data(), n, kChunkMagic, 4);
+      if (!hit) {
+        p += n > 3 ? n - 3 : 1;
+        continue;
+      }
+      p += uint64_t(static_cast<const char*>(hit) - window.data());
+      ChunkHeader h;
+      std::string stored;
+      if (!read_chunk_raw(p, &h, &stored)) {
+        if (h.kind == uint8_t(ChunkKind::kIndex)) break;
+        ++intact_after;
+        p += kChunkHeaderBytes + h.stored;
+      } else {
+        ++p;
+      }
+    }
+  }
+  if (kept_frames == 0)
+    fail(expect_ordinal, kNoFrame, "index missing/damaged (" + why + ") and no complete frame found by forward scan" +
+                                       (damage.empty() ? std::string() : " (" + damage + ")"));
+  chunks.insert(chunks.end(), found.begin(), found.begin() + long(keep));
+  index_frames(false);
+  recovered = true;
+  note = "index missing/damaged (" + why + "): recovered " + std::to_string(kept_frames) + " frames by forward scan";
+  if (!damage.empty())
+    note += "; damage at byte " + std::to_string(damage_at) + " (" + damage + "), " + std::to_string(intact_after) +
+            " intact chunks after it not used";
+  if (header.has_frame_count() && header.frame_count() != kept_frames)
+    note += "; header announced " + std::to_string(header.frame_count()) + " frames";
+}
+
+TraceReader::TraceReader(std::string path) : impl_(std::make_unique<Impl>()) {
+  Impl& r = *impl_;
+  r.path = std::move(path);
+  r.open_file();
+  r.read_file_header();
+  r.read_header_chunk();
+  if (std::optional<std::string> why = r.load_index()) r.recover(*why);
+}
+
+TraceReader::~TraceReader() {
+  if (impl_ && impl_->fd >= 0) ::close(impl_->fd);
+}
+
+const std::string& TraceReader::path() const { return impl_->path; }
+const pb::TraceHeader& TraceReader::header() const { return impl_->header; }
+uint32_t TraceReader::frame_count() const { return uint32_t(impl_->frames.size()); }
+bool TraceReader::index_recovered() const { return impl_->recovered; }
+const std::string& TraceReader::recovery_note() const { return impl_->note; }
+const std::vector<ChunkLocation>& TraceReader::chunks() const { return impl_->chunks; }
+const ReadCounters& TraceReader::counters() const { return impl_->counters; }
+
+namespace {
+void check_frame_number(const TraceReader::Impl& r, uint32_t frame) {
+  if (frame >= r.frames.size())
+    r.fail(std::nullopt, frame, "no such frame (trace has " + std::to_string(r.frames.size()) + ")");
+}
+}  // namespace
+
+pb::FrameInfo TraceReader::read_frame_info(uint32_t frame) const {
+  const Impl& r = *impl_;
+  check_frame_number(r, frame);
+  const ChunkLocation& c = r.chunks[size_t(r.frames[frame].info)];
+  pb::FrameInfo info;
+  r.load(c, &info);
+  if (info.frame() != frame) r.fail_at(c, "frame info names frame " + std::to_string(info.frame()));
+  return info;
+}
+
+FrameTrace TraceReader::read_frame(uint32_t frame, StreamSelection streams) const {
+  const Impl& r = *impl_;
+  FrameTrace t;
+  t.info = read_frame_info(frame);
+  const Impl::FrameChunks& fc = r.frames[frame];
+  try {
+    if (streams.subcubes && fc.subcube >= 0) {
+      const ChunkLocation& c = r.chunks[size_t(fc.subcube)];
+      pb::SubcubeStream s;
+      r.load(c, &s);
+      if (s.frame() != frame) r.fail_at(c, "stream names frame " + std::to_string(s.frame()));
+      decode_subcubes(s, t);
+    }
+    if (streams.voxels && fc.voxel >= 0) {
+      const ChunkLocation& c = r.chunks[size_t(fc.voxel)];
+      pb::VoxelStream s;
+      r.load(c, &s);
+      if (s.frame() != frame) r.fail_at(c, "stream names frame " + std::to_string(s.frame()));
+      decode_voxels(s, t, t.has_subcubes);
+      if (!t.has_subcubes) t.subcube_edge = r.header.renderer().subcube_edge();
+    }
+    assign_sample_begins(t);
+    validate_frame_against(t, t.info, r.header, true);
+  } catch (const StreamProblem& p) {
+    const int slot = p.where == ChunkKind::kSubcube ? fc.subcube : p.where == ChunkKind::kVoxel ? fc.voxel : fc.info;
+    r.fail_at(r.chunks[size_t(slot >= 0 ? slot : fc.info)], p.what);
+  }
+  return t;
+}
+
+bool TraceReader::has_image(uint32_t frame) const {
+  check_frame_number(*impl_, frame);
+  return impl_->frames[frame].image >= 0;
+}
+
+Image TraceReader::read_image(uint32_t frame) const {
+  const Impl& r = *impl_;
+  check_frame_number(r, frame);
+  if (r.frames[frame].image < 0) r.fail(std::nullopt, frame, "frame has no reference image");
+  const ChunkLocation& c = r.chunks[size_t(r.frames[frame].image)];
+  pb::ImageData data;
+  r.load(c, &data);
+  if (data.frame() != frame) r.fail_at(c, "image names frame " + std::to_string(data.frame()));
+  if (data.channels() != 4) r.fail_at(c, "image has " + std::to_string(data.channels()) + " channels, expected 4");
+  const uint64_t values = uint64_t(data.width()) * data.height() * 4;
+  if (data.rgba_f32().size() != values * 4) r.fail_at(c, "image byte count does not match its size");
+  Image img;
+  img.width = data.width();
+  img.height = data.height();
+  img.rgba.resize(size_t(values));
+  std::memcpy(img.rgba.data(), data.rgba_f32().data(), data.rgba_f32().size());
+  return img;
+}
+
+void TraceReader::validate(const FrameTrace& frame) const {
+  const Impl& r = *impl_;
+  try {
+    validate_frame_against(frame, frame.info, r.header, true);
+  } catch (const StreamProblem& p) {
+    const uint32_t f = frame.info.frame();
+    if (f < r.frames.size()) {
+      const int slot = p.where == ChunkKind::kSubcube ? r.frames[f].subcube : r.frames[f].voxel;
+      if (slot >= 0) r.fail_at(r.chunks[size_t(slot)], p.what);
+    }
+    r.fail(std::nullopt, f, p.what);
+  }
+}
+
+}  // namespace volmem
