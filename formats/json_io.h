@@ -12,7 +12,11 @@ void write_json_file(const std::string& path, const google::protobuf::Message& m
 // Throws volmem::Error("<file>: <problem>") on a missing file, a directory, bad JSON, unknown fields.
 void read_json_file(const std::string& path, google::protobuf::Message* msg);
 
-// Writes bytes to "<path>.tmp.<pid>" and renames it over path (never a half-written file under path).
+// Writes bytes to "<path>.tmp.<pid>.<n>" and renames it over path (never a half-written file under path).
 void write_file_atomically(const std::string& path, const std::string& bytes);
+
+// Reads a whole file. Throws volmem::Error("<file>: <problem>") on a missing file, a directory or a
+// read error (an empty file is returned as an empty string; callers decide whether that is valid).
+std::string read_file_bytes(const std::string& path);
 
 }  // namespace volmem

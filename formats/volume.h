@@ -46,4 +46,26 @@ std::string volume_spec_help();
 // Reads the whole volume into memory (x fastest). Refuses volumes above max_voxels with a clear error.
 std::vector<uint16_t> materialise(const VolumeSource& v, uint64_t max_voxels = uint64_t{1} << 31);
 
+// The quantisation rule above: round((v - lo) / (hi - lo) * 65535), clamped to [0, 65535];
+// NaN maps to 0, +-Inf clamp to 65535 / 0. Needs hi > lo.
+uint16_t quantise_value(double v, double lo, double hi);
+
+// Procedural sources (open_volume returns one for marschner-lobb, shepp-logan, spheres) also give the
+// analytic value before quantisation; read_box returns exactly quantise_value(value(x,y,z), lo, hi).
+// Voxel i of an axis with N voxels sits at -1 + 2i/(N-1) on [-1,1] (0 when N = 1).
+class ProceduralVolume : public VolumeSource {
+ public:
+  virtual double value(uint32_t x, uint32_t y, uint32_t z) const = 0;
+};
+
+// The analytic signals on [-1,1]^3 (used by the procedural sources; exposed for tests and references).
+// Marschner & Lobb 1994: (1 - sin(pi z/2) + alpha (1 + rho(r))) / (2 (1 + alpha)),
+// rho(r) = cos(2 pi fm cos(pi r / 2)), r = sqrt(x^2 + y^2); range [0, 1].
+double marschner_lobb(double x, double y, double z, double fm = 6, double alpha = 0.25);
+// 3D Shepp-Logan head (10 ellipsoids, Kak & Slaney geometry, Toft's high-contrast intensities), in [0, 1].
+double shepp_logan_3d(double x, double y, double z);
+// Concentric shells: radius r = |p| split into `shells` rings of width 1/shells; even rings (from the
+// centre) have density 1, odd rings 0.3; outside the unit sphere 0.
+double spheres_phantom(double x, double y, double z, uint32_t shells);
+
 }  // namespace volmem

@@ -1,0 +1,110 @@
+// JSON files for protobuf messages (json_io.h), and the atomic file writer every writer uses.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+
+#include <google/protobuf/util/json_util.h>
+
+#include "json_io.h"
+#include "status.h"
+
+namespace volmem {
+
+std::string read_file_bytes(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw Error(path, "", std::string("cannot open: ") + std::strerror(errno));
+  struct stat st;
+  if (::fstat(fd, &st) != 0) {
+    const int err = errno;
+    ::close(fd);
+    throw Error(path, "", std::string("cannot stat: ") + std::strerror(err));
+  }
+  if (S_ISDIR(st.st_mode)) {
+    ::close(fd);
+    throw Error(path, "", "is a directory, not a file");
+  }
+  std::string out;
+  if (S_ISREG(st.st_mode)) out.reserve(static_cast<size_t>(st.st_size));
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t r = ::read(fd, buf, sizeof buf);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) {
+      const int err = errno;
+      ::close(fd);
+      throw Error(path, "byte " + std::to_string(out.size()), std::string("read failed: ") + std::strerror(err));
+    }
+    if (r == 0) break;
+    out.append(buf, static_cast<size_t>(r));
+  }
+  ::close(fd);
+  return out;
+}
+
+void write_file_atomically(const std::string& path, const std::string& bytes) {
+  // pid + a per-process counter: two threads writing the same path never share a temporary.
+  static std::atomic<uint64_t> counter{0};
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw Error(path, "", std::string("cannot create ") + tmp + ": " + std::strerror(errno));
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) {
+      const int err = errno;
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      throw Error(path, "", std::string("write failed: ") + std::strerror(err));
+    }
+    done += static_cast<size_t>(w);
+  }
+  if (::close(fd) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw Error(path, "", std::string("write failed: ") + std::strerror(err));
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw Error(path, "", std::string("cannot rename the temporary file into place: ") + std::strerror(err));
+  }
+}
+
+std::string to_json(const google::protobuf::Message& msg) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.add_whitespace = true;
+  options.always_print_primitive_fields = true;
+  options.preserve_proto_field_names = true;
+  std::string out;
+  const auto status = google::protobuf::util::MessageToJsonString(msg, &out, options);
+  if (!status.ok())
+    throw Error("", msg.GetTypeName(), "cannot convert to JSON: " + std::string(status.message()));
+  return out;
+}
+
+void write_json_file(const std::string& path, const google::protobuf::Message& msg) {
+  std::string text = to_json(msg);
+  if (text.empty() || text.back() != '\n') text += '\n';
+  write_file_atomically(path, text);
+}
+
+void read_json_file(const std::string& path, google::protobuf::Message* msg) {
+  const std::string text = read_file_bytes(path);
+  msg->Clear();
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+    throw Error(path, "", "empty file (expected a JSON " + msg->GetTypeName() + ")");
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = false;
+  const auto status = google::protobuf::util::JsonStringToMessage(text, msg, options);
+  if (!status.ok()) {
+    msg->Clear();
+    throw Error(path, "", "bad JSON for " + msg->GetTypeName() + ": " + std::string(status.message()));
+  }
+}
+
+}  // namespace volmem

@@ -1,0 +1,193 @@
+// Protobuf text-format configuration files (text_config.h). The parser's errors are collected with
+// their line and column; an unknown field's error is extended with the valid fields of the message it
+// occurred in, looked up in the descriptor pool.
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/io/tokenizer.h>
+#include <google/protobuf/text_format.h>
+
+#include <charconv>
+#include <cmath>
+#include <limits>
+
+#include "json_io.h"
+#include "status.h"
+#include "text_config.h"
+
+namespace volmem {
+
+namespace gp = google::protobuf;
+
+namespace {
+
+std::string field_list(const gp::Descriptor* d) {
+  std::string s;
+  for (int i = 0; i < d->field_count(); ++i) s += (i ? ", " : "") + d->field(i)->name();
+  return s.empty() ? "(none)" : s;
+}
+
+// Keeps the first error (the parser stops there anyway; later ones are consequences).
+class FirstErrorCollector : public gp::io::ErrorCollector {
+ public:
+  void AddError(int line, gp::io::ColumnNumber column, const std::string& message) override {
+    if (has_error_) return;
+    has_error_ = true;
+    line_ = line;
+    column_ = column;
+    message_ = message;
+  }
+  void AddWarning(int, gp::io::ColumnNumber, const std::string&) override {}
+
+  bool has_error() const { return has_error_; }
+  int line() const { return line_; }
+  int column() const { return column_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  bool has_error_ = false;
+  int line_ = -1;
+  int column_ = 0;
+  std::string message_;
+};
+
+// protobuf says: Message type "volmem.pb.CacheConfig" has no field named "bankz".
+// Add the valid field names of that message.
+std::string explain(const std::string& message, const gp::Message& root) {
+  const std::string marker = "Message type \"";
+  const size_t m = message.find(marker);
+  if (m == std::string::npos || message.find("has no field named") == std::string::npos) return message;
+  const size_t start = m + marker.size();
+  const size_t end = message.find('"', start);
+  if (end == std::string::npos) return message;
+  const std::string type = message.substr(start, end - start);
+  const gp::Descriptor* d = root.GetDescriptor()->file()->pool()->FindMessageTypeByName(type);
+  if (!d) return message;
+  std::string out = message;
+  while (!out.empty() && (out.back() == '.' || out.back() == ' ')) out.pop_back();
+  return out + "; valid fields of " + d->name() + ": " + field_list(d);
+}
+
+}  // namespace
+
+void parse_text_config(const std::string& text, const std::string& name, gp::Message* msg) {
+  msg->Clear();
+  FirstErrorCollector errors;
+  gp::TextFormat::Parser parser;
+  parser.RecordErrorsTo(&errors);
+  parser.AllowUnknownField(false);
+  parser.AllowUnknownExtension(false);
+  const bool ok = parser.ParseFromString(text, msg);
+  if (ok && !errors.has_error()) return;
+  msg->Clear();
+  if (!errors.has_error()) throw Error(name, "", "not a valid " + msg->GetTypeName() + " text-format config");
+  std::string place;
+  if (errors.line() >= 0)
+    place = "line " + std::to_string(errors.line() + 1) + " col " + std::to_string(errors.column() + 1);
+  throw Error(name, place, explain(errors.message(), *msg));
+}
+
+void read_text_config(const std::string& path, gp::Message* msg) {
+  parse_text_config(read_file_bytes(path), path, msg);
+}
+
+namespace {
+
+[[noreturn]] void override_error(const std::string& assignment, const std::string& problem) {
+  throw Error("--set " + assignment, "", problem);
+}
+
+template <class T>
+T parse_integer(const std::string& assignment, const std::string& text, const gp::FieldDescriptor* f) {
+  T v{};
+  const char* end = text.data() + text.size();
+  auto [p, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || p != end || ec != std::errc())
+    override_error(assignment, "'" + text + "' is not a valid " + f->type_name() + " for field " + f->name() +
+                                   (ec == std::errc::result_out_of_range ? " (out of range)" : ""));
+  return v;
+}
+
+double parse_real(const std::string& assignment, const std::string& text, const gp::FieldDescriptor* f) {
+  double v = 0;
+  const char* end = text.data() + text.size();
+  auto [p, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || p != end || ec != std::errc() || !std::isfinite(v))
+    override_error(assignment, "'" + text + "' is not a finite number for field " + f->name());
+  if (f->cpp_type() == gp::FieldDescriptor::CPPTYPE_FLOAT && std::fabs(v) > std::numeric_limits<float>::max())
+    override_error(assignment, "'" + text + "' is out of range for float field " + f->name());
+  return v;
+}
+
+void set_scalar(const std::string& assignment, gp::Message* msg, const gp::FieldDescriptor* f, const std::string& value) {
+  const gp::Reflection* r = msg->GetReflection();
+  using FD = gp::FieldDescriptor;
+  switch (f->cpp_type()) {
+    case FD::CPPTYPE_INT32: r->SetInt32(msg, f, parse_integer<int32_t>(assignment, value, f)); return;
+    case FD::CPPTYPE_INT64: r->SetInt64(msg, f, parse_integer<int64_t>(assignment, value, f)); return;
+    case FD::CPPTYPE_UINT32: r->SetUInt32(msg, f, parse_integer<uint32_t>(assignment, value, f)); return;
+    case FD::CPPTYPE_UINT64: r->SetUInt64(msg, f, parse_integer<uint64_t>(assignment, value, f)); return;
+    case FD::CPPTYPE_DOUBLE: r->SetDouble(msg, f, parse_real(assignment, value, f)); return;
+    case FD::CPPTYPE_FLOAT: r->SetFloat(msg, f, static_cast<float>(parse_real(assignment, value, f))); return;
+    case FD::CPPTYPE_BOOL:
+      if (value == "true" || value == "1") r->SetBool(msg, f, true);
+      else if (value == "false" || value == "0") r->SetBool(msg, f, false);
+      else override_error(assignment, "'" + value + "' is not a bool for field " + f->name() + " (true, false, 1, 0)");
+      return;
+    case FD::CPPTYPE_STRING: r->SetString(msg, f, value); return;
+    case FD::CPPTYPE_ENUM: {
+      const gp::EnumDescriptor* e = f->enum_type();
+      const gp::EnumValueDescriptor* v = e->FindValueByName(value);
+      if (!v) {
+        int number = 0;
+        const char* end = value.data() + value.size();
+        auto [p, ec] = std::from_chars(value.data(), end, number);
+        if (!value.empty() && p == end && ec == std::errc()) v = e->FindValueByNumber(number);
+      }
+      if (!v) {
+        std::string names;
+        for (int i = 0; i < e->value_count(); ++i)
+          names += (i ? ", " : "") + e->value(i)->name() + "=" + std::to_string(e->value(i)->number());
+        override_error(assignment, "'" + value + "' is not a value of enum " + e->name() + " (valid: " + names + ")");
+      }
+      r->SetEnum(msg, f, v);
+      return;
+    }
+    case FD::CPPTYPE_MESSAGE: break;
+  }
+  override_error(assignment, "field " + f->name() + " is a message; set one of its fields (" +
+                                 field_list(f->message_type()) + ")");
+}
+
+}  // namespace
+
+void apply_override(const std::string& assignment, gp::Message* msg) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) override_error(assignment, "expected path=value, for example cache.banks=4");
+  const std::string path = assignment.substr(0, eq), value = assignment.substr(eq + 1);
+  gp::Message* current = msg;
+  size_t start = 0;
+  for (;;) {
+    const size_t dot = path.find('.', start);
+    const std::string name = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    const gp::Descriptor* d = current->GetDescriptor();
+    const gp::FieldDescriptor* f = name.empty() ? nullptr : d->FindFieldByName(name);
+    if (!f)
+      override_error(assignment, "unknown field '" + name + "' in " + d->name() + "; valid fields: " + field_list(d));
+    if (f->is_repeated()) override_error(assignment, "field " + name + " is repeated; overrides set single fields only");
+    if (dot == std::string::npos) {
+      set_scalar(assignment, current, f, value);
+      return;
+    }
+    if (f->cpp_type() != gp::FieldDescriptor::CPPTYPE_MESSAGE)
+      override_error(assignment, "field " + name + " is not a message, so '" + path.substr(dot + 1) + "' cannot follow it");
+    current = current->GetReflection()->MutableMessage(current, f);
+    start = dot + 1;
+  }
+}
+
+std::string to_text(const gp::Message& msg) {
+  std::string out;
+  gp::TextFormat::PrintToString(msg, &out);
+  return out;
+}
+
+}  // namespace volmem
