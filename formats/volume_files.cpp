@@ -415,6 +415,30 @@ NiftiHeaderFacts check_nifti_header(const std::string& path, bool gz) {
   return facts;
 }
 
+// Decompresses until `need` bytes have come out; throws if the stream ends or breaks first.
+void check_gzip_length(const std::string& path, uint64_t need) {
+  gzFile f = gzopen(path.c_str(), "rb");
+  if (!f) throw Error(path, "", std::string("cannot open: ") + std::strerror(errno));
+  std::vector<char> buf(1 << 16);
+  uint64_t got = 0;
+  std::string problem;
+  while (got < need) {
+    const int r = gzread(f, buf.data(), static_cast<unsigned>(std::min<uint64_t>(buf.size(), need - got)));
+    if (r < 0) {
+      int zerr = Z_OK;
+      problem = std::string("corrupt gzip stream: ") + gzerror(f, &zerr);
+      break;
+    }
+    if (r == 0) break;
+    got += static_cast<uint64_t>(r);
+  }
+  gzclose(f);
+  if (got < need)
+    throw Error(path, "data at uncompressed byte " + std::to_string(got),
+                (problem.empty() ? std::string("truncated") : problem) + ": header says the data ends at uncompressed byte " +
+                    std::to_string(need) + ", the stream holds " + std::to_string(got));
+}
+
 std::unique_ptr<VolumeSource> open_nifti(const std::string& spec, const std::string& path, bool gz) {
   const uint64_t size = checked_file_size(path);
   const NiftiHeaderFacts facts = check_nifti_header(path, gz);
@@ -426,9 +450,12 @@ std::unique_ptr<VolumeSource> open_nifti(const std::string& spec, const std::str
       throw Error(path, "data at byte " + std::to_string(static_cast<uint64_t>(facts.vox_offset)),
                   "truncated: header says the data ends at byte " + std::to_string(end) + ", the file has " +
                       std::to_string(size) + " bytes");
-  } else if (gz && bytes / 1100 > size) {
-    throw Error(path, "byte 42 (dim[1..3])", "header says " + std::to_string(bytes) +
-                                                 " bytes of data, impossible for a gzip stream of " + std::to_string(size) + " bytes");
+  } else if (gz) {
+    if (bytes / 1100 > size)
+      throw Error(path, "byte 42 (dim[1..3])", "header says " + std::to_string(bytes) +
+                                                   " bytes of data, impossible for a gzip stream of " + std::to_string(size) + " bytes");
+    // niftilib pads a short compressed stream with zeros and only warns; check the length here.
+    check_gzip_length(path, static_cast<uint64_t>(facts.vox_offset) + bytes);
   }
   std::lock_guard<std::mutex> lock(library_mutex());
   nifti_set_debug_level(0);
