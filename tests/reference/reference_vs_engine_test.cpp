@@ -1,0 +1,178 @@
+// The fast replay engine (replay::run_replay, timing level) against the reference simulator: on small
+// volumes and short paths, per frame, cycles, every stall cause, hazards, main-cache reads, post-cache
+// hits, sub-cube fills, RDRAM bytes and rotations must be equal — for every preset in configs/memory/
+// (bank size scaled to the small volume so that rotations and hazards occur), an undersized case with
+// hazards, P = 1, 2, 3, and segments.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "reference_sim.h"
+#include "replay.h"
+#include "synthetic_scene.h"
+#include "trace_io.h"
+
+namespace volmem {
+namespace {
+
+namespace fs = std::filesystem;
+
+const uint32_t kEdge = 32;
+
+struct Scene {
+  std::string name;
+  testscene::PathKind kind;
+  bool perspective;
+};
+
+const std::vector<Scene>& scenes() {
+  static const std::vector<Scene> s = {
+      {"orbit-perspective", testscene::PathKind::kOrbit, true},
+      {"orbit-parallel", testscene::PathKind::kOrbit, false},
+      {"fly-through", testscene::PathKind::kFlyThrough, true},
+      {"walk-through", testscene::PathKind::kWalkThrough, true},
+  };
+  return s;
+}
+
+// One trace per scene, written once per test binary run.
+const std::string& trace_path(const Scene& scene) {
+  static std::map<std::string, std::string> paths;
+  auto it = paths.find(scene.name);
+  if (it != paths.end()) return it->second;
+  fs::path dir = fs::temp_directory_path() / ("volmem-ref-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::string path = (dir / (scene.name + ".vtr")).string();
+  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
+  testscene::write_synthetic_trace(path, "marschner-lobb:size=32", dims, 4,
+                                   testscene::make_path(scene.kind, scene.perspective, kEdge, 2, 20));
+  return paths[scene.name] = path;
+}
+
+std::vector<std::string> presets() {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory")) {
+    if (e.path().extension() == ".pbtxt") out.push_back(e.path().string());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Compares engine and reference on every frame of the scene's trace under config.
+void expect_equal(const std::string& label, const Scene& scene, const pb::MemoryConfig& config) {
+  SCOPED_TRACE(label + " on " + scene.name);
+  TraceReader reader(trace_path(scene));
+  replay::ReplayOptions options;
+  options.fidelity = replay::Fidelity::kTiming;
+  options.threads = 1;
+  pb::ReplayReport report = replay::run_replay(reader, config, options);
+  ASSERT_EQ(uint32_t(report.frames_size()), reader.frame_count());
+  reference::SimSetup setup;
+  setup.dims[0] = setup.dims[1] = setup.dims[2] = kEdge;
+  setup.bank_size_voxels = replay::effective_bank_size_voxels(config, setup.dims);
+  for (uint32_t f = 0; f < reader.frame_count(); ++f) {
+    SCOPED_TRACE("frame " + std::to_string(f));
+    FrameTrace frame = reader.read_frame(f, StreamSelection{true, true});
+    reference::FrameResult ref = reference::simulate_frame(frame, config, setup);
+    const pb::FrameStats& got = report.frames(int(f));
+    EXPECT_EQ(got.samples(), ref.samples);
+    EXPECT_EQ(got.cycles(), ref.cycles);
+    EXPECT_EQ(got.ideal_cycles(), ref.ideal_cycles);
+    EXPECT_EQ(got.stall_cycles().demand_miss(), ref.stalls[reference::kDemandMiss]);
+    EXPECT_EQ(got.stall_cycles().bank_wait(), ref.stalls[reference::kBankWait]);
+    EXPECT_EQ(got.stall_cycles().write_block(), ref.stalls[reference::kWriteBlock]);
+    EXPECT_EQ(got.stall_cycles().bandwidth(), ref.stalls[reference::kBandwidth]);
+    EXPECT_EQ(got.stall_cycles().port_contention(), ref.stalls[reference::kPortContention]);
+    EXPECT_EQ(got.hazards(), ref.hazards);
+    EXPECT_EQ(got.main_cache_reads(), ref.main_cache_reads);
+    EXPECT_EQ(got.post_cache_hits(), ref.post_cache_hits);
+    EXPECT_EQ(got.subcube_fills(), ref.subcube_fills);
+    EXPECT_EQ(got.rdram_bytes(), ref.rdram_bytes);
+    EXPECT_EQ(got.bank_rotations(), ref.bank_rotations);
+    EXPECT_EQ(got.subcubes_touched(), ref.subcubes_touched);
+    EXPECT_EQ(got.max_unit_reads(), ref.max_unit_reads);
+  }
+}
+
+// Bank sizes for the 32^3 volume (n = 4: 64 voxels per sub-cube). The N^2*4n bound (256 sub-cubes
+// per bank) would hold half the volume and never rotate under pressure; these make generations turn
+// over every few slices. "Correct" is checked hazard-free by the reference tests; "undersized" is not.
+const char* kScaledBank = "cache.bank_size_voxels=6144";     // 96 sub-cubes
+const char* kUndersizedBank = "cache.bank_size_voxels=1024"; // 16 sub-cubes
+
+pb::MemoryConfig load(const std::string& preset, std::vector<std::string> overrides) {
+  // GEOMETRIC Need comes from the engine's scan conversion (MODEL §9.7), which synthetic frames
+  // do not carry the geometry for; the sub-cube Need lists are compared with ORACLE instead.
+  pb::MemoryConfig probe = replay::load_memory_config(preset, {});
+  if (probe.prefetch().mode() == pb::PrefetchConfig::GEOMETRIC) overrides.push_back("prefetch.mode=ORACLE");
+  return replay::load_memory_config(preset, overrides);
+}
+
+TEST(ReferenceVsEngine, EveryPresetScaled) {
+  auto list = presets();
+  ASSERT_FALSE(list.empty());
+  for (const std::string& preset : list) {
+    pb::MemoryConfig config = load(preset, {kScaledBank});
+    for (const Scene& scene : scenes()) expect_equal(fs::path(preset).stem().string(), scene, config);
+  }
+}
+
+TEST(ReferenceVsEngine, EveryPresetUndersizedWithHazards) {
+  uint64_t hazards = 0;
+  for (const std::string& preset : presets()) {
+    pb::MemoryConfig config = load(preset, {kUndersizedBank});
+    for (const Scene& scene : scenes()) expect_equal(fs::path(preset).stem().string() + " undersized", scene, config);
+    reference::SimSetup setup;
+    setup.dims[0] = setup.dims[1] = setup.dims[2] = kEdge;
+    setup.bank_size_voxels = 1024;
+    TraceReader reader(trace_path(scenes()[0]));
+    hazards += reference::simulate_frame(reader.read_frame(0, {true, true}), config, setup).hazards;
+  }
+  EXPECT_GT(hazards, 0u) << "the undersized case must actually produce hazards";
+}
+
+TEST(ReferenceVsEngine, PipelinesPortsAndSegments) {
+  const std::string paper = (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string();
+  for (const char* p : {"pipelines=1", "pipelines=2", "pipelines=3"}) {
+    for (const char* ports : {"read_ports_per_unit=1", "read_ports_per_unit=2"}) {
+      for (const char* seg : {"segment_rows=0", "segment_rows=6"}) {
+        pb::MemoryConfig config = load(paper, {kScaledBank, p, ports, seg});
+        for (const Scene& scene : scenes()) {
+          expect_equal(std::string(p) + " " + ports + " " + seg, scene, config);
+        }
+      }
+    }
+  }
+}
+
+TEST(ReferenceVsEngine, PostCacheSizesAndReplacement) {
+  const std::string paper = (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string();
+  for (const char* entries : {"post_cache.entries=0", "post_cache.entries=1", "post_cache.entries=4"}) {
+    for (const char* repl : {"post_cache.replacement=LRU", "post_cache.replacement=FIFO"}) {
+      pb::MemoryConfig config = load(paper, {kScaledBank, entries, repl, "pipelines=2"});
+      expect_equal(std::string(entries) + " " + repl, scenes()[0], config);
+      expect_equal(std::string(entries) + " " + repl, scenes()[3], config);
+    }
+  }
+}
+
+TEST(ReferenceVsEngine, DemandFetchAndBlocking) {
+  const std::string paper = (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string();
+  for (const char* mode : {"prefetch.mode=NONE", "prefetch.mode=ORACLE"}) {
+    for (const char* blocking : {"cache.blocking=false", "cache.blocking=true"}) {
+      for (const char* look : {"prefetch.lookahead_slices=0", "prefetch.lookahead_slices=3"}) {
+        pb::MemoryConfig config = load(paper, {kScaledBank, mode, blocking, look});
+        for (const Scene& scene : scenes()) expect_equal(std::string(mode) + " " + blocking + " " + look, scene, config);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace volmem
