@@ -3,6 +3,8 @@ set(ANALYSIS_SOURCES
   commands.cpp
   compare.cpp
   format_util.cpp
+  bank_bound.cpp
+  sweep.cpp
 )
 # The speed-versus-accuracy study (fidelity teammate) joins the library when its file exists.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fidelity.cpp)

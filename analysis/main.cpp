@@ -13,6 +13,8 @@ int main(int argc, char** argv) {
   CLI::App app{"volmem analysis: compare reports for CI, sweeps, SRAM sizing, bank bounds, design-space reports"};
   app.require_subcommand(1);
   register_compare_command(app);
+  register_sweep_command(app);
+  register_bank_bound_command(app);
 #ifdef VOLMEM_HAVE_FIDELITY_COMMAND
   register_fidelity_command(app);
 #endif

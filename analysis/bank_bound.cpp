@@ -1,0 +1,585 @@
+#include "bank_bound.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <numeric>
+#include <thread>
+
+#include "format_util.h"
+#include "status.h"
+
+namespace volmem::analysis {
+namespace {
+
+Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+Vec3 operator*(double s, Vec3 a) { return {s * a.x, s * a.y, s * a.z}; }
+double dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+Vec3 cross(Vec3 a, Vec3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
+Vec3 normalized(Vec3 a) { return (1.0 / std::sqrt(dot(a, a))) * a; }
+double comp(Vec3 a, int axis) { return axis == 0 ? a.x : axis == 1 ? a.y : a.z; }
+
+// Image axes of a view: rows run along u, and are stacked along v (both perpendicular to d).
+struct ImageAxes {
+  Vec3 u, v;
+};
+ImageAxes image_axes(Vec3 d) {
+  Vec3 up = std::fabs(d.z) > 0.9 ? Vec3{0, 1, 0} : Vec3{0, 0, 1};
+  Vec3 u = normalized(cross(up, d));
+  return {u, cross(d, u)};
+}
+
+struct Box {
+  double lo[3], hi[3];
+};
+
+// Range of e.p over the polygon plane(d.p = c) ∩ box; false when the plane misses the box.
+bool plane_box_range(Vec3 d, double c, const Box& b, Vec3 e, double* lo, double* hi) {
+  *lo = INFINITY;
+  *hi = -INFINITY;
+  auto consider = [&](double x, double y, double z) {
+    double v = e.x * x + e.y * y + e.z * z;
+    *lo = std::min(*lo, v);
+    *hi = std::max(*hi, v);
+  };
+  // the polygon's vertices lie on the box's 12 edges
+  for (int axis = 0; axis < 3; ++axis) {
+    int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+    for (int m = 0; m < 4; ++m) {
+      double p[3];
+      p[a1] = (m & 1) ? b.hi[a1] : b.lo[a1];
+      p[a2] = (m & 2) ? b.hi[a2] : b.lo[a2];
+      double rest = comp(d, a1) * p[a1] + comp(d, a2) * p[a2];
+      double da = comp(d, axis);
+      if (da == 0) {
+        if (rest == c) {
+          p[axis] = b.lo[axis];
+          consider(p[0], p[1], p[2]);
+          p[axis] = b.hi[axis];
+          consider(p[0], p[1], p[2]);
+        }
+        continue;
+      }
+      double t = (c - rest) / da;
+      if (t < b.lo[axis] || t > b.hi[axis]) continue;
+      p[axis] = t;
+      consider(p[0], p[1], p[2]);
+    }
+  }
+  return *lo <= *hi;
+}
+
+struct Grid {
+  uint32_t N, n, G;
+  Box widened(uint32_t i, uint32_t j, uint32_t k) const {
+    Box b;
+    uint32_t c[3] = {i, j, k};
+    for (int a = 0; a < 3; ++a) {
+      b.lo[a] = std::max(0.0, double(c[a]) * n - 1.0);
+      b.hi[a] = std::min(double(N) - 1.0, double(c[a] + 1) * n);
+    }
+    return b;
+  }
+  uint32_t id(uint32_t i, uint32_t j, uint32_t k) const { return (k * G + j) * G + i; }
+  Vec3 centre(uint32_t id) const {
+    uint32_t i = id % G, j = (id / G) % G, k = id / (G * G);
+    return {(i + 0.5) * n, (j + 0.5) * n, (k + 0.5) * n};
+  }
+};
+
+// Slice offsets c: from just inside the volume's nearest corner to its farthest, 1 voxel apart.
+std::vector<double> slice_offsets(uint32_t N, Vec3 d) {
+  double lo = 0, hi = 0;
+  for (int a = 0; a < 3; ++a) {
+    double da = comp(d, a) * (N - 1.0);
+    lo += std::min(0.0, da);
+    hi += std::max(0.0, da);
+  }
+  std::vector<double> cs;
+  for (double c = lo + 0.5; c < hi; c += 1.0) cs.push_back(c);
+  return cs;
+}
+
+// The prefetcher's order inside a work unit: by row (bands of n voxels along v), then along u.
+void sort_prefetch_order(const Grid& g, const ImageAxes& ax, uint32_t* first, uint32_t* last) {
+  std::sort(first, last, [&](uint32_t a, uint32_t b) {
+    Vec3 ca = g.centre(a), cb = g.centre(b);
+    double ra = std::floor(dot(ax.v, ca) / g.n), rb = std::floor(dot(ax.v, cb) / g.n);
+    if (ra != rb) return ra < rb;
+    double ua = dot(ax.u, ca), ub = dot(ax.u, cb);
+    if (ua != ub) return ua < ub;
+    return a < b;
+  });
+}
+
+void check_view(const ViewCase& v) {
+  if (!(std::fabs(dot(v.dir, v.dir) - 1) < 1e-9)) throw Error("", "view " + v.name, "direction is not a unit vector");
+}
+
+}  // namespace
+
+uint64_t WorkUnitSets::largest() const {
+  uint64_t m = 0;
+  for (size_t w = 0; w + 1 < offsets.size(); ++w) m = std::max(m, offsets[w + 1] - offsets[w]);
+  return m;
+}
+
+void validate_bank_bound_options(const BankBoundOptions& o) {
+  const std::string place = "bank-bound";
+  if (o.subcube_edge < 2 || o.subcube_edge % 2) throw Error("", "--n", "sub-cube edge must be even and >= 2");
+  if (o.volume_edge < o.subcube_edge || o.volume_edge % o.subcube_edge)
+    throw Error("", "--volume-edge", "volume edge must be a multiple of the sub-cube edge n");
+  if (o.volume_edge / o.subcube_edge > 2048) throw Error("", "--volume-edge", "more than 2048 sub-cubes per axis");
+  if (o.banks < 3) throw Error("", "--banks", "need at least 3 banks (two readable, one writable)");
+  for (double f : o.fov_deg)
+    if (f < 0 || f >= 170) throw Error("", "--perspective", "field of view must be in [0, 170) degrees");
+  if (o.eye_distance <= 0.87) throw Error("", "--eye-distance", "the eye must be outside the volume (> 0.87 edges)");
+}
+
+std::vector<ViewCase> bank_bound_views(const BankBoundOptions& o) {
+  std::vector<std::pair<std::string, Vec3>> dirs = {
+      {"axis-x", {1, 0, 0}}, {"axis-y", {0, 1, 0}}, {"axis-z", {0, 0, 1}}};
+  // DESIGN §2.4's worst case z = x + y - N/2 has normal (1,1,-1)/sqrt3; its symmetric variants are
+  // the other body diagonals (opposite directions slice the same planes in reverse order).
+  const int signs[4][3] = {{1, 1, -1}, {1, -1, 1}, {-1, 1, 1}, {1, 1, 1}};
+  for (auto& s : signs) {
+    char name[40];
+    std::snprintf(name, sizeof name, "diagonal(%d,%d,%d)", s[0], s[1], s[2]);
+    dirs.emplace_back(name, normalized(Vec3{double(s[0]), double(s[1]), double(s[2])}));
+  }
+  dirs.emplace_back("face(1,1,0)", normalized(Vec3{1, 1, 0}));
+  dirs.emplace_back("face(1,0,1)", normalized(Vec3{1, 0, 1}));
+  dirs.emplace_back("face(0,1,1)", normalized(Vec3{0, 1, 1}));
+  // Fibonacci points on the upper hemisphere: quasi-uniform, deterministic
+  const double golden = M_PI * (3 - std::sqrt(5.0));
+  for (uint32_t i = 0; i < o.fibonacci_directions; ++i) {
+    double z = 1 - (i + 0.5) / o.fibonacci_directions;
+    double r = std::sqrt(std::max(0.0, 1 - z * z));
+    dirs.emplace_back("fibonacci-" + std::to_string(i), normalized(Vec3{r * std::cos(i * golden), r * std::sin(i * golden), z}));
+  }
+  std::vector<ViewCase> views;
+  for (double fov : o.fov_deg)
+    for (auto& [name, d] : dirs) {
+      ViewCase v{name, d, fov, o.eye_distance};
+      if (fov > 0) v.name += "@fov" + format_number(fov);
+      views.push_back(v);
+    }
+  return views;
+}
+
+WorkUnitSets scan_convert(const BankBoundOptions& o, const ViewCase& view) {
+  check_view(view);
+  const Grid g{o.volume_edge, o.subcube_edge, o.volume_edge / o.subcube_edge};
+  const Vec3 d = view.dir;
+  const ImageAxes ax = image_axes(d);
+  int a = 0;  // dominant axis: the plane crosses each column along it in one interval
+  for (int i = 1; i < 3; ++i)
+    if (std::fabs(comp(d, i)) > std::fabs(comp(d, a))) a = i;
+  const int b1 = (a + 1) % 3, b2 = (a + 2) % 3;
+  const double da = comp(d, a), d1 = comp(d, b1), d2 = comp(d, b2);
+  const double N1 = o.volume_edge - 1.0;
+  const bool perspective = view.fov_deg > 0;
+  const Vec3 centre{N1 / 2, N1 / 2, N1 / 2};
+  const Vec3 eye = centre - (view.eye_distance * o.volume_edge) * d;
+  const double tan_half = std::tan(view.fov_deg * M_PI / 360);
+  const uint32_t S = o.segment_rows;
+  double vmin = INFINITY, vmax = -INFINITY;
+  for (int m = 0; m < 8; ++m) {
+    double vv = dot(ax.v, Vec3{(m & 1) * N1, ((m >> 1) & 1) * N1, ((m >> 2) & 1) * N1});
+    vmin = std::min(vmin, vv);
+    vmax = std::max(vmax, vv);
+  }
+  const uint32_t segments = S ? uint32_t(std::floor((vmax - vmin) / S)) + 1 : 1;
+
+  std::vector<double> cs = slice_offsets(o.volume_edge, d);
+  // per slice, per segment: the ids (segment-major order is built at the end)
+  std::vector<std::vector<std::vector<uint32_t>>> per(segments, std::vector<std::vector<uint32_t>>(cs.size()));
+  std::vector<uint32_t> col;
+  for (size_t s = 0; s < cs.size(); ++s) {
+    const double c = cs[s];
+    double depth = c - dot(d, eye);
+    if (perspective && depth <= 0) continue;
+    const double h = depth * tan_half;
+    for (uint32_t i = 0; i < g.G; ++i) {
+      double lo1 = std::max(0.0, double(i) * g.n - 1.0), hi1 = std::min(N1, double(i + 1) * g.n);
+      for (uint32_t j = 0; j < g.G; ++j) {
+        double lo2 = std::max(0.0, double(j) * g.n - 1.0), hi2 = std::min(N1, double(j + 1) * g.n);
+        double mn = std::min(d1 * lo1, d1 * hi1) + std::min(d2 * lo2, d2 * hi2);
+        double mx = std::max(d1 * lo1, d1 * hi1) + std::max(d2 * lo2, d2 * hi2);
+        double zlo = (c - mx) / da, zhi = (c - mn) / da;
+        if (da < 0) std::swap(zlo, zhi);
+        if (zhi < 0 || zlo > N1) continue;
+        // sub-cube k's widened box along a is [k*n - 1, (k+1)*n]: it meets [zlo, zhi] for these k
+        int64_t klo = std::max<int64_t>(0, int64_t(std::ceil(zlo / g.n - 1)));
+        int64_t khi = std::min<int64_t>(g.G - 1, int64_t(std::floor((zhi + 1) / g.n)));
+        for (int64_t k = klo; k <= khi; ++k) {
+          uint32_t c3[3];
+          c3[a] = uint32_t(k);
+          c3[b1] = i;
+          c3[b2] = j;
+          uint32_t id = g.id(c3[0], c3[1], c3[2]);
+          if (!perspective && !S) {
+            per[0][s].push_back(id);
+            continue;
+          }
+          Box box = g.widened(c3[0], c3[1], c3[2]);
+          double lo, hi;
+          if (perspective) {
+            // the frustum's square cross-section, tested per image axis (a conservative superset)
+            if (!plane_box_range(d, c, box, ax.u, &lo, &hi)) continue;
+            double eu = dot(ax.u, eye);
+            if (hi < eu - h || lo > eu + h) continue;
+            plane_box_range(d, c, box, ax.v, &lo, &hi);
+            double ev = dot(ax.v, eye);
+            if (hi < ev - h || lo > ev + h) continue;
+          }
+          if (!S) {
+            per[0][s].push_back(id);
+            continue;
+          }
+          if (!plane_box_range(d, c, box, ax.v, &lo, &hi)) continue;
+          int64_t g0 = std::max<int64_t>(0, int64_t(std::floor((lo - vmin) / S)));
+          int64_t g1 = std::min<int64_t>(segments - 1, int64_t(std::floor((hi - vmin) / S)));
+          for (int64_t sg = g0; sg <= g1; ++sg) per[sg][s].push_back(id);
+        }
+      }
+    }
+  }
+  WorkUnitSets out;
+  for (auto& seg : per)
+    for (auto& ids : seg) {
+      if (ids.empty()) continue;  // empty work units are skipped (MODEL §1)
+      sort_prefetch_order(g, ax, ids.data(), ids.data() + ids.size());
+      out.ids.insert(out.ids.end(), ids.begin(), ids.end());
+      out.offsets.push_back(out.ids.size());
+      std::vector<uint32_t>().swap(ids);
+    }
+  return out;
+}
+
+WorkUnitSets enumerate_voxels(const BankBoundOptions& o, const ViewCase& view) {
+  check_view(view);
+  if (o.segment_rows || view.fov_deg > 0)
+    throw Error("", "enumerate_voxels", "the brute force covers whole orthographic slices only");
+  const Grid g{o.volume_edge, o.subcube_edge, o.volume_edge / o.subcube_edge};
+  const Vec3 d = view.dir;
+  const ImageAxes ax = image_axes(d);
+  const double neg = std::min(0.0, d.x) + std::min(0.0, d.y) + std::min(0.0, d.z);
+  const double pos = std::max(0.0, d.x) + std::max(0.0, d.y) + std::max(0.0, d.z);
+  WorkUnitSets out;
+  std::vector<char> mark(size_t(g.G) * g.G * g.G);
+  for (double c : slice_offsets(o.volume_edge, d)) {
+    std::vector<uint32_t> ids;
+    std::fill(mark.begin(), mark.end(), 0);
+    const uint32_t last = o.volume_edge - 2;  // base voxel b: its footprint b..b+1 stays inside
+    for (uint32_t z = 0; z <= last; ++z)
+      for (uint32_t y = 0; y <= last; ++y)
+        for (uint32_t x = 0; x <= last; ++x) {
+          double base = d.x * x + d.y * y + d.z * z;
+          if (c < base + neg || c > base + pos) continue;  // the plane misses the cell [b, b+1]^3
+          for (int m = 0; m < 8; ++m) {
+            uint32_t id = g.id((x + (m & 1)) / g.n, (y + ((m >> 1) & 1)) / g.n, (z + ((m >> 2) & 1)) / g.n);
+            if (!mark[id]) {
+              mark[id] = 1;
+              ids.push_back(id);
+            }
+          }
+        }
+    if (ids.empty()) continue;
+    sort_prefetch_order(g, ax, ids.data(), ids.data() + ids.size());
+    out.ids.insert(out.ids.end(), ids.begin(), ids.end());
+    out.offsets.push_back(out.ids.size());
+  }
+  return out;
+}
+
+AssignmentResult simulate_assignment(const WorkUnitSets& sets, uint64_t subcube_count, uint64_t slots,
+                                     uint32_t banks, int lookahead) {
+  const int64_t R = banks - 1;  // readable banks
+  std::vector<int64_t> gen_of(subcube_count, -1);
+  int64_t open = -1;      // newest opened generation (bank = gen mod B)
+  uint64_t used = 0;      // slots used in it
+  bool closed = true;     // no fill may go into `open` any more
+  AssignmentResult res;
+  const size_t W = sets.units();
+  std::vector<int64_t> newest(W, -1);  // M(w): newest generation unit w reads
+
+  auto valid = [&](uint32_t id) { return gen_of[id] >= 0 && gen_of[id] > open - int64_t(banks); };
+  auto process = [&](size_t w) {
+    const uint32_t* first = sets.ids.data() + sets.offsets[w];
+    const uint32_t* last = sets.ids.data() + sets.offsets[w + 1];
+    const bool fresh = closed || used == slots;
+    const int64_t fill_gen = fresh ? open + 1 : open;  // where the next fill goes
+    const uint64_t fill_used = fresh ? 0 : used;
+    int64_t M = -1;
+    bool any_invalid = false;
+    for (const uint32_t* p = first; p != last; ++p) {
+      if (valid(*p)) M = std::max(M, gen_of[*p]);
+      else any_invalid = true;
+    }
+    if (any_invalid) M = fill_gen;
+    // MODEL §5 step 2: residents must still be readable when w is rendered; iterate to a fixed point
+    uint64_t fresh_fills = 0;
+    for (;;) {
+      fresh_fills = 0;
+      int64_t newest_resident = -1;
+      for (const uint32_t* p = first; p != last; ++p) {
+        if (valid(*p) && gen_of[*p] >= M - R + 1) newest_resident = std::max(newest_resident, gen_of[*p]);
+        else ++fresh_fills;
+      }
+      int64_t last_fill_gen = fresh_fills ? fill_gen + int64_t((fill_used + fresh_fills - 1) / slots) : -1;
+      int64_t next = std::max(newest_resident, last_fill_gen);
+      if (next <= M) break;
+      M = next;
+    }
+    if (fresh_fills && M - fill_gen + 1 > R && res.fits) {
+      res.fits = false;
+      res.first_failing_unit = w;
+    }
+    newest[w] = M;
+    for (const uint32_t* p = first; p != last; ++p) {
+      if (valid(*p) && gen_of[*p] >= M - R + 1) continue;
+      if (closed || used == slots) {
+        ++open;
+        used = 0;
+        closed = false;
+        ++res.generations;
+      }
+      gen_of[*p] = open;
+      ++used;
+      ++res.fills;
+    }
+  };
+  if (lookahead < 0) {
+    for (size_t w = 0; w < W; ++w) process(w);
+    return res;
+  }
+  // the prefetcher runs `lookahead` units ahead; the renderer reaching unit r rotates the open bank
+  // to readable (closing it) when r reads it
+  size_t processed = 0;
+  for (size_t r = 0; r < W; ++r) {
+    while (processed < W && processed <= r + size_t(lookahead)) process(processed++);
+    if (newest[r] == open) closed = true;
+  }
+  return res;
+}
+
+ViewBound bound_for_view(const BankBoundOptions& o, const WorkUnitSets& sets, const ViewCase& view) {
+  const uint64_t G = o.volume_edge / o.subcube_edge;
+  const uint64_t count = G * G * G;
+  const uint32_t R = o.banks - 1;
+  ViewBound vb;
+  vb.view = view;
+  vb.work_units = sets.units();
+  vb.largest_unit = sets.largest();
+  if (vb.largest_unit == 0) return vb;
+  auto fits = [&](uint64_t slots) { return simulate_assignment(sets, count, slots, o.banks, o.lookahead).fits; };
+  // no bank below largest/R can hold the largest unit; a bank of `largest` always suffices
+  // (its fills span at most two banks, and residents outside them are refetched)
+  uint64_t lo = (vb.largest_unit + R - 1) / R, hi = vb.largest_unit;
+  if (o.exhaustive) {
+    uint64_t s = lo;
+    while (s < hi && !fits(s)) ++s;
+    vb.min_slots = s;
+  } else {
+    while (lo < hi) {
+      uint64_t mid = lo + (hi - lo) / 2;
+      if (fits(mid)) hi = mid;
+      else lo = mid + 1;
+    }
+    vb.min_slots = lo;
+    // the search assumes monotonicity: check that a window of sizes just below the bound fails
+    for (uint64_t s = vb.min_slots > 8 ? vb.min_slots - 8 : 1; s < vb.min_slots; ++s)
+      if (s >= (vb.largest_unit + R - 1) / R && fits(s)) vb.monotone_near_bound = false;
+  }
+  vb.fills_at_bound = simulate_assignment(sets, count, vb.min_slots, o.banks, o.lookahead).fills;
+  return vb;
+}
+
+uint64_t analytic_bank_voxels(uint32_t N, uint32_t n, uint32_t S) {
+  return S ? uint64_t(3) * n * N * S : uint64_t(N) * N * 4 * n;
+}
+
+BankBoundResult find_bank_bound(const BankBoundOptions& o) {
+  validate_bank_bound_options(o);
+  BankBoundResult r;
+  r.options = o;
+  std::vector<ViewCase> views = bank_bound_views(o);
+  r.views.resize(views.size());
+  unsigned threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  threads = std::min<unsigned>(threads, views.size());
+  std::atomic<size_t> next{0};
+  std::vector<std::exception_ptr> errors(threads);
+  auto worker = [&](unsigned t) {
+    try {
+      for (size_t i; (i = next++) < views.size();) r.views[i] = bound_for_view(o, scan_convert(o, views[i]), views[i]);
+    } catch (...) {
+      errors[t] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker, t);
+  for (auto& th : pool) th.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  const uint64_t n3 = uint64_t(o.subcube_edge) * o.subcube_edge * o.subcube_edge;
+  for (size_t i = 0; i < r.views.size(); ++i)
+    if (r.views[i].min_slots > r.views[r.worst].min_slots) r.worst = i;
+  // Each view's search returned a size that fits that view, but the fit need not be monotonic in the
+  // bank size, so the largest of them must be checked against every view (and raised until it fits).
+  uint64_t bound = r.views.empty() ? 0 : r.views[r.worst].min_slots;
+  const uint64_t G = o.volume_edge / o.subcube_edge;
+  for (bool raised = true; raised && bound;) {
+    raised = false;
+    std::atomic<uint64_t> needed{bound};
+    next = 0;
+    auto verify = [&](unsigned t) {
+      try {
+        for (size_t i; (i = next++) < views.size();) {
+          WorkUnitSets sets = scan_convert(o, views[i]);
+          uint64_t s = needed.load();
+          while (!simulate_assignment(sets, G * G * G, s, o.banks, o.lookahead).fits) ++s;
+          for (uint64_t cur = needed.load(); s > cur && !needed.compare_exchange_weak(cur, s);) {}
+        }
+      } catch (...) {
+        errors[t] = std::current_exception();
+      }
+    };
+    pool.clear();
+    for (unsigned t = 0; t < threads; ++t) pool.emplace_back(verify, t);
+    for (auto& th : pool) th.join();
+    for (auto& e : errors)
+      if (e) std::rethrow_exception(e);
+    if (needed.load() != bound) {
+      bound = needed.load();
+      r.raised_for_all_views = true;
+      raised = true;
+    }
+  }
+  r.bound_voxels = bound * n3;
+  r.analytic_voxels = analytic_bank_voxels(o.volume_edge, o.subcube_edge, o.segment_rows);
+  r.ratio = double(r.bound_voxels) / double(r.analytic_voxels);
+  return r;
+}
+
+namespace {
+std::string vec_text(Vec3 v) {
+  char buf[80];
+  std::snprintf(buf, sizeof buf, "(%.3f,%.3f,%.3f)", v.x, v.y, v.z);
+  return buf;
+}
+}  // namespace
+
+std::string format_bank_bound_text(const BankBoundResult& r) {
+  const BankBoundOptions& o = r.options;
+  const uint64_t n3 = uint64_t(o.subcube_edge) * o.subcube_edge * o.subcube_edge;
+  TextTable t;
+  t.header = {"view", "direction", "work units", "largest unit (sub-cubes)", "bank (sub-cubes)",
+              "bank voxels (8 units)", "per unit", "vs analytic", "fills at bound"};
+  for (const ViewBound& v : r.views) {
+    t.rows.push_back({v.view.name + (v.monotone_near_bound ? "" : " (!)"), vec_text(v.view.dir),
+                      format_number(v.work_units), format_number(v.largest_unit), format_number(v.min_slots),
+                      format_number(v.min_slots * n3), format_number(v.min_slots * n3 / 8),
+                      format_number(double(v.min_slots * n3) / r.analytic_voxels, 3), format_number(v.fills_at_bound)});
+  }
+  std::string s = "bank bound: N=" + std::to_string(o.volume_edge) + " n=" + std::to_string(o.subcube_edge) +
+                  " (sub-cube edge in object voxels, DESIGN §2.2), banks=" + std::to_string(o.banks) +
+                  " (a work unit must fit in " + std::to_string(o.banks - 1) + "), " +
+                  (o.segment_rows ? "segments of " + std::to_string(o.segment_rows) + " rows" : std::string("whole slices")) +
+                  ", " + (o.lookahead < 0 ? std::string("banks close when full") : "renderer closes banks, prefetch " + std::to_string(o.lookahead) + " units ahead") +
+                  "\n\n" + t.to_text();
+  bool monotone = true;
+  for (const ViewBound& v : r.views) monotone &= v.monotone_near_bound;
+  if (!monotone) s += "(!) a bank size below this view's bound also fits: the fit is not monotonic in the bank size here\n";
+  if (r.views.empty()) return s;
+  if (r.raised_for_all_views) s += "(the largest per-view bound did not fit every view; it was raised until it did)\n";
+  const ViewBound& w = r.views[r.worst];
+  s += "\nbound: " + format_number(r.bound_voxels) + " voxels per bank over 8 units (" +
+       format_number(r.bound_voxels / 8) + " per unit, " + format_number(r.bound_voxels / n3) + " sub-cubes)\n";
+  s += "worst view: " + w.view.name + " " + vec_text(w.view.dir) + "\n";
+  s += std::string("analytic bound: ") + (o.segment_rows ? "3n*N*S_z = " : "N^2*4n = ") + format_number(r.analytic_voxels) +
+       " voxels; simulated/analytic = " + format_number(r.ratio, 4) + "\n";
+  return s;
+}
+
+std::string format_bank_bound_json(const BankBoundResult& r) {
+  const BankBoundOptions& o = r.options;
+  const uint64_t n3 = uint64_t(o.subcube_edge) * o.subcube_edge * o.subcube_edge;
+  auto num = [](double v) { return format_number(v, 9); };
+  std::string s = "{\n  \"volume_edge\": " + num(o.volume_edge) + ",\n  \"subcube_edge\": " + num(o.subcube_edge) +
+                  ",\n  \"convention\": \"sub-cube edge n in object voxels; bank sizes in voxels over all 8 units\"" +
+                  ",\n  \"banks\": " + num(o.banks) + ",\n  \"segment_rows\": " + num(o.segment_rows) +
+                  ",\n  \"lookahead\": " + std::to_string(o.lookahead) +
+                  ",\n  \"bound_voxels\": " + num(r.bound_voxels) + ",\n  \"bound_voxels_per_unit\": " + num(r.bound_voxels / 8) +
+                  ",\n  \"analytic_voxels\": " + num(r.analytic_voxels) + ",\n  \"ratio\": " + num(r.ratio) +
+                  ",\n  \"verified_all_views\": true,\n  \"raised_for_all_views\": " + std::string(r.raised_for_all_views ? "true" : "false") +
+                  ",\n  \"worst_view\": \"" + (r.views.empty() ? "" : r.views[r.worst].view.name) + "\",\n  \"views\": [";
+  for (size_t i = 0; i < r.views.size(); ++i) {
+    const ViewBound& v = r.views[i];
+    s += std::string(i ? "," : "") + "\n    {\"name\": \"" + v.view.name + "\", \"direction\": [" + num(v.view.dir.x) + ", " +
+         num(v.view.dir.y) + ", " + num(v.view.dir.z) + "], \"fov_deg\": " + num(v.view.fov_deg) +
+         ", \"work_units\": " + num(v.work_units) + ", \"largest_unit_subcubes\": " + num(v.largest_unit) +
+         ", \"bank_subcubes\": " + num(v.min_slots) + ", \"bank_voxels\": " + num(v.min_slots * n3) +
+         ", \"fills_at_bound\": " + num(v.fills_at_bound) +
+         ", \"monotone_near_bound\": " + (v.monotone_near_bound ? "true" : "false") + "}";
+  }
+  return s + "\n  ]\n}\n";
+}
+
+}  // namespace volmem::analysis
+
+#include "commands.h"
+#include "json_io.h"
+
+void register_bank_bound_command(CLI::App& app) {
+  using namespace volmem::analysis;
+  struct Options {
+    BankBoundOptions bb;
+    std::vector<double> fov{0};
+    std::string json;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand(
+      "bank-bound", "Find by simulation the smallest cache bank for which every slice (and, with "
+                    "--segment-rows, every segment) fits in two banks, over many view directions; "
+                    "compare with the analytic bound N^2*4n (segments: 3n*N*S_z)");
+  sub->add_option("--volume-edge", opt->bb.volume_edge, "N, the volume edge in voxels")->required();
+  sub->add_option("--n", opt->bb.subcube_edge, "sub-cube edge n in object voxels (even)")->capture_default_str();
+  sub->add_option("--directions", opt->bb.fibonacci_directions,
+                  "K quasi-random (Fibonacci) directions on top of the axes, body and face diagonals")
+      ->capture_default_str();
+  sub->add_option("--segment-rows", opt->bb.segment_rows, "S_z: also find the bound for segments of S_z rows");
+  sub->add_option("--perspective", opt->fov,
+                  "fields of view in degrees to try (0 = orthographic), e.g. 0,30,60")
+      ->delimiter(',')->capture_default_str();
+  sub->add_option("--eye-distance", opt->bb.eye_distance, "perspective eye distance from the centre, in volume edges")
+      ->capture_default_str();
+  sub->add_option("--banks", opt->bb.banks, "banks per unit (a work unit must fit in banks-1)")->capture_default_str();
+  sub->add_option("--lookahead", opt->bb.lookahead,
+                  "model the renderer closing the open bank, prefetcher L work units ahead (-1: banks "
+                  "close only when full, DESIGN §2.4)")->capture_default_str();
+  sub->add_flag("--exhaustive", opt->bb.exhaustive, "try every bank size instead of a binary search");
+  sub->add_option("--threads", opt->bb.threads, "views searched in parallel (0 = all cores)");
+  sub->add_option("--json", opt->json, "also write the result as JSON to this file ('-' = stdout instead of the table)");
+  set_command_action(sub, [opt] {
+    BankBoundOptions whole = opt->bb;
+    whole.fov_deg = opt->fov;
+    whole.segment_rows = 0;
+    std::vector<BankBoundResult> results{find_bank_bound(whole)};
+    if (opt->bb.segment_rows) {
+      BankBoundOptions seg = whole;
+      seg.segment_rows = opt->bb.segment_rows;
+      results.push_back(find_bank_bound(seg));
+    }
+    std::string json = "[\n";
+    for (size_t i = 0; i < results.size(); ++i) {
+      json += (i ? ",\n" : "") + format_bank_bound_json(results[i]);
+      if (opt->json != "-") std::fputs((std::string(i ? "\n" : "") + format_bank_bound_text(results[i])).c_str(), stdout);
+    }
+    json += "]\n";
+    if (opt->json == "-") std::fputs(json.c_str(), stdout);
+    else if (!opt->json.empty()) volmem::write_file_atomically(opt->json, json);
+    return 0;
+  });
+}

@@ -1,0 +1,393 @@
+#include "sweep.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "commands.h"
+#include "compare.h"
+#include "format_util.h"
+#include "json_io.h"
+#include "replay.h"
+#include "status.h"
+#include "trace_io.h"
+
+namespace fs = std::filesystem;
+
+namespace volmem::analysis {
+namespace {
+
+std::string file_safe(const std::string& s) {
+  std::string out;
+  for (char c : s) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-') ? c : '_';
+  return out;
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+std::string points_dir(const std::string& dir) { return (fs::path(dir) / "points").string(); }
+
+}  // namespace
+
+SweepAxis parse_vary(const std::string& arg) {
+  const std::string where = "--vary " + arg;
+  auto eq = arg.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == arg.size())
+    throw Error("", where, "expected FIELD=V1,V2,... e.g. cache.banks=2,3,4");
+  SweepAxis a{arg.substr(0, eq), split(arg.substr(eq + 1), ',')};
+  for (const std::string& v : a.values)
+    if (v.empty()) throw Error("", where, "empty value in the list");
+  // a field must not vary twice: the second would silently win
+  return a;
+}
+
+std::vector<std::string> SweepPoint::overrides() const {
+  std::vector<std::string> o;
+  for (const auto& [f, v] : assignments) o.push_back(f + "=" + v);
+  return o;
+}
+
+std::vector<SweepPoint> expand_sweep(const std::vector<SweepAxis>& axes) {
+  std::vector<SweepPoint> points(1);
+  for (const SweepAxis& a : axes) {
+    std::vector<SweepPoint> next;
+    for (const SweepPoint& p : points)
+      for (const std::string& v : a.values) {
+        SweepPoint q = p;
+        q.assignments.emplace_back(a.field, v);
+        q.name += (q.name.empty() ? "" : "__") + file_safe(a.field) + "-" + file_safe(v);
+        next.push_back(q);
+      }
+    points = std::move(next);
+  }
+  if (axes.empty()) points[0].name = "base";
+  return points;
+}
+
+void write_sweep_manifest(const std::string& dir, const SweepSpec& spec) {
+  std::string s = "# analysis sweep manifest: one field per line (tab separated)\n";
+  s += "trace\t" + spec.trace + "\nconfig\t" + spec.config + "\nfidelity\t" + spec.fidelity + "\n";
+  for (const std::string& o : spec.fixed_overrides) s += "set\t" + o + "\n";
+  for (const SweepAxis& a : spec.axes) {
+    s += "vary\t" + a.field + "=";
+    for (size_t i = 0; i < a.values.size(); ++i) s += (i ? "," : "") + a.values[i];
+    s += "\n";
+  }
+  fs::create_directories(dir);
+  write_file_atomically((fs::path(dir) / "sweep.txt").string(), s);
+}
+
+SweepSpec read_sweep_manifest(const std::string& dir) {
+  const std::string path = (fs::path(dir) / "sweep.txt").string();
+  std::ifstream in(path);
+  if (!in) throw Error(path, "", "no sweep manifest here (not a directory written by analysis sweep)");
+  SweepSpec spec;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (line.empty() || line[0] == '#') continue;
+    auto tab = line.find('\t');
+    if (tab == std::string::npos) throw Error(path, "line " + std::to_string(number), "expected KEY<tab>VALUE");
+    std::string key = line.substr(0, tab), value = line.substr(tab + 1);
+    if (key == "trace") spec.trace = value;
+    else if (key == "config") spec.config = value;
+    else if (key == "fidelity") spec.fidelity = value;
+    else if (key == "set") spec.fixed_overrides.push_back(value);
+    else if (key == "vary") spec.axes.push_back(parse_vary(value));
+    else throw Error(path, "line " + std::to_string(number), "unknown key '" + key + "'");
+  }
+  return spec;
+}
+
+std::string point_report_path(const std::string& dir, const SweepPoint& p) {
+  return (fs::path(points_dir(dir)) / (p.name + ".json")).string();
+}
+
+bool point_finished(const std::string& dir, const SweepPoint& p) {
+  const std::string path = point_report_path(dir, p);
+  if (!fs::is_regular_file(path)) return false;
+  try {
+    load_report(path);
+    return true;
+  } catch (const Error&) {
+    return false;  // damaged (e.g. written by something that is not atomic): run it again
+  }
+}
+
+size_t remove_stale_temp_files(const std::string& dir) {
+  size_t removed = 0;
+  if (!fs::is_directory(points_dir(dir))) return 0;
+  for (const auto& e : fs::directory_iterator(points_dir(dir))) {
+    const std::string name = e.path().filename().string();
+    if (name.find(".json.tmp") != std::string::npos) {
+      std::error_code ec;
+      if (fs::remove(e.path(), ec)) ++removed;
+    }
+  }
+  return removed;
+}
+
+PointRunner in_process_runner() {
+  // One reader per trace, shared by the workers (TraceReader::read_frame is thread-safe).
+  auto reader = std::make_shared<std::unique_ptr<TraceReader>>();
+  auto once = std::make_shared<std::once_flag>();
+  return [reader, once](const SweepSpec& spec, const SweepPoint& p) {
+    std::call_once(*once, [&] { *reader = std::make_unique<TraceReader>(spec.trace); });
+    std::vector<std::string> overrides = spec.fixed_overrides;
+    for (const std::string& o : p.overrides()) overrides.push_back(o);
+    pb::MemoryConfig config = replay::load_memory_config(spec.config, overrides);
+    replay::ReplayOptions options;
+    options.fidelity = replay::parse_fidelity(spec.fidelity);
+    options.threads = 1;  // the sweep's jobs are the parallelism
+    return replay::run_replay(**reader, config, options);
+  };
+}
+
+std::vector<std::string> summary_metric_columns() {
+  pb::ReplayReport probe;
+  probe.mutable_image();
+  std::vector<std::string> cols;
+  for (const MetricValue& m : report_metrics(probe)) cols.push_back(m.name);
+  cols.push_back("frame_seconds");
+  cols.push_back("fidelity");
+  return cols;
+}
+
+std::vector<std::string> summary_metric_values(const pb::ReplayReport& r) {
+  std::vector<std::string> vals;
+  std::vector<MetricValue> have = report_metrics(r);
+  for (const std::string& c : summary_metric_columns()) {
+    if (c == "frame_seconds") {
+      vals.push_back(format_number(r.totals().frame_seconds(), 9));
+      continue;
+    }
+    if (c == "fidelity") {
+      vals.push_back(r.fidelity());
+      continue;
+    }
+    std::string v;  // empty: the report has no such figure (e.g. no image at timing fidelity)
+    for (const MetricValue& m : have)
+      if (m.name == c) v = format_number(m.value, 9);
+    vals.push_back(v);
+  }
+  return vals;
+}
+
+namespace {
+
+void check_points(const SweepSpec& spec, const std::vector<SweepPoint>& points) {
+  for (size_t i = 0; i < spec.axes.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (spec.axes[i].field == spec.axes[j].field)
+        throw Error("", "--vary " + spec.axes[i].field, "the field is varied twice");
+  // every point's config must load and validate before any replay starts
+  for (const SweepPoint& p : points) {
+    std::vector<std::string> overrides = spec.fixed_overrides;
+    for (const std::string& o : p.overrides()) overrides.push_back(o);
+    replay::load_memory_config(spec.config, overrides);
+  }
+  replay::parse_fidelity(spec.fidelity);
+}
+
+}  // namespace
+
+CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec) {
+  CollectOutcome out;
+  TextTable t;
+  t.header = {"point"};
+  for (const SweepAxis& a : spec.axes) t.header.push_back(a.field);
+  for (const std::string& c : summary_metric_columns()) t.header.push_back(c);
+  std::string json = "[";
+  for (const SweepPoint& p : expand_sweep(spec.axes)) {
+    if (!point_finished(dir, p)) {
+      out.missing.push_back(p.name);
+      continue;
+    }
+    pb::ReplayReport r = load_report(point_report_path(dir, p));
+    std::vector<std::string> row = {p.name};
+    for (const auto& [f, v] : p.assignments) row.push_back(v);
+    for (const std::string& v : summary_metric_values(r)) row.push_back(v);
+    std::string obj = "\n  {\"point\": \"" + p.name + "\", \"report\": \"points/" + p.name + ".json\", \"set\": {";
+    for (size_t i = 0; i < p.assignments.size(); ++i)
+      obj += std::string(i ? ", " : "") + "\"" + p.assignments[i].first + "\": \"" + p.assignments[i].second + "\"";
+    obj += "}, \"metrics\": {";
+    std::vector<std::string> cols = summary_metric_columns();
+    std::vector<std::string> vals = summary_metric_values(r);
+    bool first = true;
+    for (size_t i = 0; i < cols.size(); ++i) {
+      if (vals[i].empty()) continue;
+      bool numeric = cols[i] != "fidelity";
+      obj += std::string(first ? "" : ", ") + "\"" + cols[i] + "\": " + (numeric ? vals[i] : "\"" + vals[i] + "\"");
+      first = false;
+    }
+    json += std::string(out.present ? "," : "") + obj + "}}";
+    t.rows.push_back(row);
+    ++out.present;
+  }
+  json += "\n]\n";
+  write_file_atomically((fs::path(dir) / "summary.csv").string(), t.to_csv());
+  write_file_atomically((fs::path(dir) / "summary.json").string(), json);
+  return out;
+}
+
+SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned jobs, const PointRunner& runner,
+                       bool quiet) {
+  std::vector<SweepPoint> points = expand_sweep(spec.axes);
+  check_points(spec, points);
+  fs::create_directories(points_dir(dir));
+  write_sweep_manifest(dir, spec);
+  size_t stale = remove_stale_temp_files(dir);
+  if (stale && !quiet) std::fprintf(stderr, "sweep: removed %zu leftover temporary file(s)\n", stale);
+  SweepOutcome out;
+  out.points = points.size();
+  std::vector<const SweepPoint*> todo;
+  for (const SweepPoint& p : points) {
+    if (point_finished(dir, p)) ++out.skipped;
+    else todo.push_back(&p);
+  }
+  if (!quiet && out.skipped)
+    std::fprintf(stderr, "sweep: %zu of %zu points already finished, resuming\n", out.skipped, out.points);
+  unsigned workers = jobs ? jobs : std::max(1u, std::thread::hardware_concurrency());
+  workers = std::max(1u, std::min<unsigned>(workers, todo.size()));
+  std::atomic<size_t> next{0};
+  std::mutex mu;
+  auto work = [&] {
+    for (size_t i; (i = next++) < todo.size();) {
+      const SweepPoint& p = *todo[i];
+      try {
+        pb::ReplayReport r = runner(spec, p);
+        write_json_file(point_report_path(dir, p), r);  // temporary name + rename
+        std::lock_guard<std::mutex> lock(mu);
+        ++out.ran;
+        if (!quiet)
+          std::fprintf(stderr, "sweep: [%zu/%zu] %s: %s cycles, %s fps\n", out.ran + out.skipped, out.points,
+                       p.name.c_str(), format_number(double(r.totals().cycles())).c_str(),
+                       format_number(r.totals().fps(), 4).c_str());
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(mu);
+        out.failures.push_back(p.name + ": " + e.what());
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned t = 0; t < workers; ++t) pool.emplace_back(work);
+  for (auto& th : pool) th.join();
+  collect_sweep(dir, spec);
+  return out;
+}
+
+std::string shell_quote(const std::string& s) {
+  if (!s.empty() && s.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-./=,:+") ==
+                        std::string::npos)
+    return s;
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::vector<std::string> emit_jobs(const SweepSpec& spec, const std::string& dir, const std::string& replay_bin) {
+  std::vector<SweepPoint> points = expand_sweep(spec.axes);
+  check_points(spec, points);
+  fs::create_directories(points_dir(dir));
+  write_sweep_manifest(dir, spec);
+  std::vector<std::string> lines;
+  for (const SweepPoint& p : points) {
+    if (point_finished(dir, p)) continue;
+    std::string cmd = shell_quote(replay_bin) + " run " + shell_quote(spec.trace) + " --config " + shell_quote(spec.config);
+    for (const std::string& o : spec.fixed_overrides) cmd += " --set " + shell_quote(o);
+    for (const std::string& o : p.overrides()) cmd += " --set " + shell_quote(o);
+    cmd += " --fidelity " + shell_quote(spec.fidelity) + " --report " + shell_quote(point_report_path(dir, p)) + " --quiet";
+    lines.push_back(cmd);
+  }
+  return lines;
+}
+
+}  // namespace volmem::analysis
+
+namespace {
+
+// The replay executable next to this one (same build), else "replay" from PATH.
+std::string default_replay_bin() {
+  std::error_code ec;
+  fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    fs::path sibling = self.parent_path() / "replay";
+    if (fs::exists(sibling)) return sibling.string();
+  }
+  return "replay";
+}
+
+}  // namespace
+
+void register_sweep_command(CLI::App& app) {
+  using namespace volmem::analysis;
+  struct Options {
+    SweepSpec spec;
+    std::vector<std::string> vary;
+    std::string out, replay_bin = default_replay_bin();
+    unsigned jobs = 0;
+    bool emit = false, quiet = false;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand(
+      "sweep", "Replay the cross product of --vary values in parallel, one report per point in "
+               "DIR/points/, summary in DIR/summary.csv and summary.json; resumes an interrupted sweep");
+  sub->add_option("--trace", opt->spec.trace, "trace file (tracegen record)")->required();
+  sub->add_option("--config", opt->spec.config, "memory config (text format, configs/memory/)")->required();
+  sub->add_option("--vary", opt->vary, "FIELD=V1,V2,... a config field (dotted path) and its values; repeatable")
+      ->required();
+  sub->add_option("--set", opt->spec.fixed_overrides, "FIELD=VALUE fixed override for every point; repeatable");
+  sub->add_option("--fidelity", opt->spec.fidelity, "data | timing | subcube | analytic")->capture_default_str();
+  sub->add_option("--jobs", opt->jobs, "points replayed at once (default: all cores)");
+  sub->add_option("--out", opt->out, "output directory")->required();
+  sub->add_flag("--emit-jobs", opt->emit,
+                "print one 'replay run' command per unfinished point (GNU parallel, Slurm array) and run "
+                "nothing; merge afterwards with 'analysis collect DIR'");
+  sub->add_option("--replay-bin", opt->replay_bin, "replay executable named by --emit-jobs")->capture_default_str();
+  sub->add_flag("--quiet", opt->quiet, "no progress lines");
+  set_command_action(sub, [opt] {
+    for (const std::string& v : opt->vary) opt->spec.axes.push_back(parse_vary(v));
+    if (opt->emit) {
+      for (const std::string& line : emit_jobs(opt->spec, opt->out, opt->replay_bin)) std::printf("%s\n", line.c_str());
+      return 0;
+    }
+    SweepOutcome o = run_sweep(opt->spec, opt->out, opt->jobs, in_process_runner(), opt->quiet);
+    std::printf("sweep: %zu points: %zu ran, %zu already finished, %zu failed; summary in %s/summary.csv\n", o.points,
+                o.ran, o.skipped, o.failures.size(), opt->out.c_str());
+    for (const std::string& f : o.failures) std::fprintf(stderr, "error: %s\n", f.c_str());
+    return o.failures.empty() ? 0 : volmem::kExitBadInput;
+  });
+
+  auto dir = std::make_shared<std::string>();
+  CLI::App* col = app.add_subcommand(
+      "collect", "Merge the point reports of a sweep directory (e.g. after --emit-jobs) into summary.csv/json");
+  col->add_option("dir", *dir, "sweep output directory")->required();
+  set_command_action(col, [dir] {
+    SweepSpec spec = read_sweep_manifest(*dir);
+    CollectOutcome o = collect_sweep(*dir, spec);
+    std::printf("collect: %zu point reports merged into %s/summary.csv and summary.json", o.present, dir->c_str());
+    if (!o.missing.empty()) std::printf("; %zu not finished: %s%s", o.missing.size(), o.missing[0].c_str(), o.missing.size() > 1 ? ", ..." : "");
+    std::printf("\n");
+    if (o.present == 0) throw volmem::Error(*dir, "points/", "no finished point report to collect");
+    return 0;
+  });
+}

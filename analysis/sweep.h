@@ -1,0 +1,78 @@
+// `analysis sweep` / `analysis collect`: a cross product of memory-config values replayed in
+// parallel on the local cores (in-process, one replay thread per job), one report per point under
+// DIR/points/<name>.json (written atomically, so a point is finished iff its report exists complete),
+// and a summary (summary.csv, summary.json). `--emit-jobs` prints one `replay run` command per
+// unfinished point instead, for GNU parallel or a Slurm array; `collect` merges afterwards.
+#pragma once
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "memory.pb.h"
+#include "report.pb.h"
+
+namespace volmem::analysis {
+
+// One "--vary FIELD=V1,V2,..." axis.
+struct SweepAxis {
+  std::string field;
+  std::vector<std::string> values;
+};
+SweepAxis parse_vary(const std::string& arg);  // throws volmem::Error naming the flag
+
+struct SweepPoint {
+  std::string name;                                      // file-name safe, unique
+  std::vector<std::pair<std::string, std::string>> assignments;  // field, value (one per axis)
+  std::vector<std::string> overrides() const;            // "field=value" in axis order
+};
+
+// The cross product, first axis slowest.
+std::vector<SweepPoint> expand_sweep(const std::vector<SweepAxis>& axes);
+
+struct SweepSpec {
+  std::string trace, config, fidelity = "timing";
+  std::vector<std::string> fixed_overrides;  // --set, applied before the varied fields
+  std::vector<SweepAxis> axes;
+};
+
+// The manifest DIR/sweep.txt records the spec so that `collect` knows the points and columns.
+void write_sweep_manifest(const std::string& dir, const SweepSpec& spec);
+SweepSpec read_sweep_manifest(const std::string& dir);
+
+std::string point_report_path(const std::string& dir, const SweepPoint& p);
+// True iff the point's report exists and reads back as a complete replay report.
+bool point_finished(const std::string& dir, const SweepPoint& p);
+// Removes leftover temporary files of interrupted writes under DIR/points; returns how many.
+size_t remove_stale_temp_files(const std::string& dir);
+
+// Runs one point and returns its report. The default runs replay::run_replay in-process.
+using PointRunner = std::function<pb::ReplayReport(const SweepSpec&, const SweepPoint&)>;
+PointRunner in_process_runner();
+
+struct SweepOutcome {
+  size_t points = 0, skipped = 0, ran = 0;
+  std::vector<std::string> failures;  // "name: error"
+};
+// Runs the unfinished points with `jobs` workers (0 = all cores), writes each report atomically,
+// then the summary. Validates the config and overrides of every point before running any.
+SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned jobs, const PointRunner& runner,
+                       bool quiet);
+
+// One shell command per unfinished point (replay CLI), quoted for sh.
+std::vector<std::string> emit_jobs(const SweepSpec& spec, const std::string& dir, const std::string& replay_bin);
+
+struct CollectOutcome {
+  size_t present = 0;
+  std::vector<std::string> missing;  // point names without a finished report
+};
+// Reads every finished point report and writes DIR/summary.csv and DIR/summary.json.
+CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec);
+
+// Summary columns shared with `analysis report`: one row of figures per report.
+std::vector<std::string> summary_metric_columns();
+std::vector<std::string> summary_metric_values(const pb::ReplayReport& r);
+
+std::string shell_quote(const std::string& s);
+
+}  // namespace volmem::analysis
