@@ -5,6 +5,8 @@
 #include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/text_format.h>
 
+#include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -66,6 +68,57 @@ std::string explain(const std::string& message, const gp::Message& root) {
   return out + "; valid fields of " + d->name() + ": " + field_list(d);
 }
 
+std::string line_text(const std::string& text, int line);
+
+// The parser reports an unknown field at the column after its name; point at the name itself.
+int error_column(const std::string& text, int line, int column, const std::string& message) {
+  const std::string marker = "has no field named \"";
+  const size_t m = message.find(marker);
+  if (m == std::string::npos) return column;
+  const size_t name_start = m + marker.size();
+  const std::string name = message.substr(name_start, message.find('"', name_start) - name_start);
+  if (name.empty()) return column;
+  const std::string row = line_text(text, line);
+  const size_t at = row.rfind(name, static_cast<size_t>(std::max(column, 0)));
+  return at == std::string::npos ? column : static_cast<int>(at);
+}
+
+std::string line_text(const std::string& text, int line) {
+  size_t pos = 0;
+  for (int l = 0; l < line && pos != std::string::npos; ++l) {
+    pos = text.find('\n', pos);
+    if (pos != std::string::npos) ++pos;
+  }
+  if (pos == std::string::npos) return "";
+  return text.substr(pos, text.find('\n', pos) - pos);
+}
+
+// For a bad value ("Expected integer, got: -"), the field it was meant for: the last "name:" before
+// the column on that line.
+std::string field_before(const std::string& row, int column) {
+  size_t end = std::min(row.size(), static_cast<size_t>(std::max(column, 0)));
+  const size_t colon = row.rfind(':', end == 0 ? 0 : end - 1);
+  if (colon == std::string::npos) return "";
+  size_t stop = colon;
+  while (stop > 0 && row[stop - 1] == ' ') --stop;
+  size_t start = stop;
+  while (start > 0 && (std::isalnum(static_cast<unsigned char>(row[start - 1])) || row[start - 1] == '_')) --start;
+  return row.substr(start, stop - start);
+}
+
+// Makes the parser's message self-explanatory: end of input, and which field a bad value was for.
+std::string polish(const std::string& message, const std::string& text, int line, int column) {
+  std::string m = message;
+  if (m.size() >= 5 && m.compare(m.size() - 5, 5, "got: ") == 0) return m + "end of input (unclosed '{'?)";
+  const bool value_error = (m.rfind("Expected ", 0) == 0 && m.rfind("Expected identifier", 0) != 0) ||
+                           m.rfind("Integer out of range", 0) == 0 || m.rfind("Invalid ", 0) == 0;
+  if (value_error) {
+    const std::string field = field_before(line_text(text, line), column);
+    if (!field.empty()) m += " (value of field " + field + ")";
+  }
+  return m;
+}
+
 }  // namespace
 
 void parse_text_config(const std::string& text, const std::string& name, gp::Message* msg) {
@@ -81,8 +134,9 @@ void parse_text_config(const std::string& text, const std::string& name, gp::Mes
   if (!errors.has_error()) throw Error(name, "", "not a valid " + msg->GetTypeName() + " text-format config");
   std::string place;
   if (errors.line() >= 0)
-    place = "line " + std::to_string(errors.line() + 1) + " col " + std::to_string(errors.column() + 1);
-  throw Error(name, place, explain(errors.message(), *msg));
+    place = "line " + std::to_string(errors.line() + 1) + " col " +
+            std::to_string(error_column(text, errors.line(), errors.column(), errors.message()) + 1);
+  throw Error(name, place, polish(explain(errors.message(), *msg), text, errors.line(), errors.column()));
 }
 
 void read_text_config(const std::string& path, gp::Message* msg) {
