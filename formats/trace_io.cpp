@@ -894,8 +894,8 @@ void TraceReader::Impl::recover(const std::string& why) {
     pos += kChunkHeaderBytes + h.stored;
     ++expect_ordinal;
   }
-  // Keep whole frames only: a frame is complete when the next chunk starts frame f+1 or the scan
-  // ended cleanly, its chunks are in order and it carries the streams the header lists.
+  // Keep whole frames only: a frame must start with FRAME_INFO, hold each kind at most once, carry the
+  // streams the header lists and be complete (see below).
   size_t keep = 0;  // chunks of found[] in complete frames
   uint32_t frame = 0;
   size_t i = 0;
@@ -911,7 +911,9 @@ void TraceReader::Impl::recover(const std::string& why) {
       vox |= c.kind == ChunkKind::kVoxel;
       ++j;
     }
-    const bool ended = j < found.size() || clean_end;
+    // Complete: the next frame begins after it, the scan ended cleanly, or it holds its IMAGE chunk,
+    // which the writer always writes last in a frame.
+    const bool ended = j < found.size() || clean_end || seen[size_t(ChunkKind::kImage)];
     if (!ok || !ended || (header_lists(header, "subcube") && !sub) || (header_lists(header, "voxel") && !vox)) break;
     keep = j;
     ++frame;

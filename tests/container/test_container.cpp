@@ -1,0 +1,341 @@
+// Container: round trip, seeking and selective decoding (proved by counters), temp-file + rename,
+// writer-side validation, version rules, thread-safe reads, `info`.
+#include <google/protobuf/struct.pb.h>
+#include <google/protobuf/util/json_util.h>
+#include <gtest/gtest.h>
+
+#include <thread>
+#include <utility>
+
+#include "synthetic.h"
+#include "trace_info.h"
+
+namespace volmem::test {
+namespace {
+
+TEST(Container, RoundTripReproducesEveryFrameExactly) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("rt.trace"), 4, 3);
+  TraceReader r(path);
+  EXPECT_FALSE(r.index_recovered());
+  EXPECT_TRUE(r.recovery_note().empty());
+  ASSERT_EQ(r.frame_count(), 4u);
+  EXPECT_EQ(r.header().format_major(), kFormatMajor);
+  EXPECT_EQ(r.header().volume().dim_x(), kDims[0]);
+  EXPECT_EQ(r.header().tool_version(), "test");
+  for (uint32_t f = 0; f < 4; ++f) {
+    const FrameTrace want = make_frame(f, 3);
+    const FrameTrace got = r.read_frame(f, StreamSelection{true, true});
+    EXPECT_TRUE(got.has_subcubes && got.has_voxels);
+    EXPECT_EQ(got.subcube_edge, kEdge);
+    EXPECT_EQ(got.info.sample_count(), want.info.sample_count());
+    EXPECT_EQ(got.info.voxel_hash(), want.info.voxel_hash());
+    EXPECT_EQ(got.info.subcube_hash(), want.info.subcube_hash());
+    expect_same_frame(want, got);
+    // the sample sequence itself, not only the representation
+    std::vector<int64_t> a, b;
+    for (const RowRecord& row : want.rows)
+      for_each_sample(want, row, [&](uint32_t c, int64_t x, int64_t y, int64_t z) { a.insert(a.end(), {c, x, y, z}); });
+    for (const RowRecord& row : got.rows)
+      for_each_sample(got, row, [&](uint32_t c, int64_t x, int64_t y, int64_t z) { b.insert(b.end(), {c, x, y, z}); });
+    EXPECT_EQ(a, b);
+    ASSERT_TRUE(r.has_image(f));
+    const Image img = r.read_image(f);
+    const Image ref = make_test_image(f);
+    EXPECT_EQ(img.width, ref.width);
+    EXPECT_EQ(img.height, ref.height);
+    EXPECT_EQ(img.rgba, ref.rgba);
+  }
+}
+
+TEST(Container, WriterFillsMissingCountsAndHashes) {
+  TempDir dir;
+  const std::string path = dir.file("fill.trace");
+  FrameTrace t = make_frame(0, 5);
+  const pb::FrameInfo full = t.info;
+  t.info.clear_sample_count();
+  t.info.clear_row_count();
+  t.info.clear_subcube_touch_count();
+  t.info.clear_subcube_hash();
+  t.info.clear_voxel_hash();
+  {
+    TraceWriter w(path, make_header(1));
+    w.add_frame(t, nullptr);
+    w.finish();
+  }
+  TraceReader r(path);
+  const pb::FrameInfo info = r.read_frame_info(0);
+  EXPECT_EQ(info.sample_count(), full.sample_count());
+  EXPECT_EQ(info.row_count(), full.row_count());
+  EXPECT_EQ(info.subcube_touch_count(), full.subcube_touch_count());
+  EXPECT_EQ(info.subcube_hash(), full.subcube_hash());
+  EXPECT_EQ(info.voxel_hash(), full.voxel_hash());
+  EXPECT_FALSE(r.has_image(0));
+}
+
+TEST(Container, LargeDeltasAndExtremePositionsRoundTrip) {
+  // Large p0 jumps and negative steps exercise the zig-zag / wrapping deltas.
+  TempDir dir;
+  const std::string path = dir.file("extreme.trace");
+  pb::TraceHeader h = make_header(1);
+  h.mutable_volume()->set_dim_x(30000);
+  h.mutable_volume()->set_dim_y(30000);
+  h.mutable_volume()->set_dim_z(3);
+  FrameTrace t;
+  t.info.set_frame(0);
+  t.subcube_edge = kEdge;
+  t.has_subcubes = true;
+  t.has_voxels = true;
+  const int64_t top = int64_t(29999) * kFixedOne - 1;
+  for (uint32_t i = 0; i < 6; ++i) {
+    RowRecord r;
+    r.slice = i / 2;
+    r.v = (i % 2) ? 7 : 1000;  // v decreases within a slice: zig-zag handles it
+    r.p0[0] = (i % 2) ? top : 0;
+    r.p0[1] = (i % 2) ? 0 : top - 3;
+    r.p0[2] = int64_t(i) * 3000;
+    r.step[0] = (i % 2) ? -kFixedOne * 1000 : kFixedOne * 999;
+    r.step[1] = (i % 2) ? 0 : -1;
+    r.step[2] = 0;
+    r.run_begin = uint32_t(t.runs.size());
+    t.runs.push_back(ColumnRun{0, 3});
+    r.run_count = 1;
+    r.sample_count = 3;
+    r.touch_begin = uint32_t(t.touches.size());
+    t.touches.push_back(SubcubeTouch{i % 2 ? 0u : 7499u * 7500u - 1, 0});
+    t.touches.push_back(SubcubeTouch{3, 2});
+    r.touch_count = 2;
+    t.rows.push_back(r);
+  }
+  {
+    TraceWriter w(path, h);
+    w.add_frame(t, nullptr);
+    w.finish();
+  }
+  TraceReader r(path);
+  const FrameTrace got = r.read_frame(0, {});
+  uint64_t begin = 0;
+  for (RowRecord& row : t.rows) row.sample_begin = std::exchange(begin, begin + row.sample_count);
+  expect_same_frame(t, got);
+}
+
+TEST(Container, SeekToFrameReadsOnlyThatFramesChunks) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("seek.trace"), 5, 2);
+  TraceReader r(path);
+  const ReadCounters& c = r.counters();
+  const uint64_t bytes0 = c.bytes_read;
+  const uint64_t info0 = c.chunks_read[size_t(ChunkKind::kFrameInfo)];
+  const uint64_t vox0 = c.chunks_read[size_t(ChunkKind::kVoxel)];
+  (void)r.read_frame(3, StreamSelection{true, true});
+  // exactly frame 3's FRAME_INFO, SUBCUBE and VOXEL chunks, header + payload, and nothing else
+  uint64_t expect = 0;
+  for (const ChunkLocation& loc : r.chunks())
+    if (loc.frame == 3 && loc.kind != ChunkKind::kImage) expect += kChunkHeaderBytes + loc.stored_bytes;
+  EXPECT_EQ(c.bytes_read - bytes0, expect);
+  EXPECT_EQ(c.chunks_read[size_t(ChunkKind::kFrameInfo)] - info0, 1u);
+  EXPECT_EQ(c.chunks_read[size_t(ChunkKind::kVoxel)] - vox0, 1u);
+  EXPECT_EQ(c.chunks_read[size_t(ChunkKind::kImage)], 0u);
+
+  // Stronger: destroy the payloads of frames 0..2 on disk; frame 3 still reads, earlier ones fail.
+  std::string bytes = read_bytes(path);
+  for (const ChunkLocation& loc : r.chunks())
+    if (loc.frame < 3) bytes[loc.offset + kChunkHeaderBytes] ^= 0x5a;
+  const std::string damaged = dir.file("damaged.trace");
+  write_bytes(damaged, bytes);
+  TraceReader d(damaged);
+  EXPECT_FALSE(d.index_recovered());
+  EXPECT_NO_THROW((void)d.read_frame(3, StreamSelection{true, true}));
+  EXPECT_NO_THROW((void)d.read_image(4));
+  EXPECT_THROW((void)d.read_frame(2, StreamSelection{true, true}), Error);
+}
+
+TEST(Container, SubcubeOnlyReadDecompressesNoVoxelChunk) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("sub.trace"), 4, 4);
+  TraceReader r(path);
+  for (uint32_t f = 0; f < 4; ++f) {
+    const FrameTrace t = r.read_frame(f, StreamSelection{true, false});
+    EXPECT_TRUE(t.has_subcubes);
+    EXPECT_FALSE(t.has_voxels);
+    EXPECT_TRUE(t.runs.empty());
+    EXPECT_EQ(t.touches.size(), make_frame(f, 4).touches.size());
+  }
+  const ReadCounters& c = r.counters();
+  EXPECT_EQ(c.chunks_read[size_t(ChunkKind::kVoxel)], 0u);
+  EXPECT_EQ(c.chunks_decompressed[size_t(ChunkKind::kVoxel)], 0u);
+  EXPECT_EQ(c.chunks_decompressed[size_t(ChunkKind::kImage)], 0u);
+  EXPECT_EQ(c.chunks_decompressed[size_t(ChunkKind::kSubcube)], 4u);
+  EXPECT_EQ(c.chunks_decompressed[size_t(ChunkKind::kFrameInfo)], 4u);
+
+  // and the other way round: a voxel-only read never touches SUBCUBE chunks but still has rows
+  TraceReader v(path);
+  const FrameTrace t = v.read_frame(2, StreamSelection{false, true});
+  EXPECT_TRUE(t.has_voxels);
+  EXPECT_FALSE(t.has_subcubes);
+  const FrameTrace want = make_frame(2, 4);
+  ASSERT_EQ(t.rows.size(), want.rows.size());
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    EXPECT_EQ(t.rows[i].slice, want.rows[i].slice);
+    EXPECT_EQ(t.rows[i].v, want.rows[i].v);
+    EXPECT_EQ(t.rows[i].sample_count, want.rows[i].sample_count);
+  }
+  EXPECT_EQ(v.counters().chunks_read[size_t(ChunkKind::kSubcube)], 0u);
+}
+
+TEST(Container, ConcurrentReadsAgreeWithSequentialReads) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("mt.trace"), 6, 8);
+  TraceReader r(path);
+  std::vector<uint64_t> seq(6), par(6);
+  for (uint32_t f = 0; f < 6; ++f) seq[f] = hash_voxel_stream(r.read_frame(f, {}));
+  std::thread a([&] { for (uint32_t f = 0; f < 6; f += 2) par[f] = hash_voxel_stream(r.read_frame(f, {})); });
+  std::thread b([&] { for (uint32_t f = 1; f < 6; f += 2) par[f] = hash_voxel_stream(r.read_frame(f, {})); });
+  a.join();
+  b.join();
+  EXPECT_EQ(seq, par);
+  EXPECT_EQ(r.counters().chunks_read[size_t(ChunkKind::kVoxel)], 12u);
+}
+
+TEST(Container, WriterUsesTemporaryNameUntilFinish) {
+  TempDir dir;
+  const std::string path = dir.file("tmp.trace");
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    TraceWriter w(path, make_header(2));
+    w.add_frame(make_frame(0, 1), nullptr);
+    EXPECT_FALSE(std::filesystem::exists(path));
+    EXPECT_TRUE(std::filesystem::exists(tmp));
+    // destroyed without finish(): an interrupted recording
+  }
+  EXPECT_FALSE(std::filesystem::exists(path));
+  EXPECT_FALSE(std::filesystem::exists(tmp));
+  {
+    TraceWriter w(path, make_header(1));
+    w.add_frame(make_frame(0, 1), nullptr);
+    w.finish();
+    EXPECT_TRUE(std::filesystem::exists(path));
+    EXPECT_FALSE(std::filesystem::exists(tmp));
+  }
+  EXPECT_TRUE(std::filesystem::exists(path));  // the destructor of a finished writer keeps the file
+  EXPECT_NO_THROW(read_everything(path));
+}
+
+TEST(Container, WriterRefusesWhatTheReaderWouldRefuse) {
+  TempDir dir;
+  const std::string path = dir.file("bad.trace");
+  {
+    TraceWriter w(path, make_header(2));
+    EXPECT_THROW(w.add_frame(make_frame(1, 1), nullptr), Error);  // out of order
+    FrameTrace t = make_frame(0, 1);
+    t.rows[0].p0[0] = -10 * kFixedOne;  // outside the volume (checked before the stale hash)
+    try {
+      w.add_frame(t, nullptr);
+      ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.file(), path);
+      EXPECT_NE(e.place().find("frame 0"), std::string::npos) << e.what();
+      EXPECT_NE(e.problem().find("outside the volume"), std::string::npos) << e.what();
+    }
+    FrameTrace h = make_frame(0, 1);
+    h.info.set_voxel_hash(h.info.voxel_hash() ^ 1);
+    EXPECT_THROW(w.add_frame(h, nullptr), Error);
+    w.add_frame(make_frame(0, 1), nullptr);
+    EXPECT_THROW(w.finish(), Error);  // header announced 2 frames, 1 added
+  }
+  EXPECT_FALSE(std::filesystem::exists(path));
+  pb::TraceHeader no_dims = make_header(1);
+  no_dims.mutable_volume()->clear_dim_y();
+  EXPECT_THROW({ TraceWriter w2(path, no_dims); }, Error);
+}
+
+TEST(Container, NewerMinorVersionIsRead) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("minor.trace"), 2);
+  std::string bytes = read_bytes(path);
+  put_le(bytes, 10, kFormatMinor + 5, 2);
+  put_le(bytes, 12, 0x0001, 4);  // an unknown compatible flag is ignored too
+  write_bytes(path, bytes);
+  EXPECT_NO_THROW(read_everything(path));
+}
+
+TEST(Container, ChunkOrdinalsAndLayoutFollowTheFormat) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("layout.trace"), 3);
+  TraceReader r(path);
+  const std::vector<ChunkLocation>& c = r.chunks();
+  ASSERT_EQ(c.size(), 1u + 3u * 4u);
+  EXPECT_EQ(c[0].kind, ChunkKind::kHeader);
+  EXPECT_EQ(c[0].offset, kFileHeaderBytes);
+  const ChunkKind order[4] = {ChunkKind::kFrameInfo, ChunkKind::kSubcube, ChunkKind::kVoxel, ChunkKind::kImage};
+  for (size_t i = 0; i < c.size(); ++i) {
+    EXPECT_EQ(c[i].ordinal, i);
+    if (i) {
+      EXPECT_EQ(c[i].kind, order[(i - 1) % 4]);
+      EXPECT_EQ(c[i].frame, (i - 1) / 4);
+      EXPECT_EQ(c[i].offset, c[i - 1].offset + kChunkHeaderBytes + c[i - 1].stored_bytes);
+    }
+  }
+  const std::string bytes = read_bytes(path);
+  RawTrace raw(bytes);  // the independent parser agrees with the reader
+  ASSERT_EQ(raw.chunks.size(), c.size() + 1);
+  EXPECT_EQ(raw.chunks.back().kind, uint8_t(ChunkKind::kIndex));
+  EXPECT_EQ(raw.serialize(), bytes);  // and re-encodes the file bit for bit
+}
+
+TEST(Info, JsonHasFrameCountAndPerStreamBytes) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("info.trace"), 3, 6);
+  const std::string json = describe_trace(path, true);
+  google::protobuf::Struct doc;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(json, &doc).ok()) << json;
+  const auto& f = doc.fields();
+  ASSERT_TRUE(f.count("frame_count"));
+  EXPECT_EQ(f.at("frame_count").kind_case(), google::protobuf::Value::kNumberValue);
+  EXPECT_EQ(f.at("frame_count").number_value(), 3);
+  uint64_t samples = 0;
+  for (uint32_t k = 0; k < 3; ++k) samples += make_frame(k, 6).info.sample_count();
+  EXPECT_EQ(f.at("total_samples").number_value(), double(samples));
+  EXPECT_EQ(f.at("format_major").number_value(), kFormatMajor);
+  EXPECT_EQ(f.at("header").struct_value().fields().at("volume").struct_value().fields().at("spec").string_value(),
+            "synthetic:test");
+  const auto& chunks = f.at("chunks").list_value().values();
+  bool saw_voxel = false;
+  TraceReader r(path);
+  for (const auto& v : chunks) {
+    const auto& c = v.struct_value().fields();
+    if (c.at("kind").string_value() != "voxel") continue;
+    saw_voxel = true;
+    EXPECT_EQ(c.at("chunks").number_value(), 3);
+    uint64_t stored = 0;
+    for (const ChunkLocation& loc : r.chunks())
+      if (loc.kind == ChunkKind::kVoxel) stored += loc.stored_bytes;
+    EXPECT_EQ(c.at("stored_bytes").number_value(), double(stored));
+    EXPECT_NEAR(c.at("stored_bytes_per_sample").number_value(), double(stored) / double(samples), 1e-5);
+  }
+  EXPECT_TRUE(saw_voxel);
+  // info reads no stream chunk
+  EXPECT_EQ(r.counters().chunks_read[size_t(ChunkKind::kVoxel)], 0u);
+  (void)summarize_trace(r);
+  EXPECT_EQ(r.counters().chunks_read[size_t(ChunkKind::kVoxel)], 0u);
+  EXPECT_EQ(r.counters().chunks_read[size_t(ChunkKind::kSubcube)], 0u);
+}
+
+TEST(Info, TextNamesFramesStreamsAndRecovery) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("text.trace"), 2, 6);
+  const std::string text = describe_trace(path, false);
+  EXPECT_NE(text.find("frames:     2"), std::string::npos) << text;
+  EXPECT_NE(text.find("voxel"), std::string::npos);
+  EXPECT_NE(text.find("subcube"), std::string::npos);
+  EXPECT_NE(text.find("index:      ok"), std::string::npos);
+  std::string bytes = read_bytes(path);
+  bytes.resize(bytes.size() - 3);  // footer cut: the info says the index was recovered
+  write_bytes(path, bytes);
+  const std::string rec = describe_trace(path, false);
+  EXPECT_NE(rec.find("recovered 2 frames by forward scan"), std::string::npos) << rec;
+  EXPECT_NE(describe_trace(path, true).find("\"index_recovered\": true"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace volmem::test
