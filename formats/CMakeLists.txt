@@ -43,6 +43,7 @@ add_library(volmem_formats STATIC formats_placeholder.cpp)
 # Source lists, one per area, so that work on one area never touches another's list.
 include(${CMAKE_CURRENT_SOURCE_DIR}/container.cmake OPTIONAL)   # trace container, hashes, info
 include(${CMAKE_CURRENT_SOURCE_DIR}/io.cmake OPTIONAL)          # volumes, images, text configs, JSON
+include(${CMAKE_CURRENT_SOURCE_DIR}/interop.cmake OPTIONAL)     # writer helpers for other renderers
 target_include_directories(volmem_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(volmem_formats PUBLIC volmem_proto PkgConfig::ZSTD PkgConfig::XXHASH PNG::PNG ZLIB::ZLIB
                       Threads::Threads
