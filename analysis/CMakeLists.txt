@@ -5,6 +5,8 @@ set(ANALYSIS_SOURCES
   format_util.cpp
   bank_bound.cpp
   sweep.cpp
+  sram.cpp
+  plot.cpp
 )
 # The speed-versus-accuracy study (fidelity teammate) joins the library when its file exists.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fidelity.cpp)

@@ -1,0 +1,215 @@
+#include "sram.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "bank_bound.h"
+#include "commands.h"
+#include "format_util.h"
+#include "json_io.h"
+#include "plot.h"
+#include "status.h"
+
+namespace volmem::analysis {
+
+uint32_t ceil_log2(uint64_t v) {
+  uint32_t bits = 0;
+  while (bits < 64 && (uint64_t(1) << bits) < v) ++bits;
+  return bits;
+}
+
+SramBreakdown sram_breakdown(uint32_t N, uint32_t n, uint32_t banks, uint64_t bank_voxels) {
+  SramBreakdown s;
+  const uint64_t n3 = uint64_t(n) * n * n;
+  s.bank_voxels = bank_voxels;
+  s.slots = bank_voxels / n3;
+  s.cache_bits = uint64_t(banks) * bank_voxels * kVoxelBits;
+  s.mapper_entries = uint64_t(N) * N * N / n3;
+  s.mapper_entry_bits = ceil_log2(banks) + ceil_log2(s.slots) + 1;
+  s.mapper_bits = s.mapper_entries * s.mapper_entry_bits;
+  s.total_bits = s.cache_bits + s.mapper_bits;
+  return s;
+}
+
+std::vector<SramRow> sram_curve(const SramOptions& o) {
+  std::vector<SramRow> rows;
+  for (uint32_t n : o.n) {
+    if (n < 2 || n % 2 || o.volume_edge % n)
+      throw Error("", "--n " + std::to_string(n), "must be even, >= 2 and divide the volume edge");
+    SramRow r;
+    r.n = n;
+    r.analytic = sram_breakdown(o.volume_edge, n, o.banks, analytic_bank_voxels(o.volume_edge, n, 0));
+    if (o.simulate) {
+      BankBoundOptions bb;
+      bb.subcube_edge = n;
+      bb.volume_edge = std::min<uint64_t>(o.volume_edge, uint64_t(o.max_subcubes_per_axis) * n);
+      bb.fibonacci_directions = o.directions;
+      bb.banks = o.banks;
+      bb.threads = o.threads;
+      BankBoundResult b = find_bank_bound(bb);
+      r.simulated_valid = true;
+      r.simulated_edge = bb.volume_edge;
+      r.simulated_ratio = b.ratio;
+      uint64_t n3 = uint64_t(n) * n * n;
+      uint64_t voxels = bb.volume_edge == o.volume_edge
+                            ? b.bound_voxels
+                            : uint64_t(std::ceil(b.ratio * r.analytic.bank_voxels / n3)) * n3;  // whole sub-cubes
+      r.simulated = sram_breakdown(o.volume_edge, n, o.banks, voxels);
+    }
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+size_t sram_minimum(const std::vector<SramRow>& rows, bool simulated) {
+  size_t best = 0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    uint64_t t = simulated ? rows[i].simulated.total_bits : rows[i].analytic.total_bits;
+    uint64_t b = simulated ? rows[best].simulated.total_bits : rows[best].analytic.total_bits;
+    if (t < b) best = i;
+  }
+  return best;
+}
+
+namespace {
+std::string kbytes(uint64_t bits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.1f", double(bits) / 8 / 1024);
+  return buf;
+}
+}  // namespace
+
+std::string format_sram_text(const SramOptions& o, const std::vector<SramRow>& rows) {
+  TextTable t;
+  t.header = {"n", "bank voxels (8 units)", "per unit", "slots", "cache KiB", "mapper entries", "entry bits",
+              "mapper KiB", "total KiB"};
+  if (o.simulate)
+    for (const char* h : {"sim bank voxels", "sim/analytic", "sim total KiB"}) t.header.push_back(h);
+  size_t min_a = sram_minimum(rows, false), min_s = o.simulate ? sram_minimum(rows, true) : 0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const SramRow& r = rows[i];
+    const SramBreakdown& a = r.analytic;
+    std::vector<std::string> row = {std::to_string(r.n), format_number(a.bank_voxels), format_number(a.bank_voxels / 8),
+                                    format_number(a.slots), kbytes(a.cache_bits), format_number(a.mapper_entries),
+                                    std::to_string(a.mapper_entry_bits), kbytes(a.mapper_bits),
+                                    kbytes(a.total_bits) + (i == min_a ? " <- min" : "")};
+    if (o.simulate)
+      for (const std::string& s : {format_number(r.simulated.bank_voxels), format_number(r.simulated_ratio, 3),
+                                   kbytes(r.simulated.total_bits) + (i == min_s ? " <- min" : "")})
+        row.push_back(s);
+    t.rows.push_back(row);
+  }
+  std::string s = "SRAM cost, N=" + std::to_string(o.volume_edge) + ", B=" + std::to_string(o.banks) +
+                  " banks, 16-bit voxels; n in object voxels (DESIGN §2.2), bank sizes over all 8 units\n"
+                  "cache = B x bank x 16 bits; mapper = N^3/n^3 x (ceil(log2 B) + ceil(log2 slots) + 1) bits\n\n" +
+                  t.to_text();
+  s += "minimum (analytic bank N^2*4n): n=" + std::to_string(rows[min_a].n) + ", " + kbytes(rows[min_a].analytic.total_bits) + " KiB\n";
+  if (o.simulate) {
+    s += "minimum (simulated bank-bound): n=" + std::to_string(rows[min_s].n) + ", " + kbytes(rows[min_s].simulated.total_bits) + " KiB\n";
+    for (const SramRow& r : rows)
+      if (r.simulated_edge != o.volume_edge) {
+        s += "note: bank-bound simulated at a smaller edge where N/n > " + std::to_string(o.max_subcubes_per_axis) +
+             " (n=" + std::to_string(r.n) + " at N=" + std::to_string(r.simulated_edge) +
+             "); its ratio to N^2*4n is applied at N\n";
+      }
+  }
+  return s;
+}
+
+std::string sram_csv(const std::vector<SramRow>& rows) {
+  TextTable t;
+  t.header = {"n", "bank_voxels", "slots", "cache_bits", "mapper_entries", "mapper_entry_bits", "mapper_bits",
+              "total_bits", "sim_edge", "sim_bank_voxels", "sim_cache_bits", "sim_mapper_bits", "sim_total_bits"};
+  for (const SramRow& r : rows) {
+    const SramBreakdown& a = r.analytic;
+    const SramBreakdown& s = r.simulated;
+    auto f = [](uint64_t v) { return format_number(double(v)); };
+    std::vector<std::string> row = {std::to_string(r.n), f(a.bank_voxels), f(a.slots), f(a.cache_bits), f(a.mapper_entries),
+                                    std::to_string(a.mapper_entry_bits), f(a.mapper_bits), f(a.total_bits)};
+    if (r.simulated_valid) {
+      for (uint64_t v : {uint64_t(r.simulated_edge), s.bank_voxels, s.cache_bits, s.mapper_bits, s.total_bits}) row.push_back(f(v));
+    } else {
+      for (int i = 0; i < 5; ++i) row.push_back("");
+    }
+    t.rows.push_back(row);
+  }
+  return t.to_csv();
+}
+
+std::string sram_json(const SramOptions& o, const std::vector<SramRow>& rows) {
+  auto part = [](const SramBreakdown& b) {
+    return "{\"bank_voxels\": " + std::to_string(b.bank_voxels) + ", \"bank_voxels_per_unit\": " + std::to_string(b.bank_voxels / 8) +
+           ", \"slots\": " + std::to_string(b.slots) + ", \"cache_bits\": " + std::to_string(b.cache_bits) +
+           ", \"mapper_entries\": " + std::to_string(b.mapper_entries) + ", \"mapper_entry_bits\": " +
+           std::to_string(b.mapper_entry_bits) + ", \"mapper_bits\": " + std::to_string(b.mapper_bits) +
+           ", \"total_bits\": " + std::to_string(b.total_bits) + "}";
+  };
+  std::string s = "{\n  \"volume_edge\": " + std::to_string(o.volume_edge) + ",\n  \"banks\": " + std::to_string(o.banks) +
+                  ",\n  \"convention\": \"n in object voxels; bank sizes in voxels over all 8 units; 16-bit voxels\"" +
+                  ",\n  \"min_n_analytic\": " + std::to_string(rows[sram_minimum(rows, false)].n);
+  if (o.simulate) s += ",\n  \"min_n_simulated\": " + std::to_string(rows[sram_minimum(rows, true)].n);
+  s += ",\n  \"rows\": [";
+  for (size_t i = 0; i < rows.size(); ++i) {
+    s += std::string(i ? "," : "") + "\n    {\"n\": " + std::to_string(rows[i].n) + ", \"analytic\": " + part(rows[i].analytic);
+    if (rows[i].simulated_valid)
+      s += ", \"simulated\": " + part(rows[i].simulated) + ", \"simulated_edge\": " + std::to_string(rows[i].simulated_edge) +
+           ", \"simulated_ratio\": " + format_number(rows[i].simulated_ratio, 6);
+    s += "}";
+  }
+  return s + "\n  ]\n}\n";
+}
+
+}  // namespace volmem::analysis
+
+void register_sram_command(CLI::App& app) {
+  using namespace volmem::analysis;
+  struct Options {
+    SramOptions sram;
+    std::string out;
+    bool analytic_only = false;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand(
+      "sram", "SRAM of the cache banks, the mapping table and their total against the sub-cube edge n, with "
+              "bank sizes from the analytic bound N^2*4n and from the simulated bank-bound; minimum marked");
+  sub->add_option("--volume-edge", opt->sram.volume_edge, "N, the volume edge in voxels")->required();
+  sub->add_option("--n", opt->sram.n, "sub-cube edges to evaluate")->delimiter(',')->capture_default_str();
+  sub->add_option("--banks", opt->sram.banks, "B banks per unit")->capture_default_str();
+  sub->add_flag("--analytic-only", opt->analytic_only, "skip the bank-bound simulation");
+  sub->add_option("--max-subcubes-per-axis", opt->sram.max_subcubes_per_axis,
+                  "run bank-bound at edge min(N, this*n) and scale its ratio to N")->capture_default_str();
+  sub->add_option("--directions", opt->sram.directions, "extra Fibonacci directions for bank-bound")->capture_default_str();
+  sub->add_option("--out", opt->out, "write sram.csv, sram.json and sram.png (gnuplot) here; without it only the table is printed");
+  set_command_action(sub, [opt] {
+    opt->sram.simulate = !opt->analytic_only;
+    std::vector<SramRow> rows = sram_curve(opt->sram);
+    std::fputs(format_sram_text(opt->sram, rows).c_str(), stdout);
+    if (opt->out.empty()) {
+      std::printf("(no --out: CSV, JSON and plot not written)\n");
+      return 0;
+    }
+    namespace fs = std::filesystem;
+    fs::create_directories(opt->out);
+    const std::string dir = fs::absolute(opt->out).string();
+    volmem::write_file_atomically(dir + "/sram.csv", sram_csv(rows));
+    volmem::write_file_atomically(dir + "/sram.json", sram_json(opt->sram, rows));
+    size_t ma = sram_minimum(rows, false);
+    std::string gp = gnuplot_preamble(dir + "/sram.png") +
+                     "set title 'SRAM cost against sub-cube edge n (N=" + std::to_string(opt->sram.volume_edge) +
+                     ", B=" + std::to_string(opt->sram.banks) + ")'\n"
+                     "set xlabel 'sub-cube edge n (object voxels)'\nset ylabel 'SRAM (KiB)'\n"
+                     "set logscale xy 2\nset xtics (2,4,8,16,32,64)\n"
+                     "set label 1 'minimum' at " + std::to_string(rows[ma].n) + "," +
+                     format_number(double(rows[ma].analytic.total_bits) / 8192) + " point pt 6 ps 3 offset 0,-2 center\n"
+                     "plot '" + dir + "/sram.csv' skip 1 using 1:($4/8192) with linespoints lw 2 title 'cache banks (analytic N^2·4n)', "
+                     "'' skip 1 using 1:($7/8192) with linespoints lw 2 title 'mapping table (analytic)', "
+                     "'' skip 1 using 1:($8/8192) with linespoints lw 3 title 'total (analytic)'";
+    if (opt->sram.simulate)
+      gp += ", '' skip 1 using 1:($13/8192) with linespoints lw 3 dt 2 title 'total (simulated bank-bound)'";
+    gp += "\n";
+    bool plotted = run_gnuplot(dir + "/sram.gp", gp);
+    std::printf("wrote %s/sram.csv, sram.json%s\n", opt->out.c_str(), plotted ? ", sram.png" : " (plot skipped)");
+    return 0;
+  });
+}
