@@ -10,6 +10,7 @@
 #include <charconv>
 #include <chrono>
 #include <cstring>
+#include <future>
 
 #include "status.h"
 
@@ -219,8 +220,13 @@ ExportStats export_frames(const TraceReader& reader, const ExportOptions& o, con
   StreamSelection sel;
   sel.subcubes = o.level == ExportLevel::kSubcube;
   sel.voxels = o.level == ExportLevel::kVoxel;
+  // Decode frame f+1 on a second thread while frame f is formatted and written (read_frame is
+  // thread-safe), so the export runs at the speed of the slower of the two, not their sum.
+  auto decode = [&reader, sel](uint32_t f) { return reader.read_frame(f, sel); };
+  std::future<FrameTrace> next = std::async(std::launch::async, decode, o.frame_first);
   for (uint32_t f = o.frame_first; f < end; ++f) {
-    FrameTrace t = reader.read_frame(f, sel);
+    FrameTrace t = next.get();
+    if (f + 1 < end) next = std::async(std::launch::async, decode, f + 1);
     if (sel.voxels && !t.has_voxels)
       throw Error(reader.path(), "frame " + std::to_string(f), "the trace has no voxel stream (record with --levels voxel)");
     if (sel.subcubes && !t.has_subcubes)

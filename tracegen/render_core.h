@@ -164,9 +164,14 @@ class Compositor {
   }
   // Shades and composites one sample of the current row at column c.
   void add_sample(const uint16_t vox[8], int64_t x, int64_t y, int64_t z, uint32_t c) {
-    const size_t pix = size_t(row_) * setup_->grid_width + c;
+    add_sample_at(vox, x, y, z, c, row_);
+  }
+  // The same for an explicit row v (the threaded renderer: each thread owns whole rows, and the light
+  // buffer is advanced between slices by advance_light_to).
+  void add_sample_at(const uint16_t vox[8], int64_t x, int64_t y, int64_t z, uint32_t c, uint32_t v) {
+    const size_t pix = size_t(v) * setup_->grid_width + c;
     const float incident = setup_->shadows ? light_[pix] : 1.f;
-    const Rgba s = shade_sample(*setup_, vox, x, y, z, c, row_, incident);
+    const Rgba s = shade_sample(*setup_, vox, x, y, z, c, v, incident);
     composite(pix, s);
   }
   void composite(size_t pix, const Rgba& s) {
@@ -187,8 +192,6 @@ class Compositor {
   // The final image: premultiplied RGBA of the volume alone (no background), each pixel the mean of its
   // supersample x supersample grid cells.
   Image finish() const;
-  // Sets the current row without touching the light buffer (the threaded renderer advances it itself).
-  void set_row(uint32_t v) { row_ = v; }
 
  private:
   void light_step(uint32_t next_slice);

@@ -1,0 +1,32 @@
+// `tracegen record`: render along a camera path and write the trace.
+#include <cstdio>
+#include <memory>
+
+#include "commands.h"
+#include "recorder.h"
+#include "scene_options.h"
+#include "status.h"
+
+namespace volmem::tracegen {
+
+void register_record_command(CLI::App& app) {
+  struct State {
+    RecordRequest req;
+    SceneOptionText text;
+  };
+  auto st = std::make_shared<State>();
+  CLI::App* cmd = app.add_subcommand("record", "render a volume along a camera path and record its access trace");
+  add_scene_options(cmd, &st->req, &st->text);
+  cmd->add_option("--out", st->req.out, "trace file to write")->required();
+  cmd->add_option("--png-dir", st->req.png_dir, "also write the frames as PNG into this directory");
+  cmd->callback([st] {
+    finish_scene_options(st->text, &st->req);
+    const RecordSummary s = run_recording(st->req);
+    if (!st->req.quiet)
+      std::printf("recorded %u frames, %llu samples, %llu sub-cube touches to %s in %.2f s (%.1f M samples/s)\n",
+                  s.frames, (unsigned long long)s.samples, (unsigned long long)s.touches, st->req.out.c_str(),
+                  s.seconds, s.seconds > 0 ? s.samples / s.seconds / 1e6 : 0.0);
+  });
+}
+
+}  // namespace volmem::tracegen

@@ -1,0 +1,184 @@
+#include "recorder.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "bricked_volume.h"
+#include "render_core.h"
+#include "renderer.h"
+#include "scene.h"
+#include "status.h"
+#include "trace_io.h"
+
+#ifndef VOLMEM_VERSION
+#define VOLMEM_VERSION "unknown"
+#endif
+
+namespace volmem::tracegen {
+namespace {
+
+// One status line on a terminal (stderr), rewritten in place; silent otherwise.
+class Progress {
+ public:
+  Progress(bool enabled, uint32_t frames) : enabled_(enabled && isatty(2)), frames_(frames) {
+    start_ = last_ = std::chrono::steady_clock::now();
+  }
+  void update(uint32_t frame, uint32_t slice, uint32_t slices, uint64_t samples_total) {
+    if (!enabled_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (slice != slices && now - last_ < std::chrono::milliseconds(200)) return;
+    last_ = now;
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    const double done = (frame + (slices ? double(slice) / slices : 1.0)) / frames_;
+    const double eta = done > 0 ? elapsed * (1 - done) / done : 0;
+    std::fprintf(stderr, "\rframe %u/%u  slice %u/%u  %.1f M samples/s  ETA %02d:%02d   ", frame + 1, frames_, slice,
+                 slices, elapsed > 0 ? samples_total / elapsed / 1e6 : 0.0, int(eta) / 60, int(eta) % 60);
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (enabled_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  bool enabled_;
+  uint32_t frames_;
+  std::chrono::steady_clock::time_point start_, last_;
+};
+
+}  // namespace
+
+RecordRequest default_scene() {
+  RecordRequest r;
+  r.volume_spec = "shepp-logan:size=128";
+  r.path_spec = "orbit:frames=8,elevation=20";
+  r.width = r.height = 256;
+  return r;
+}
+
+void parse_levels(const std::string& levels, RecordRequest* req) {
+  req->record_subcubes = req->record_voxels = false;
+  size_t pos = 0;
+  while (pos <= levels.size()) {
+    size_t comma = levels.find(',', pos);
+    if (comma == std::string::npos) comma = levels.size();
+    const std::string level = levels.substr(pos, comma - pos);
+    if (level == "subcube") req->record_subcubes = true;
+    else if (level == "voxel") req->record_voxels = true;
+    else throw Error("--levels " + levels, "'" + level + "'", "unknown level (valid: subcube, voxel)");
+    pos = comma + 1;
+  }
+}
+
+pb::TraceHeader make_header(const RecordRequest& req, const VolumeInfo& vol) {
+  pb::TraceHeader h;
+  h.set_format_major(kFormatMajor);
+  h.set_format_minor(kFormatMinor);
+  h.set_tool_version(VOLMEM_VERSION);
+  pb::VolumeRef* v = h.mutable_volume();
+  v->set_spec(vol.spec.empty() ? req.volume_spec : vol.spec);
+  v->set_dim_x(vol.dims[0]);
+  v->set_dim_y(vol.dims[1]);
+  v->set_dim_z(vol.dims[2]);
+  v->set_voxel_type(voxel_type_name(vol.source_type));
+  v->set_value_lo(vol.value_lo);
+  v->set_value_hi(vol.value_hi);
+  v->set_spacing_x(vol.spacing[0]);
+  v->set_spacing_y(vol.spacing[1]);
+  v->set_spacing_z(vol.spacing[2]);
+  v->set_content_hash(0);
+
+  const std::string tf_spec = req.transfer_spec.empty() ? default_transfer_name(vol) : req.transfer_spec;
+  *h.mutable_transfer() = load_transfer(tf_spec);
+  if (h.transfer().name().empty()) h.mutable_transfer()->set_name(tf_spec);
+
+  // Shading: every field written out, so the header is complete without schema defaults.
+  pb::ShadingParams* s = h.mutable_shading();
+  s->set_ambient(s->ambient());
+  s->set_diffuse(s->diffuse());
+  s->set_specular(s->specular());
+  s->set_shininess(s->shininess());
+  s->set_gradient_threshold(s->gradient_threshold());
+  s->mutable_light_dir();
+
+  pb::RendererSettings* r = h.mutable_renderer();
+  if (req.subcube_edge < 2 || req.subcube_edge % 2 != 0)
+    throw Error("--subcube-edge", std::to_string(req.subcube_edge), "the sub-cube edge must be even and >= 2");
+  r->set_subcube_edge(req.subcube_edge);
+  r->set_image_width(req.width);
+  r->set_image_height(req.height);
+  r->set_slice_spacing(req.slice_spacing);
+  r->set_max_rear_spacing(req.max_rear_spacing);
+  r->set_early_termination(req.early_termination);
+  if (!(req.termination_alpha > 0 && req.termination_alpha <= 1))
+    throw Error("--termination-alpha", "", "must lie in (0, 1]");
+  r->set_termination_alpha(req.termination_alpha);
+  r->set_space_leaping(req.space_leaping);
+  r->set_shadows(req.shadows);
+  r->set_frac_bits(kFracBits);
+  r->mutable_background();
+
+  *h.mutable_path() = load_camera_path(req.path_spec);
+  h.set_frame_count(h.path().frames());
+  if (req.record_subcubes) h.add_levels("subcube");
+  if (req.record_voxels) h.add_levels("voxel");
+  return h;
+}
+
+RecordSummary run_recording(const RecordRequest& req) {
+  if (req.out.empty() && req.png_dir.empty()) throw Error("", "", "nothing to write: give --out and/or --png-dir");
+  if (req.width == 0 || req.height == 0 || req.width > 16384 || req.height > 16384)
+    throw Error("--image", std::to_string(req.width) + "x" + std::to_string(req.height), "image size must be 1..16384 per axis");
+  if (req.threads == 0 || req.threads > 256) throw Error("--threads", std::to_string(req.threads), "must lie in 1..256");
+  const std::unique_ptr<VolumeSource> source = open_volume(req.volume_spec);
+  const pb::TraceHeader header = make_header(req, source->info());
+  const std::vector<pb::Camera> cameras = resolve_cameras(header.path(), req.path_spec);
+  const BrickedVolume volume(*source, req.subcube_edge);
+  const FrameRenderer renderer(volume, header);
+  if (!req.png_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(req.png_dir, ec);
+    if (ec) throw Error(req.png_dir, "", "cannot create the PNG directory: " + ec.message());
+  }
+
+  std::unique_ptr<TraceWriter> writer;
+  if (!req.out.empty()) writer = std::make_unique<TraceWriter>(req.out, header);
+
+  RecordSummary sum;
+  Progress progress(!req.quiet, uint32_t(cameras.size()));
+  const auto start = std::chrono::steady_clock::now();
+  const float background[3] = {float(header.renderer().background().x()), float(header.renderer().background().y()),
+                               float(header.renderer().background().z())};
+  for (uint32_t f = 0; f < cameras.size(); ++f) {
+    RenderOptions opt;
+    opt.threads = req.threads;
+    opt.record_subcubes = req.record_subcubes;
+    opt.record_voxels = req.record_voxels;
+    const uint64_t before = sum.samples;
+    opt.progress = [&](uint32_t slice, uint32_t slices, uint64_t samples) {
+      progress.update(f, slice, slices, before + samples);
+    };
+    RenderedFrame rf = renderer.render(f, cameras[f], opt);
+    sum.samples += rf.trace.info.sample_count();
+    sum.touches += rf.trace.info.subcube_touch_count();
+    if (writer) {
+      fill_hashes(&rf.trace);
+      writer->add_frame(rf.trace, &rf.image);
+    }
+    if (!req.png_dir.empty()) {
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%04u.png", f);
+      write_png((std::filesystem::path(req.png_dir) / name).string(), render::flatten_over(rf.image, background));
+    }
+    ++sum.frames;
+  }
+  if (writer) writer->finish();
+  progress.finish();
+  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return sum;
+}
+
+}  // namespace volmem::tracegen

@@ -1,0 +1,50 @@
+// A recording session: open the volume, resolve the camera path and the transfer function, render every
+// frame, write the trace (temporary name, renamed on success) and/or the frames as PNG.
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "trace.pb.h"
+#include "volume.h"
+
+namespace volmem::tracegen {
+
+struct RecordRequest {
+  std::string volume_spec;
+  std::string path_spec;
+  std::string transfer_spec;     // file or preset; empty: the volume's default preset
+  std::string out;               // trace file; empty: do not write a trace
+  std::string png_dir;           // frames as PNG (frame_0000.png ...); empty: none
+  uint32_t width = 256, height = 256;
+  uint32_t subcube_edge = 4;
+  uint32_t threads = 1;
+  bool record_subcubes = true, record_voxels = true;
+  bool early_termination = false;
+  double termination_alpha = 0.98;
+  bool space_leaping = false;
+  bool shadows = false;
+  double slice_spacing = 1.0;
+  double max_rear_spacing = 1.0;
+  bool quiet = false;
+};
+
+// The embedded default scene (scripts/demo.sh): a 128^3 Shepp-Logan phantom, an 8-frame orbit, 256x256.
+RecordRequest default_scene();
+
+struct RecordSummary {
+  uint32_t frames = 0;
+  uint64_t samples = 0;
+  uint64_t touches = 0;
+  double seconds = 0;
+};
+
+// Builds the trace header for a request and an opened volume (tests use it too).
+pb::TraceHeader make_header(const RecordRequest& req, const VolumeInfo& volume);
+
+// Parses "subcube,voxel" into the request's level flags; throws volmem::Error on unknown levels.
+void parse_levels(const std::string& levels, RecordRequest* req);
+
+// Runs the session. Throws volmem::Error on bad input; a failed recording leaves no trace file behind.
+RecordSummary run_recording(const RecordRequest& req);
+
+}  // namespace volmem::tracegen

@@ -1,0 +1,58 @@
+// The image-space slice renderer (DESIGN §2.1) and its access recorder. One frame: slices front to back
+// at equal spacing, scanline rows in order within a slice, per row the exact fixed-point DDA clipped to
+// the volume in integers; early ray termination and space leaping cut the row into runs. The samples it
+// takes are exactly the samples it records: the voxel stream (p0, step, runs per row) and the sub-cube
+// stream (per row, the sub-cubes the samples' 2x2x2 neighbourhoods reach, in first-touch order) both
+// come out of the same loop that shades and composites.
+//
+// Threads: rows are split over threads in chunks of kRowChunk (row chunk j goes to thread j % threads);
+// every thread renders its rows of slice s, then all meet at a barrier whose completion merges the slice's
+// row records in v order (and advances the shadow light buffer). Each grid pixel's samples are
+// composited by the one thread that owns its row, in slice order, so the image and the trace are the
+// same for any thread count.
+#pragma once
+#include <cstdint>
+#include <functional>
+
+#include "bricked_volume.h"
+#include "geometry.h"
+#include "image.h"
+#include "render_core.h"
+#include "trace.pb.h"
+#include "trace_model.h"
+
+namespace volmem::tracegen {
+
+inline constexpr uint32_t kRowChunk = 8;
+
+struct RenderOptions {
+  uint32_t threads = 1;
+  bool record_subcubes = true;  // build the sub-cube stream (rows, first touches)
+  bool record_voxels = true;    // mark the frame as carrying the voxel stream
+  // Called from one thread after each slice with (slices done, slice count, samples so far in the frame).
+  std::function<void(uint32_t, uint32_t, uint64_t)> progress;
+};
+
+struct RenderedFrame {
+  FrameGeometry geometry;
+  FrameTrace trace;   // info (frame, camera, geometry, counts; hashes filled by the caller), rows, touches, runs
+  Image image;        // premultiplied RGBA, no background
+};
+
+class FrameRenderer {
+ public:
+  // The header parts describe the scene; volume_ref must match the bricked volume. Throws on bad input.
+  FrameRenderer(const BrickedVolume& volume, const pb::TraceHeader& header);
+  RenderedFrame render(uint32_t frame, const pb::Camera& camera, const RenderOptions& options) const;
+
+ private:
+  const BrickedVolume& volume_;
+  pb::TraceHeader header_;
+  std::vector<uint32_t> subcube_of_[3];  // voxel coordinate -> sub-cube coordinate
+  uint32_t subcube_grid_[3];
+};
+
+// Fills FrameInfo.subcube_hash / voxel_hash with the container's hash functions.
+void fill_hashes(FrameTrace* t);
+
+}  // namespace volmem::tracegen

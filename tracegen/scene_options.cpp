@@ -1,0 +1,57 @@
+#include "scene_options.h"
+
+#include <charconv>
+
+#include "status.h"
+
+namespace volmem::tracegen {
+
+void add_scene_options(CLI::App* cmd, RecordRequest* req, SceneOptionText* text) {
+  cmd->add_option("--volume", req->volume_spec, "volume spec: file:PATH[,key=value] or marschner-lobb:size=N, "
+                                                 "shepp-logan:size=N, spheres:size=N[,shells=K]");
+  cmd->add_option("--path", req->path_spec, "camera path: a .pbtxt file, a shipped name (orbit, orbit-parallel, "
+                                             "flythrough, walkthrough) or orbit:frames=N,elevation=DEG,...");
+  cmd->add_option("--image", text->image, "image size WxH (default 256x256)");
+  cmd->add_option("--transfer", req->transfer_spec, "transfer function: .pbtxt file or preset (ct-bone, mri-head, "
+                                                     "marschner-lobb, shepp-logan, spheres); default per volume");
+  cmd->add_option("--subcube-edge", req->subcube_edge, "sub-cube edge n in object voxels (even, >= 2; default 4)");
+  cmd->add_option("--threads", req->threads, "render threads (the trace is identical for any count; default 1)");
+  cmd->add_option("--levels", text->levels, "streams to record: subcube,voxel (default both)");
+  cmd->add_option("--slice-spacing", req->slice_spacing, "voxels between slices (default 1)");
+  cmd->add_option("--max-rear-spacing", req->max_rear_spacing, "anti-aliasing bound on the rear slice's sample spacing (default 1)");
+  cmd->add_flag("--early-termination", req->early_termination, "stop rays whose opacity reached --termination-alpha");
+  cmd->add_option("--termination-alpha", req->termination_alpha, "early termination threshold (default 0.98)");
+  cmd->add_flag("--space-leaping", req->space_leaping, "skip samples whose sub-cubes are all transparent");
+  cmd->add_flag("--shadows", req->shadows, "absorb incident light (light buffer carried slice to slice)");
+  cmd->add_flag("--default-scene", text->default_scene, "the embedded default scene (128^3 Shepp-Logan, 8-frame orbit, 256x256)");
+  cmd->add_flag("--quiet", req->quiet, "no progress line and no summary");
+}
+
+void finish_scene_options(const SceneOptionText& text, RecordRequest* req) {
+  if (text.default_scene) {
+    const RecordRequest d = default_scene();
+    if (req->volume_spec.empty()) req->volume_spec = d.volume_spec;
+    if (req->path_spec.empty()) req->path_spec = d.path_spec;
+    req->width = d.width;
+    req->height = d.height;
+  } else {
+    const size_t x = text.image.find('x');
+    uint32_t w = 0, h = 0;
+    const char* s = text.image.data();
+    const char* e = s + text.image.size();
+    bool ok = x != std::string::npos;
+    if (ok) {
+      auto r1 = std::from_chars(s, s + x, w);
+      auto r2 = std::from_chars(s + x + 1, e, h);
+      ok = r1.ec == std::errc() && r1.ptr == s + x && r2.ec == std::errc() && r2.ptr == e && w > 0 && h > 0;
+    }
+    if (!ok) throw Error("--image " + text.image, "", "expected WxH with positive integers, e.g. 512x512");
+    req->width = w;
+    req->height = h;
+  }
+  if (req->volume_spec.empty()) throw Error("--volume", "", "missing (or use --default-scene)");
+  if (req->path_spec.empty()) throw Error("--path", "", "missing (or use --default-scene)");
+  parse_levels(text.levels, req);
+}
+
+}  // namespace volmem::tracegen
