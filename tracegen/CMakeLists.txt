@@ -23,6 +23,7 @@ set(TRACEGEN_SOURCES
   bricked_volume.cpp
   renderer.cpp
   recorder.cpp
+  export.cpp            # interop: trace export (export.h)
   export.cpp
 )
 add_library(volmem_tracegen STATIC ${TRACEGEN_SOURCES})
