@@ -382,7 +382,9 @@ class TraceFile:
                     ok = False
                 kinds.add(found[j].kind)
                 j += 1
-            ended = j < len(found) or clean
+            # complete: the next frame begins after it, the scan ended cleanly, or it holds its IMAGE
+            # chunk, which the writer always writes last in a frame
+            ended = j < len(found) or clean or KIND_IMAGE in kinds
             if (not ok or not ended or ("subcube" in levels and KIND_SUBCUBE not in kinds)
                     or ("voxel" in levels and KIND_VOXEL not in kinds)):
                 break
