@@ -59,6 +59,7 @@ struct SubcubeRef {
 class DinEmitter {
  public:
   explicit DinEmitter(OutputSink& out) : out_(out) {}
+  void sample(const VoxelRef&) {}
   void voxel(const VoxelRef& r) { line(r.address); }
   void subcube(const SubcubeRef& r) { line(r.address); }
 
@@ -80,6 +81,7 @@ class BinaryEmitter {
  public:
   BinaryEmitter(OutputSink& out, uint16_t voxel_size, uint16_t subcube_size)
       : out_(out), voxel_size_(voxel_size), subcube_size_(subcube_size) {}
+  void sample(const VoxelRef&) {}
   void voxel(const VoxelRef& r) { record(r.address, voxel_size_); }
   void subcube(const SubcubeRef& r) { record(r.address, subcube_size_); }
 
@@ -100,9 +102,9 @@ class BinaryEmitter {
 class CsvEmitter {
  public:
   explicit CsvEmitter(OutputSink& out) : out_(out) {}
-  void voxel(const VoxelRef& r) {
-    char* p = out_.reserve(256);
-    char* q = p;
+  // The first eight fields are the sample's; they are formatted once and copied into its 8 lines.
+  void sample(const VoxelRef& r) {
+    char* q = prefix_;
     q = field(q, uint64_t(r.frame));
     q = field(q, uint64_t(r.slice));
     q = field(q, uint64_t(r.v));
@@ -111,8 +113,16 @@ class CsvEmitter {
     q = field(q, r.x);
     q = field(q, r.y);
     q = field(q, r.z);
-    q = field(q, uint64_t(r.neighbour));
-    q = field(q, uint64_t(r.unit));
+    prefix_len_ = size_t(q - prefix_);
+  }
+  void voxel(const VoxelRef& r) {
+    char* p = out_.reserve(256);
+    std::memcpy(p, prefix_, prefix_len_);
+    char* q = p + prefix_len_;
+    *q++ = char('0' + r.neighbour);
+    *q++ = ',';
+    *q++ = char('0' + r.unit);
+    *q++ = ',';
     q = field(q, uint64_t(r.vx));
     q = field(q, uint64_t(r.vy));
     q = field(q, uint64_t(r.vz));
@@ -146,6 +156,8 @@ class CsvEmitter {
     return q;
   }
   OutputSink& out_;
+  char prefix_[8 * 24];
+  size_t prefix_len_ = 0;
 };
 
 // The 8 neighbourhood offsets in neighbourhood order k = dx | dy<<1 | dz<<2.
@@ -170,6 +182,7 @@ uint64_t emit_voxels(const FrameTrace& t, const AddressMap& map, const ExportOpt
       r.z = z;
       const uint32_t bx = uint32_t(x >> kFracBits), by = uint32_t(y >> kFracBits), bz = uint32_t(z >> kFracBits);
       const unsigned parity = (bx & 1u) | (by & 1u) << 1 | (bz & 1u) << 2;
+      e.sample(r);
       for (unsigned i = 0; i < 8; ++i) {
         // neighbourhood order, or unit order (unit u is the neighbour k = u ^ parity of the base)
         const unsigned k = per_unit ? (i ^ parity) : i;
