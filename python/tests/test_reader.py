@@ -4,6 +4,7 @@ Run by ctest (tests/interop/CMakeLists.txt) with Debian's /usr/bin/python3 and t
 VOLMEM_PB_DIR (generated trace_pb2.py), VOLMEM_TRACEGEN, VOLMEM_REPLAY, VOLMEM_WRITE_TRACE (binaries
 of the build under test), VOLMEM_SOURCE_DIR (for configs/). Each class records its own small trace.
 """
+import io
 import json
 import os
 import shutil
@@ -35,10 +36,11 @@ def record(path, volume="marschner-lobb:size=32", camera="orbit:frames=2", image
 
 
 def load_csv(text: bytes):
-    lines = text.decode().splitlines()
-    header = lines[0].split(",")
-    data = np.array([[int(v) for v in l.split(",")] for l in lines[1:]], dtype=np.int64).reshape(-1, len(header))
-    return {name: data[:, i] for i, name in enumerate(header)}
+    """A CSV export as {column name: int64 array} (numpy's C parser: exports have ~10^5 lines)."""
+    header, _, body = text.partition(b"\n")
+    names = header.decode().split(",")
+    data = np.loadtxt(io.BytesIO(body), delimiter=",", dtype=np.int64, ndmin=2).reshape(-1, len(names))
+    return {name: data[:, i] for i, name in enumerate(names)}
 
 
 class ReaderAgainstTools(unittest.TestCase):
@@ -265,7 +267,8 @@ class RoundTrip(unittest.TestCase):
 
     def test_a_foreign_sample_list_without_columns_or_geometry_replays_to_the_same_cycles(self):
         # what another renderer would print: slice,row,x,y,z only, one line per sample
-        csv = load_csv(open(self.csv, "rb").read())
+        with open(self.csv, "rb") as f:
+            csv = load_csv(f.read())
         first = csv["neighbour"] == 0
         plain = os.path.join(self.tmp, "plain.csv")
         with open(plain, "w") as f:
@@ -276,9 +279,10 @@ class RoundTrip(unittest.TestCase):
         with TraceFile(self.trace) as t:
             spec = t.header.volume.spec
         run(WRITE_TRACE, "--input", plain, "--volume", spec, "--subcube-edge", "4", "--out", foreign, "--quiet")
-        with TraceFile(foreign) as t:
+        with TraceFile(foreign) as t, TraceFile(self.trace) as orig:
             self.assertEqual(t.frame_count, 2)
-            self.assertEqual(t.frame_info(0).subcube_hash, TraceFile(self.trace).frame_info(0).subcube_hash)
+            for f in range(2):  # no columns given: the sub-cube stream is still the one tracegen recorded
+                self.assertEqual(t.frame_info(f).subcube_hash, orig.frame_info(f).subcube_hash)
         # oracle prefetch needs only the sub-cube stream, not the slice geometry a foreign renderer lacks
         self.assert_same_totals(self.replay(self.trace, "orig-oracle", "prefetch.mode=ORACLE"),
                                 self.replay(foreign, "foreign-oracle", "prefetch.mode=ORACLE"))
