@@ -27,6 +27,18 @@ bool exact_step(const int64_t a[3], const int64_t b[3], int64_t dc, int64_t step
   return true;
 }
 
+// p0 = p - column*step of a row, if it is small enough (|p0| < 2^62) that the decoder's int64
+// arithmetic p0 + c*step never overflows for the row's own columns (whose positions are < 2^47).
+bool row_origin(const int64_t p[3], int64_t column, const int64_t step[3], int64_t p0[3]) {
+  constexpr __int128 kLimit = __int128(1) << 62;
+  for (int a = 0; a < 3; ++a) {
+    const __int128 v = __int128(p[a]) - __int128(column) * step[a];
+    if (v <= -kLimit || v >= kLimit) return false;
+    p0[a] = int64_t(v);
+  }
+  return true;
+}
+
 int64_t l1(const int64_t d[3]) { return std::llabs(d[0]) + std::llabs(d[1]) + std::llabs(d[2]); }
 
 }  // namespace
@@ -52,7 +64,7 @@ void FrameBuilder::add_sample(uint32_t slice, uint32_t v, int64_t column, int64_
       bad_sample(k, std::string("position ") + "xyz"[i] + " = " + std::to_string(p[i]) +
                         " is outside [0, " + std::to_string(limit_[i]) + ") (fixed point, " +
                         std::to_string(kFracBits) + " fraction bits): its neighbourhood leaves the volume");
-  if (column < kUnknownColumn) bad_sample(k, "negative column");
+  if (column < kUnknownColumn || column > int64_t(UINT32_MAX)) bad_sample(k, "column outside 0..2^32-1");
   if (have_scanline_ && (slice != cur_slice_ || v != cur_v_)) {
     if (slice < cur_slice_) bad_sample(k, "slice " + std::to_string(slice) + " after slice " + std::to_string(cur_slice_) + ": slices must not decrease");
     if (slice == cur_slice_ && v < cur_v_)
@@ -108,6 +120,7 @@ void FrameBuilder::flush_scanline() {
         }
       }
       col += mult;
+      if (col > int64_t(UINT32_MAX)) ok = false;  // columns are 32-bit in the trace
       scanline_[i].column = col;
     }
     if (!ok)  // not one progression: give consecutive columns and let the splitter find progressions
@@ -118,12 +131,14 @@ void FrameBuilder::flush_scanline() {
   while (begin < m) {
     size_t end = begin + 1;
     int64_t step[3];
+    int64_t origin[3];
     if (end < m && exact_step(scanline_[begin].p, scanline_[end].p,
-                              scanline_[end].column - scanline_[begin].column, step)) {
+                              scanline_[end].column - scanline_[begin].column, step) &&
+        row_origin(scanline_[begin].p, scanline_[begin].column, step, origin)) {
       while (end < m) {
-        const int64_t dc = scanline_[end].column - scanline_[begin].column;
+        const __int128 dc = scanline_[end].column - scanline_[begin].column;
         bool on = true;
-        for (int a = 0; a < 3; ++a) on = on && scanline_[end].p[a] == scanline_[begin].p[a] + dc * step[a];
+        for (int a = 0; a < 3; ++a) on = on && __int128(scanline_[end].p[a]) == scanline_[begin].p[a] + dc * step[a];
         if (!on) break;
         ++end;
       }
@@ -144,7 +159,7 @@ void FrameBuilder::emit_row(const Pending* s, size_t count) {
   r.sample_begin = out_.rows.empty() ? 0 : out_.rows.back().sample_begin + out_.rows.back().sample_count;
   if (count >= 2) {
     exact_step(s[0].p, s[1].p, s[1].column - s[0].column, r.step);
-    for (int a = 0; a < 3; ++a) r.p0[a] = s[0].p[a] - s[0].column * r.step[a];
+    row_origin(s[0].p, s[0].column, r.step, r.p0);  // checked by flush_scanline
     ++stats_.progression_rows;
   } else {
     unresolved_.push_back(Unresolved{out_.rows.size(), s[0].column, {s[0].p[0], s[0].p[1], s[0].p[2]}});
@@ -230,11 +245,11 @@ void FrameBuilder::resolve_single_rows() {
       if (out_.rows[i].sample_count >= 2) { donor = &out_.rows[i]; break; }
     for (size_t i = u.row + 1; !donor && i < out_.rows.size() && out_.rows[i].slice == r.slice; ++i)
       if (out_.rows[i].sample_count >= 2) donor = &out_.rows[i];
-    for (int a = 0; a < 3; ++a) {
-      r.step[a] = donor ? donor->step[a] : 0;
-      r.p0[a] = u.p[a] - u.column * r.step[a];
-    }
-    if (donor) ++stats_.inherited_steps;
+    const int64_t zero[3] = {0, 0, 0};
+    const bool inherit = donor && row_origin(u.p, u.column, donor->step, r.p0);
+    for (int a = 0; a < 3; ++a) r.step[a] = inherit ? donor->step[a] : 0;
+    if (!inherit) row_origin(u.p, u.column, zero, r.p0);  // step 0: p0 = p
+    if (inherit) ++stats_.inherited_steps;
   }
   unresolved_.clear();
 }

@@ -188,6 +188,28 @@ TEST(TraceBuilder, WrittenFramesReadBackIdentically) {
   std::remove(path.c_str());
 }
 
+// Huge columns and steps: p0 = p - c*step would overflow int64, so the builder must fall back to rows
+// whose decode arithmetic stays in range (and still decode exactly).
+TEST(TraceBuilder, HugeColumnsNeverOverflowTheRowOrigin) {
+  const uint32_t wide[3] = {uint32_t{1} << 31, 8, 8};
+  FrameBuilder b(0, wide, 4);
+  const int64_t c0 = 4000000000, x0 = int64_t{1} << 46, step = int64_t{1} << 40;
+  for (int64_t i = 0; i < 3; ++i) b.add_sample(0, 0, c0 + i, x0 + i * step, kFixedOne, kFixedOne);
+  const FrameTrace t = b.finish();
+  std::vector<int64_t> xs;
+  for (const RowRecord& r : t.rows) {
+    EXPECT_LT(r.p0[0], int64_t{1} << 62);
+    EXPECT_GT(r.p0[0], -(int64_t{1} << 62));
+    for_each_sample(t, r, [&](uint32_t c, int64_t x, int64_t, int64_t) {
+      EXPECT_GE(int64_t(c), c0);
+      xs.push_back(x);
+    });
+  }
+  EXPECT_EQ(xs, (std::vector<int64_t>{x0, x0 + step, x0 + 2 * step}));
+  FrameBuilder c(0, wide, 4);
+  EXPECT_THROW(c.add_sample(0, 0, int64_t{1} << 33, 0, 0, 0), Error) << "columns are 32-bit";
+}
+
 TEST(TraceBuilder, RejectsSamplesOutsideTheVolumeAndOutOfOrder) {
   FrameBuilder b(0, kDims, 4);
   b.add_sample(0, 0, kUnknownColumn, 0, 0, 0);
