@@ -150,8 +150,9 @@ void BM_Decode(benchmark::State& state) {
   }
   TraceReader r(path);
   const StreamSelection sel{state.range(2) != 0, state.range(3) != 0};
+  FrameTrace t;  // reused, as a replay loop would (read_frame_into keeps the arrays' memory)
   for (auto _ : state) {
-    FrameTrace t = r.read_frame(0, sel);
+    r.read_frame_into(0, sel, t);
     benchmark::DoNotOptimize(t.rows.data());
   }
   state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(frame.sample_count()));

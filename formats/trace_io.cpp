@@ -119,6 +119,25 @@ ZSTD_DCtx* thread_dctx() {
   return holder.ctx;
 }
 
+// A growable byte buffer that keeps its memory and never zero-fills: chunks are read, decompressed
+// and compressed into buffers reused from frame to frame, so a long replay does not pay page faults
+// and memsets for every frame's tens of megabytes.
+struct Buffer {
+  std::unique_ptr<char[]> bytes;
+  size_t capacity = 0;
+  char* get(size_t n) {
+    if (n > capacity) {
+      bytes.reset(new char[n]);
+      capacity = n;
+    }
+    return bytes.get();
+  }
+};
+struct Bytes {
+  const char* data = nullptr;
+  size_t size = 0;
+};
+
 // ---------------------------------------------------------------------------------------------
 // Stream codecs (FORMAT.md §Sub-cube stream, §Voxel stream). Arithmetic on deltas wraps in uint64 so
 // that arbitrary (damaged or hostile) values never hit signed-overflow UB.
@@ -141,36 +160,208 @@ struct StreamProblem {
 template <class T>
 std::string num(T v) { return std::to_string(v); }
 
+// The two stream messages are the bulk of a trace (tens of millions of values per frame), so they are
+// encoded and decoded directly in protobuf wire format, column by column, straight between the
+// FrameTrace arrays and the chunk bytes: no intermediate RepeatedField (which would double the memory
+// touched and regrow while parsing). The bytes are ordinary protobuf: SubcubeStream / VoxelStream of
+// trace.proto, packed fields in field-number order, readable by any protobuf library. The decoder
+// also accepts unpacked repeated fields and skips unknown fields, as protobuf requires.
+namespace wire {
+
+constexpr int kVarint = 0, kFixed64 = 1, kLengthDelimited = 2, kFixed32 = 5;
+
+inline void put_varint(std::string& out, uint64_t v) {
+  char buf[10];
+  int n = 0;
+  while (v >= 0x80) {
+    buf[n++] = char(uint8_t(v) | 0x80);
+    v >>= 7;
+  }
+  buf[n++] = char(uint8_t(v));
+  out.append(buf, size_t(n));
+}
+inline uint64_t zigzag64(int64_t v) { return (uint64_t(v) << 1) ^ uint64_t(v >> 63); }
+inline int64_t unzigzag64(uint64_t z) { return int64_t(z >> 1) ^ -int64_t(z & 1); }
+
+// Builds one message: scalar fields and packed columns, each column assembled in `scratch` first so
+// its length prefix can be written.
+class Encoder {
+ public:
+  explicit Encoder(std::string& out) : out_(out) { out_.clear(); }
+  void scalar(int field, uint64_t v) {
+    put_varint(out_, uint64_t(field) << 3 | kVarint);
+    put_varint(out_, v);
+  }
+  // Starts a packed column; values go to scratch() until end_column().
+  std::string& begin_column() {
+    scratch_.clear();
+    return scratch_;
+  }
+  void end_column(int field) {
+    if (scratch_.empty()) return;  // an empty repeated field is absent on the wire
+    put_varint(out_, uint64_t(field) << 3 | kLengthDelimited);
+    put_varint(out_, scratch_.size());
+    out_ += scratch_;
+  }
+
+ private:
+  std::string& out_;
+  std::string scratch_;
+};
+
+// Byte ranges holding a column's varints (one per packed occurrence or unpacked value, in order).
+struct Column {
+  std::vector<std::pair<const uint8_t*, const uint8_t*>> parts;
+  uint64_t count = 0;  // number of varints
+};
+
+// Iterates the varints of a column; the column was checked well-formed by Message::parse.
+class ColumnReader {
+ public:
+  explicit ColumnReader(const Column& c) : c_(c) { next_part(); }
+  uint64_t next() {
+    while (p_ == end_) {
+      ++part_;
+      next_part();
+    }
+    uint64_t v = 0;
+    int shift = 0;
+    uint8_t b;
+    do {
+      b = *p_++;
+      if (shift < 64) v |= uint64_t(b & 0x7f) << shift;
+      shift += 7;
+    } while (b & 0x80);
+    return v;
+  }
+
+ private:
+  void next_part() {
+    if (part_ < c_.parts.size()) {
+      p_ = c_.parts[part_].first;
+      end_ = c_.parts[part_].second;
+    } else {
+      p_ = end_ = nullptr;
+    }
+  }
+  const Column& c_;
+  size_t part_ = 0;
+  const uint8_t* p_ = nullptr;
+  const uint8_t* end_ = nullptr;
+};
+
+// One parsed message: scalar fields 1..2 and repeated varint columns 3..kMaxField.
+struct Message {
+  static constexpr int kMaxField = 13;
+  uint64_t scalar[3] = {0, 0, 0};
+  Column column[kMaxField + 1];
+
+  // Problems are reported as StreamProblem(kind, ...) by the caller's wrapper.
+  const char* parse(const uint8_t* p, const uint8_t* end) {
+    while (p < end) {
+      uint64_t tag;
+      if (!read_varint(p, end, &tag)) return "malformed field tag";
+      const uint64_t field = tag >> 3;
+      const int type = int(tag & 7);
+      if (field == 0) return "malformed field tag";
+      if (type == kVarint) {
+        const uint8_t* start = p;
+        uint64_t v;
+        if (!read_varint(p, end, &v)) return "malformed varint";
+        if (field <= 2) scalar[field] = v;
+        else if (field <= kMaxField) add(field, start, p, 1);
+      } else if (type == kLengthDelimited) {
+        uint64_t len;
+        if (!read_varint(p, end, &len) || len > uint64_t(end - p)) return "malformed length";
+        if (field >= 3 && field <= kMaxField) {
+          // a packed run of varints: count them, and make sure the last one ends inside
+          uint64_t n = 0;
+          for (const uint8_t* q = p; q < p + len; ++q) n += (*q & 0x80) == 0;
+          if (len && (p[len - 1] & 0x80)) return "malformed packed field";
+          add(field, p, p + len, n);
+        }
+        p += len;
+      } else if (type == kFixed64) {
+        if (end - p < 8) return "truncated fixed64 field";
+        p += 8;
+      } else if (type == kFixed32) {
+        if (end - p < 4) return "truncated fixed32 field";
+        p += 4;
+      } else {
+        return "unsupported wire type";
+      }
+    }
+    return nullptr;
+  }
+
+ private:
+  static bool read_varint(const uint8_t*& p, const uint8_t* end, uint64_t* v) {
+    uint64_t r = 0;
+    for (int shift = 0; shift < 70 && p < end; shift += 7) {
+      const uint8_t b = *p++;
+      if (shift < 64) r |= uint64_t(b & 0x7f) << shift;
+      if (!(b & 0x80)) {
+        *v = r;
+        return true;
+      }
+    }
+    return false;
+  }
+  void add(uint64_t field, const uint8_t* b, const uint8_t* e, uint64_t n) {
+    if (n == 0) return;
+    column[field].parts.emplace_back(b, e);
+    column[field].count += n;
+  }
+};
+
+}  // namespace wire
+
+// Field numbers of trace.proto.
+namespace sf {  // SubcubeStream
+constexpr int kFrame = 1, kEdge = 2, kRowSlice = 3, kRowV = 4, kRowSamples = 5, kRowTouches = 6, kTouchId = 7,
+              kTouchOrdinal = 8;
+}
+namespace vf {  // VoxelStream
+constexpr int kFrame = 1, kFracBits = 2, kP0 = 3, kStep = 6, kRowRuns = 9, kRunSkip = 10, kRunLength = 11,
+              kRowSlice = 12, kRowV = 13;
+}
+
 // Row slice/v columns shared by both streams.
-void encode_row_order(const FrameTrace& t, google::protobuf::RepeatedField<uint32_t>* slice_col,
-                      google::protobuf::RepeatedField<uint32_t>* v_col, ChunkKind kind) {
-  slice_col->Reserve(int(t.rows.size()));
-  v_col->Reserve(int(t.rows.size()));
+void encode_row_order(const FrameTrace& t, wire::Encoder& e, int slice_field, int v_field, ChunkKind kind) {
+  std::string& slices = e.begin_column();
   uint32_t prev_slice = 0;
-  int64_t prev_v = 0;
   for (size_t i = 0; i < t.rows.size(); ++i) {
     const RowRecord& r = t.rows[i];
     if (r.slice < prev_slice) problem(kind, "row " + num(i) + ": slice decreases (rows must be in render order)");
+    wire::put_varint(slices, r.slice - prev_slice);
+    prev_slice = r.slice;
+  }
+  e.end_column(slice_field);
+  std::string& vs = e.begin_column();
+  prev_slice = 0;
+  int64_t prev_v = 0;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const RowRecord& r = t.rows[i];
     if (r.v > uint32_t(std::numeric_limits<int32_t>::max())) problem(kind, "row " + num(i) + ": v out of range");
     if (r.slice != prev_slice) prev_v = 0;
-    slice_col->AddAlreadyReserved(r.slice - prev_slice);
-    v_col->AddAlreadyReserved(zigzag32(int64_t(r.v) - prev_v));
+    wire::put_varint(vs, zigzag32(int64_t(r.v) - prev_v));
     prev_slice = r.slice;
     prev_v = r.v;
   }
+  e.end_column(v_field);
 }
 
-void decode_row_order(const google::protobuf::RepeatedField<uint32_t>& slice_col,
-                      const google::protobuf::RepeatedField<uint32_t>& v_col, std::vector<RowRecord>& rows,
+void decode_row_order(const wire::Column& slice_col, const wire::Column& v_col, std::vector<RowRecord>& rows,
                       bool compare, ChunkKind kind) {
+  wire::ColumnReader slices(slice_col), vs(v_col);
   uint64_t slice = 0;
   int64_t v = 0;
   for (size_t i = 0; i < rows.size(); ++i) {
-    const uint64_t next_slice = slice + slice_col[int(i)];
+    const uint64_t next_slice = slice + uint32_t(slices.next());
     if (next_slice > std::numeric_limits<uint32_t>::max()) problem(kind, "row " + num(i) + ": slice out of range");
     if (next_slice != slice) v = 0;
     slice = next_slice;
-    v += unzigzag32(v_col[int(i)]);
+    v += unzigzag32(uint32_t(vs.next()));
     if (v < 0 || v > int64_t(std::numeric_limits<uint32_t>::max())) problem(kind, "row " + num(i) + ": v out of range");
     if (compare) {
       if (rows[i].slice != slice || rows[i].v != uint32_t(v))
@@ -182,58 +373,77 @@ void decode_row_order(const google::protobuf::RepeatedField<uint32_t>& slice_col
   }
 }
 
-pb::SubcubeStream encode_subcubes(const FrameTrace& t) {
-  pb::SubcubeStream s;
-  s.set_frame(t.info.frame());
-  s.set_subcube_edge(t.subcube_edge);
-  encode_row_order(t, s.mutable_row_slice(), s.mutable_row_v(), ChunkKind::kSubcube);
-  s.mutable_row_samples()->Reserve(int(t.rows.size()));
-  s.mutable_row_touches()->Reserve(int(t.rows.size()));
-  s.mutable_touch_id()->Reserve(int(t.touches.size()));
-  s.mutable_touch_ordinal()->Reserve(int(t.touches.size()));
-  int64_t prev_id = 0;
-  for (const RowRecord& r : t.rows) {
-    s.add_row_samples(r.sample_count);
-    s.add_row_touches(r.touch_count);
-    uint32_t prev_ordinal = 0;
+void encode_subcubes(const FrameTrace& t, std::string& out) {
+  wire::Encoder e(out);
+  e.scalar(sf::kFrame, t.info.frame());
+  e.scalar(sf::kEdge, t.subcube_edge);
+  encode_row_order(t, e, sf::kRowSlice, sf::kRowV, ChunkKind::kSubcube);
+  std::string* c = &e.begin_column();
+  for (const RowRecord& r : t.rows) wire::put_varint(*c, r.sample_count);
+  e.end_column(sf::kRowSamples);
+  c = &e.begin_column();
+  for (const RowRecord& r : t.rows) wire::put_varint(*c, r.touch_count);
+  e.end_column(sf::kRowTouches);
+  c = &e.begin_column();
+  uint64_t prev_id = 0;
+  for (const RowRecord& r : t.rows)
     for (uint32_t k = 0; k < r.touch_count; ++k) {
-      const SubcubeTouch& touch = t.touches[r.touch_begin + k];
-      s.add_touch_id(wrap_sub(int64_t(touch.id), prev_id));
-      s.add_touch_ordinal(touch.ordinal - prev_ordinal);  // validated non-decreasing before encoding
-      prev_id = int64_t(touch.id);
-      prev_ordinal = touch.ordinal;
+      const uint64_t id = t.touches[r.touch_begin + k].id;
+      wire::put_varint(*c, wire::zigzag64(int64_t(id - prev_id)));
+      prev_id = id;
+    }
+  e.end_column(sf::kTouchId);
+  c = &e.begin_column();
+  for (const RowRecord& r : t.rows) {
+    uint32_t prev = 0;
+    for (uint32_t k = 0; k < r.touch_count; ++k) {
+      const uint32_t ordinal = t.touches[r.touch_begin + k].ordinal;
+      wire::put_varint(*c, ordinal - prev);  // validated non-decreasing before encoding
+      prev = ordinal;
     }
   }
-  return s;
+  e.end_column(sf::kTouchOrdinal);
 }
 
-void decode_subcubes(const pb::SubcubeStream& s, FrameTrace& t) {
+// Decodes the stream's frame number into *frame and the rows/touches into t.
+void decode_subcubes(Bytes bytes, FrameTrace& t, uint32_t* frame) {
   constexpr ChunkKind K = ChunkKind::kSubcube;
-  const size_t rows = size_t(s.row_slice_size());
-  if (size_t(s.row_v_size()) != rows || size_t(s.row_samples_size()) != rows || size_t(s.row_touches_size()) != rows)
+  wire::Message m;
+  const uint8_t* p = reinterpret_cast<const uint8_t*>(bytes.data);
+  if (const char* why = m.parse(p, p + bytes.size)) problem(K, std::string("payload is not a valid sub-cube stream: ") + why);
+  *frame = uint32_t(m.scalar[sf::kFrame]);
+  const uint64_t rows = m.column[sf::kRowSlice].count;
+  if (m.column[sf::kRowV].count != rows || m.column[sf::kRowSamples].count != rows ||
+      m.column[sf::kRowTouches].count != rows)
     problem(K, "row columns have different lengths");
-  if (s.touch_id_size() != s.touch_ordinal_size()) problem(K, "touch columns have different lengths");
+  const uint64_t touches = m.column[sf::kTouchId].count;
+  if (m.column[sf::kTouchOrdinal].count != touches) problem(K, "touch columns have different lengths");
+  if (rows > std::numeric_limits<uint32_t>::max() || touches > std::numeric_limits<uint32_t>::max())
+    problem(K, "too many rows or touches");
+  t.subcube_edge = uint32_t(m.scalar[sf::kEdge]);
+  t.rows.assign(size_t(rows), RowRecord{});
+  decode_row_order(m.column[sf::kRowSlice], m.column[sf::kRowV], t.rows, false, K);
+  wire::ColumnReader samples(m.column[sf::kRowSamples]), counts(m.column[sf::kRowTouches]);
   uint64_t touch_total = 0;
-  for (uint32_t c : s.row_touches()) touch_total += c;
-  if (touch_total != uint64_t(s.touch_id_size()))
-    problem(K, "row touch counts sum to " + num(touch_total) + " but " + num(s.touch_id_size()) + " touches are stored");
-  t.subcube_edge = s.subcube_edge();
-  t.rows.assign(rows, RowRecord{});
-  decode_row_order(s.row_slice(), s.row_v(), t.rows, false, K);
-  t.touches.resize(size_t(touch_total));
+  for (RowRecord& r : t.rows) {
+    r.sample_count = uint32_t(samples.next());
+    r.touch_begin = uint32_t(touch_total);
+    r.touch_count = uint32_t(counts.next());
+    touch_total += r.touch_count;
+  }
+  if (touch_total != touches)
+    problem(K, "row touch counts sum to " + num(touch_total) + " but " + num(touches) + " touches are stored");
+  t.touches.resize(size_t(touches));
+  wire::ColumnReader ids(m.column[sf::kTouchId]), ordinals(m.column[sf::kTouchOrdinal]);
   uint64_t id = 0;
-  uint32_t touch = 0;
-  for (size_t i = 0; i < rows; ++i) {
-    RowRecord& r = t.rows[i];
-    r.sample_count = s.row_samples(int(i));
-    r.touch_begin = touch;
-    r.touch_count = s.row_touches(int(i));
+  SubcubeTouch* out = t.touches.data();
+  for (size_t i = 0; i < t.rows.size(); ++i) {
     uint64_t ordinal = 0;
-    for (uint32_t k = 0; k < r.touch_count; ++k, ++touch) {
-      id += uint64_t(s.touch_id(int(touch)));
-      ordinal += s.touch_ordinal(int(touch));
+    for (uint32_t k = 0; k < t.rows[i].touch_count; ++k, ++out) {
+      id += uint64_t(wire::unzigzag64(ids.next()));
+      ordinal += uint32_t(ordinals.next());
       if (ordinal > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": touch ordinal out of range");
-      t.touches[touch] = SubcubeTouch{id, uint32_t(ordinal)};
+      *out = SubcubeTouch{id, uint32_t(ordinal)};
     }
   }
   t.has_subcubes = true;
@@ -247,80 +457,94 @@ inline int64_t predict_p0(const std::vector<RowRecord>& rows, size_t i, int axis
   return wrap_sub(wrap_add(a.p0[axis], a.p0[axis]), rows[i - 2].p0[axis]);
 }
 
-pb::VoxelStream encode_voxels(const FrameTrace& t) {
-  pb::VoxelStream s;
-  s.set_frame(t.info.frame());
-  s.set_frac_bits(kFracBits);
-  encode_row_order(t, s.mutable_row_slice(), s.mutable_row_v(), ChunkKind::kVoxel);
-  google::protobuf::RepeatedField<int64_t>* p0[3] = {s.mutable_p0_x(), s.mutable_p0_y(), s.mutable_p0_z()};
-  google::protobuf::RepeatedField<int64_t>* step[3] = {s.mutable_step_x(), s.mutable_step_y(), s.mutable_step_z()};
-  const int n = int(t.rows.size());
+void encode_voxels(const FrameTrace& t, std::string& out) {
+  wire::Encoder e(out);
+  e.scalar(vf::kFrame, t.info.frame());
+  e.scalar(vf::kFracBits, kFracBits);
   for (int a = 0; a < 3; ++a) {
-    p0[a]->Reserve(n);
-    step[a]->Reserve(n);
+    std::string& c = e.begin_column();
+    for (size_t i = 0; i < t.rows.size(); ++i)
+      wire::put_varint(c, wire::zigzag64(wrap_sub(t.rows[i].p0[a], predict_p0(t.rows, i, a))));
+    e.end_column(vf::kP0 + a);
   }
-  s.mutable_row_runs()->Reserve(n);
-  s.mutable_run_skip()->Reserve(int(t.runs.size()));
-  s.mutable_run_length()->Reserve(int(t.runs.size()));
-  for (size_t i = 0; i < t.rows.size(); ++i) {
-    const RowRecord& r = t.rows[i];
-    for (int a = 0; a < 3; ++a) {
-      p0[a]->AddAlreadyReserved(wrap_sub(r.p0[a], predict_p0(t.rows, i, a)));
-      step[a]->AddAlreadyReserved(wrap_sub(r.step[a], i ? t.rows[i - 1].step[a] : 0));
-    }
-    s.add_row_runs(r.run_count);
+  for (int a = 0; a < 3; ++a) {
+    std::string& c = e.begin_column();
+    for (size_t i = 0; i < t.rows.size(); ++i)
+      wire::put_varint(c, wire::zigzag64(wrap_sub(t.rows[i].step[a], i ? t.rows[i - 1].step[a] : 0)));
+    e.end_column(vf::kStep + a);
+  }
+  std::string* c = &e.begin_column();
+  for (const RowRecord& r : t.rows) wire::put_varint(*c, r.run_count);
+  e.end_column(vf::kRowRuns);
+  c = &e.begin_column();
+  for (const RowRecord& r : t.rows) {
     uint32_t prev_end = 0;
     for (uint32_t k = 0; k < r.run_count; ++k) {
       const ColumnRun& run = t.runs[r.run_begin + k];
-      s.add_run_skip(run.begin - prev_end);  // validated sorted before encoding
-      s.add_run_length(run.length);
+      wire::put_varint(*c, run.begin - prev_end);  // validated sorted before encoding
       prev_end = run.begin + run.length;
     }
   }
-  return s;
+  e.end_column(vf::kRunSkip);
+  c = &e.begin_column();
+  for (const RowRecord& r : t.rows)
+    for (uint32_t k = 0; k < r.run_count; ++k) wire::put_varint(*c, t.runs[r.run_begin + k].length);
+  e.end_column(vf::kRunLength);
+  encode_row_order(t, e, vf::kRowSlice, vf::kRowV, ChunkKind::kVoxel);
 }
 
 // Decodes into t. If t already holds rows (from the sub-cube stream), row order and sample counts
 // must agree with them.
-void decode_voxels(const pb::VoxelStream& s, FrameTrace& t, bool rows_known) {
+void decode_voxels(Bytes bytes, FrameTrace& t, bool rows_known, uint32_t* frame) {
   constexpr ChunkKind K = ChunkKind::kVoxel;
-  if (s.frac_bits() != uint32_t(kFracBits))
-    problem(K, "unsupported fixed-point fraction bits " + num(s.frac_bits()) + " (reader supports " + num(kFracBits) + ")");
-  const size_t rows = size_t(s.row_runs_size());
-  const google::protobuf::RepeatedField<int64_t>* p0[3] = {&s.p0_x(), &s.p0_y(), &s.p0_z()};
-  const google::protobuf::RepeatedField<int64_t>* step[3] = {&s.step_x(), &s.step_y(), &s.step_z()};
-  for (int a = 0; a < 3; ++a)
-    if (size_t(p0[a]->size()) != rows || size_t(step[a]->size()) != rows) problem(K, "row columns have different lengths");
-  if (size_t(s.row_slice_size()) != rows || size_t(s.row_v_size()) != rows) problem(K, "row columns have different lengths");
-  if (s.run_skip_size() != s.run_length_size()) problem(K, "run columns have different lengths");
-  uint64_t run_total = 0;
-  for (uint32_t c : s.row_runs()) run_total += c;
-  if (run_total != uint64_t(s.run_skip_size()))
-    problem(K, "row run counts sum to " + num(run_total) + " but " + num(s.run_skip_size()) + " runs are stored");
+  wire::Message m;
+  const uint8_t* p = reinterpret_cast<const uint8_t*>(bytes.data);
+  if (const char* why = m.parse(p, p + bytes.size)) problem(K, std::string("payload is not a valid voxel stream: ") + why);
+  *frame = uint32_t(m.scalar[vf::kFrame]);
+  if (m.scalar[vf::kFracBits] != uint64_t(kFracBits))
+    problem(K, "unsupported fixed-point fraction bits " + num(m.scalar[vf::kFracBits]) + " (reader supports " +
+                   num(kFracBits) + ")");
+  const uint64_t rows = m.column[vf::kRowRuns].count;
+  for (int f : {vf::kP0, vf::kP0 + 1, vf::kP0 + 2, vf::kStep, vf::kStep + 1, vf::kStep + 2, vf::kRowSlice, vf::kRowV})
+    if (m.column[f].count != rows) problem(K, "row columns have different lengths");
+  const uint64_t runs = m.column[vf::kRunSkip].count;
+  if (m.column[vf::kRunLength].count != runs) problem(K, "run columns have different lengths");
+  if (rows > std::numeric_limits<uint32_t>::max() || runs > std::numeric_limits<uint32_t>::max())
+    problem(K, "too many rows or runs");
   if (rows_known) {
-    if (t.rows.size() != rows)
-      problem(K, num(rows) + " rows, but the sub-cube stream has " + num(t.rows.size()));
+    if (t.rows.size() != rows) problem(K, num(rows) + " rows, but the sub-cube stream has " + num(t.rows.size()));
   } else {
-    t.rows.assign(rows, RowRecord{});
+    t.rows.assign(size_t(rows), RowRecord{});
   }
-  decode_row_order(s.row_slice(), s.row_v(), t.rows, rows_known, K);
-  t.runs.resize(size_t(run_total));
-  uint32_t run = 0;
-  for (size_t i = 0; i < rows; ++i) {
-    RowRecord& r = t.rows[i];
-    for (int a = 0; a < 3; ++a) {
-      r.p0[a] = wrap_add((*p0[a])[int(i)], predict_p0(t.rows, i, a));
-      r.step[a] = wrap_add((*step[a])[int(i)], i ? t.rows[i - 1].step[a] : 0);
+  decode_row_order(m.column[vf::kRowSlice], m.column[vf::kRowV], t.rows, rows_known, K);
+  wire::ColumnReader run_counts(m.column[vf::kRowRuns]);
+  uint64_t run_total = 0;
+  for (RowRecord& r : t.rows) {
+    r.run_begin = uint32_t(run_total);
+    r.run_count = uint32_t(run_counts.next());
+    run_total += r.run_count;
+  }
+  if (run_total != runs) problem(K, "row run counts sum to " + num(run_total) + " but " + num(runs) + " runs are stored");
+  for (int a = 0; a < 3; ++a) {
+    wire::ColumnReader p0(m.column[vf::kP0 + a]), step(m.column[vf::kStep + a]);
+    for (size_t i = 0; i < t.rows.size(); ++i) {
+      RowRecord& r = t.rows[i];
+      r.p0[a] = wrap_add(wire::unzigzag64(p0.next()), predict_p0(t.rows, i, a));
+      r.step[a] = wrap_add(wire::unzigzag64(step.next()), i ? t.rows[i - 1].step[a] : 0);
     }
-    r.run_begin = run;
-    r.run_count = s.row_runs(int(i));
+  }
+  t.runs.resize(size_t(runs));
+  wire::ColumnReader skips(m.column[vf::kRunSkip]), lengths(m.column[vf::kRunLength]);
+  ColumnRun* out = t.runs.data();
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    RowRecord& r = t.rows[i];
     uint64_t end = 0, samples = 0;
-    for (uint32_t k = 0; k < r.run_count; ++k, ++run) {
-      const uint64_t begin = end + s.run_skip(int(run));
-      const uint32_t length = s.run_length(int(run));
+    for (uint32_t k = 0; k < r.run_count; ++k, ++out) {
+      const uint64_t begin = end + uint32_t(skips.next());
+      const uint32_t length = uint32_t(lengths.next());
       end = begin + length;
       if (end > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": run column out of range");
-      t.runs[run] = ColumnRun{uint32_t(begin), length};
+      *out = ColumnRun{uint32_t(begin), length};
       samples += length;
     }
     if (samples > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": too many samples");
@@ -495,7 +719,8 @@ struct TraceWriter::Impl {
   uint64_t total_samples = 0;
   std::vector<ChunkLocation> chunks;
   ZSTD_CCtx* cctx = nullptr;
-  std::string compressed;
+  std::string raw;       // serialized payload, reused
+  Buffer compressed;     // reused
   bool finished = false;
 
   [[noreturn]] void fail(const std::string& place, const std::string& what) const { throw Error(path, place, what); }
@@ -512,11 +737,15 @@ struct TraceWriter::Impl {
   }
 
   void write_chunk(ChunkKind kind, uint32_t frame, const google::protobuf::MessageLite& msg) {
-    std::string raw;
     if (!msg.SerializeToString(&raw)) fail(chunk_place(next_ordinal, frame), "cannot serialise chunk");
+    write_raw_chunk(kind, frame);
+  }
+  // Writes `raw` as the next chunk.
+  void write_raw_chunk(ChunkKind kind, uint32_t frame) {
     if (raw.size() > kMaxRawBytes) fail(chunk_place(next_ordinal, frame), "chunk larger than 2 GiB");
-    compressed.resize(ZSTD_compressBound(raw.size()));
-    const size_t n = ZSTD_compressCCtx(cctx, compressed.data(), compressed.size(), raw.data(), raw.size(), kZstdLevel);
+    const size_t bound = ZSTD_compressBound(raw.size());
+    char* out = compressed.get(bound);
+    const size_t n = ZSTD_compressCCtx(cctx, out, bound, raw.data(), raw.size(), kZstdLevel);
     if (ZSTD_isError(n)) fail(chunk_place(next_ordinal, frame), std::string("zstd: ") + ZSTD_getErrorName(n));
     ChunkHeader h;
     h.kind = uint8_t(kind);
@@ -525,11 +754,11 @@ struct TraceWriter::Impl {
     h.frame = frame;
     h.stored = n;
     h.raw = raw.size();
-    h.payload_hash = XXH3_64bits(compressed.data(), n);
+    h.payload_hash = XXH3_64bits(out, n);
     unsigned char head[kChunkHeaderBytes];
     encode_chunk_header(h, head);
     write_all(head, sizeof head);
-    write_all(compressed.data(), n);
+    write_all(out, n);
     chunks.push_back(ChunkLocation{kind, frame, offset, n, raw.size(), next_ordinal});
     offset += sizeof head + n;
     ++next_ordinal;
@@ -588,8 +817,14 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
     if (frame.has_voxels && !info.has_voxel_hash()) info.set_voxel_hash(hash_voxel_stream(frame));
     validate_frame_against(frame, info, w.header, false);
     w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
-    if (frame.has_subcubes) w.write_chunk(ChunkKind::kSubcube, w.frames, encode_subcubes(frame));
-    if (frame.has_voxels) w.write_chunk(ChunkKind::kVoxel, w.frames, encode_voxels(frame));
+    if (frame.has_subcubes) {
+      encode_subcubes(frame, w.raw);
+      w.write_raw_chunk(ChunkKind::kSubcube, w.frames);
+    }
+    if (frame.has_voxels) {
+      encode_voxels(frame, w.raw);
+      w.write_raw_chunk(ChunkKind::kVoxel, w.frames);
+    }
     w.total_samples += info.sample_count();
   } catch (const StreamProblem& p) {
     w.fail(place + " (" + chunk_kind_name(p.where) + " stream)", p.what);
@@ -693,39 +928,57 @@ struct TraceReader::Impl {
     return done == n;
   }
 
-  // Reads the chunk header at off and its stored payload; nullptr or the reason it is bad.
-  const char* read_chunk_raw(uint64_t off, ChunkHeader* h, std::string* stored) const {
+  // Per-thread buffers: read_frame may run on several threads at once.
+  static Buffer& stored_buffer() {
+    thread_local Buffer b;
+    return b;
+  }
+  static Buffer& raw_buffer() {
+    thread_local Buffer b;
+    return b;
+  }
+
+  // Reads the chunk header at off and its stored payload (into the thread's stored buffer); nullptr
+  // or the reason it is bad.
+  const char* read_chunk_raw(uint64_t off, ChunkHeader* h, Bytes* stored) const {
     unsigned char head[kChunkHeaderBytes];
     if (off + kChunkHeaderBytes > file_size || !read_at(off, head, sizeof head)) return "truncated: chunk header cut off";
     if (const char* why = decode_chunk_header(head, h)) return why;
     if (h->stored > file_size - off - kChunkHeaderBytes) return "truncated: chunk payload runs past the end of the file";
-    stored->resize(size_t(h->stored));
-    if (!read_at(off + kChunkHeaderBytes, stored->data(), stored->size()))
+    char* buf = stored_buffer().get(size_t(h->stored) + 1);
+    if (!read_at(off + kChunkHeaderBytes, buf, size_t(h->stored)))
       return "truncated: chunk payload runs past the end of the file";
-    if (XXH3_64bits(stored->data(), stored->size()) != h->payload_hash) return "payload checksum mismatch";
+    if (XXH3_64bits(buf, size_t(h->stored)) != h->payload_hash) return "payload checksum mismatch";
+    *stored = Bytes{buf, size_t(h->stored)};
     return nullptr;
   }
 
-  std::string decompress(const ChunkLocation& c, const ChunkHeader& h, const std::string& stored) const {
-    std::string raw(size_t(h.raw), '\0');
-    const size_t n = ZSTD_decompressDCtx(thread_dctx(), raw.data(), raw.size(), stored.data(), stored.size());
+  // Decompresses into the thread's raw buffer; valid until the next decompress on this thread.
+  Bytes decompress(const ChunkLocation& c, const ChunkHeader& h, Bytes stored) const {
+    char* raw = raw_buffer().get(size_t(h.raw) + 1);
+    const size_t n = ZSTD_decompressDCtx(thread_dctx(), raw, size_t(h.raw), stored.data, stored.size);
     if (ZSTD_isError(n)) fail_at(c, std::string("zstd: ") + ZSTD_getErrorName(n));
     if (n != h.raw) fail_at(c, "decompressed size differs from the chunk header");
     counters.chunks_decompressed[size_t(c.kind)] += 1;
-    return raw;
+    return Bytes{raw, n};
   }
 
-  // Reads, checks and decompresses the chunk c (as listed by the index), parses it into msg.
-  void load(const ChunkLocation& c, google::protobuf::MessageLite* msg) const {
+  // Reads, checks and decompresses the chunk c (as listed by the index).
+  Bytes load_bytes(const ChunkLocation& c) const {
     ChunkHeader h;
-    std::string stored;
+    Bytes stored;
     if (const char* why = read_chunk_raw(c.offset, &h, &stored)) fail_at(c, why);
     counters.chunks_read[size_t(c.kind)] += 1;
     if (h.kind != uint8_t(c.kind) || h.ordinal != c.ordinal || h.frame != c.frame || h.stored != c.stored_bytes ||
         h.raw != c.raw_bytes)
       fail_at(c, "chunk header disagrees with the index");
-    const std::string raw = decompress(c, h, stored);
-    if (!msg->ParseFromString(raw)) fail_at(c, std::string("payload is not a valid ") + chunk_kind_name(c.kind) + " message");
+    return decompress(c, h, stored);
+  }
+  // ... and parses it into msg.
+  void load(const ChunkLocation& c, google::protobuf::MessageLite* msg) const {
+    const Bytes raw = load_bytes(c);
+    if (!msg->ParseFromArray(raw.data, int(raw.size)))
+      fail_at(c, std::string("payload is not a valid ") + chunk_kind_name(c.kind) + " message");
   }
 
   void open_file();
@@ -763,14 +1016,14 @@ void TraceReader::Impl::read_file_header() {
 
 void TraceReader::Impl::read_header_chunk() {
   ChunkHeader h;
-  std::string stored;
+  Bytes stored;
   if (const char* why = read_chunk_raw(kFileHeaderBytes, &h, &stored)) fail(0, kNoFrame, why);
   if (h.kind != uint8_t(ChunkKind::kHeader) || h.ordinal != 0 || h.frame != kNoFrame)
     fail(0, kNoFrame, "first chunk is not the header chunk");
   counters.chunks_read[size_t(ChunkKind::kHeader)] += 1;
   ChunkLocation c{ChunkKind::kHeader, kNoFrame, kFileHeaderBytes, h.stored, h.raw, 0};
-  const std::string raw = decompress(c, h, stored);
-  if (!header.ParseFromString(raw)) fail(0, kNoFrame, "payload is not a valid header message");
+  const Bytes raw = decompress(c, h, stored);
+  if (!header.ParseFromArray(raw.data, int(raw.size))) fail(0, kNoFrame, "payload is not a valid header message");
   if (header.has_format_major() && header.format_major() != kFormatMajor)
     fail(0, kNoFrame, "header chunk says format major " + std::to_string(header.format_major()) +
                           ", file header says " + std::to_string(kFormatMajor));
@@ -789,16 +1042,16 @@ std::optional<std::string> TraceReader::Impl::load_index() {
       index_offset > file_size - kFooterBytes || index_length != file_size - kFooterBytes - index_offset)
     return "footer points outside the file";
   ChunkHeader h;
-  std::string stored;
+  Bytes stored;
   if (const char* why = read_chunk_raw(index_offset, &h, &stored)) return std::string("index chunk: ") + why;
   if (h.kind != uint8_t(ChunkKind::kIndex) || h.frame != kNoFrame || kChunkHeaderBytes + h.stored != index_length)
     return "footer does not point at an index chunk";
   counters.chunks_read[size_t(ChunkKind::kIndex)] += 1;
   index_ordinal = h.ordinal;
   ChunkLocation ic{ChunkKind::kIndex, kNoFrame, index_offset, h.stored, h.raw, h.ordinal};
-  const std::string raw = decompress(ic, h, stored);
+  const Bytes raw = decompress(ic, h, stored);
   pb::TraceIndex index;
-  if (!index.ParseFromString(raw)) return "index payload is not a valid index message";
+  if (!index.ParseFromArray(raw.data, int(raw.size))) return "index payload is not a valid index message";
 
   // The index passed its checksum, so inconsistencies in it are a writer bug: report, do not guess.
   if (index.chunks_size() != int(h.ordinal)) fail_at(ic, "index lists " + std::to_string(index.chunks_size()) +
@@ -877,7 +1130,7 @@ void TraceReader::Impl::recover(const std::string& why) {
       break;
     }
     ChunkHeader h;
-    std::string stored;
+    Bytes stored;
     const char* bad = read_chunk_raw(pos, &h, &stored);
     if (!bad && h.ordinal != expect_ordinal) bad = "chunk missing (ordinal gap)";
     if (bad) {
@@ -935,7 +1188,7 @@ void TraceReader::Impl::recover(const std::string& why) {
       }
       p += uint64_t(static_cast<const char*>(hit) - window.data());
       ChunkHeader h;
-      std::string stored;
+      Bytes stored;
       if (!read_chunk_raw(p, &h, &stored)) {
         if (h.kind == uint8_t(ChunkKind::kIndex)) break;
         ++intact_after;
@@ -998,24 +1251,32 @@ pb::FrameInfo TraceReader::read_frame_info(uint32_t frame) const {
 }
 
 FrameTrace TraceReader::read_frame(uint32_t frame, StreamSelection streams) const {
-  const Impl& r = *impl_;
   FrameTrace t;
+  read_frame_into(frame, streams, t);
+  return t;
+}
+
+void TraceReader::read_frame_into(uint32_t frame, StreamSelection streams, FrameTrace& t) const {
+  const Impl& r = *impl_;
+  t.rows.clear();
+  t.touches.clear();
+  t.runs.clear();
+  t.has_subcubes = t.has_voxels = false;
+  t.subcube_edge = 0;
   t.info = read_frame_info(frame);
   const Impl::FrameChunks& fc = r.frames[frame];
   try {
     if (streams.subcubes && fc.subcube >= 0) {
       const ChunkLocation& c = r.chunks[size_t(fc.subcube)];
-      pb::SubcubeStream s;
-      r.load(c, &s);
-      if (s.frame() != frame) r.fail_at(c, "stream names frame " + std::to_string(s.frame()));
-      decode_subcubes(s, t);
+      uint32_t named = 0;
+      decode_subcubes(r.load_bytes(c), t, &named);
+      if (named != frame) r.fail_at(c, "stream names frame " + std::to_string(named));
     }
     if (streams.voxels && fc.voxel >= 0) {
       const ChunkLocation& c = r.chunks[size_t(fc.voxel)];
-      pb::VoxelStream s;
-      r.load(c, &s);
-      if (s.frame() != frame) r.fail_at(c, "stream names frame " + std::to_string(s.frame()));
-      decode_voxels(s, t, t.has_subcubes);
+      uint32_t named = 0;
+      decode_voxels(r.load_bytes(c), t, t.has_subcubes, &named);
+      if (named != frame) r.fail_at(c, "stream names frame " + std::to_string(named));
       if (!t.has_subcubes) t.subcube_edge = r.header.renderer().subcube_edge();
     }
     assign_sample_begins(t);
@@ -1024,7 +1285,6 @@ FrameTrace TraceReader::read_frame(uint32_t frame, StreamSelection streams) cons
     const int slot = p.where == ChunkKind::kSubcube ? fc.subcube : p.where == ChunkKind::kVoxel ? fc.voxel : fc.info;
     r.fail_at(r.chunks[size_t(slot >= 0 ? slot : fc.info)], p.what);
   }
-  return t;
 }
 
 bool TraceReader::has_image(uint32_t frame) const {

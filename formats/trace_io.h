@@ -96,6 +96,9 @@ class TraceReader {
 
   pb::FrameInfo read_frame_info(uint32_t frame) const;
   FrameTrace read_frame(uint32_t frame, StreamSelection streams) const;
+  // Same, into `out`, reusing its arrays' capacity: a loop that decodes frame after frame into one
+  // FrameTrace touches no fresh memory after the first frame (page faults cost as much as decoding).
+  void read_frame_into(uint32_t frame, StreamSelection streams, FrameTrace& out) const;
   bool has_image(uint32_t frame) const;
   Image read_image(uint32_t frame) const;
 
