@@ -1,3 +1,97 @@
-// replay CLI: placeholder until the module lands.
+// replay CLI: `replay run TRACE --config C.pbtxt ...` and `replay describe-config C.pbtxt`.
 #include <cstdio>
-int main() { std::fprintf(stderr, "error: replay: not implemented yet\n"); return 2; }
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "cli_main.h"
+#include "json_io.h"
+#include "replay.h"
+#include "report_text.h"
+#include "status.h"
+#include "text_config.h"
+
+using namespace volmem;
+
+namespace {
+void parse_frames(const std::string& s, replay::ReplayOptions* o) {
+  const size_t colon = s.find(':');
+  auto num = [&](const std::string& t) -> uint32_t {
+    if (t.empty()) return 0;
+    size_t used = 0;
+    unsigned long v = 0;
+    try {
+      v = std::stoul(t, &used);
+    } catch (...) {
+      used = 0;
+    }
+    if (used != t.size() || v > UINT32_MAX) throw Error("", "--frames " + s, "expected A:B with frame numbers");
+    return uint32_t(v);
+  };
+  if (colon == std::string::npos) {
+    o->frame_first = num(s);
+    o->frame_end = o->frame_first + 1;
+    return;
+  }
+  o->frame_first = num(s.substr(0, colon));
+  const std::string b = s.substr(colon + 1);
+  o->frame_end = b.empty() ? UINT32_MAX : num(b);
+  if (o->frame_end <= o->frame_first) throw Error("", "--frames " + s, "B must be greater than A");
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"volmem replay: run a trace through a configured memory system (replay/MODEL.md)"};
+  app.require_subcommand(1);
+  std::string trace_path, config_path, frames, fidelity = "timing", image_dir, report_path;
+  std::vector<std::string> sets;
+  unsigned threads = 0;
+  bool quiet = false;
+  CLI::App* run = app.add_subcommand("run", "replay a trace and report cycles, stalls, fps, SRAM");
+  run->add_option("trace", trace_path, "trace file")->required();
+  run->add_option("--config", config_path, "memory config (text format, configs/memory/*.pbtxt)")->required();
+  run->add_option("--set", sets, "override one config field: field.path=value (repeatable)");
+  run->add_option("--frames", frames, "replay frames A:B (B exclusive; A: or A alone allowed)");
+  run->add_option("--fidelity", fidelity, "data | timing | subcube | analytic (default timing)");
+  run->add_option("--image-dir", image_dir, "data fidelity: write replayed frames (PNG + exact) here");
+  run->add_option("--threads", threads, "frames replayed in parallel (0 = all cores)");
+  run->add_option("--report", report_path, "write the JSON report here");
+  run->add_flag("--quiet", quiet, "no table and no progress on stdout/stderr");
+  std::string describe_path;
+  std::vector<std::string> describe_sets;
+  CLI::App* describe = app.add_subcommand("describe-config", "print the effective config with all defaults");
+  describe->add_option("config", describe_path, "memory config")->required();
+  describe->add_option("--set", describe_sets, "override one config field (repeatable)");
+
+  return run_cli(app, argc, argv, [&]() -> int {
+    if (*describe) {
+      pb::MemoryConfig c = replay::load_memory_config(describe_path, describe_sets);
+      replay::fill_defaults(&c);
+      std::fputs(to_text(c).c_str(), stdout);
+      return 0;
+    }
+    replay::ReplayOptions o;
+    o.fidelity = replay::parse_fidelity(fidelity);
+    if (!frames.empty()) parse_frames(frames, &o);
+    o.threads = threads;
+    o.image_dir = image_dir;
+    if (!quiet && isatty(2)) {
+      o.progress = [](const replay::Progress& p) {
+        std::fprintf(stderr, "\rreplay: %u/%u frames, %.3g samples/s", p.frames_done, p.frames_total,
+                     p.elapsed_seconds > 0 ? double(p.samples_done) / p.elapsed_seconds : 0.0);
+        if (p.frames_done > 0 && p.frames_done < p.frames_total)
+          std::fprintf(stderr, ", ETA %.0f s", p.elapsed_seconds / p.frames_done * (p.frames_total - p.frames_done));
+        std::fprintf(stderr, "   ");
+        std::fflush(stderr);
+      };
+    }
+    pb::MemoryConfig config = replay::load_memory_config(config_path, sets);
+    TraceReader trace(trace_path);
+    pb::ReplayReport report = replay::run_replay(trace, config, o);
+    if (o.progress) std::fprintf(stderr, "\n");
+    replay::fill_defaults(report.mutable_config());
+    if (!report_path.empty()) write_json_file(report_path, report);
+    if (!quiet) std::fputs(replay::report_table(report).c_str(), stdout);
+    return 0;
+  });
+}

@@ -1,0 +1,136 @@
+// Memory configuration: loading (text format + --set overrides), validation, SRAM cost and the
+// effective bank size (DESIGN §2.2, §2.4).
+#include <cmath>
+#include <string>
+
+#include "replay.h"
+#include "status.h"
+#include "text_config.h"
+
+namespace volmem::replay {
+
+const char* fidelity_name(Fidelity f) {
+  switch (f) {
+    case Fidelity::kData: return "data";
+    case Fidelity::kTiming: return "timing";
+    case Fidelity::kSubcube: return "subcube";
+    case Fidelity::kAnalytic: return "analytic";
+  }
+  return "?";
+}
+
+Fidelity parse_fidelity(const std::string& s) {
+  for (Fidelity f : {Fidelity::kData, Fidelity::kTiming, Fidelity::kSubcube, Fidelity::kAnalytic})
+    if (s == fidelity_name(f)) return f;
+  throw Error("", "--fidelity " + s, "unknown fidelity level (valid: data, timing, subcube, analytic)");
+}
+
+pb::MemoryConfig load_memory_config(const std::string& path, const std::vector<std::string>& overrides) {
+  pb::MemoryConfig config;
+  read_text_config(path, &config);
+  for (const std::string& o : overrides) apply_override(o, &config);
+  validate_memory_config(config, overrides.empty() ? path : path + " (with --set overrides)");
+  return config;
+}
+
+namespace {
+
+void require(bool ok, const std::string& source, const std::string& field, const std::string& problem) {
+  if (!ok) throw Error(source, "field " + field, problem);
+}
+
+bool finite_positive(double v) { return std::isfinite(v) && v > 0; }
+
+}  // namespace
+
+void validate_memory_config(const pb::MemoryConfig& c, const std::string& source) {
+  require(finite_positive(c.clock_mhz()), source, "clock_mhz", "must be a finite number > 0");
+  require(c.clock_mhz() <= 1e6, source, "clock_mhz", "must be <= 1e6 MHz");
+  require(c.unit_count() == 8, source, "unit_count",
+          "only 8 memory units (parity interleave, DESIGN §2.2) are modelled; got " +
+              std::to_string(c.unit_count()));
+  const uint32_t n = c.subcube_edge();
+  require(n >= 2 && n % 2 == 0, source, "subcube_edge", "must be even and >= 2; got " + std::to_string(n));
+  require(n <= 256, source, "subcube_edge", "must be <= 256; got " + std::to_string(n));
+  const pb::RdramConfig& r = c.rdram();
+  require(std::isfinite(r.request_latency_ns()) && r.request_latency_ns() >= 0, source,
+          "rdram.request_latency_ns", "must be a finite number >= 0");
+  require(finite_positive(r.peak_bandwidth_mbs()), source, "rdram.peak_bandwidth_mbs", "must be > 0");
+  require(finite_positive(r.sustained_bandwidth_mbs()), source, "rdram.sustained_bandwidth_mbs", "must be > 0");
+  require(r.sustained_bandwidth_mbs() <= r.peak_bandwidth_mbs(), source, "rdram.sustained_bandwidth_mbs",
+          "must not exceed rdram.peak_bandwidth_mbs");
+  require(r.transfer_granule_bytes() >= 1, source, "rdram.transfer_granule_bytes", "must be >= 1");
+  require(r.outstanding_requests() >= 1, source, "rdram.outstanding_requests", "must be >= 1");
+  require(std::isfinite(r.row_hit_ns()) && r.row_hit_ns() >= 0, source, "rdram.row_hit_ns", "must be >= 0");
+  require(std::isfinite(r.row_miss_ns()) && r.row_miss_ns() >= 0, source, "rdram.row_miss_ns", "must be >= 0");
+  require((r.row_hit_ns() > 0) == (r.row_miss_ns() > 0), source, "rdram.row_miss_ns",
+          "row_hit_ns and row_miss_ns must be set together (both 0 = no row-buffer model)");
+  require(r.row_bytes() >= 1, source, "rdram.row_bytes", "must be >= 1");
+  require(std::isfinite(r.sram_write_ns()) && r.sram_write_ns() >= 0, source, "rdram.sram_write_ns",
+          "must be >= 0");
+  const pb::CacheConfig& k = c.cache();
+  require(k.banks() >= 2, source, "cache.banks", "must be >= 2 (one writable, at least one readable)");
+  require(k.banks() <= 4096, source, "cache.banks", "must be <= 4096");
+  const uint64_t n3 = uint64_t(n) * n * n;
+  if (k.bank_size_voxels() != 0) {
+    require(k.bank_size_voxels() >= n3, source, "cache.bank_size_voxels",
+            "a bank must hold at least one sub-cube (" + std::to_string(n3) + " voxels for n = " +
+                std::to_string(n) + "); got " + std::to_string(k.bank_size_voxels()));
+    require(k.bank_size_voxels() / n3 <= (uint64_t{1} << 31), source, "cache.bank_size_voxels",
+            "more than 2^31 sub-cube slots per bank");
+  }
+  require(k.bank_size_percent_of_bound() <= 100000, source, "cache.bank_size_percent_of_bound",
+          "must be in 0..100000");
+  require(c.pipelines() >= 1 && c.pipelines() <= 64, source, "pipelines", "must be in 1..64");
+  require(c.read_ports_per_unit() >= 1, source, "read_ports_per_unit", "must be >= 1");
+  require(c.post_cache().entries() <= 64, source, "post_cache.entries", "must be in 0..64");
+  require(c.prefetch().lookahead_slices() <= 1u << 20, source, "prefetch.lookahead_slices",
+          "must be <= 2^20");
+  require(c.segment_rows() <= 1u << 24, source, "segment_rows", "must be <= 2^24");
+}
+
+uint64_t effective_bank_size_voxels(const pb::MemoryConfig& config, const uint32_t dims[3]) {
+  if (config.cache().bank_size_voxels() != 0) return config.cache().bank_size_voxels();
+  // Analytic bound (DESIGN §2.4): N^2 * 4n for whole slices, 3n * N * S_z for segments; N is the
+  // largest volume edge, rounded up to whole sub-cubes.
+  const uint64_t n = config.subcube_edge();
+  uint64_t N = std::max({dims[0], dims[1], dims[2]});
+  N = (N + n - 1) / n * n;
+  uint64_t v = config.segment_rows() > 0 ? 3 * n * N * config.segment_rows() : N * N * 4 * n;
+  const uint32_t percent = config.cache().bank_size_percent_of_bound();
+  if (percent != 0) v = v * percent / 100;
+  const uint64_t n3 = n * n * n;
+  return std::max(n3, (v + n3 - 1) / n3 * n3);
+}
+
+namespace {
+uint32_t bits_for(uint64_t count) {  // bits needed to address `count` distinct values
+  uint32_t b = 0;
+  while ((uint64_t{1} << b) < count) ++b;
+  return b;
+}
+}  // namespace
+
+pb::SramCost sram_cost(const pb::MemoryConfig& config, const uint32_t dims[3]) {
+  pb::SramCost s;
+  const uint64_t n = config.subcube_edge();
+  const uint64_t bank = effective_bank_size_voxels(config, dims);
+  const uint64_t slots = bank / (n * n * n);
+  s.set_bank_voxels_total(bank);
+  s.set_bank_voxels_per_unit(bank / 8);
+  // 16-bit voxels; all banks of all 8 units = banks x (one bank over 8 units)
+  s.set_cache_bits(uint64_t(config.cache().banks()) * bank * 16);
+  uint64_t entries = 1;
+  for (int a = 0; a < 3; ++a) entries *= (dims[a] + n - 1) / n;
+  s.set_mapper_entries(entries);
+  const uint32_t entry_bits = bits_for(config.cache().banks()) + bits_for(slots) + 1;
+  s.set_mapper_entry_bits(entry_bits);
+  s.set_mapper_bits(entries * entry_bits);
+  s.set_total_bits(s.cache_bits() + s.mapper_bits());
+  s.set_convention(
+      "n in object voxels: a sub-cube is n^3 voxels, (n/2)^3 per unit; bank sizes counted over all 8 "
+      "units (per unit = total/8), 16-bit voxels");
+  return s;
+}
+
+}  // namespace volmem::replay

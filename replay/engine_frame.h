@@ -1,0 +1,573 @@
+// One frame's replay (MODEL.md §1-§8), templated on the concrete mapper and post-cache types so the
+// per-sample loop makes no virtual call, no allocation and (with the dense mapper) no hash lookup.
+// Voxel level (timing / data): a cycle loop over the P pipelines' chunks; work per sample is a base
+// comparison and, when the base moved, 8 post-cache probes; sub-cube resolution (mapper, rotation,
+// demand) only when a unit's voxel crosses into another sub-cube. Sub-cube level: lock-step steps
+// with events only at first touches.
+#pragma once
+#include <algorithm>
+#include <bit>
+#include <cassert>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "image.h"
+#include "memory_system.h"
+#include "models.h"
+#include "render_core.h"
+#include "report.pb.h"
+#include "volume.h"
+
+namespace volmem::replay {
+
+struct FrameSetup {
+  const FrameTrace* frame = nullptr;
+  GridInfo grid;
+  MemoryParams mem;
+  std::vector<WorkUnit> units;
+  uint32_t pipelines = 1, ports = 1, post_entries = 0, lookahead = 0;
+  bool blocking = false;
+  IPrefetcher* prefetcher = nullptr;  // null: demand fetch (prefetch NONE)
+  IRdram* rdram = nullptr;
+  uint64_t fill_bytes_all_units = 0;
+  double clock_mhz = 200;
+  // data mode
+  const VolumeSource* volume = nullptr;
+  const render::RenderSetup* render = nullptr;
+};
+
+struct FrameResult {
+  pb::FrameStats stats;
+  std::vector<pb::HazardEvent> hazards;  // first kHazardLog
+  Image image;
+  uint64_t mapper_bytes = 0;
+};
+
+inline constexpr size_t kHazardLog = 16;
+
+// Splits a frame's rows into work units (MODEL.md §1): slices, or (segment, slice) pairs.
+std::vector<WorkUnit> make_work_units(const FrameTrace& frame, uint32_t segment_rows);
+
+struct NoPostCache {
+  explicit NoPostCache(uint32_t = 0) {}
+  bool lookup(uint64_t, uint16_t*) { return false; }
+  void insert(uint64_t, uint16_t) {}
+};
+
+template <Mapper MapperT, class PostCacheT, bool kData>
+class FrameEngine {
+ public:
+  explicit FrameEngine(const FrameSetup& s)
+      : s_(s), mem_(s.mem, s.grid.subcube_count(), s.rdram) {
+    const uint32_t n = s.grid.n;
+    for (int a = 0; a < 3; ++a) {
+      const uint32_t d = s.grid.dims[a];
+      sc_[a].resize(d + 1);
+      off_[a].resize(d + 1);
+      key_[a].resize(d + 1);
+      uint64_t sc_mul = a == 0 ? 1 : a == 1 ? s.grid.grid[0] : uint64_t(s.grid.grid[0]) * s.grid.grid[1];
+      uint64_t key_mul = a == 0 ? 1 : a == 1 ? s.grid.dims[0] : uint64_t(s.grid.dims[0]) * s.grid.dims[1];
+      uint32_t off_mul = a == 0 ? 1 : a == 1 ? n : n * n;
+      for (uint32_t x = 0; x <= d; ++x) {
+        const uint32_t xc = std::min(x, d - 1);  // voxel b+1 never exceeds dim-1 (renderer clip)
+        sc_[a][x] = (xc / n) * sc_mul;
+        off_[a][x] = (xc % n) * off_mul;
+        key_[a][x] = xc * key_mul;
+      }
+    }
+    n3_ = n * n * n;
+    if constexpr (kData) slot_data_.assign(size_t(s.mem.banks) * s.mem.slots * n3_, 0);
+    pipes_.resize(s.pipelines);
+    for (Pipe& p : pipes_)
+      for (auto& pc : p.pc) pc = PostCacheT(std::max<uint32_t>(1, s.post_entries));
+  }
+
+  FrameResult run_voxel() {
+    if constexpr (kData) comp_.emplace(*s_.render);
+    uint64_t t = 0;
+    for (uint32_t w = 0; w < s_.units.size(); ++w) {
+      prefetch_at_unit_start(w, t);
+      t = run_voxel_unit(w, t);
+    }
+    finish_stats(t);
+    if constexpr (kData) result_.image = comp_->finish();
+    return std::move(result_);
+  }
+
+  FrameResult run_subcube() {
+    uint64_t t = 0;
+    for (uint32_t w = 0; w < s_.units.size(); ++w) {
+      prefetch_at_unit_start(w, t);
+      t = run_subcube_unit(w, t);
+    }
+    finish_stats(t);
+    result_.stats.set_main_cache_reads(8 * samples_);
+    result_.stats.set_max_unit_reads(samples_);
+    return std::move(result_);
+  }
+
+ private:
+  struct Pipe {
+    // cursor over the chunk's samples
+    uint32_t row = 0, run = 0, col = 0, run_end = 0;
+    int64_t x = 0, y = 0, z = 0;
+    uint64_t left = 0;
+    // sample in progress
+    bool in_progress = false;
+    uint8_t miss = 0, rem = 0;
+    uint32_t bx = 0, by = 0, bz = 0;
+    bool have_last = false;
+    uint64_t key[8] = {};
+    uint64_t read_id[8] = {};
+    uint32_t read_slot[8] = {};
+    uint32_t read_off[8] = {};
+    uint16_t vals[8] = {};
+    // resolved sub-cube per unit (valid for one work unit: epoch)
+    uint64_t cached_id[8] = {};
+    uint32_t cached_slot[8] = {}, cached_gen[8] = {}, cached_epoch[8] = {};
+    PostCacheT pc[8];
+    uint64_t contention = 0, last_done = 0, samples = 0;
+  };
+  struct Frozen {
+    uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0;
+  };
+
+  // ---- prefetch ----
+  void prefetch_at_unit_start(uint32_t w, uint64_t t) {
+    if (!s_.prefetcher) return;
+    const uint32_t U = uint32_t(s_.units.size());
+    auto process = [&](uint32_t u) {
+      need_.clear();
+      s_.prefetcher->need(*s_.frame, s_.units[u], &need_);
+      mem_.process(u, need_, t);
+    };
+    if (w == 0) {
+      for (uint32_t u = 0; u <= s_.lookahead && u < U; ++u) process(u);
+    } else if (uint64_t(w) + s_.lookahead < U) {
+      process(w + s_.lookahead);
+    }
+  }
+
+  // ---- shared: resolve the sub-cubes a sample reads, with demand fetch and rotation ----
+  // ids: distinct, sorted. Writes the assignment of each into out[]. May advance c (global freeze).
+  void resolve(const uint64_t* ids, int count, uint32_t w, uint64_t& c, Assignment* out, Frozen& fz) {
+    bool missing[8] = {};
+    bool any_missing = false;
+    for (int i = 0; i < count; ++i) {
+      const MapperEntry* e = mem_.mapper.find(ids[i]);
+      missing[i] = !e || e->count == 0 || (!s_.prefetcher && !mem_.valid(e->newest));
+      any_missing |= missing[i];
+    }
+    uint64_t demand_done = c;
+    for (int i = 0; i < count; ++i) {
+      if (!missing[i]) continue;
+      mem_.demand(ids[i], w, c);
+      demand_done = std::max(demand_done, mem_.last_fill_done());
+    }
+    uint32_t max_gen = 0;
+    for (int i = 0; i < count; ++i) {
+      MapperEntry& e = mem_.mapper.get(ids[i]);
+      out[i] = s_.prefetcher ? e.for_unit(w) : e.newest;
+      max_gen = std::max(max_gen, out[i].gen);
+      if (!e.read) {
+        e.read = true;
+        ++touched_;
+      }
+    }
+    if (!s_.prefetcher) {
+      if (demand_done > c) {
+        fz.demand_miss += demand_done - c;
+        c = demand_done;
+      }
+      return;
+    }
+    while (max_gen >= mem_.writable_gen()) {
+      const Wait wt = mem_.rotate(c);
+      if (any_missing) {
+        fz.demand_miss += wt.end - c;
+      } else {
+        fz.bank_wait += wt.bank_wait;
+        fz.bandwidth += wt.bandwidth;
+      }
+      c = wt.end;
+    }
+  }
+
+  void skip_write_block(uint64_t& c, Frozen& fz) {
+    if (!s_.blocking) return;
+    for (uint64_t e = mem_.write_block_end(c); e > c; e = mem_.write_block_end(c)) {
+      fz.write_block += e - c;
+      c = e;
+    }
+  }
+
+  void check_read(uint64_t id, uint32_t slot, uint64_t c, uint32_t slice) {
+    const uint64_t held = mem_.content(slot, c);
+    if (held == id) return;
+    ++hazards_;
+    if (result_.hazards.size() < kHazardLog) {
+      pb::HazardEvent h;
+      h.set_frame(s_.frame->info.frame());
+      h.set_slice(slice);
+      h.set_subcube(id);
+      h.set_bank(slot / s_.mem.slots);
+      h.set_slot(slot % s_.mem.slots);
+      h.set_found(held == kNoSubcube ? UINT64_MAX : held);
+      result_.hazards.push_back(h);
+    }
+  }
+
+  // Data mode: the voxel at offset `off` of whatever the slot holds now (0 if never written).
+  uint16_t read_value(uint32_t slot, uint32_t off) {
+    SlotState& st = mem_.slots[slot];
+    if (st.current == kNoSubcube) return 0;
+    uint16_t* buf = &slot_data_[size_t(slot) * n3_];
+    if (st.loaded != st.current) load_subcube(st.current, buf), st.loaded = st.current;
+    return buf[off];
+  }
+
+  void load_subcube(uint64_t id, uint16_t* buf) {
+    const GridInfo& g = s_.grid;
+    const uint32_t n = g.n;
+    const uint32_t ix = uint32_t(id % g.grid[0]), iy = uint32_t((id / g.grid[0]) % g.grid[1]),
+                   iz = uint32_t(id / (uint64_t(g.grid[0]) * g.grid[1]));
+    const uint32_t x0 = ix * n, y0 = iy * n, z0 = iz * n;
+    const uint32_t sx = std::min(n, g.dims[0] - x0), sy = std::min(n, g.dims[1] - y0), sz = std::min(n, g.dims[2] - z0);
+    box_.resize(size_t(sx) * sy * sz);
+    s_.volume->read_box(x0, y0, z0, sx, sy, sz, box_.data());
+    std::fill(buf, buf + n3_, uint16_t(0));
+    for (uint32_t z = 0; z < sz; ++z)
+      for (uint32_t y = 0; y < sy; ++y)
+        for (uint32_t x = 0; x < sx; ++x) buf[x + n * (y + n * z)] = box_[x + sx * (y + size_t(sy) * z)];
+  }
+
+  // ---- voxel level ----
+  void seek(Pipe& p, const WorkUnit& u, uint64_t ordinal) {
+    const FrameTrace& f = *s_.frame;
+    uint32_t r = u.row_begin;
+    while (ordinal >= f.rows[r].sample_count) ordinal -= f.rows[r++].sample_count;
+    const RowRecord& row = f.rows[r];
+    uint32_t k = 0;
+    while (ordinal >= f.runs[row.run_begin + k].length) ordinal -= f.runs[row.run_begin + k++].length;
+    set_run(p, r, k, uint32_t(ordinal));
+  }
+  void set_run(Pipe& p, uint32_t r, uint32_t k, uint32_t within) {
+    const RowRecord& row = s_.frame->rows[r];
+    const ColumnRun& run = s_.frame->runs[row.run_begin + k];
+    p.row = r;
+    p.run = k;
+    p.col = run.begin + within;
+    p.run_end = run.begin + run.length;
+    p.x = row.p0[0] + int64_t(p.col) * row.step[0];
+    p.y = row.p0[1] + int64_t(p.col) * row.step[1];
+    p.z = row.p0[2] + int64_t(p.col) * row.step[2];
+  }
+  void advance(Pipe& p) {
+    if (--p.left == 0) return;
+    const RowRecord& row = s_.frame->rows[p.row];
+    if (++p.col < p.run_end) {
+      p.x += row.step[0];
+      p.y += row.step[1];
+      p.z += row.step[2];
+      return;
+    }
+    uint32_t r = p.row, k = p.run + 1;
+    while (k >= s_.frame->rows[r].run_count) {
+      ++r;
+      k = 0;
+    }
+    set_run(p, r, k, 0);
+  }
+
+  void take(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
+    const uint32_t bx = uint32_t(p.x >> kFracBits), by = uint32_t(p.y >> kFracBits), bz = uint32_t(p.z >> kFracBits);
+    p.in_progress = true;
+    if (p.have_last && bx == p.bx && by == p.by && bz == p.bz && s_.post_entries > 0) {
+      p.miss = p.rem = 0;  // same base: every unit's voxel is its post-cache's newest entry
+      return;
+    }
+    p.bx = bx;
+    p.by = by;
+    p.bz = bz;
+    const uint32_t bp = (bx & 1) | (by & 1) << 1 | (bz & 1) << 2;
+    uint8_t miss = 0;
+    uint64_t pending[8];
+    int npending = 0;
+    for (uint32_t u = 0; u < 8; ++u) {
+      const uint32_t vx = bx + ((bx ^ u) & 1), vy = by + ((by ^ (u >> 1)) & 1), vz = bz + ((bz ^ (u >> 2)) & 1);
+      const uint64_t key = vx + key_[1][vy] + key_[2][vz];
+      uint16_t v;
+      if (s_.post_entries > 0 && p.pc[u].lookup(key, &v)) {
+        if constexpr (kData) p.vals[bp ^ u] = v;
+        continue;
+      }
+      miss |= uint8_t(1u << u);
+      p.key[u] = key;
+      const uint64_t id = sc_[0][vx] + sc_[1][vy] + sc_[2][vz];
+      p.read_id[u] = id;
+      if constexpr (kData) p.read_off[u] = off_[0][vx] + off_[1][vy] + off_[2][vz];
+      if (p.cached_id[u] == id && p.cached_epoch[u] == epoch_ &&
+          (s_.prefetcher || mem_.valid(Assignment{p.cached_gen[u], 0, 0}))) {
+        p.read_slot[u] = p.cached_slot[u];
+        continue;
+      }
+      bool seen = false;
+      for (int i = 0; i < npending; ++i) seen |= pending[i] == id;
+      if (!seen) pending[npending++] = id;
+    }
+    p.miss = p.rem = miss;
+    if (npending == 0) return;
+    std::sort(pending, pending + npending);
+    Assignment a[8];
+    resolve(pending, npending, w, c, a, fz);
+    for (uint32_t u = 0; u < 8; ++u) {
+      if (!(miss >> u & 1)) continue;
+      for (int i = 0; i < npending; ++i) {
+        if (pending[i] != p.read_id[u]) continue;
+        p.cached_id[u] = pending[i];
+        p.cached_gen[u] = a[i].gen;
+        p.cached_slot[u] = p.read_slot[u] = mem_.slot_index(a[i]);
+        p.cached_epoch[u] = epoch_;
+      }
+    }
+  }
+
+  void complete(Pipe& p, uint64_t c) {
+    const uint8_t miss = p.miss;
+    const RowRecord& row = s_.frame->rows[p.row];
+    if (miss) {
+      const uint32_t bp = (p.bx & 1) | (p.by & 1) << 1 | (p.bz & 1) << 2;
+      for (uint32_t u = 0; u < 8; ++u) {
+        if (!(miss >> u & 1)) continue;
+        check_read(p.read_id[u], p.read_slot[u], c, row.slice);
+        uint16_t v = 0;
+        if constexpr (kData) v = p.vals[bp ^ u] = read_value(p.read_slot[u], p.read_off[u]);
+        if (s_.post_entries > 0) p.pc[u].insert(p.key[u], v);
+        ++unit_reads_[u];
+      }
+      reads_ += std::popcount(miss);
+    }
+    hits_ += 8 - std::popcount(miss);
+    if constexpr (kData) {
+      comp_->begin_row(row.slice, row.v);
+      comp_->add_sample(p.vals, p.x, p.y, p.z, p.col);
+    }
+    p.have_last = true;
+    p.in_progress = false;
+    p.last_done = c;
+    ++p.samples;
+    advance(p);
+  }
+
+  uint64_t run_voxel_unit(uint32_t w, uint64_t start) {
+    const WorkUnit& u = s_.units[w];
+    const uint32_t P = s_.pipelines;
+    const uint64_t L = (u.samples + P - 1) / P;
+    ++epoch_;
+    uint32_t active = 0;
+    for (uint32_t k = 0; k < P; ++k) {
+      Pipe& p = pipes_[k];
+      const uint64_t first = k * L;
+      p.left = first < u.samples ? std::min(L, u.samples - first) : 0;
+      p.contention = 0;
+      p.samples = 0;
+      p.last_done = start;
+      p.in_progress = false;
+      if (p.left) {
+        seek(p, u, first);
+        ++active;
+      }
+    }
+    Frozen fz;
+    uint64_t c = start;
+    const bool contended = P > 1 && s_.ports < P;
+    while (active > 0) {
+      for (uint32_t k = 0; k < P; ++k) {
+        Pipe& p = pipes_[k];
+        if (p.left == 0 || p.in_progress) continue;
+        skip_write_block(c, fz);
+        take(p, w, c, fz);
+      }
+      skip_write_block(c, fz);
+      if (contended) arbitrate(c);
+      for (uint32_t k = 0; k < P; ++k) {
+        Pipe& p = pipes_[k];
+        if (!p.in_progress) continue;
+        if (!contended) p.rem = 0;  // enough ports for everyone: every read is granted
+        if (p.rem == 0) {
+          complete(p, c);
+          if (p.left == 0) --active;
+        } else {
+          ++p.contention;
+        }
+      }
+      ++c;
+    }
+    uint32_t crit = 0;
+    for (uint32_t k = 1; k < P; ++k)
+      if (pipes_[k].last_done > pipes_[crit].last_done) crit = k;
+    const uint64_t T = pipes_[crit].last_done - start + 1;
+    const uint64_t stalls = fz.demand_miss + fz.bank_wait + fz.bandwidth + fz.write_block + pipes_[crit].contention;
+    assert(T == pipes_[crit].samples + stalls);
+    (void)stalls;
+    add_unit(u, T, fz, pipes_[crit].contention, L);
+    return start + T;
+  }
+
+  void arbitrate(uint64_t c) {
+    const uint32_t P = s_.pipelines;
+    if (s_.ports == 1) {
+      uint8_t taken = 0;
+      for (uint32_t i = 0; i < P; ++i) {
+        Pipe& p = pipes_[(c + i) % P];
+        if (!p.in_progress) continue;
+        const uint8_t g = p.rem & uint8_t(~taken);
+        p.rem &= uint8_t(~g);
+        taken |= g;
+      }
+      return;
+    }
+    uint32_t used[8] = {};
+    for (uint32_t i = 0; i < P; ++i) {
+      Pipe& p = pipes_[(c + i) % P];
+      if (!p.in_progress) continue;
+      for (uint32_t u = 0; u < 8; ++u)
+        if ((p.rem >> u & 1) && used[u] < s_.ports) {
+          ++used[u];
+          p.rem &= uint8_t(~(1u << u));
+        }
+    }
+  }
+
+  // ---- sub-cube level (MODEL.md §8, §9.8) ----
+  struct Event {
+    uint64_t step;
+    uint32_t chunk;
+    uint64_t id;
+  };
+  uint64_t work_cycles(uint64_t c, uint64_t cycles, Frozen& fz) {  // `cycles` working cycles from c
+    if (!s_.blocking) return c + cycles;
+    while (cycles > 0) {
+      skip_write_block(c, fz);
+      const uint64_t next = mem_.next_write_start(c);
+      const uint64_t run = next == UINT64_MAX ? cycles : std::min(cycles, next - c);
+      if (run == 0) continue;
+      c += run;
+      cycles -= run;
+    }
+    return c;
+  }
+
+  uint64_t run_subcube_unit(uint32_t w, uint64_t start) {
+    const WorkUnit& u = s_.units[w];
+    const FrameTrace& f = *s_.frame;
+    const uint32_t P = s_.pipelines;
+    const uint64_t L = (u.samples + P - 1) / P;
+    const uint64_t chunks = (u.samples + L - 1) / L;
+    const uint64_t last_len = u.samples - (chunks - 1) * L;
+    events_.clear();
+    uint64_t ord = 0;
+    for (uint32_t r = u.row_begin; r < u.row_end; ++r) {
+      const RowRecord& row = f.rows[r];
+      for (uint32_t t = row.touch_begin; t < row.touch_begin + row.touch_count; ++t) {
+        const uint64_t o = ord + f.touches[t].ordinal;
+        events_.push_back({o % L, uint32_t(o / L), f.touches[t].id});
+      }
+      ord += row.sample_count;
+    }
+    std::sort(events_.begin(), events_.end(),
+              [](const Event& a, const Event& b) { return a.step != b.step ? a.step < b.step : a.chunk < b.chunk; });
+    auto cost = [&](uint64_t j) {
+      const uint64_t act = j < last_len ? chunks : chunks - 1;
+      return (act + s_.ports - 1) / s_.ports;
+    };
+    auto steps_cycles = [&](uint64_t j0, uint64_t j1) {  // total cycles of steps [j0, j1)
+      const uint64_t full_hi = std::min(j1, last_len);
+      uint64_t total = 0;
+      if (full_hi > j0) total += (full_hi - j0) * cost(j0);
+      const uint64_t lo = std::max(j0, last_len);
+      if (j1 > lo) total += (j1 - lo) * cost(lo);
+      return total;
+    };
+    Frozen fz;
+    uint64_t c = start, j = 0;
+    for (size_t e = 0; e < events_.size();) {
+      const uint64_t step = events_[e].step;
+      c = work_cycles(c, steps_cycles(j, step), fz);
+      j = step;
+      skip_write_block(c, fz);
+      size_t e1 = e;
+      while (e1 < events_.size() && events_[e1].step == step) ++e1;
+      for (; e < e1; ++e) {
+        Assignment a;
+        resolve(&events_[e].id, 1, w, c, &a, fz);
+        check_read(events_[e].id, mem_.slot_index(a), c, u.slice);
+      }
+    }
+    c = work_cycles(c, steps_cycles(j, L), fz);
+    const uint64_t T = c - start;
+    const uint64_t contention = steps_cycles(0, L) - L;
+    add_unit(u, T, fz, contention, L);
+    return c;
+  }
+
+  // ---- statistics ----
+  void add_unit(const WorkUnit& u, uint64_t T, const Frozen& fz, uint64_t contention, uint64_t ideal) {
+    cycles_ += T;
+    ideal_ += ideal;
+    samples_ += u.samples;
+    st_.demand_miss += fz.demand_miss;
+    st_.bank_wait += fz.bank_wait;
+    st_.bandwidth += fz.bandwidth;
+    st_.write_block += fz.write_block;
+    st_.port_contention += contention;
+  }
+
+  void finish_stats(uint64_t) {
+    pb::FrameStats& s = result_.stats;
+    s.set_frame(s_.frame->info.frame());
+    s.set_samples(samples_);
+    s.set_cycles(cycles_);
+    pb::StallCycles* sc = s.mutable_stall_cycles();
+    sc->set_demand_miss(st_.demand_miss);
+    sc->set_bank_wait(st_.bank_wait);
+    sc->set_write_block(st_.write_block);
+    sc->set_bandwidth(st_.bandwidth);
+    sc->set_port_contention(st_.port_contention);
+    const double seconds = double(cycles_) / (s_.clock_mhz * 1e6);
+    s.set_frame_seconds(seconds);
+    s.set_fps(seconds > 0 ? 1.0 / seconds : 0);
+    s.set_hazards(hazards_);
+    s.set_main_cache_reads(reads_);
+    s.set_post_cache_hits(hits_);
+    s.set_subcube_fills(mem_.fills.size());
+    s.set_rdram_bytes(mem_.fills.size() * s_.fill_bytes_all_units);
+    s.set_bank_rotations(mem_.rotations);
+    s.set_ideal_cycles(ideal_);
+    s.set_subcubes_touched(touched_);
+    s.set_max_unit_reads(*std::max_element(unit_reads_, unit_reads_ + 8));
+    result_.mapper_bytes = mem_.mapper.memory_bytes();
+  }
+
+  const FrameSetup& s_;
+  MemorySystem<MapperT> mem_;
+  std::vector<uint64_t> sc_[3];
+  std::vector<uint32_t> off_[3];
+  std::vector<uint64_t> key_[3];
+  uint32_t n3_ = 0;
+  std::vector<Pipe> pipes_;
+  std::vector<uint64_t> need_;
+  std::vector<Event> events_;
+  std::vector<uint16_t> slot_data_, box_;
+  std::optional<render::Compositor> comp_;
+  uint32_t epoch_ = 0;
+  FrameResult result_;
+  struct {
+    uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0, port_contention = 0;
+  } st_;
+  uint64_t cycles_ = 0, ideal_ = 0, samples_ = 0, hazards_ = 0, reads_ = 0, hits_ = 0, touched_ = 0;
+  uint64_t unit_reads_[8] = {};
+};
+
+}  // namespace volmem::replay

@@ -1,0 +1,227 @@
+// The memory side of one frame's replay (MODEL.md §4-§7): generations and banks, the mapper, the
+// prefetcher's bank assignment with the residency rule, the RDRAM channel's fill timing, slot
+// contents (for hazards) and rotation. Shared by the voxel-level and sub-cube-level engines.
+// Everything here runs per fill, per rotation or per sub-cube change, never per sample.
+#pragma once
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include "models.h"
+
+namespace volmem::replay {
+
+inline constexpr uint64_t kNoSubcube = ~uint64_t{0};
+
+struct Fill {
+  uint64_t id = 0;
+  uint32_t gen = 0, slot = 0;
+  uint64_t processed = 0;  // time the prefetcher (or a demand) assigned it
+  uint64_t eligible = 0, issue = 0, data_start = 0, done = 0, ideal = 0;
+};
+
+// What one slot holds: `current`, plus at most one timed fill still in flight (MODEL.md §4: a slot
+// holds the sub-cube of the last fill with done <= now).
+struct SlotState {
+  uint64_t current = kNoSubcube;
+  uint64_t pending = kNoSubcube;
+  uint64_t pending_done = 0;
+  uint64_t loaded = kNoSubcube;  // data mode: whose voxels the slot's buffer holds
+};
+
+struct Wait {
+  uint64_t end = 0;        // time the renderer resumes
+  uint64_t bank_wait = 0;  // attribution of [start, end)
+  uint64_t bandwidth = 0;
+};
+
+struct MemoryParams {
+  uint32_t banks = 3;
+  uint32_t slots = 1;       // C per bank
+  bool prefetch = true;     // false: demand-filled cache (MODEL.md §7)
+  uint64_t xfer = 1;        // transfer cycles per fill
+  uint32_t outstanding = 1; // K
+};
+
+template <Mapper MapperT>
+class MemorySystem {
+ public:
+  MemorySystem(const MemoryParams& p, uint64_t subcube_count, IRdram* rdram)
+      : mapper(subcube_count), slots(size_t(p.banks) * p.slots), p_(p), R_(p.banks - 1), rdram_(rdram) {
+    rdram_->reset();
+    writable_time_.push_back(0);  // generation 0's bank is writable from time 0
+  }
+
+  MapperT mapper;
+
+  // ---- assignment ----
+  uint32_t next_fill_gen() const { return opened_ && (open_count_ >= p_.slots || open_closed_) ? open_gen_ + 1 : open_gen_; }
+  bool valid(const Assignment& a) const { return !opened_ || a.gen + p_.banks > open_gen_; }
+  uint32_t slot_index(const Assignment& a) const { return (a.gen % p_.banks) * p_.slots + a.slot; }
+
+  Assignment assign_fill(uint64_t id, uint32_t tag, uint64_t now) {
+    if (!opened_) {
+      opened_ = true;
+    } else if (open_count_ >= p_.slots || open_closed_) {
+      ++open_gen_;  // opening it invalidates generation open_gen_ - B: valid() sees that
+      open_count_ = 0;
+      open_closed_ = false;
+    }
+    Assignment a{open_gen_, open_count_++, tag};
+    if (gen_last_fill_.size() <= a.gen) gen_last_fill_.resize(a.gen + 1, kNoFill);
+    gen_last_fill_[a.gen] = fills.size();
+    Fill f;
+    f.id = id;
+    f.gen = a.gen;
+    f.slot = a.slot;
+    f.processed = now;
+    fills.push_back(f);
+    return a;
+  }
+
+  // Prefetcher processing of work unit `unit` at time `now` (MODEL.md §5 steps 2-3).
+  void process(uint32_t unit, const std::vector<uint64_t>& need, uint64_t now) {
+    if (need.empty()) return;
+    bool any_new = false;
+    uint32_t newest_resident = 0;
+    for (uint64_t id : need) {
+      const MapperEntry* e = mapper.find(id);
+      if (!e || e->count == 0 || !valid(e->newest)) any_new = true;
+      else newest_resident = std::max(newest_resident, e->newest.gen);
+    }
+    uint32_t M = any_new ? next_fill_gen() : newest_resident;
+    for (int guard = 0; guard < 1 << 20; ++guard) {
+      uint64_t resident = 0;
+      uint32_t max_gen = 0;
+      for (uint64_t id : need) {
+        const MapperEntry* e = mapper.find(id);
+        if (is_resident(e, M)) {
+          ++resident;
+          max_gen = std::max(max_gen, e->newest.gen);
+        }
+      }
+      const uint64_t fresh = need.size() - resident;
+      uint32_t M2 = max_gen;
+      if (fresh > 0) {
+        const uint32_t g0 = next_fill_gen();
+        const uint64_t room = (opened_ && g0 == open_gen_) ? p_.slots - open_count_ : p_.slots;
+        M2 = g0 + uint32_t(fresh > room ? (fresh - room + p_.slots - 1) / p_.slots : 0);
+      }
+      if (M2 == M) break;
+      M = M2;
+    }
+    for (uint64_t id : need) {
+      if (is_resident(mapper.find(id), M)) continue;
+      const Assignment a = assign_fill(id, unit, now);
+      mapper.get(id).assign(a);
+    }
+    time_fills();
+  }
+
+  // Demand fill (MODEL.md §7, §9.5, C4, C6): assigned like a prefetch at `now`; returns it.
+  Assignment demand(uint64_t id, uint32_t unit, uint64_t now) {
+    const Assignment a = assign_fill(id, unit, now);
+    mapper.get(id).assign(a);
+    time_fills();
+    return a;
+  }
+  uint64_t last_fill_done() const { return fills.back().done; }
+
+  // ---- rotation (prefetch mode) ----
+  uint32_t writable_gen() const { return writable_gen_; }
+  // The renderer needs the writable generation at time t: wait for its fills, rotate (MODEL.md §5).
+  Wait rotate(uint64_t t) {
+    const uint32_t k = writable_gen_;
+    time_fills();
+    Wait w;
+    w.end = t;
+    if (k < gen_last_fill_.size() && gen_last_fill_[k] != kNoFill) {
+      const Fill& f = fills[gen_last_fill_[k]];
+      w.end = std::max(t, f.done);
+      const uint64_t from = std::max(t, f.ideal);
+      w.bandwidth = w.end > from ? w.end - from : 0;
+    }
+    w.bank_wait = (w.end - t) - w.bandwidth;
+    if (opened_ && open_gen_ == k) open_closed_ = true;
+    writable_gen_ = k + 1;
+    if (writable_time_.size() <= writable_gen_) writable_time_.resize(writable_gen_ + 1, 0);
+    writable_time_[writable_gen_] = w.end;
+    ++rotations;
+    time_fills();
+    return w;
+  }
+
+  // ---- slot contents ----
+  uint64_t content(uint32_t slot, uint64_t now) {
+    SlotState& s = slots[slot];
+    if (s.pending != kNoSubcube && s.pending_done <= now) {
+      s.current = s.pending;
+      s.pending = kNoSubcube;
+    }
+    return s.current;
+  }
+
+  // ---- blocking cache: write intervals [data_start, done) of timed fills, in order ----
+  // Returns the end of the write interval covering cycle c, or c if none does.
+  uint64_t write_block_end(uint64_t c) {
+    while (block_next_ < timed_ && fills[block_next_].done <= c) ++block_next_;
+    if (block_next_ < timed_ && fills[block_next_].data_start <= c) return fills[block_next_].done;
+    return c;
+  }
+  // Start of the next write interval at or after c (UINT64_MAX if none is timed yet).
+  uint64_t next_write_start(uint64_t c) {
+    while (block_next_ < timed_ && fills[block_next_].done <= c) ++block_next_;
+    return block_next_ < timed_ ? std::max(c, fills[block_next_].data_start) : UINT64_MAX;
+  }
+
+  std::vector<Fill> fills;
+  std::vector<SlotState> slots;
+  uint64_t rotations = 0;
+
+ private:
+  static constexpr size_t kNoFill = ~size_t{0};
+
+  bool is_resident(const MapperEntry* e, uint32_t M) const {
+    return e && e->count > 0 && valid(e->newest) && uint64_t(e->newest.gen) + R_ >= uint64_t(M) + 1;
+  }
+
+  // Times every assigned fill whose bank is writable, in assignment order (MODEL.md §5).
+  void time_fills() {
+    while (timed_ < fills.size()) {
+      Fill& f = fills[timed_];
+      uint64_t eligible = f.processed;
+      if (p_.prefetch) {
+        if (f.gen > writable_gen_) break;
+        eligible = std::max(eligible, writable_time_[f.gen]);
+      }
+      f.eligible = eligible;
+      uint64_t issue = std::max(eligible, last_issue_);
+      if (timed_ >= p_.outstanding) issue = std::max(issue, fills[timed_ - p_.outstanding].done);
+      const uint64_t latency = rdram_->latency_cycles(f.id);
+      f.issue = issue;
+      f.data_start = std::max(issue + latency, last_done_);
+      f.done = f.data_start + p_.xfer;
+      f.ideal = eligible + latency + p_.xfer;
+      last_issue_ = issue;
+      last_done_ = f.done;
+      SlotState& s = slots[(f.gen % p_.banks) * p_.slots + f.slot];
+      if (s.pending != kNoSubcube) s.current = s.pending;  // it completed before this fill was eligible
+      s.pending = f.id;
+      s.pending_done = f.done;
+      ++timed_;
+    }
+  }
+
+  MemoryParams p_;
+  uint32_t R_;
+  IRdram* rdram_;
+  uint32_t open_gen_ = 0, open_count_ = 0;
+  bool open_closed_ = false, opened_ = false;
+  uint32_t writable_gen_ = 0;
+  std::vector<uint64_t> writable_time_;
+  std::vector<size_t> gen_last_fill_;
+  size_t timed_ = 0, block_next_ = 0;
+  uint64_t last_issue_ = 0, last_done_ = 0;
+};
+
+}  // namespace volmem::replay

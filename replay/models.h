@@ -1,0 +1,134 @@
+// The kinds of model the replay engine is built from (MODEL.md), one small interface each:
+//
+//   IRdram      a unit's memory channel: latency of one fill (rdram_fixed.cpp, rdram_rowbuffer.cpp)
+//   Mapper      sub-cube -> (generation, slot) table: a concept with two concrete classes
+//               (mapper_dense.h, mapper_sparse.h); used as a template parameter so the hot loop
+//               never makes a virtual call or (for the dense one) a hash lookup
+//   IPrefetcher the Need list of a work unit (prefetch_oracle.cpp, prefetch_geometric.cpp)
+//   PostCache   per-pipeline, per-unit voxel cache: a concept (postcache_lru.h, postcache_fifo.h)
+//
+// registry.cpp holds the one explicit table that maps config values to implementations; the
+// engine asks it for the models the config enables and resolves them to concrete types once per
+// frame (variant dispatch), before any sample is replayed.
+#pragma once
+#include <concepts>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "memory.pb.h"
+#include "trace.pb.h"
+#include "trace_model.h"
+
+namespace volmem::replay {
+
+// ---- RDRAM channel (MODEL.md §5) --------------------------------------------------------------
+// Per-fill latency in cycles (request to first data, plus the SRAM write). Called once per fill.
+class IRdram {
+ public:
+  virtual ~IRdram() = default;
+  virtual uint64_t latency_cycles(uint64_t subcube_id) = 0;  // stateful: row buffer remembers the last fill
+  virtual void reset() = 0;                                  // frame start
+};
+
+// ns -> cycles as MODEL.md C1 prescribes.
+uint64_t ns_to_cycles(double ns, double clock_mhz);
+// Bytes one fill moves per unit: (n/2)^3 16-bit voxels rounded up to whole transfer granules.
+uint64_t fill_bytes_per_unit(const pb::MemoryConfig& c);
+// Transfer cycles of one fill per unit at the sustained bandwidth.
+uint64_t fill_transfer_cycles(const pb::MemoryConfig& c);
+
+std::unique_ptr<IRdram> make_rdram_fixed(const pb::MemoryConfig& c);
+std::unique_ptr<IRdram> make_rdram_rowbuffer(const pb::MemoryConfig& c);
+
+// ---- Mapper (DESIGN §2.4, MODEL.md §4, §9.2) --------------------------------------------------
+struct Assignment {
+  uint32_t gen = 0;
+  uint32_t slot = 0;
+  uint32_t tag = 0;  // work unit whose processing made it
+};
+
+struct MapperEntry {
+  Assignment newest, older;
+  uint8_t count = 0;        // assignments held (0, 1 or 2)
+  bool read = false;        // read at least once in this frame (subcubes_touched)
+  uint32_t need_stamp = 0;  // 1 + last work unit whose Need list holds it (dedup)
+  void assign(const Assignment& a) {
+    older = newest;
+    newest = a;
+    if (count < 2) ++count;
+  }
+  // MODEL.md §9.2 / C5: the newest assignment tagged <= unit, else the older one, else the newest.
+  const Assignment& for_unit(uint32_t unit) const {
+    if (newest.tag <= unit || count < 2) return newest;
+    return older;
+  }
+};
+
+template <class M>
+concept Mapper = requires(M m, uint64_t id) {
+  { m.find(id) } -> std::same_as<MapperEntry*>;    // null if the sub-cube has no entry
+  { m.get(id) } -> std::same_as<MapperEntry&>;     // creates an empty entry if needed
+  { m.memory_bytes() } -> std::convertible_to<uint64_t>;
+};
+
+// ---- Post-caches (DESIGN §2.5, MODEL.md §2) ---------------------------------------------------
+// One cache per (pipeline, unit). Keys are voxel linear addresses; values the voxel (data mode).
+template <class P>
+concept PostCache = requires(P p, uint64_t key, uint16_t value, uint16_t* out) {
+  { p.lookup(key, out) } -> std::same_as<bool>;    // hit? (LRU refreshes); *out = value on a hit
+  { p.insert(key, value) };                         // after a miss
+};
+
+// ---- Prefetcher (DESIGN §2.4, MODEL.md §5) ----------------------------------------------------
+struct WorkUnit {
+  uint32_t slice = 0;
+  uint32_t segment = 0;
+  uint32_t v_begin = 0, v_end = 0;  // scanlines [v_begin, v_end) of the segment (whole slice: all)
+  uint32_t row_begin = 0, row_end = 0;  // into FrameTrace::rows
+  uint64_t samples = 0;
+};
+
+class IPrefetcher {
+ public:
+  virtual ~IPrefetcher() = default;
+  // Appends the sub-cubes work unit `unit` needs, in this prefetcher's order, without repeats.
+  virtual void need(const FrameTrace& frame, const WorkUnit& unit, std::vector<uint64_t>* out) = 0;
+};
+
+struct GridInfo {
+  uint32_t dims[3] = {0, 0, 0};
+  uint32_t n = 4;
+  uint32_t grid[3] = {0, 0, 0};  // ceil(dims/n)
+  uint64_t subcube_count() const { return uint64_t(grid[0]) * grid[1] * grid[2]; }
+};
+
+std::unique_ptr<IPrefetcher> make_prefetch_oracle(const GridInfo& grid);
+std::unique_ptr<IPrefetcher> make_prefetch_geometric(const GridInfo& grid, const pb::SliceGeometry& geometry);
+
+// The geometric scan conversion itself (prefetch_geometric.cpp), for the reference simulator too:
+// the sub-cubes the part of slice `slice` with scanlines [v_begin, v_end) can touch, sorted by the
+// grid row, then the grid column where the sub-cube's centre projects. Throws volmem::Error if the
+// geometry is incomplete.
+std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
+                                     uint32_t v_begin, uint32_t v_end);
+
+// ---- The one registry table (registry.cpp) -----------------------------------------------------
+enum class ModelKind { kRdram, kMapper, kPrefetcher, kPostCache };
+struct ModelChoice {
+  ModelKind kind;
+  const char* name;         // e.g. "rowbuffer", "sparse", "geometric", "lru"
+  const char* description;  // for reports (models list)
+};
+// The models a config enables, one per kind that is instantiated (no post-cache entry when
+// post_cache.entries is 0, no prefetcher with prefetch NONE). dims decide the AUTO mapper.
+std::vector<ModelChoice> choose_models(const pb::MemoryConfig& c, const GridInfo& grid);
+std::unique_ptr<IRdram> make_rdram(const pb::MemoryConfig& c);
+std::unique_ptr<IPrefetcher> make_prefetcher(const pb::MemoryConfig& c, const GridInfo& grid,
+                                             const pb::SliceGeometry& geometry);  // null for NONE
+bool use_sparse_mapper(const pb::MemoryConfig& c, const GridInfo& grid);
+// The full registry (kind, name, description) for describe-config and tests.
+const std::vector<ModelChoice>& model_registry();
+
+}  // namespace volmem::replay

@@ -1,0 +1,321 @@
+// run_replay: checks the trace against the config, replays frames in parallel (deterministic:
+// results are gathered per frame and merged in frame order), fills the report.
+#include "replay.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "engine.h"
+#include "render_core.h"
+#include "status.h"
+#if __has_include("analytic.h") && defined(VOLMEM_HAVE_ANALYTIC)
+#include "analytic.h"
+#endif
+
+namespace volmem::replay {
+
+namespace {
+
+void describe_level(Fidelity f, const pb::MemoryConfig& c, const GridInfo& grid, pb::ReplayReport* r) {
+  for (const ModelChoice& m : choose_models(c, grid)) {
+    if (f == Fidelity::kSubcube && m.kind == ModelKind::kPostCache) continue;
+    r->add_models(std::string(m.name) + ": " + m.description);
+  }
+  r->add_models("banks, generations, rotation and the residency rule (MODEL.md §4-§5)");
+  r->add_models("RDRAM channel: latency, sustained bandwidth, outstanding requests (MODEL.md §5)");
+  r->add_models("pipelines with a barrier per work unit, stall attribution by cause (MODEL.md §2-§3)");
+  r->add_models("hazard detection by slot content (MODEL.md §4)");
+  if (c.cache().blocking()) r->add_models("blocking cache writes (MODEL.md §6)");
+  if (f == Fidelity::kSubcube) {
+    r->add_models("sub-cube needs at first touches only; port contention estimated per step (MODEL.md §8)");
+    r->add_dropped("post-caches (every sample reads all 8 units)");
+    r->add_dropped("exact per-cycle read-port arbitration");
+    r->add_dropped("sub-cube reads after a row's first touch (rotation/demand checks happen only at first touches)");
+    r->add_dropped("image (no voxel data)");
+  } else {
+    r->add_models("every sample's 8 voxel reads, post-cache hits, exact read-port arbitration");
+    if (f == Fidelity::kData) {
+      r->add_models("voxel values delivered by the modelled banks and post-caches; resampling, shading, "
+                    "compositing from them; comparison with the reference image");
+    } else {
+      r->add_dropped("voxel values and the image (timing only; hazards are still counted)");
+    }
+  }
+}
+
+struct FrameJob {
+  FrameResult result;
+  std::exception_ptr error;
+  bool done = false;
+};
+
+std::string frame_file(const std::string& dir, uint32_t frame, const char* ext) {
+  char name[64];
+  std::snprintf(name, sizeof name, "frame_%05u.%s", frame, ext);
+  return (std::filesystem::path(dir) / name).string();
+}
+
+void add_stats(pb::FrameStats* total, const pb::FrameStats& f) {
+  total->set_samples(total->samples() + f.samples());
+  total->set_cycles(total->cycles() + f.cycles());
+  pb::StallCycles* t = total->mutable_stall_cycles();
+  const pb::StallCycles& s = f.stall_cycles();
+  t->set_demand_miss(t->demand_miss() + s.demand_miss());
+  t->set_bank_wait(t->bank_wait() + s.bank_wait());
+  t->set_write_block(t->write_block() + s.write_block());
+  t->set_bandwidth(t->bandwidth() + s.bandwidth());
+  t->set_port_contention(t->port_contention() + s.port_contention());
+  total->set_frame_seconds(total->frame_seconds() + f.frame_seconds());
+  total->set_hazards(total->hazards() + f.hazards());
+  total->set_main_cache_reads(total->main_cache_reads() + f.main_cache_reads());
+  total->set_post_cache_hits(total->post_cache_hits() + f.post_cache_hits());
+  total->set_rdram_bytes(total->rdram_bytes() + f.rdram_bytes());
+  total->set_subcube_fills(total->subcube_fills() + f.subcube_fills());
+  total->set_bank_rotations(total->bank_rotations() + f.bank_rotations());
+  total->set_ideal_cycles(total->ideal_cycles() + f.ideal_cycles());
+  total->set_subcubes_touched(total->subcubes_touched() + f.subcubes_touched());
+  total->set_max_unit_reads(std::max(total->max_unit_reads(), f.max_unit_reads()));
+}
+
+}  // namespace
+
+void fill_common_report_fields(const TraceReader& trace, const pb::MemoryConfig& config, pb::ReplayReport* r) {
+  r->set_tool_version(VOLMEM_VERSION);
+  r->set_trace(trace.path());
+  r->set_config_name(config.name());
+  *r->mutable_config() = config;
+  const pb::VolumeRef& v = trace.header().volume();
+  const uint32_t dims[3] = {v.dim_x(), v.dim_y(), v.dim_z()};
+  *r->mutable_sram() = sram_cost(config, dims);
+}
+
+pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& config, const ReplayOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  validate_memory_config(config, config.name().empty() ? "memory config" : "memory config " + config.name());
+  const pb::TraceHeader& h = trace.header();
+  const std::string& path = trace.path();
+  if (options.fidelity == Fidelity::kAnalytic) {
+#if defined(VOLMEM_HAVE_ANALYTIC)
+    pb::ReplayReport r = estimate_analytic(trace, config, options);
+    fill_common_report_fields(trace, config, &r);
+    return r;
+#else
+    throw Error(path, "--fidelity analytic", "analytic: not available");
+#endif
+  }
+  // The trace must match the machine the config describes.
+  const uint32_t trace_n = h.renderer().subcube_edge();
+  if (trace_n != config.subcube_edge())
+    throw Error(path, "header", "the trace was recorded with sub-cube edge n = " + std::to_string(trace_n) +
+                                    " but the config has subcube_edge " + std::to_string(config.subcube_edge()));
+  GridInfo grid;
+  grid.n = config.subcube_edge();
+  grid.dims[0] = h.volume().dim_x();
+  grid.dims[1] = h.volume().dim_y();
+  grid.dims[2] = h.volume().dim_z();
+  for (int a = 0; a < 3; ++a) {
+    if (grid.dims[a] < 2) throw Error(path, "header", "volume dimensions missing or below 2");
+    grid.grid[a] = (grid.dims[a] + grid.n - 1) / grid.n;
+  }
+  const bool subcube_level = options.fidelity == Fidelity::kSubcube;
+  const bool data = options.fidelity == Fidelity::kData;
+  StreamSelection sel;
+  sel.voxels = !subcube_level;
+  sel.subcubes = subcube_level || config.prefetch().mode() == pb::PrefetchConfig::ORACLE;
+  auto has_level = [&](const char* l) {
+    for (const std::string& s : h.levels()) if (s == l) return true;
+    return h.levels().empty();
+  };
+  if (sel.voxels && !has_level("voxel"))
+    throw Error(path, "header", std::string("fidelity ") + fidelity_name(options.fidelity) + " needs the voxel stream, which this trace lacks");
+  if (sel.subcubes && !has_level("subcube"))
+    throw Error(path, "header", "this replay needs the sub-cube stream, which this trace lacks");
+
+  std::unique_ptr<VolumeSource> owned_volume;
+  const VolumeSource* volume = options.volume;
+  if (data) {
+    if (!volume) {
+      owned_volume = open_volume(h.volume().spec());
+      volume = owned_volume.get();
+    }
+    const VolumeInfo& vi = volume->info();
+    for (int a = 0; a < 3; ++a)
+      if (vi.dims[a] != grid.dims[a])
+        throw Error(path, "header", "the volume given for data mode is " + std::to_string(vi.dims[0]) + "x" +
+                                        std::to_string(vi.dims[1]) + "x" + std::to_string(vi.dims[2]) +
+                                        " but the trace was recorded from " + std::to_string(grid.dims[0]) + "x" +
+                                        std::to_string(grid.dims[1]) + "x" + std::to_string(grid.dims[2]));
+    if (h.renderer().shadows() && config.segment_rows() > 0)
+      throw Error(path, "header", "data mode cannot re-render a shadowed trace in segment order (set segment_rows 0)");
+    if (!options.image_dir.empty()) std::filesystem::create_directories(options.image_dir);
+  }
+
+  const uint32_t frame_count = trace.frame_count();
+  const uint32_t first = options.frame_first;
+  const uint32_t end = std::min(options.frame_end, frame_count);
+  if (first > end || (first == end && frame_count > 0 && first >= frame_count))
+    throw Error(path, "--frames", "frame range " + std::to_string(first) + ":" +
+                                      (options.frame_end == UINT32_MAX ? std::string() : std::to_string(options.frame_end)) +
+                                      " is empty or outside the trace's " + std::to_string(frame_count) + " frames");
+  const uint32_t frames = end - first;
+
+  const uint64_t bank = effective_bank_size_voxels(config, grid.dims);
+  const uint64_t n3 = uint64_t(grid.n) * grid.n * grid.n;
+  MemoryParams mp;
+  mp.banks = config.cache().banks();
+  mp.slots = uint32_t(bank / n3);
+  mp.prefetch = config.prefetch().mode() != pb::PrefetchConfig::NONE;
+  mp.xfer = fill_transfer_cycles(config);
+  mp.outstanding = config.rdram().outstanding_requests();
+  if (uint64_t(mp.slots) * mp.banks * (data ? n3 * 2 : 16) > (uint64_t{1} << 36))
+    throw Error("memory config", "field cache.bank_size_voxels", "banks too large to model (" + std::to_string(bank) + " voxels per bank)");
+  const bool sparse = use_sparse_mapper(config, grid);
+  PostCacheKind pc = PostCacheKind::kNone;
+  if (config.post_cache().entries() > 0)
+    pc = config.post_cache().replacement() == pb::PostCacheConfig::FIFO ? PostCacheKind::kFifo : PostCacheKind::kLru;
+  const EngineLevel level = data ? EngineLevel::kData : subcube_level ? EngineLevel::kSubcube : EngineLevel::kTiming;
+
+  unsigned threads = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  threads = std::max(1u, std::min<unsigned>(threads, std::max(frames, 1u)));
+
+  std::vector<FrameJob> jobs(frames);
+  std::atomic<uint32_t> next{0};
+  std::atomic<uint64_t> samples_done{0};
+  std::atomic<uint32_t> frames_done{0};
+  std::mutex mu;
+  std::condition_variable cv;
+
+  auto work = [&]() {
+    for (uint32_t i = next++; i < frames; i = next++) {
+      FrameJob& job = jobs[i];
+      const uint32_t f = first + i;
+      try {
+        FrameTrace ft = trace.read_frame(f, sel);
+        FrameSetup s;
+        s.frame = &ft;
+        s.grid = grid;
+        s.mem = mp;
+        s.units = make_work_units(ft, config.segment_rows());
+        s.pipelines = config.pipelines();
+        s.ports = config.read_ports_per_unit();
+        s.post_entries = subcube_level ? 0 : config.post_cache().entries();
+        s.lookahead = config.prefetch().lookahead_slices();
+        s.blocking = config.cache().blocking();
+        std::unique_ptr<IPrefetcher> prefetcher = make_prefetcher(config, grid, ft.info.geometry());
+        s.prefetcher = prefetcher.get();
+        std::unique_ptr<IRdram> rdram = make_rdram(config);
+        s.rdram = rdram.get();
+        s.fill_bytes_all_units = fill_bytes_per_unit(config) * 8;
+        s.clock_mhz = config.clock_mhz();
+        std::optional<render::RenderSetup> rs;
+        if (data) {
+          rs.emplace(render::RenderSetup::from_trace(h, ft.info.geometry()));
+          s.volume = volume;
+          s.render = &*rs;
+        }
+        job.result = run_frame(s, level, sparse, pc);
+        if (data) {
+          if (!options.image_dir.empty()) {
+            write_exact_image(frame_file(options.image_dir, f, "exact"), job.result.image);
+            float bg[3] = {float(h.renderer().background().x()), float(h.renderer().background().y()),
+                           float(h.renderer().background().z())};
+            write_png(frame_file(options.image_dir, f, "png"), render::flatten_over(job.result.image, bg));
+          }
+        }
+        samples_done += ft.sample_count();
+      } catch (...) {
+        job.error = std::current_exception();
+      }
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        job.done = true;
+        ++frames_done;
+      }
+      cv.notify_all();
+    }
+  };
+  std::vector<std::thread> pool;
+  if (options.progress && threads > 1) {
+    // The coordinating thread reports while the workers replay.
+    for (unsigned t = 0; t < threads; ++t) pool.emplace_back(work);
+    std::unique_lock<std::mutex> lock(mu);
+    while (frames_done < frames) {
+      cv.wait_for(lock, std::chrono::milliseconds(250));
+      Progress pr;
+      pr.frames_done = frames_done;
+      pr.frames_total = frames;
+      pr.samples_done = samples_done;
+      pr.elapsed_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+      lock.unlock();
+      options.progress(pr);
+      lock.lock();
+    }
+  } else {
+    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+  }
+  for (std::thread& t : pool) t.join();
+  for (FrameJob& j : jobs)
+    if (j.error) std::rethrow_exception(j.error);
+
+  pb::ReplayReport r;
+  fill_common_report_fields(trace, config, &r);
+  r.set_fidelity(fidelity_name(options.fidelity));
+  describe_level(options.fidelity, config, grid, &r);
+  r.set_frame_first(first);
+  r.set_frame_count(frames);
+  pb::FrameStats* tot = r.mutable_totals();
+  tot->mutable_stall_cycles();
+  uint64_t total_pixels = 0, total_diff = 0;
+  double max_err = 0, sq_weighted = 0;
+  bool have_images = false;
+  for (uint32_t i = 0; i < frames; ++i) {
+    const FrameResult& fr = jobs[i].result;
+    *r.add_frames() = fr.stats;
+    add_stats(tot, fr.stats);
+    for (const pb::HazardEvent& e : fr.hazards)
+      if (size_t(r.hazard_log_size()) < kHazardLog) *r.add_hazard_log() = e;
+    if (data && trace.has_image(first + i)) {
+      const Image ref = trace.read_image(first + i);
+      const ImageDiff d = compare_images(ref, fr.image);
+      pb::FrameImage* fi = r.mutable_image()->add_frames();
+      fi->set_frame(first + i);
+      fi->mutable_comparison()->set_psnr_db(d.psnr_db);
+      fi->mutable_comparison()->set_max_abs_error(d.max_abs_error);
+      fi->mutable_comparison()->set_differing_pixels(d.differing_pixels);
+      fi->mutable_comparison()->set_pixels(d.pixels);
+      total_pixels += d.pixels;
+      total_diff += d.differing_pixels;
+      max_err = std::max(max_err, d.max_abs_error);
+      // PSNR over all frames from the pooled mean squared error (4 channels, peak 1)
+      const double mse = d.psnr_db >= 999 ? 0 : std::pow(10.0, -d.psnr_db / 10.0);
+      sq_weighted += mse * double(d.pixels);
+      have_images = true;
+    }
+  }
+  tot->set_frame(first);
+  tot->set_fps(tot->frame_seconds() > 0 ? frames / tot->frame_seconds() : 0);
+  if (have_images) {
+    pb::ImageReport* im = r.mutable_image();
+    im->set_pixels(total_pixels);
+    im->set_differing_pixels(total_diff);
+    im->set_max_abs_error(max_err);
+    const double mse = total_pixels ? sq_weighted / double(total_pixels) : 0;
+    im->set_psnr_db(mse <= 0 ? 999 : std::min(999.0, -10.0 * std::log10(mse)));
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  r.mutable_replay_speed()->set_wall_seconds(wall);
+  r.mutable_replay_speed()->set_samples_per_second(wall > 0 ? double(tot->samples()) / wall : 0);
+  r.mutable_replay_speed()->set_threads(threads);
+  return r;
+}
+
+}  // namespace volmem::replay

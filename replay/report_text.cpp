@@ -1,0 +1,88 @@
+#include "report_text.h"
+
+#include <cstdio>
+
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/message.h>
+
+namespace volmem::replay {
+
+namespace {
+std::string fmt(const char* f, auto... args) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, f, args...);
+  return buf;
+}
+unsigned long long u(uint64_t v) { return static_cast<unsigned long long>(v); }
+
+std::string row(const char* label, const pb::FrameStats& s) {
+  const pb::StallCycles& c = s.stall_cycles();
+  return fmt("%-6s %12llu %12llu %12llu %9.3f %10llu %10llu %10llu %10llu %10llu %8llu %9llu %12llu %10llu\n", label,
+             u(s.samples()), u(s.cycles()), u(s.ideal_cycles()), s.fps(), u(c.demand_miss()), u(c.bank_wait()),
+             u(c.write_block()), u(c.bandwidth()), u(c.port_contention()), u(s.hazards()), u(s.subcube_fills()),
+             u(s.main_cache_reads()), u(s.post_cache_hits()));
+}
+}  // namespace
+
+std::string report_table(const pb::ReplayReport& r) {
+  std::string out;
+  out += fmt("replay: %s  config %s  fidelity %s  frames %u..%u\n", r.trace().c_str(), r.config_name().c_str(),
+             r.fidelity().c_str(), r.frame_first(), r.frame_first() + r.frame_count());
+  out += fmt("%-6s %12s %12s %12s %9s %10s %10s %10s %10s %10s %8s %9s %12s %10s\n", "frame", "samples", "cycles",
+             "ideal", "fps", "demand", "bank_wait", "write_blk", "bandwidth", "ports", "hazards", "fills",
+             "cache_reads", "pc_hits");
+  for (const pb::FrameStats& f : r.frames()) out += row(std::to_string(f.frame()).c_str(), f);
+  out += row("total", r.totals());
+  const pb::FrameStats& t = r.totals();
+  if (t.cycles() > 0) {
+    const pb::StallCycles& c = t.stall_cycles();
+    const double k = 100.0 / double(t.cycles());
+    out += fmt("stalls: demand_miss %.1f%%  bank_wait %.1f%%  write_block %.1f%%  bandwidth %.1f%%  "
+               "port_contention %.1f%% of cycles; rdram %.1f MB; %.2f fps\n",
+               c.demand_miss() * k, c.bank_wait() * k, c.write_block() * k, c.bandwidth() * k,
+               c.port_contention() * k, double(t.rdram_bytes()) / 1e6, t.fps());
+  }
+  const pb::SramCost& s = r.sram();
+  out += fmt("sram: cache %.1f Kbit (bank %llu voxels total, %llu per unit) + mapper %.1f Kbit (%llu entries x %u "
+             "bits) = %.1f Kbit\n",
+             s.cache_bits() / 1024.0, u(s.bank_voxels_total()), u(s.bank_voxels_per_unit()), s.mapper_bits() / 1024.0,
+             u(s.mapper_entries()), s.mapper_entry_bits(), s.total_bits() / 1024.0);
+  if (r.has_image())
+    out += fmt("image: PSNR %.2f dB  max abs error %.6g  differing pixels %llu of %llu\n", r.image().psnr_db(),
+               r.image().max_abs_error(), u(r.image().differing_pixels()), u(r.image().pixels()));
+  for (const pb::HazardEvent& h : r.hazard_log())
+    out += fmt("hazard: frame %u slice %u sub-cube %llu bank %u slot %u held %lld\n", h.frame(), h.slice(),
+               u(h.subcube()), h.bank(), h.slot(), h.found() == UINT64_MAX ? -1LL : (long long)h.found());
+  out += fmt("replay speed: %.3g samples/s, %.3f s wall, %u threads\n", r.replay_speed().samples_per_second(),
+             r.replay_speed().wall_seconds(), r.replay_speed().threads());
+  return out;
+}
+
+void fill_defaults(google::protobuf::Message* msg) {
+  using google::protobuf::FieldDescriptor;
+  const google::protobuf::Descriptor* d = msg->GetDescriptor();
+  const google::protobuf::Reflection* rf = msg->GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const FieldDescriptor* f = d->field(i);
+    if (f->is_repeated()) continue;
+    if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
+      fill_defaults(rf->MutableMessage(msg, f));
+      continue;
+    }
+    if (!f->has_presence() || rf->HasField(*msg, f)) continue;
+    switch (f->cpp_type()) {
+      case FieldDescriptor::CPPTYPE_INT32: rf->SetInt32(msg, f, f->default_value_int32()); break;
+      case FieldDescriptor::CPPTYPE_INT64: rf->SetInt64(msg, f, f->default_value_int64()); break;
+      case FieldDescriptor::CPPTYPE_UINT32: rf->SetUInt32(msg, f, f->default_value_uint32()); break;
+      case FieldDescriptor::CPPTYPE_UINT64: rf->SetUInt64(msg, f, f->default_value_uint64()); break;
+      case FieldDescriptor::CPPTYPE_DOUBLE: rf->SetDouble(msg, f, f->default_value_double()); break;
+      case FieldDescriptor::CPPTYPE_FLOAT: rf->SetFloat(msg, f, f->default_value_float()); break;
+      case FieldDescriptor::CPPTYPE_BOOL: rf->SetBool(msg, f, f->default_value_bool()); break;
+      case FieldDescriptor::CPPTYPE_ENUM: rf->SetEnum(msg, f, f->default_value_enum()); break;
+      case FieldDescriptor::CPPTYPE_STRING: rf->SetString(msg, f, f->default_value_string()); break;
+      default: break;
+    }
+  }
+}
+
+}  // namespace volmem::replay
