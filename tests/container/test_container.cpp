@@ -119,6 +119,85 @@ TEST(Container, LargeDeltasAndExtremePositionsRoundTrip) {
   expect_same_frame(t, got);
 }
 
+TEST(Container, ReadFrameIntoReusesAndResetsTheFrame) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("into.trace"), 3, 14);
+  TraceReader r(path);
+  FrameTrace t;
+  r.read_frame_into(0, StreamSelection{true, true}, t);
+  expect_same_frame(make_frame(0, 14), t);
+  r.read_frame_into(2, StreamSelection{true, true}, t);  // into the arrays of frame 0
+  expect_same_frame(make_frame(2, 14), t);
+  EXPECT_EQ(t.info.frame(), 2u);
+  r.read_frame_into(1, StreamSelection{true, false}, t);  // nothing of the voxel stream survives
+  EXPECT_FALSE(t.has_voxels);
+  EXPECT_TRUE(t.runs.empty());
+  EXPECT_EQ(t.touches.size(), make_frame(1, 14).touches.size());
+}
+
+// The stream chunks are decoded straight from protobuf wire format; any protobuf encoder's output
+// must read the same: unpacked repeated fields, fields out of order, unknown fields of every wire type.
+TEST(Container, StreamDecoderAcceptsAnyValidProtobufEncoding) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("wire.trace"), 2, 15);
+  RawTrace raw(read_bytes(path));
+  auto varint = [](std::string& out, uint64_t v) {
+    while (v >= 0x80) {
+      out += char(uint8_t(v) | 0x80);
+      v >>= 7;
+    }
+    out += char(uint8_t(v));
+  };
+  auto unpacked = [&](const google::protobuf::Message& m) {
+    // every field unpacked, in reverse field order, with unknown fields interleaved
+    std::string out;
+    const auto* d = m.GetDescriptor();
+    const auto* refl = m.GetReflection();
+    for (int i = d->field_count() - 1; i >= 0; --i) {
+      const auto* f = d->field(i);
+      varint(out, uint64_t(90 + i) << 3 | 0);  // unknown varint
+      varint(out, 12345);
+      varint(out, uint64_t(91 + i) << 3 | 2);  // unknown bytes
+      varint(out, 3);
+      out += "abc";
+      varint(out, uint64_t(92 + i) << 3 | 5);  // unknown fixed32
+      out += std::string(4, '\x7f');
+      varint(out, uint64_t(93 + i) << 3 | 1);  // unknown fixed64
+      out += std::string(8, '\x01');
+      auto put = [&](uint64_t v) {
+        varint(out, uint64_t(f->number()) << 3 | 0);
+        varint(out, v);
+      };
+      auto value = [&](int k) -> uint64_t {
+        using FD = google::protobuf::FieldDescriptor;
+        switch (f->cpp_type()) {
+          case FD::CPPTYPE_UINT32: return k < 0 ? refl->GetUInt32(m, f) : refl->GetRepeatedUInt32(m, f, k);
+          case FD::CPPTYPE_INT64: {
+            const int64_t v = k < 0 ? refl->GetInt64(m, f) : refl->GetRepeatedInt64(m, f, k);
+            return (uint64_t(v) << 1) ^ uint64_t(v >> 63);  // sint64
+          }
+          default: ADD_FAILURE() << "unexpected field type"; return 0;
+        }
+      };
+      if (f->is_repeated()) {
+        for (int k = 0; k < refl->FieldSize(m, f); ++k) put(value(k));
+      } else if (refl->HasField(m, f)) {
+        put(value(-1));
+      }
+    }
+    return out;
+  };
+  for (uint32_t f = 0; f < 2; ++f) {
+    const size_t sc = raw.find(ChunkKind::kSubcube, f), vc = raw.find(ChunkKind::kVoxel, f);
+    raw.chunks[sc].raw = unpacked(raw.get<pb::SubcubeStream>(sc));
+    raw.chunks[vc].raw = unpacked(raw.get<pb::VoxelStream>(vc));
+  }
+  const std::string rewritten = dir.file("unpacked.trace");
+  write_bytes(rewritten, raw.serialize());
+  TraceReader r(rewritten);
+  for (uint32_t f = 0; f < 2; ++f) expect_same_frame(make_frame(f, 15), r.read_frame(f, StreamSelection{true, true}));
+}
+
 TEST(Container, SeekToFrameReadsOnlyThatFramesChunks) {
   TempDir dir;
   const std::string path = write_trace(dir.file("seek.trace"), 5, 2);
