@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "reference_sim.h"
+#include "models.h"
 #include "replay.h"
 #include "synthetic_scene.h"
 #include "trace_io.h"
@@ -64,8 +65,23 @@ std::vector<std::string> presets() {
   return out;
 }
 
+// What the compared cases exercised (summed over frames), so each test can show that the effects it
+// is about actually occurred — equality of two zeros would prove nothing.
+struct Exercised {
+  uint64_t stalls[reference::kStallCauses] = {0, 0, 0, 0, 0};
+  uint64_t hazards = 0, rotations = 0, fills = 0, hits = 0;
+  void add(const reference::FrameResult& r) {
+    for (int i = 0; i < reference::kStallCauses; ++i) stalls[i] += r.stalls[i];
+    hazards += r.hazards;
+    rotations += r.bank_rotations;
+    fills += r.subcube_fills;
+    hits += r.post_cache_hits;
+  }
+};
+
 // Compares engine and reference on every frame of the scene's trace under config.
-void expect_equal(const std::string& label, const Scene& scene, const pb::MemoryConfig& config) {
+void expect_equal(const std::string& label, const Scene& scene, const pb::MemoryConfig& config,
+                  Exercised* exercised = nullptr) {
   SCOPED_TRACE(label + " on " + scene.name);
   TraceReader reader(trace_path(scene));
   replay::ReplayOptions options;
@@ -76,10 +92,26 @@ void expect_equal(const std::string& label, const Scene& scene, const pb::Memory
   reference::SimSetup setup;
   setup.dims[0] = setup.dims[1] = setup.dims[2] = kEdge;
   setup.bank_size_voxels = replay::effective_bank_size_voxels(config, setup.dims);
+  // GEOMETRIC Need is the engine's scan conversion (MODEL §9.7), called per work unit; the
+  // reference does everything else itself.
+  replay::GridInfo grid;
+  for (int a = 0; a < 3; ++a) {
+    grid.dims[a] = kEdge;
+    grid.grid[a] = (kEdge + config.subcube_edge() - 1) / config.subcube_edge();
+  }
+  grid.n = config.subcube_edge();
+  const uint32_t segment_rows = config.segment_rows();
+  setup.geometric_need = [grid, segment_rows](const FrameTrace& frame, const reference::WorkUnit& unit) {
+    const uint32_t height = frame.info.geometry().grid_height();
+    uint32_t v_begin = segment_rows ? unit.segment * segment_rows : 0;
+    uint32_t v_end = segment_rows ? std::min(height, v_begin + segment_rows) : height;
+    return replay::geometric_need(grid, frame.info.geometry(), unit.slice, v_begin, v_end);
+  };
   for (uint32_t f = 0; f < reader.frame_count(); ++f) {
     SCOPED_TRACE("frame " + std::to_string(f));
     FrameTrace frame = reader.read_frame(f, StreamSelection{true, true});
     reference::FrameResult ref = reference::simulate_frame(frame, config, setup);
+    if (exercised) exercised->add(ref);
     const pb::FrameStats& got = report.frames(int(f));
     EXPECT_EQ(got.samples(), ref.samples);
     EXPECT_EQ(got.cycles(), ref.cycles);
@@ -106,35 +138,35 @@ void expect_equal(const std::string& label, const Scene& scene, const pb::Memory
 const char* kScaledBank = "cache.bank_size_voxels=6144";     // 96 sub-cubes
 const char* kUndersizedBank = "cache.bank_size_voxels=1024"; // 16 sub-cubes
 
-pb::MemoryConfig load(const std::string& preset, std::vector<std::string> overrides) {
-  // GEOMETRIC Need comes from the engine's scan conversion (MODEL §9.7), which synthetic frames
-  // do not carry the geometry for; the sub-cube Need lists are compared with ORACLE instead.
-  pb::MemoryConfig probe = replay::load_memory_config(preset, {});
-  if (probe.prefetch().mode() == pb::PrefetchConfig::GEOMETRIC) overrides.push_back("prefetch.mode=ORACLE");
+pb::MemoryConfig load(const std::string& preset, const std::vector<std::string>& overrides) {
   return replay::load_memory_config(preset, overrides);
 }
 
 TEST(ReferenceVsEngine, EveryPresetScaled) {
   auto list = presets();
-  ASSERT_FALSE(list.empty());
+  ASSERT_GE(list.size(), 9u);
+  Exercised ex;
   for (const std::string& preset : list) {
     pb::MemoryConfig config = load(preset, {kScaledBank});
-    for (const Scene& scene : scenes()) expect_equal(fs::path(preset).stem().string(), scene, config);
+    for (const Scene& scene : scenes()) expect_equal(fs::path(preset).stem().string(), scene, config, &ex);
   }
+  for (int i = 0; i < reference::kStallCauses; ++i) {
+    EXPECT_GT(ex.stalls[i], 0u) << reference::stall_cause_name(i) << " never occurred over the presets";
+  }
+  EXPECT_GT(ex.rotations, 8u * 2 * 4);
+  EXPECT_GT(ex.hits, 0u);
+  EXPECT_EQ(ex.hazards, 0u) << "the scaled bank size is meant to be hazard-free";
 }
 
 TEST(ReferenceVsEngine, EveryPresetUndersizedWithHazards) {
-  uint64_t hazards = 0;
+  Exercised ex;
   for (const std::string& preset : presets()) {
     pb::MemoryConfig config = load(preset, {kUndersizedBank});
-    for (const Scene& scene : scenes()) expect_equal(fs::path(preset).stem().string() + " undersized", scene, config);
-    reference::SimSetup setup;
-    setup.dims[0] = setup.dims[1] = setup.dims[2] = kEdge;
-    setup.bank_size_voxels = 1024;
-    TraceReader reader(trace_path(scenes()[0]));
-    hazards += reference::simulate_frame(reader.read_frame(0, {true, true}), config, setup).hazards;
+    for (const Scene& scene : scenes()) {
+      expect_equal(fs::path(preset).stem().string() + " undersized", scene, config, &ex);
+    }
   }
-  EXPECT_GT(hazards, 0u) << "the undersized case must actually produce hazards";
+  EXPECT_GT(ex.hazards, 0u) << "the undersized case must actually produce hazards";
 }
 
 TEST(ReferenceVsEngine, PipelinesPortsAndSegments) {
@@ -143,8 +175,12 @@ TEST(ReferenceVsEngine, PipelinesPortsAndSegments) {
     for (const char* ports : {"read_ports_per_unit=1", "read_ports_per_unit=2"}) {
       for (const char* seg : {"segment_rows=0", "segment_rows=6"}) {
         pb::MemoryConfig config = load(paper, {kScaledBank, p, ports, seg});
+        Exercised ex;
         for (const Scene& scene : scenes()) {
-          expect_equal(std::string(p) + " " + ports + " " + seg, scene, config);
+          expect_equal(std::string(p) + " " + ports + " " + seg, scene, config, &ex);
+        }
+        if (std::string(p) == "pipelines=3" && std::string(ports) == "read_ports_per_unit=1") {
+          EXPECT_GT(ex.stalls[reference::kPortContention], 0u);
         }
       }
     }
@@ -168,7 +204,14 @@ TEST(ReferenceVsEngine, DemandFetchAndBlocking) {
     for (const char* blocking : {"cache.blocking=false", "cache.blocking=true"}) {
       for (const char* look : {"prefetch.lookahead_slices=0", "prefetch.lookahead_slices=3"}) {
         pb::MemoryConfig config = load(paper, {kScaledBank, mode, blocking, look});
-        for (const Scene& scene : scenes()) expect_equal(std::string(mode) + " " + blocking + " " + look, scene, config);
+        Exercised ex;
+        for (const Scene& scene : scenes()) {
+          expect_equal(std::string(mode) + " " + blocking + " " + look, scene, config, &ex);
+        }
+        if (std::string(mode) == "prefetch.mode=NONE") EXPECT_GT(ex.stalls[reference::kDemandMiss], 0u);
+        if (std::string(mode) == "prefetch.mode=ORACLE" && std::string(blocking) == "cache.blocking=true") {
+          EXPECT_GT(ex.stalls[reference::kWriteBlock], 0u);
+        }
       }
     }
   }

@@ -86,10 +86,13 @@ FrameTrace synthetic_frame(uint32_t frame, const uint32_t dims[3], uint32_t subc
     t_max = std::max(t_max, t);
   }
   if (camera.perspective) t_min = std::max(t_min, camera.near);
+  t_max = std::min(t_max, camera.far);
   const int64_t limit[3] = {int64_t(dims[0] - 1) * kFixedOne, int64_t(dims[1] - 1) * kFixedOne,
                             int64_t(dims[2] - 1) * kFixedOne};
   uint32_t slice = 0;
-  for (double t = t_min; t <= t_max; t += camera.slice_spacing, ++slice) {
+  for (;; ++slice) {
+    const double t = t_min + slice * camera.slice_spacing;  // exactly the geometry's slice depth
+    if (t > t_max) break;
     const double spacing = camera.perspective
                                ? 2.0 * t * std::tan(camera.fov_deg * M_PI / 360.0) / camera.height
                                : 2.0 * camera.half_width / camera.width;
@@ -111,7 +114,35 @@ FrameTrace synthetic_frame(uint32_t frame, const uint32_t dims[3], uint32_t subc
       }
     }
   }
-  return builder.finish();
+  FrameTrace out = builder.finish();
+  // The slice geometry, in tracegen's conventions (tracegen/geometry.cpp): unit u and v axes with v
+  // pointing up the image (row 0 is the top row), depth of slice s = first_slice_depth + s * spacing.
+  pb::SliceGeometry* g = out.info.mutable_geometry();
+  g->set_grid_width(camera.width);
+  g->set_grid_height(camera.height);
+  g->set_supersample(1);
+  g->set_slice_count(slice);
+  g->set_slice_spacing(camera.slice_spacing);
+  const double rear = t_min + (slice ? slice - 1 : 0) * camera.slice_spacing;
+  g->set_rear_sample_spacing(camera.perspective ? 2.0 * rear * std::tan(camera.fov_deg * M_PI / 360.0) / camera.height
+                                                : 2.0 * camera.half_width / camera.width);
+  g->set_perspective(camera.perspective);
+  const V3 origin = eye + t_min * d;
+  const V3 v_up = -1.0 * v;
+  for (int a = 0; a < 3; ++a) {
+    g->add_view_dir(comp(d, a));
+    g->add_first_slice_origin(comp(origin, a));
+    g->add_eye(comp(eye, a));
+    g->add_u_axis(comp(u, a));
+    g->add_v_axis(comp(v_up, a));
+  }
+  g->set_first_slice_depth(t_min);
+  if (camera.perspective) {
+    g->set_tan_half_fov(std::tan(camera.fov_deg * M_PI / 360.0));
+  } else {
+    g->set_parallel_half_width(camera.half_width);
+  }
+  return out;
 }
 
 uint64_t write_synthetic_trace(const std::string& path, const std::string& volume_spec, const uint32_t dims[3],
@@ -127,6 +158,17 @@ uint64_t write_synthetic_trace(const std::string& path, const std::string& volum
   vol->set_value_lo(0);
   vol->set_value_hi(1);
   header.mutable_renderer()->set_subcube_edge(subcube_edge);
+  pb::TransferFunction* tf = header.mutable_transfer();
+  tf->set_name("synthetic-ramp");
+  for (double v : {0.0, 0.5, 1.0}) {
+    pb::TransferPoint* p = tf->add_points();
+    p->set_value(v);
+    p->set_r(v);
+    p->set_g(0.5);
+    p->set_b(1 - v);
+    p->set_alpha(v * 0.05);
+  }
+  header.mutable_shading();
   header.mutable_renderer()->set_image_width(cameras.empty() ? 1 : cameras[0].width);
   header.mutable_renderer()->set_image_height(cameras.empty() ? 1 : cameras[0].height);
   header.set_frame_count(uint32_t(cameras.size()));
@@ -136,10 +178,6 @@ uint64_t write_synthetic_trace(const std::string& path, const std::string& volum
   uint64_t samples = 0;
   for (uint32_t f = 0; f < cameras.size(); ++f) {
     FrameTrace frame = synthetic_frame(f, dims, subcube_edge, cameras[f]);
-    pb::SliceGeometry* g = frame.info.mutable_geometry();
-    g->set_grid_width(cameras[f].width);
-    g->set_grid_height(cameras[f].height);
-    g->set_perspective(cameras[f].perspective);
     samples += frame.sample_count();
     writer.add_frame(frame, nullptr);
   }

@@ -21,6 +21,7 @@ struct SyntheticCamera {
   uint32_t width = 32, height = 32;
   double slice_spacing = 1.0;
   double near = 0.5;               // perspective: first slice depth at least this
+  double far = 1e30;               // last slice depth at most this (a walk-through sees only so far)
 };
 
 // The camera path kinds the fidelity tests run.

@@ -1,0 +1,208 @@
+#include "fidelity.h"
+
+#include <google/protobuf/struct.pb.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "commands.h"
+#include "format_util.h"
+#include "json_io.h"
+#include "status.h"
+
+namespace volmem::analysis {
+namespace {
+
+struct StallField {
+  const char* name;
+  uint64_t (*get)(const pb::StallCycles&);
+};
+const StallField kStalls[] = {
+    {"demand_miss", [](const pb::StallCycles& s) { return s.demand_miss(); }},
+    {"bank_wait", [](const pb::StallCycles& s) { return s.bank_wait(); }},
+    {"write_block", [](const pb::StallCycles& s) { return s.write_block(); }},
+    {"bandwidth", [](const pb::StallCycles& s) { return s.bandwidth(); }},
+    {"port_contention", [](const pb::StallCycles& s) { return s.port_contention(); }},
+};
+
+// Relative error in percent; a zero reference with a zero value is exact, otherwise infinite.
+double relative_error_pct(double value, double reference) {
+  if (reference == 0) return value == 0 ? 0 : INFINITY;
+  return (value - reference) / reference * 100.0;
+}
+
+// A stall cause's error is given relative to the reference's total cycles: causes are often zero in
+// the reference, and what matters is how much of the frame time the level gets wrong.
+double stall_error_pct(uint64_t value, uint64_t reference, uint64_t reference_cycles) {
+  if (reference_cycles == 0) return 0;
+  return (double(value) - double(reference)) / double(reference_cycles) * 100.0;
+}
+
+double speedup(const pb::ReplayReport& r, const pb::ReplayReport& ref) {
+  double w = r.replay_speed().wall_seconds();
+  return w > 0 ? ref.replay_speed().wall_seconds() / w : INFINITY;
+}
+
+
+}  // namespace
+
+std::vector<FidelityLevelResult> run_fidelity_study(const TraceReader& trace, const pb::MemoryConfig& config,
+                                                    uint32_t frame_first, uint32_t frame_end, unsigned threads,
+                                                    const std::vector<replay::Fidelity>& levels) {
+  std::vector<FidelityLevelResult> out;
+  for (replay::Fidelity level : levels) {
+    replay::ReplayOptions options;
+    options.fidelity = level;
+    options.frame_first = frame_first;
+    options.frame_end = frame_end;
+    options.threads = threads;
+    out.push_back({level, replay::run_replay(trace, config, options)});
+  }
+  return out;
+}
+
+std::string fidelity_table_text(const std::vector<FidelityLevelResult>& results, bool markdown) {
+  if (results.empty()) return "";
+  const pb::ReplayReport& ref = results.front().report;
+  const pb::FrameStats& rt = ref.totals();
+  TextTable speed;
+  speed.header = {"level", "wall s", "samples/s", "speed-up", "cycles", "cycles err", "fps", "fps err"};
+  TextTable stalls;
+  stalls.header = {"level"};
+  for (const StallField& f : kStalls) stalls.header.push_back(std::string(f.name) + " (err)");
+  for (const FidelityLevelResult& r : results) {
+    const pb::FrameStats& t = r.report.totals();
+    speed.rows.push_back({replay::fidelity_name(r.level), format_number(r.report.replay_speed().wall_seconds(), 4),
+                          format_number(r.report.replay_speed().samples_per_second(), 4),
+                          format_number(speedup(r.report, ref), 4) + "x", format_number(double(t.cycles())),
+                          format_percent(relative_error_pct(double(t.cycles()), double(rt.cycles()))),
+                          format_number(t.fps(), 5), format_percent(relative_error_pct(t.fps(), rt.fps()))});
+    std::vector<std::string> row = {replay::fidelity_name(r.level)};
+    for (const StallField& f : kStalls) {
+      uint64_t v = f.get(t.stall_cycles()), rv = f.get(rt.stall_cycles());
+      row.push_back(format_number(double(v)) + " (" + format_percent(stall_error_pct(v, rv, rt.cycles())) + ")");
+    }
+    stalls.rows.push_back(row);
+  }
+  std::string s;
+  s += markdown ? speed.to_markdown() : speed.to_text();
+  s += "\n";
+  s += markdown ? "Stall cycles by cause; in parentheses the error against `" + std::string(replay::fidelity_name(results.front().level)) +
+                      "` as a percentage of its total cycles.\n\n"
+                : "stall cycles by cause (error vs " + std::string(replay::fidelity_name(results.front().level)) +
+                      ", % of its cycles)\n";
+  s += markdown ? stalls.to_markdown() : stalls.to_text();
+  return s;
+}
+
+std::string fidelity_json(const std::vector<FidelityLevelResult>& results, const std::string& trace_path,
+                          const std::string& config_name) {
+  using google::protobuf::Struct;
+  using google::protobuf::Value;
+  Struct root;
+  auto& fields = *root.mutable_fields();
+  fields["trace"].set_string_value(trace_path);
+  fields["config"].set_string_value(config_name);
+  if (!results.empty()) fields["reference_level"].set_string_value(replay::fidelity_name(results.front().level));
+  auto* levels = fields["levels"].mutable_list_value();
+  auto num = [](Value* v, double x) {
+    if (std::isfinite(x)) v->set_number_value(x); else v->set_string_value(x > 0 ? "inf" : "-inf");
+  };
+  const pb::ReplayReport* ref = results.empty() ? nullptr : &results.front().report;
+  for (const FidelityLevelResult& r : results) {
+    const pb::FrameStats& t = r.report.totals();
+    const pb::FrameStats& rt = ref->totals();
+    Struct lv;
+    auto& f = *lv.mutable_fields();
+    f["fidelity"].set_string_value(replay::fidelity_name(r.level));
+    num(&f["wall_seconds"], r.report.replay_speed().wall_seconds());
+    num(&f["samples_per_second"], r.report.replay_speed().samples_per_second());
+    num(&f["speedup_vs_reference"], speedup(r.report, *ref));
+    num(&f["samples"], double(t.samples()));
+    num(&f["cycles"], double(t.cycles()));
+    num(&f["fps"], t.fps());
+    num(&f["cycles_error_pct"], relative_error_pct(double(t.cycles()), double(rt.cycles())));
+    num(&f["fps_error_pct"], relative_error_pct(t.fps(), rt.fps()));
+    num(&f["hazards"], double(t.hazards()));
+    num(&f["main_cache_reads"], double(t.main_cache_reads()));
+    num(&f["subcube_fills"], double(t.subcube_fills()));
+    Struct stall, stall_err;
+    for (const StallField& sf : kStalls) {
+      uint64_t v = sf.get(t.stall_cycles()), rv = sf.get(rt.stall_cycles());
+      num(&(*stall.mutable_fields())[sf.name], double(v));
+      num(&(*stall_err.mutable_fields())[sf.name], stall_error_pct(v, rv, rt.cycles()));
+    }
+    *f["stall_cycles"].mutable_struct_value() = stall;
+    *f["stall_error_pct_of_cycles"].mutable_struct_value() = stall_err;
+    auto* models = f["models"].mutable_list_value();
+    for (const std::string& m : r.report.models()) models->add_values()->set_string_value(m);
+    auto* dropped = f["dropped"].mutable_list_value();
+    for (const std::string& d : r.report.dropped()) dropped->add_values()->set_string_value(d);
+    *levels->add_values()->mutable_struct_value() = lv;
+  }
+  return to_json(root);
+}
+
+}  // namespace volmem::analysis
+
+void register_fidelity_command(CLI::App& app) {
+  struct Options {
+    std::string trace, config, json, markdown, frames, levels = "data,timing,subcube,analytic";
+    std::vector<std::string> overrides;
+    unsigned threads = 0;
+    bool quiet = false;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand(
+      "fidelity", "Speed versus accuracy: run all fidelity levels on one trace and report each level's wall time, "
+                  "speed-up over data and error against data in cycles, fps and each stall cause.");
+  sub->add_option("trace", opt->trace, "trace file (tracegen record)")->required();
+  sub->add_option("--config", opt->config, "memory configuration (text format)")->required();
+  sub->add_option("--set", opt->overrides, "override one config field, e.g. --set cache.banks=4 (repeatable)");
+  sub->add_option("--frames", opt->frames, "replay frames A:B only (default all)");
+  sub->add_option("--levels", opt->levels, "comma-separated levels; the first is the reference (default data,timing,subcube,analytic)");
+  sub->add_option("--threads", opt->threads, "frames replayed in parallel (0 = all cores)");
+  sub->add_option("--json", opt->json, "write the study as JSON");
+  sub->add_option("--markdown", opt->markdown, "write the tables as Markdown");
+  sub->add_flag("--quiet", opt->quiet, "no table on stdout");
+  volmem::analysis::set_command_action(sub, [opt] {
+    using namespace volmem;
+    pb::MemoryConfig config = replay::load_memory_config(opt->config, opt->overrides);
+    std::vector<replay::Fidelity> levels;
+    std::string rest = opt->levels;
+    while (!rest.empty()) {
+      size_t comma = rest.find(',');
+      levels.push_back(replay::parse_fidelity(rest.substr(0, comma)));
+      rest = comma == std::string::npos ? "" : rest.substr(comma + 1);
+    }
+    if (levels.empty()) throw Error("", "--levels", "no fidelity level given");
+    uint32_t first = 0, end = UINT32_MAX;
+    if (!opt->frames.empty()) {
+      size_t colon = opt->frames.find(':');
+      try {
+        if (colon == std::string::npos) {
+          first = uint32_t(std::stoul(opt->frames));
+          end = first + 1;
+        } else {
+          if (colon > 0) first = uint32_t(std::stoul(opt->frames.substr(0, colon)));
+          if (colon + 1 < opt->frames.size()) end = uint32_t(std::stoul(opt->frames.substr(colon + 1)));
+        }
+      } catch (const std::exception&) {
+        throw Error("", "--frames " + opt->frames, "expected A:B, A:, :B or A with frame numbers");
+      }
+      if (end <= first) throw Error("", "--frames " + opt->frames, "empty frame range");
+    }
+    TraceReader trace(opt->trace);
+    auto results = analysis::run_fidelity_study(trace, config, first, end, opt->threads, levels);
+    const std::string name = config.name().empty() ? opt->config : config.name();
+    if (!opt->quiet) {
+      std::printf("fidelity study: %s, config %s, reference level %s\n", opt->trace.c_str(), name.c_str(),
+                  replay::fidelity_name(levels.front()));
+      std::fputs(analysis::fidelity_table_text(results, false).c_str(), stdout);
+    }
+    if (!opt->json.empty()) write_file_atomically(opt->json, analysis::fidelity_json(results, opt->trace, name));
+    if (!opt->markdown.empty()) write_file_atomically(opt->markdown, analysis::fidelity_table_text(results, true));
+    return 0;
+  });
+}

@@ -1,0 +1,36 @@
+// `analysis fidelity TRACE --config C.pbtxt [--set f=v]... [--frames A:B] [--json OUT] [--markdown OUT]`:
+// the speed-versus-accuracy study (DESIGN §4, issue 5). Runs all four fidelity levels (data, timing,
+// subcube, analytic) on the same trace through replay::run_replay and reports, for each level, its
+// wall time, its speed-up over `data` and its error against `data` in cycles, fps and each stall
+// cause — as a text table on stdout and, with --json, as a JSON object.
+#pragma once
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "memory.pb.h"
+#include "replay.h"
+#include "report.pb.h"
+#include "trace_io.h"
+
+namespace volmem::analysis {
+
+struct FidelityLevelResult {
+  replay::Fidelity level;
+  pb::ReplayReport report;
+};
+
+// Runs the levels in order (data first: the reference for the errors). `threads` as ReplayOptions.
+std::vector<FidelityLevelResult> run_fidelity_study(const TraceReader& trace, const pb::MemoryConfig& config,
+                                                    uint32_t frame_first, uint32_t frame_end, unsigned threads,
+                                                    const std::vector<replay::Fidelity>& levels);
+
+// The study as a table (text or Markdown) and as JSON (errors relative to the first result, `data`).
+std::string fidelity_table_text(const std::vector<FidelityLevelResult>& results, bool markdown);
+std::string fidelity_json(const std::vector<FidelityLevelResult>& results, const std::string& trace_path,
+                          const std::string& config_name);
+
+}  // namespace volmem::analysis
+
+void register_fidelity_command(CLI::App& app);
