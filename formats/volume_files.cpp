@@ -227,6 +227,62 @@ Error teem_error(const std::string& path, const std::string& fallback_place) {
   return Error(path, place, problem);
 }
 
+// Inflates the gzip (or zlib) stream starting at byte `start` of fd and returns its first `need` bytes;
+// throws if the stream ends, breaks or runs out of input first. Used instead of teem's gzip reader,
+// which leaks its zlib state on every damaged stream.
+std::string inflate_stream(const std::string& path, int fd, uint64_t start, uint64_t need) {
+  z_stream zs;
+  std::memset(&zs, 0, sizeof zs);
+  if (inflateInit2(&zs, 15 + 32) != Z_OK) throw Error(path, "data", "zlib initialisation failed");
+  std::string out(need, '\0');
+  std::vector<unsigned char> in(1 << 16);
+  uint64_t offset = start;
+  std::string problem;
+  zs.next_out = reinterpret_cast<Bytef*>(out.data());
+  while (zs.total_out < need && problem.empty()) {
+    const ssize_t r = ::pread(fd, in.data(), in.size(), static_cast<off_t>(offset));
+    if (r <= 0) {
+      problem = "truncated";
+      break;
+    }
+    offset += static_cast<uint64_t>(r);
+    zs.next_in = in.data();
+    zs.avail_in = static_cast<uInt>(r);
+    while (zs.avail_in > 0 && zs.total_out < need) {
+      zs.avail_out = static_cast<uInt>(std::min<uint64_t>(need - zs.total_out, 1u << 30));
+      const int rc = inflate(&zs, Z_NO_FLUSH);
+      if (rc == Z_STREAM_END) {
+        if (zs.total_out < need) problem = "truncated";
+        break;
+      }
+      if (rc != Z_OK && rc != Z_BUF_ERROR) {
+        problem = std::string("corrupt gzip stream: ") + (zs.msg ? zs.msg : "inflate failed");
+        break;
+      }
+    }
+  }
+  const uint64_t produced = zs.total_out;
+  inflateEnd(&zs);
+  if (produced < need)
+    throw Error(path, "data at byte " + std::to_string(start),
+                (problem.empty() ? std::string("truncated") : problem) + ": header says " + std::to_string(need) +
+                    " bytes of data, the gzip stream gives " + std::to_string(produced));
+  return out;
+}
+
+void nrrd_spacing(const Nrrd* nrrd, double spacing[3]) {
+  for (unsigned a = 0; a < nrrd->dim; ++a) {
+    const NrrdAxisInfo& ax = nrrd->axis[a];
+    if (std::isfinite(ax.spacing) && ax.spacing > 0) {
+      spacing[a] = ax.spacing;
+    } else if (nrrd->spaceDim > 0) {
+      double s2 = 0;
+      for (unsigned j = 0; j < nrrd->spaceDim; ++j) s2 += ax.spaceDirection[j] * ax.spaceDirection[j];
+      if (std::isfinite(s2) && s2 > 0) spacing[a] = std::sqrt(s2);
+    }
+  }
+}
+
 struct NrrdHolder {
   Nrrd* nrrd = nrrdNew();
   NrrdIoState* nio = nrrdIoStateNew();
@@ -278,39 +334,45 @@ std::unique_ptr<VolumeSource> open_nrrd(const std::string& spec, const std::stri
     check_dims_limit(path, "header field 'sizes'", d64);
     for (int a = 0; a < 3; ++a) dims[a] = static_cast<uint32_t>(d64[a]);
     const uint64_t bytes = voxel_count(dims) * sample_bytes(kind);
-    if (h.nio->encoding == nrrdEncodingRaw && h.nio->dataFile) {
-      const long pos = std::ftell(h.nio->dataFile);
-      const uint64_t skip = h.nio->byteSkip > 0 ? static_cast<uint64_t>(h.nio->byteSkip) : 0;
-      struct stat st;
-      if (pos >= 0 && ::fstat(::fileno(h.nio->dataFile), &st) == 0 && h.nio->byteSkip >= 0) {
-        const uint64_t start = static_cast<uint64_t>(pos) + skip;
-        const uint64_t have = static_cast<uint64_t>(st.st_size) > start ? static_cast<uint64_t>(st.st_size) - start : 0;
-        if (have < bytes)
-          throw Error(path, "data at byte " + std::to_string(start),
-                      "truncated: header says " + std::to_string(bytes) + " bytes of data (" + std::to_string(dims[0]) +
-                          "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]) + " " +
-                          airEnumStr(nrrdType, h.nrrd->type) + "), the file holds " + std::to_string(have));
-      }
-    } else if (h.nio->encoding == nrrdEncodingGzip && bytes / 1100 > file_size) {
-      // deflate cannot compress better than about 1032:1
+    // The data's source size: the data file teem kept open (attached or detached), else the header file.
+    uint64_t source_size = file_size;
+    long pos = -1;
+    struct stat st;
+    if (h.nio->dataFile && ::fstat(::fileno(h.nio->dataFile), &st) == 0) {
+      source_size = static_cast<uint64_t>(st.st_size);
+      pos = std::ftell(h.nio->dataFile);
+    }
+    if (h.nio->encoding == nrrdEncodingRaw && pos >= 0 && h.nio->byteSkip >= 0) {
+      const uint64_t start = static_cast<uint64_t>(pos) + static_cast<uint64_t>(h.nio->byteSkip);
+      const uint64_t have = source_size > start ? source_size - start : 0;
+      if (have < bytes)
+        throw Error(path, "data at byte " + std::to_string(start),
+                    "truncated: header says " + std::to_string(bytes) + " bytes of data (" + std::to_string(dims[0]) +
+                        "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]) + " " +
+                        airEnumStr(nrrdType, h.nrrd->type) + "), the file holds " + std::to_string(have));
+    } else if (h.nio->encoding == nrrdEncodingGzip && pos >= 0 && bytes / 1100 <= source_size &&
+               h.nio->byteSkip >= 0) {
+      // gzip data are inflated here (teem's reader leaks on damaged streams); the byte skip applies to
+      // the decompressed data, as in teem.
+      const uint64_t skip = static_cast<uint64_t>(h.nio->byteSkip);
+      const std::string data = inflate_stream(path, ::fileno(h.nio->dataFile), static_cast<uint64_t>(pos), skip + bytes);
+      const bool swap = sample_bytes(kind) > 1 && h.nio->endian != airMyEndian();
+      double spacing[3] = {1, 1, 1};
+      nrrd_spacing(h.nrrd, spacing);
+      return make_volume(spec, dims, kind, quantise_samples(data.data() + skip, voxel_count(dims), kind, swap), spacing);
+    } else if (bytes / 1100 > source_size) {
+      // No encoding teem reads packs data denser than ~1:1032 (deflate's limit); refuse before teem
+      // allocates what a garbled "sizes" line asks for.
       throw Error(path, "header field 'sizes'",
-                  "header says " + std::to_string(bytes) + " bytes of data, impossible for a gzip stream of at most " +
-                      std::to_string(file_size) + " bytes");
+                  "header says " + std::to_string(bytes) + " bytes of data, impossible to hold in a " +
+                      std::to_string(source_size) + "-byte " + std::string(h.nio->encoding ? h.nio->encoding->name : "unknown") +
+                      " data file");
     }
   }
   NrrdHolder h;
   if (nrrdLoad(h.nrrd, path.c_str(), h.nio)) throw teem_error(path, "data");
   double spacing[3] = {1, 1, 1};
-  for (unsigned a = 0; a < h.nrrd->dim; ++a) {
-    const NrrdAxisInfo& ax = h.nrrd->axis[a];
-    if (std::isfinite(ax.spacing) && ax.spacing > 0) {
-      spacing[a] = ax.spacing;
-    } else if (h.nrrd->spaceDim > 0) {
-      double s2 = 0;
-      for (unsigned j = 0; j < h.nrrd->spaceDim; ++j) s2 += ax.spaceDirection[j] * ax.spaceDirection[j];
-      if (std::isfinite(s2) && s2 > 0) spacing[a] = std::sqrt(s2);
-    }
-  }
+  nrrd_spacing(h.nrrd, spacing);
   return make_volume(spec, dims, kind, quantise_samples(h.nrrd->data, voxel_count(dims), kind, false), spacing);
 }
 
@@ -339,7 +401,6 @@ struct NiftiHeaderFacts {
   uint64_t dims[3] = {1, 1, 1};
   SampleKind kind = SampleKind::kU8;
   double vox_offset = 0;
-  bool single_file = true;
 };
 
 NiftiHeaderFacts check_nifti_header(const std::string& path, bool gz) {
@@ -384,9 +445,10 @@ NiftiHeaderFacts check_nifti_header(const std::string& path, bool gz) {
     if (i32(0) != 348)
       throw Error(path, "byte 0 (sizeof_hdr)", "not a NIfTI-1 file (sizeof_hdr is not 348 in either byte order)");
   }
-  if (std::memcmp(h + 344, "n+1\0", 4) == 0) facts.single_file = true;
-  else if (std::memcmp(h + 344, "ni1\0", 4) == 0) facts.single_file = false;
-  else throw Error(path, "byte 344 (magic)", "not a NIfTI-1 file (magic is neither \"n+1\" nor \"ni1\")");
+  if (std::memcmp(h + 344, "ni1\0", 4) == 0)
+    throw Error(path, "byte 344 (magic)", "a NIfTI-1 header/image pair (magic \"ni1\") is not supported; convert to a single .nii");
+  if (std::memcmp(h + 344, "n+1\0", 4) != 0)
+    throw Error(path, "byte 344 (magic)", "not a NIfTI-1 file (magic is not \"n+1\")");
   const int ndim = i16(40);
   if (ndim < 1 || ndim > 7)
     throw Error(path, "byte 40 (dim[0])", "number of dimensions " + std::to_string(ndim) + " is not in 1..7");
@@ -410,7 +472,7 @@ NiftiHeaderFacts check_nifti_header(const std::string& path, bool gz) {
   if (bitpix != static_cast<int>(8 * sample_bytes(facts.kind)))
     throw Error(path, "byte 72 (bitpix)", "bitpix " + std::to_string(bitpix) + " does not match datatype " + std::to_string(datatype));
   facts.vox_offset = f32(108);
-  if (facts.single_file && !(facts.vox_offset >= 348 && facts.vox_offset < 1e15))
+  if (!(facts.vox_offset >= 348 && facts.vox_offset < 1e15))
     throw Error(path, "byte 108 (vox_offset)", "data offset " + std::to_string(facts.vox_offset) + " is not a byte offset >= 348");
   return facts;
 }
@@ -444,7 +506,7 @@ std::unique_ptr<VolumeSource> open_nifti(const std::string& spec, const std::str
   const NiftiHeaderFacts facts = check_nifti_header(path, gz);
   const uint64_t n = facts.dims[0] * facts.dims[1] * facts.dims[2];
   const uint64_t bytes = n * sample_bytes(facts.kind);
-  if (facts.single_file && !gz) {
+  if (!gz) {
     const uint64_t end = static_cast<uint64_t>(facts.vox_offset) + bytes;
     if (size < end)
       throw Error(path, "data at byte " + std::to_string(static_cast<uint64_t>(facts.vox_offset)),

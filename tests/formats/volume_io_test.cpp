@@ -167,9 +167,22 @@ TEST(NrrdVolume, SignedShortIsConverted) {
   EXPECT_EQ(q.back(), 65535);
 }
 
+TEST(NrrdVolume, BigEndianGzipIsSwapped) {
+  TempDir dir;
+  const auto v = u16_data();
+  std::string be(kN * 2, '\0');
+  for (size_t i = 0; i < kN; ++i) be[2 * i] = static_cast<char>(v[i] >> 8), be[2 * i + 1] = static_cast<char>(v[i] & 0xff);
+  const std::string path = dir.write(
+      "be.nrrd", "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 5 4 3\nendian: big\nencoding: gzip\nbyte skip: 3\n\n" +
+                     gzip_bytes("xyz" + be));
+  auto [lo, hi] = finite_range(v);
+  expect_volume("file:" + path, expected_quantised(v, lo, hi), lo, hi, VoxelType::kUint16);
+}
+
 struct NiftiCase {
   const char* name;
   bool big_endian;
+  friend void PrintTo(const NiftiCase& c, std::ostream* os) { *os << c.name << (c.big_endian ? " big" : " little"); }
 };
 class NiftiVolume : public ::testing::TestWithParam<NiftiCase> {};
 
