@@ -22,7 +22,9 @@ const char* voxel_type_name(VoxelType t) {
 
 uint16_t quantise_value(double v, double lo, double hi) {
   if (std::isnan(v)) return 0;
-  const double scaled = (v - lo) / (hi - lo) * 65535.0;
+  // Halving first keeps hi - lo finite for ranges near the double limit (float64 data of +-1e308).
+  const double span = hi - lo;
+  const double scaled = std::isfinite(span) ? (v - lo) / span * 65535.0 : (v * 0.5 - lo * 0.5) / (hi * 0.5 - lo * 0.5) * 65535.0;
   if (!(scaled > 0)) return 0;  // also catches -Inf
   if (scaled >= 65535.0) return 65535;
   return static_cast<uint16_t>(std::lround(scaled));
@@ -177,6 +179,7 @@ Quantised quantise_typed(const unsigned char* data, size_t n, bool swap, double 
     }
     if (!(lo <= hi)) lo = 0, hi = 1;  // no finite value at all
     if (hi == lo) hi = lo + 1;        // constant volume: every voxel quantises to 0
+    if (hi == lo) hi = lo + std::fabs(lo) * 1e-6;  // |lo| > 2^53: lo + 1 == lo
     q.lo = lo;
     q.hi = hi;
   }

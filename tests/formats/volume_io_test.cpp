@@ -124,6 +124,31 @@ TEST(RawVolume, ConstantVolumeGetsUnitRangeAndSpacingKey) {
   EXPECT_EQ(materialise(*v), std::vector<uint16_t>(kN, 0));
 }
 
+TEST(RawVolume, HugeTinyAndDenormalFloatsQuantiseLinearly) {
+  TempDir dir;
+  const uint32_t dims[3] = {3, 1, 1};
+  const float huge[3] = {-3e38f, 0.f, 3e38f};
+  write_raw_volume(dir.file("huge.raw"), dims, VoxelType::kFloat32, huge);
+  auto v = open_volume("file:" + dir.file("huge.raw") + ",dims=3x1x1,type=float32");
+  EXPECT_EQ(materialise(*v), (std::vector<uint16_t>{0, 32768, 65535}));
+  const float dm = std::numeric_limits<float>::denorm_min();
+  const float denormal[3] = {dm, 2 * dm, 3 * dm};
+  write_raw_volume(dir.file("den.raw"), dims, VoxelType::kFloat32, denormal);
+  v = open_volume("file:" + dir.file("den.raw") + ",dims=3x1x1,type=float32");
+  EXPECT_GT(v->info().value_hi, v->info().value_lo);
+  EXPECT_EQ(materialise(*v), (std::vector<uint16_t>{0, 32768, 65535}));
+  const float big_constant[3] = {1e20f, 1e20f, 1e20f};
+  write_raw_volume(dir.file("const.raw"), dims, VoxelType::kFloat32, big_constant);
+  v = open_volume("file:" + dir.file("const.raw") + ",dims=3x1x1,type=float32");
+  EXPECT_GT(v->info().value_hi, v->info().value_lo) << "lo + 1 == lo at 1e20: the range must still be positive";
+  EXPECT_EQ(materialise(*v), (std::vector<uint16_t>{0, 0, 0}));
+  // float64 data spanning nearly the whole double range (NRRD accepts double)
+  const double wide[3] = {-1e308, 0, 1e308};
+  const std::string p = dir.write("wide.nrrd", "NRRD0004\ntype: double\ndimension: 3\nsizes: 3 1 1\nendian: little\nencoding: raw\n\n" +
+                                                    std::string(reinterpret_cast<const char*>(wide), sizeof wide));
+  EXPECT_EQ(materialise(*open_volume("file:" + p)), (std::vector<uint16_t>{0, 32768, 65535}));
+}
+
 class NrrdVolume : public ::testing::TestWithParam<bool> {};  // param: gzip encoding
 
 TEST_P(NrrdVolume, AllThreeTypesRoundTrip) {
