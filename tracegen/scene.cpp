@@ -153,7 +153,7 @@ std::vector<std::string> embedded_config_names(const std::string& kind) {
 
 pb::CameraPath load_camera_path(const std::string& spec) {
   pb::CameraPath path;
-  if (spec == "orbit" || spec.rfind("orbit:", 0) == 0) {
+  if (spec.rfind("orbit:", 0) == 0) {
     path = parse_inline_orbit(spec);
   } else if (std::filesystem::exists(spec) || spec.find('/') != std::string::npos ||
              spec.find(".pbtxt") != std::string::npos) {

@@ -16,7 +16,7 @@ const char* embedded_config(const std::string& kind, const std::string& name);
 std::vector<std::string> embedded_config_names(const std::string& kind);
 
 // A camera path from a spec:
-//   orbit[:key=value,...]   inline orbit; keys frames, elevation, radius, fov, parallel (0/1), start,
+//   orbit:key=value,...     inline orbit (keys not given keep scene.proto's defaults); keys frames, elevation, radius, fov, parallel (0/1), start,
 //                           sweep, height (parallel view height); unknown keys are rejected
 //   PATH.pbtxt              a CameraPath text file (errors name file, line and field)
 //   NAME                    a shipped path: orbit, orbit-parallel, flythrough, walkthrough

@@ -1,0 +1,144 @@
+// tracegen benchmarks: record speed (samples/s) for 256^3 and 512^3 procedural volumes at 512x512 with 1
+// and 2 threads; trace bytes per sample per stream after compression; decode speed (samples/s).
+// Run: build/bin/bench_tracegen [--benchmark_filter=...]
+#include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "bricked_volume.h"
+#include "recorder.h"
+#include "renderer.h"
+#include "scene.h"
+#include "trace_info.h"
+#include "trace_io.h"
+
+namespace vt = volmem::tracegen;
+
+namespace {
+
+// One orbit frame (30 deg azimuth, 20 deg elevation), parallel projection framing the volume: the
+// rear-slice spacing stays <= 1 voxel without supersampling, so a 512^3 volume gives about the paper's
+// 512x512x512-ish sample count.
+vt::RecordRequest scene(uint32_t size, uint32_t threads) {
+  vt::RecordRequest r;
+  r.volume_spec = "marschner-lobb:size=" + std::to_string(size);
+  r.path_spec = "orbit:frames=1,start=30,elevation=20,parallel=1,height=2";
+  r.width = r.height = 512;
+  r.threads = threads;
+  r.quiet = true;
+  return r;
+}
+
+struct Fixture {
+  std::unique_ptr<volmem::VolumeSource> source;
+  std::unique_ptr<vt::BrickedVolume> volume;
+  volmem::pb::TraceHeader header;
+  std::vector<volmem::pb::Camera> cameras;
+};
+
+Fixture& fixture(uint32_t size) {
+  static std::map<uint32_t, std::unique_ptr<Fixture>> cache;
+  auto& f = cache[size];
+  if (!f) {
+    f = std::make_unique<Fixture>();
+    const vt::RecordRequest r = scene(size, 1);
+    f->source = volmem::open_volume(r.volume_spec);
+    f->header = vt::make_header(r, f->source->info());
+    f->cameras = vt::resolve_cameras(f->header.path(), r.path_spec);
+    f->volume = std::make_unique<vt::BrickedVolume>(*f->source, 4);
+  }
+  return *f;
+}
+
+std::string temp_trace(const std::string& tag) {
+  return (std::filesystem::temp_directory_path() / ("bench_tracegen_" + tag + "_" + std::to_string(getpid()) + ".trace")).string();
+}
+
+// Render only (the renderer and its access recording, no container).
+void BM_Render(benchmark::State& state) {
+  const uint32_t size = uint32_t(state.range(0)), threads = uint32_t(state.range(1));
+  Fixture& f = fixture(size);
+  vt::FrameRenderer renderer(*f.volume, f.header);
+  vt::RenderOptions opt;
+  opt.threads = threads;
+  renderer.render(0, f.cameras[0], opt);  // warm: bricks built
+  uint64_t samples = 0;
+  for (auto _ : state) {
+    vt::RenderedFrame rf = renderer.render(0, f.cameras[0], opt);
+    samples += rf.trace.info.sample_count();
+    benchmark::DoNotOptimize(rf.image.rgba.data());
+  }
+  state.counters["samples/s"] = benchmark::Counter(double(samples), benchmark::Counter::kIsRate);
+  state.counters["samples/frame"] = double(samples) / double(state.iterations());
+}
+
+// Full record: render, hash the streams, encode and compress through TraceWriter, finish the file.
+void BM_Record(benchmark::State& state) {
+  const uint32_t size = uint32_t(state.range(0)), threads = uint32_t(state.range(1));
+  Fixture& f = fixture(size);
+  vt::FrameRenderer renderer(*f.volume, f.header);
+  vt::RenderOptions opt;
+  opt.threads = threads;
+  renderer.render(0, f.cameras[0], opt);
+  const std::string path = temp_trace("record");
+  uint64_t samples = 0;
+  for (auto _ : state) {
+    volmem::TraceWriter w(path, f.header);
+    vt::RenderedFrame rf = renderer.render(0, f.cameras[0], opt);
+    vt::fill_hashes(&rf.trace);
+    w.add_frame(rf.trace, &rf.image);
+    w.finish();
+    samples += rf.trace.info.sample_count();
+  }
+  // Bytes per sample per stream, from the file just written.
+  volmem::TraceReader reader(path);
+  const volmem::TraceSummary s = volmem::summarize_trace(reader);
+  for (const auto& k : s.kinds)
+    state.counters[std::string(volmem::chunk_kind_name(k.kind)) + " B/sample"] = k.stored_bytes_per_sample;
+  std::filesystem::remove(path);
+  state.counters["samples/s"] = benchmark::Counter(double(samples), benchmark::Counter::kIsRate);
+}
+
+// Decode: read the frame's voxel stream back and walk every sample position (for_each_sample).
+void BM_Decode(benchmark::State& state) {
+  const uint32_t size = uint32_t(state.range(0));
+  Fixture& f = fixture(size);
+  const std::string path = temp_trace("decode");
+  {
+    vt::FrameRenderer renderer(*f.volume, f.header);
+    vt::RenderOptions opt;
+    opt.threads = 2;
+    volmem::TraceWriter w(path, f.header);
+    vt::RenderedFrame rf = renderer.render(0, f.cameras[0], opt);
+    vt::fill_hashes(&rf.trace);
+    w.add_frame(rf.trace, &rf.image);
+    w.finish();
+  }
+  volmem::TraceReader reader(path);
+  uint64_t samples = 0;
+  const bool walk = state.range(1) != 0;
+  for (auto _ : state) {
+    const volmem::FrameTrace t = reader.read_frame(0, volmem::StreamSelection{false, true});
+    int64_t acc = 0;
+    if (walk)
+      for (const volmem::RowRecord& r : t.rows)
+        volmem::for_each_sample(t, r, [&](uint32_t, int64_t x, int64_t y, int64_t z) { acc += x ^ y ^ z; });
+    benchmark::DoNotOptimize(acc);
+    samples += t.sample_count();
+  }
+  std::filesystem::remove(path);
+  state.counters["samples/s"] = benchmark::Counter(double(samples), benchmark::Counter::kIsRate);
+}
+
+}  // namespace
+
+BENCHMARK(BM_Render)->ArgsProduct({{256, 512}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_Record)->ArgsProduct({{256, 512}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+// second argument: 0 = decode the stream only, 1 = decode and walk every sample position
+BENCHMARK(BM_Decode)->ArgsProduct({{256, 512}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK_MAIN();

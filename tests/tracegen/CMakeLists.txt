@@ -1,0 +1,6 @@
+# tracegen tests (label "tracegen"): renderer against an independent ray caster, Marschner-Lobb quality,
+# streams against brute force, determinism across threads, options, camera paths and transfer functions.
+volmem_gtest(tracegen_scene_test LABEL tracegen SOURCES test_scene.cpp LIBS volmem_tracegen)
+volmem_gtest(tracegen_reference_test LABEL tracegen SOURCES test_reference.cpp LIBS volmem_tracegen)
+volmem_gtest(tracegen_marschner_lobb_test LABEL tracegen SOURCES test_marschner_lobb.cpp LIBS volmem_tracegen)
+volmem_gtest(tracegen_streams_test LABEL tracegen SOURCES test_streams.cpp LIBS volmem_tracegen)
