@@ -721,7 +721,17 @@ struct TraceWriter::Impl {
   ZSTD_CCtx* cctx = nullptr;
   std::string raw;       // serialized payload, reused
   Buffer compressed;     // reused
+  bool created = false;  // the temporary file exists
   bool finished = false;
+  bool broken = false;   // a write failed: the temporary file is inconsistent, refuse further work
+
+  // Runs on destruction of the writer and when its constructor throws: an unfinished recording
+  // never leaves its temporary file behind.
+  ~Impl() {
+    if (fd >= 0) ::close(fd);
+    if (created && !finished) ::unlink(tmp_path.c_str());
+    ZSTD_freeCCtx(cctx);
+  }
 
   [[noreturn]] void fail(const std::string& place, const std::string& what) const { throw Error(path, place, what); }
 
@@ -730,7 +740,10 @@ struct TraceWriter::Impl {
     while (n) {
       const ssize_t w = ::write(fd, p, n);
       if (w < 0 && errno == EINTR) continue;
-      if (w <= 0) fail("", sys_problem(("cannot write " + tmp_path).c_str()));
+      if (w <= 0) {
+        broken = true;
+        fail("", sys_problem(("cannot write " + tmp_path).c_str()));
+      }
       p += w;
       n -= size_t(w);
     }
@@ -779,6 +792,7 @@ TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl
   if (!w.cctx) throw std::bad_alloc();
   w.fd = ::open(w.tmp_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (w.fd < 0) w.fail("", sys_problem(("cannot create " + w.tmp_path).c_str()));
+  w.created = true;
   unsigned char fh[kFileHeaderBytes];
   std::memcpy(fh, kFileMagic, 8);
   put_le(fh + 8, kFormatMajor, 2);
@@ -789,17 +803,13 @@ TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl
   w.write_chunk(ChunkKind::kHeader, kNoFrame, w.header);
 }
 
-TraceWriter::~TraceWriter() {
-  if (!impl_) return;
-  if (impl_->fd >= 0) ::close(impl_->fd);
-  if (!impl_->finished) ::unlink(impl_->tmp_path.c_str());
-  ZSTD_freeCCtx(impl_->cctx);
-}
+TraceWriter::~TraceWriter() = default;  // Impl::~Impl removes an unfinished temporary file
 
 void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
   Impl& w = *impl_;
   const std::string place = "frame " + std::to_string(w.frames);
   if (w.finished || w.fd < 0) w.fail(place, "add_frame after finish");
+  if (w.broken) w.fail(place, "an earlier write failed; the recording cannot continue");
   if (frame.info.frame() != w.frames)
     w.fail(place, "frame info says frame " + std::to_string(frame.info.frame()) + " (frames must be added in order)");
   if (header_lists(w.header, "subcube") && !frame.has_subcubes) w.fail(place, "header lists the sub-cube stream but the frame has none");
@@ -852,9 +862,11 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
 void TraceWriter::finish() {
   Impl& w = *impl_;
   if (w.finished) return;
+  if (w.broken) w.fail("", "an earlier write failed; the recording cannot be finished");
   if (w.header.has_frame_count() && w.header.frame_count() != w.frames)
     w.fail("", "header announces " + std::to_string(w.header.frame_count()) + " frames but " +
                    std::to_string(w.frames) + " were added");
+  w.broken = true;  // until the rename succeeds: a failed finish() cannot be retried on a half-written tail
   pb::TraceIndex index;
   for (const ChunkLocation& c : w.chunks) {
     pb::TraceIndex::ChunkEntry* e = index.add_chunks();

@@ -298,6 +298,18 @@ TEST(Container, WriterUsesTemporaryNameUntilFinish) {
   }
   EXPECT_TRUE(std::filesystem::exists(path));  // the destructor of a finished writer keeps the file
   EXPECT_NO_THROW(read_everything(path));
+  // a writer that cannot create its temporary file says so and leaves nothing behind
+  const std::string nowhere = dir.file("no/such/dir/x.trace");
+  try {
+    TraceWriter w(nowhere, make_header(1));
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.file(), nowhere);
+    EXPECT_NE(e.problem().find("cannot create"), std::string::npos) << e.what();
+  }
+  size_t entries = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir.path())) entries += !entry.is_directory();
+  EXPECT_EQ(entries, 1u);  // only tmp.trace
 }
 
 TEST(Container, WriterRefusesWhatTheReaderWouldRefuse) {
