@@ -165,12 +165,14 @@ constexpr uint32_t off(unsigned k, int axis) { return (k >> axis) & 1u; }
 
 template <class E>
 uint64_t emit_voxels(const FrameTrace& t, const AddressMap& map, const ExportOptions& o, uint64_t unit_stride,
-                     E& e) {
+                     uint64_t samples_before, E& e) {
   uint64_t refs = 0;
   VoxelRef r{};
   r.frame = t.info.frame();
   const bool per_unit = o.per_unit;
+  size_t rows_done = 0;
   for (const RowRecord& row : t.rows) {
+    if (o.progress && ++rows_done % 4096 == 0) o.progress(samples_before + row.sample_begin);
     r.slice = row.slice;
     r.v = row.v;
     uint64_t sample = row.sample_begin;
@@ -231,6 +233,7 @@ ExportStats export_frames(const TraceReader& reader, const ExportOptions& o, con
   ExportStats s;
   const uint32_t end = std::min(o.frame_end, reader.frame_count());
   StreamSelection sel;
+  uint64_t samples_done = 0;
   sel.subcubes = o.level == ExportLevel::kSubcube;
   sel.voxels = o.level == ExportLevel::kVoxel;
   // Decode frame f+1 on a second thread while frame f is formatted and written (read_frame is
@@ -244,7 +247,9 @@ ExportStats export_frames(const TraceReader& reader, const ExportOptions& o, con
       throw Error(reader.path(), "frame " + std::to_string(f), "the trace has no voxel stream (record with --levels voxel)");
     if (sel.subcubes && !t.has_subcubes)
       throw Error(reader.path(), "frame " + std::to_string(f), "the trace has no sub-cube stream (record with --levels subcube)");
-    s.references += sel.voxels ? emit_voxels(t, map, o, unit_stride, e) : emit_subcubes(t, map, grid, e);
+    s.references += sel.voxels ? emit_voxels(t, map, o, unit_stride, samples_done, e) : emit_subcubes(t, map, grid, e);
+    samples_done += t.sample_count();
+    if (o.progress) o.progress(samples_done);
     s.samples += t.sample_count();
     ++s.frames;
   }

@@ -21,6 +21,7 @@
 // (all units hold a sub-cube at the same local address, DESIGN §2.4, so one reference stands for all).
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,8 @@ struct ExportOptions {
   int unit = -1;                    // with per_unit: only this unit (0..7); -1 = all eight
   uint32_t frame_first = 0;
   uint32_t frame_end = UINT32_MAX;  // clamped to the trace's frame count
+  // Called now and then from the exporting thread with the samples exported so far (may be empty).
+  std::function<void(uint64_t samples_done)> progress;
 };
 
 // Byte addresses of one layout. Every layout is separable, address(x,y,z) = ax[x] + ay[y] + az[z],

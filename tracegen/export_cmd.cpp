@@ -2,6 +2,10 @@
 // [--layout linear|bricked] [--per-unit [--unit U]] [--out FILE|-] [--quiet]`: the trace's reference
 // streams for other simulators (export.h; docs/interop.md). `--out -` (the default) streams to stdout
 // so the export pipes straight into DineroIV or another tool.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -45,9 +49,25 @@ void register_export_command(CLI::App& app) {
     o.unit = st->unit;
     if (!st->frames.empty()) parse_frame_range(st->frames, &o.frame_first, &o.frame_end);
     volmem::TraceReader reader(st->trace);
+    // progress on a terminal only (DESIGN §5): samples done of the selected frames, rate and ETA
+    const bool show = !st->quiet && ::isatty(STDERR_FILENO);
+    uint64_t total = 0;
+    if (show)
+      for (uint32_t f = o.frame_first; f < std::min(o.frame_end, reader.frame_count()); ++f)
+        total += reader.read_frame_info(f).sample_count();
+    const auto t0 = std::chrono::steady_clock::now();
+    if (show && total)
+      o.progress = [total, t0](uint64_t done) {
+        const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double rate = sec > 0 ? double(done) / sec : 0;
+        std::fprintf(stderr, "\rexport: %5.1f%% of %llu samples, %.3g samples/s, ETA %.0f s   ",
+                     100.0 * double(done) / double(total), (unsigned long long)total, rate,
+                     rate > 0 ? double(total - std::min(done, total)) / rate : 0.0);
+      };
     OutputSink out(st->out);
     const ExportStats s = export_trace(reader, o, out);
     out.commit();
+    if (show && total) std::fputc('\n', stderr);
     if (!st->quiet)
       std::fprintf(stderr, "export: %u frames, %llu samples, %llu references, %llu bytes in %.3f s (%.3g references/s)\n",
                    s.frames, (unsigned long long)s.samples, (unsigned long long)s.references,
