@@ -349,7 +349,15 @@ TEST(MalformedVolume, Raw) {
   expect_error("file:" + p + ",dims=2x2x2,type=uint8,colour=red", p, "valid keys: format, dims, type");
 }
 
-TEST(MalformedVolume, Nrrd) {
+// teem and niftilib must not chatter on stderr: their failures arrive as one volmem::Error.
+class QuietLibraries : public ::testing::Test {
+ protected:
+  void SetUp() override { ::testing::internal::CaptureStderr(); }
+  void TearDown() override { EXPECT_EQ(::testing::internal::GetCapturedStderr(), ""); }
+};
+using MalformedQuietVolume = QuietLibraries;
+
+TEST_F(MalformedQuietVolume, Nrrd) {
   TempDir dir;
   const std::string sizes = dir.write("sizes.nrrd", "NRRD0004\ntype: float\ndimension: 3\nsizes: 4 4\nencoding: raw\n\n");
   expect_error("file:" + sizes, sizes, "header field 'sizes'");
@@ -376,7 +384,7 @@ TEST(MalformedVolume, Nrrd) {
   expect_error("file:" + cut + ",dims=1x1x1", cut, "valid keys: format");
 }
 
-TEST(MalformedVolume, Nifti) {
+TEST_F(MalformedQuietVolume, Nifti) {
   TempDir dir;
   std::string noise(200, '\0');
   for (size_t i = 0; i < noise.size(); ++i) noise[i] = static_cast<char>((i * 7919 + 13) % 251);
