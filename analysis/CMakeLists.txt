@@ -7,6 +7,7 @@ set(ANALYSIS_SOURCES
   sweep.cpp
   sram.cpp
   plot.cpp
+  report.cpp
 )
 # The speed-versus-accuracy study (fidelity teammate) joins the library when its file exists.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fidelity.cpp)

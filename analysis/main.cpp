@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   register_sweep_command(app);
   register_bank_bound_command(app);
   register_sram_command(app);
+  register_report_command(app);
 #ifdef VOLMEM_HAVE_FIDELITY_COMMAND
   register_fidelity_command(app);
 #endif

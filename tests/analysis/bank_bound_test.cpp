@@ -1,0 +1,150 @@
+// analysis bank-bound: the fast scan conversion against an explicit voxel enumeration, the binary
+// search against trying every bank size, hand-derived bounds, and the assignment simulator on a
+// hand-made sequence.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "bank_bound.h"
+#include "status.h"
+
+namespace volmem::analysis {
+namespace {
+
+BankBoundOptions small(uint32_t N, uint32_t n) {
+  BankBoundOptions o;
+  o.volume_edge = N;
+  o.subcube_edge = n;
+  o.fibonacci_directions = 6;
+  return o;
+}
+
+TEST(BankBoundTest, ViewsIncludeAxesTheWorstCaseFamilyAndFibonacci) {
+  BankBoundOptions o = small(16, 4);
+  o.fov_deg = {0, 30};
+  std::vector<ViewCase> v = bank_bound_views(o);
+  ASSERT_EQ(v.size(), 2u * (3 + 4 + 3 + 6));
+  EXPECT_EQ(v[3].name, "diagonal(1,1,-1)");
+  EXPECT_NEAR(v[3].dir.z, -1 / std::sqrt(3.0), 1e-12);
+  for (const ViewCase& c : v) EXPECT_NEAR(c.dir.x * c.dir.x + c.dir.y * c.dir.y + c.dir.z * c.dir.z, 1, 1e-12);
+  EXPECT_EQ(v.back().fov_deg, 30);
+}
+
+// The sub-cube sets of every slice equal those of the brute force, which enumerates every voxel cell
+// the plane crosses and the 8 voxels of its interpolation footprint.
+TEST(BankBoundTest, ScanConversionMatchesVoxelEnumeration) {
+  for (uint32_t N : {16u, 32u}) {
+    for (uint32_t n : {2u, 4u}) {
+      BankBoundOptions o = small(N, n);
+      for (const ViewCase& v : bank_bound_views(o)) {
+        WorkUnitSets fast = scan_convert(o, v), brute = enumerate_voxels(o, v);
+        ASSERT_EQ(fast.offsets, brute.offsets) << "N=" << N << " n=" << n << " " << v.name;
+        ASSERT_EQ(fast.ids, brute.ids) << "N=" << N << " n=" << n << " " << v.name;
+      }
+    }
+  }
+}
+
+// The binary search (plus the all-views check) finds the same bound as trying every bank size on
+// the brute-force sets.
+TEST(BankBoundTest, SearchMatchesExhaustiveBruteForce) {
+  for (uint32_t N : {16u, 32u}) {
+    BankBoundOptions o = small(N, 4);
+    const uint64_t G = N / 4, count = G * G * G;
+    uint64_t exhaustive_bound = 0;
+    std::vector<WorkUnitSets> all;
+    for (const ViewCase& v : bank_bound_views(o)) all.push_back(enumerate_voxels(o, v));
+    // smallest size that fits every view, by trying every size from 1 upward
+    for (uint64_t s = 1; !exhaustive_bound; ++s) {
+      bool every = true;
+      for (const WorkUnitSets& w : all) every &= simulate_assignment(w, count, s, 3, -1).fits;
+      if (every) exhaustive_bound = s;
+    }
+    BankBoundResult r = find_bank_bound(o);
+    EXPECT_EQ(r.bound_voxels, exhaustive_bound * 64) << "N=" << N;
+    EXPECT_EQ(r.analytic_voxels, uint64_t(N) * N * 16);
+    EXPECT_LT(r.ratio, 1.0);  // the paper: simulation gives a tighter bound than N^2*4n
+    // the reported bound fits every view
+    for (const WorkUnitSets& w : all) EXPECT_TRUE(simulate_assignment(w, count, r.bound_voxels / 64, 3, -1).fits);
+  }
+}
+
+// Axis-aligned view, N=32, n=4 (G=8): a slice plane z=c with c in [4k-1, 4k] meets the widened
+// boxes of two sub-cube layers, 2*G^2 = 128 sub-cubes, which two banks can only hold if a bank has
+// >= G^2 = 64 slots. With 64 slots each layer fills exactly one bank and the previous layer stays
+// readable, so the bound is exactly G^2 * n^3 = 4096 voxels = N^2*4n/4.
+TEST(BankBoundTest, AxisAlignedBoundIsOneLayer) {
+  BankBoundOptions o = small(32, 4);
+  ViewCase axis{"axis-z", {0, 0, 1}};
+  WorkUnitSets sets = scan_convert(o, axis);
+  EXPECT_EQ(sets.units(), 31u);  // c = 0.5 .. 30.5
+  EXPECT_EQ(sets.largest(), 128u);
+  ViewBound b = bound_for_view(o, sets, axis);
+  EXPECT_EQ(b.min_slots, 64u);
+  EXPECT_EQ(b.fills_at_bound, 512u);  // every sub-cube loaded exactly once
+  EXPECT_FALSE(simulate_assignment(sets, 512, 63, 3, -1).fits);
+}
+
+// A hand-made sequence, banks of 2 slots, 3 banks (2 readable):
+//   unit 0 {0,1}: fills gen 0 (full).           unit 1 {1,2}: 1 resident in gen 0, 2 -> gen 1.
+//   unit 2 {2,3}: 2 resident (gen 1), 3 -> gen 1 (now full).
+//   unit 3 {0,4}: 0 is in gen 0, but the new fill 4 opens gen 2, so the unit reads gens 1..2 and 0
+//   is no longer readable: refetched. Fills 0,4 -> gen 2. Total fills 2+1+1+2 = 6, 3 banks opened.
+TEST(BankBoundTest, AssignmentFollowsTheResidentRule) {
+  WorkUnitSets s;
+  s.ids = {0, 1, 1, 2, 2, 3, 0, 4};
+  s.offsets = {0, 2, 4, 6, 8};
+  AssignmentResult r = simulate_assignment(s, 5, 2, 3, -1);
+  EXPECT_TRUE(r.fits);
+  EXPECT_EQ(r.fills, 6u);
+  EXPECT_EQ(r.generations, 3u);
+  // a unit of 5 sub-cubes cannot fit in two banks of 2
+  s.ids = {0, 1, 2, 3, 4};
+  s.offsets = {0, 5};
+  EXPECT_FALSE(simulate_assignment(s, 5, 2, 3, -1).fits);
+  EXPECT_TRUE(simulate_assignment(s, 5, 3, 3, -1).fits);
+}
+
+// With the renderer closing the open bank (prefetch 0 units ahead) every unit starts a fresh bank.
+TEST(BankBoundTest, LookaheadZeroClosesEveryBank) {
+  WorkUnitSets s;
+  s.ids = {0, 1, 2, 3};
+  s.offsets = {0, 1, 2, 3, 4};
+  EXPECT_EQ(simulate_assignment(s, 4, 4, 3, -1).generations, 1u);
+  EXPECT_EQ(simulate_assignment(s, 4, 4, 3, 0).generations, 4u);
+  EXPECT_EQ(simulate_assignment(s, 4, 4, 3, 1).generations, 2u);  // the prefetcher gets 2 units in first
+}
+
+TEST(BankBoundTest, SegmentsNeedSmallerBanksThanWholeSlices) {
+  BankBoundOptions o = small(64, 4);
+  o.fibonacci_directions = 0;
+  BankBoundResult whole = find_bank_bound(o);
+  o.segment_rows = 8;
+  BankBoundResult seg = find_bank_bound(o);
+  EXPECT_EQ(seg.analytic_voxels, 3u * 4 * 64 * 8);
+  EXPECT_LT(seg.bound_voxels, whole.bound_voxels);
+  EXPECT_GT(seg.bound_voxels, 0u);
+}
+
+TEST(BankBoundTest, PerspectiveOnlyRemovesSubcubes) {
+  BankBoundOptions o = small(32, 4);
+  ViewCase ortho{"d", {0.6, 0.0, 0.8}}, persp = ortho;
+  persp.fov_deg = 20;
+  persp.eye_distance = 1.5;
+  WorkUnitSets a = scan_convert(o, ortho), b = scan_convert(o, persp);
+  EXPECT_LT(b.ids.size(), a.ids.size());
+  EXPECT_GT(b.ids.size(), 0u);
+}
+
+TEST(BankBoundTest, RejectsBadOptions) {
+  BankBoundOptions o = small(30, 4);
+  EXPECT_THROW(validate_bank_bound_options(o), Error);  // 30 is not a multiple of 4
+  o = small(32, 3);
+  EXPECT_THROW(validate_bank_bound_options(o), Error);  // odd n
+  o = small(32, 4);
+  o.banks = 2;
+  EXPECT_THROW(validate_bank_bound_options(o), Error);
+}
+
+}  // namespace
+}  // namespace volmem::analysis

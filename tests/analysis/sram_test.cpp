@@ -1,0 +1,74 @@
+// analysis sram: the SRAM formulas against values worked out by hand, and the minimum of the curve.
+#include <gtest/gtest.h>
+
+#include "sram.h"
+
+namespace volmem::analysis {
+namespace {
+
+TEST(SramTest, CeilLog2) {
+  EXPECT_EQ(ceil_log2(1), 0u);
+  EXPECT_EQ(ceil_log2(2), 1u);
+  EXPECT_EQ(ceil_log2(3), 2u);
+  EXPECT_EQ(ceil_log2(65536), 16u);
+  EXPECT_EQ(ceil_log2(65537), 17u);
+}
+
+// N = 512, n = 4, B = 3, bank from the analytic bound:
+//   bank = N^2 * 4n = 262144 * 16 = 4194304 voxels (over 8 units; 524288 per unit)
+//   cache = 3 * 4194304 * 16 bits = 201326592 bits
+//   entries = 512^3 / 4^3 = 134217728 / 64 = 2097152
+//   slots = 4194304 / 64 = 65536 -> 16 bits; bank id: ceil(log2 3) = 2 bits; valid 1 bit -> 19 bits
+//   mapper = 2097152 * 19 = 39845888 bits; total = 201326592 + 39845888 = 241172480 bits
+TEST(SramTest, PaperCaseByHand) {
+  SramBreakdown s = sram_breakdown(512, 4, 3, 4194304);
+  EXPECT_EQ(s.slots, 65536u);
+  EXPECT_EQ(s.cache_bits, 201326592u);
+  EXPECT_EQ(s.mapper_entries, 2097152u);
+  EXPECT_EQ(s.mapper_entry_bits, 19u);
+  EXPECT_EQ(s.mapper_bits, 39845888u);
+  EXPECT_EQ(s.total_bits, 241172480u);
+}
+
+// N = 512, n = 2: bank = 262144 * 8 = 2097152 voxels; cache = 3 * 2097152 * 16 = 100663296 bits;
+// entries = 256^3 = 16777216; slots = 2097152 / 8 = 262144 -> 18 bits, + 2 + 1 = 21 bits;
+// mapper = 16777216 * 21 = 352321536; total = 452984832.
+// n = 8: bank = 8388608; cache = 402653184; entries = 64^3 = 262144; slots = 16384 -> 14 + 3 = 17;
+// mapper = 4456448; total = 407109632. Both exceed n = 4's 241172480: the minimum is at n = 4.
+TEST(SramTest, CurveHasItsMinimumAtFour) {
+  SramOptions o;
+  o.volume_edge = 512;
+  o.n = {2, 4, 8, 16, 32};
+  o.simulate = false;
+  std::vector<SramRow> rows = sram_curve(o);
+  ASSERT_EQ(rows.size(), 5u);
+  EXPECT_EQ(rows[0].analytic.total_bits, 452984832u);
+  EXPECT_EQ(rows[1].analytic.total_bits, 241172480u);
+  EXPECT_EQ(rows[2].analytic.total_bits, 407109632u);
+  EXPECT_EQ(sram_minimum(rows, false), 1u);
+  // the cache part grows with n, the table part shrinks
+  for (size_t i = 1; i < rows.size(); ++i) {
+    EXPECT_GT(rows[i].analytic.cache_bits, rows[i - 1].analytic.cache_bits);
+    EXPECT_LT(rows[i].analytic.mapper_bits, rows[i - 1].analytic.mapper_bits);
+  }
+  EXPECT_NE(format_sram_text(o, rows).find("<- min"), std::string::npos);
+}
+
+// With the simulated bank-bound the banks shrink, so each total is smaller than the analytic one.
+TEST(SramTest, SimulatedBanksAreSmaller) {
+  SramOptions o;
+  o.volume_edge = 64;
+  o.n = {2, 4, 8};
+  o.max_subcubes_per_axis = 16;  // n=2 runs at edge 32 and is scaled: keeps the test fast
+  std::vector<SramRow> rows = sram_curve(o);
+  for (const SramRow& r : rows) {
+    ASSERT_TRUE(r.simulated_valid);
+    EXPECT_LT(r.simulated.total_bits, r.analytic.total_bits) << r.n;
+    EXPECT_EQ(r.simulated.bank_voxels % (r.n * r.n * r.n), 0u);
+  }
+  EXPECT_EQ(rows[0].simulated_edge, 32u);
+  EXPECT_EQ(rows[1].simulated_edge, 64u);
+}
+
+}  // namespace
+}  // namespace volmem::analysis

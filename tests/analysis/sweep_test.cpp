@@ -1,0 +1,184 @@
+// analysis sweep: cross product and names, resume of an interrupted sweep (finished points are not
+// redone, stale temporary files and damaged reports are), --emit-jobs lines, collect.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <set>
+
+#include "json_io.h"
+#include "status.h"
+#include "sweep.h"
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+
+namespace volmem::analysis {
+namespace {
+
+using testing::sample_report;
+using testing::TempDir;
+using testing::write_text;
+
+SweepSpec spec_in(const TempDir& d) {
+  write_text(d.file("mem.pbtxt"), "name: \"test\"\nsubcube_edge: 4\n");
+  SweepSpec s;
+  s.trace = d.file("scene.trace");  // never opened: the runner is injected
+  s.config = d.file("mem.pbtxt");
+  s.axes = {parse_vary("pipelines=1,2"), parse_vary("cache.banks=3,4")};
+  return s;
+}
+
+// Counts the points it runs; its report carries the point's pipelines value in the cycles.
+struct CountingRunner {
+  std::mutex mu;
+  std::multiset<std::string> ran;
+  std::string fail_on;
+  PointRunner runner() {
+    return [this](const SweepSpec&, const SweepPoint& p) {
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        ran.insert(p.name);
+      }
+      if (p.name == fail_on) throw Error("", p.name, "simulated crash");
+      pb::ReplayReport r = sample_report();
+      r.mutable_totals()->set_cycles(1000 * std::stoi(p.assignments[0].second));
+      return r;
+    };
+  }
+};
+
+TEST(SweepTest, ParseVary) {
+  SweepAxis a = parse_vary("rdram.request_latency_ns=60,120,240");
+  EXPECT_EQ(a.field, "rdram.request_latency_ns");
+  EXPECT_EQ(a.values, (std::vector<std::string>{"60", "120", "240"}));
+  for (const char* bad : {"pipelines", "pipelines=", "=1,2", "pipelines=1,,2"}) EXPECT_THROW(parse_vary(bad), Error) << bad;
+}
+
+TEST(SweepTest, CrossProductFirstAxisSlowest) {
+  std::vector<SweepPoint> p = expand_sweep({parse_vary("pipelines=1,2"), parse_vary("cache.banks=3,4,5")});
+  ASSERT_EQ(p.size(), 6u);
+  EXPECT_EQ(p[0].name, "pipelines-1__cache.banks-3");
+  EXPECT_EQ(p[1].name, "pipelines-1__cache.banks-4");
+  EXPECT_EQ(p[5].name, "pipelines-2__cache.banks-5");
+  EXPECT_EQ(p[4].overrides(), (std::vector<std::string>{"pipelines=2", "cache.banks=4"}));
+  std::set<std::string> names;
+  for (auto& q : p) names.insert(q.name);
+  EXPECT_EQ(names.size(), 6u);
+}
+
+TEST(SweepTest, RunsEveryPointAndWritesSummary) {
+  TempDir d;
+  SweepSpec s = spec_in(d);
+  CountingRunner c;
+  SweepOutcome o = run_sweep(s, d.file("out"), 2, c.runner(), true);
+  EXPECT_EQ(o.points, 4u);
+  EXPECT_EQ(o.ran, 4u);
+  EXPECT_EQ(c.ran.size(), 4u);
+  for (const SweepPoint& p : expand_sweep(s.axes)) EXPECT_TRUE(point_finished(d.file("out"), p)) << p.name;
+  std::ifstream csv(d.file("out/summary.csv"));
+  std::string header, line;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("point,pipelines,cache.banks,samples,cycles", 0), 0u) << header;
+  int rows = 0;
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_EQ(rows, 4);
+  EXPECT_TRUE(fs::exists(d.file("out/summary.json")));
+}
+
+TEST(SweepTest, ResumeSkipsFinishedPointsAndRedoesDamagedOnes) {
+  TempDir d;
+  SweepSpec s = spec_in(d);
+  const std::string out = d.file("out");
+  fs::create_directories(out + "/points");
+  std::vector<SweepPoint> points = expand_sweep(s.axes);
+  // an earlier, interrupted run finished points 0 and 2, left a temp file for point 1 and a
+  // damaged (non-atomic, truncated) report for point 3
+  write_json_file(point_report_path(out, points[0]), sample_report());
+  write_json_file(point_report_path(out, points[2]), sample_report());
+  write_text(point_report_path(out, points[1]) + ".tmp.12345", "{\"totals\": {\"cyc");
+  write_text(point_report_path(out, points[3]), "{\"totals\": ");
+  CountingRunner c;
+  SweepOutcome o = run_sweep(s, out, 1, c.runner(), true);
+  EXPECT_EQ(o.skipped, 2u);
+  EXPECT_EQ(o.ran, 2u);
+  EXPECT_EQ(c.ran, (std::multiset<std::string>{points[1].name, points[3].name}));
+  EXPECT_FALSE(fs::exists(point_report_path(out, points[1]) + ".tmp.12345"));
+  // the pre-existing reports were not rewritten (sample_report has 1.1e6 cycles; the runner writes 1000*P)
+  pb::ReplayReport kept;
+  read_json_file(point_report_path(out, points[0]), &kept);
+  EXPECT_EQ(kept.totals().cycles(), 1100000u);
+  read_json_file(point_report_path(out, points[3]), &kept);
+  EXPECT_EQ(kept.totals().cycles(), 2000u);
+  // a third run has nothing to do
+  CountingRunner again;
+  o = run_sweep(s, out, 2, again.runner(), true);
+  EXPECT_EQ(o.ran, 0u);
+  EXPECT_TRUE(again.ran.empty());
+}
+
+TEST(SweepTest, AFailedPointIsRetriedOnTheNextRunOnly) {
+  TempDir d;
+  SweepSpec s = spec_in(d);
+  CountingRunner c;
+  c.fail_on = "pipelines-2__cache.banks-3";
+  SweepOutcome o = run_sweep(s, d.file("out"), 2, c.runner(), true);
+  ASSERT_EQ(o.failures.size(), 1u);
+  EXPECT_NE(o.failures[0].find("simulated crash"), std::string::npos);
+  EXPECT_EQ(o.ran, 3u);
+  CountingRunner retry;
+  o = run_sweep(s, d.file("out"), 2, retry.runner(), true);
+  EXPECT_EQ(retry.ran, (std::multiset<std::string>{"pipelines-2__cache.banks-3"}));
+  EXPECT_TRUE(o.failures.empty());
+}
+
+TEST(SweepTest, BadOverrideIsRejectedBeforeAnyRun) {
+  TempDir d;
+  SweepSpec s = spec_in(d);
+  s.axes.push_back(parse_vary("cache.no_such_field=1,2"));
+  CountingRunner c;
+  EXPECT_THROW(run_sweep(s, d.file("out"), 1, c.runner(), true), Error);
+  EXPECT_TRUE(c.ran.empty());
+  s.axes = {parse_vary("pipelines=1"), parse_vary("pipelines=2")};
+  EXPECT_THROW(run_sweep(s, d.file("out"), 1, c.runner(), true), Error);
+}
+
+TEST(SweepTest, EmitJobsPrintsOneReplayCommandPerUnfinishedPointAndCollectMerges) {
+  TempDir d;
+  SweepSpec s = spec_in(d);
+  s.fixed_overrides = {"rdram.request_latency_ns=240"};
+  const std::string out = d.file("out");
+  std::vector<SweepPoint> points = expand_sweep(s.axes);
+  fs::create_directories(out + "/points");
+  write_json_file(point_report_path(out, points[0]), sample_report());
+  std::vector<std::string> lines = emit_jobs(s, out, "/opt/volmem/replay");
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_EQ(lines[0], "/opt/volmem/replay run " + s.trace + " --config " + s.config +
+                          " --set rdram.request_latency_ns=240 --set pipelines=1 --set cache.banks=4 --fidelity timing"
+                          " --report " + point_report_path(out, points[1]) + " --quiet");
+  EXPECT_NE(lines[2].find("--set pipelines=2 --set cache.banks=4"), std::string::npos);
+  // the cluster runs the lines; collect merges what finished
+  for (size_t i = 1; i < points.size(); ++i) write_json_file(point_report_path(out, points[i]), sample_report());
+  SweepSpec read = read_sweep_manifest(out);
+  EXPECT_EQ(read.fixed_overrides, s.fixed_overrides);
+  ASSERT_EQ(read.axes.size(), 2u);
+  EXPECT_EQ(read.axes[1].values, (std::vector<std::string>{"3", "4"}));
+  CollectOutcome c = collect_sweep(out, read);
+  EXPECT_EQ(c.present, 4u);
+  EXPECT_TRUE(c.missing.empty());
+  fs::remove(point_report_path(out, points[2]));
+  c = collect_sweep(out, read);
+  EXPECT_EQ(c.present, 3u);
+  EXPECT_EQ(c.missing, (std::vector<std::string>{points[2].name}));
+}
+
+TEST(SweepTest, ShellQuoting) {
+  EXPECT_EQ(shell_quote("plain/path.trace"), "plain/path.trace");
+  EXPECT_EQ(shell_quote("with space"), "'with space'");
+  EXPECT_EQ(shell_quote("it's"), "'it'\\''s'");
+}
+
+}  // namespace
+}  // namespace volmem::analysis

@@ -1,0 +1,62 @@
+// Helpers for the analysis tests: temporary directories, hand-made reports.
+#pragma once
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "report.pb.h"
+
+namespace volmem::analysis::testing {
+
+// A fresh directory removed at the end of the test.
+class TempDir {
+ public:
+  TempDir() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "volmem-analysis-XXXXXX").string();
+    path_ = mkdtemp(tmpl.data());
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name) const { return (std::filesystem::path(path_) / name).string(); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+inline void write_text(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+// A plausible report: 2 frames of 1e6 samples at 200 MHz, some stalls, an image comparison.
+inline pb::ReplayReport sample_report() {
+  pb::ReplayReport r;
+  r.set_trace("scene.trace");
+  r.set_fidelity("data");
+  r.mutable_config()->set_clock_mhz(200);
+  pb::FrameStats* t = r.mutable_totals();
+  t->set_samples(2000000);
+  t->set_ideal_cycles(1000000);
+  t->set_cycles(1100000);
+  t->set_frame_seconds(1100000 / 200e6);
+  t->set_fps(2 / (1100000 / 200e6));
+  t->mutable_stall_cycles()->set_bank_wait(60000);
+  t->mutable_stall_cycles()->set_bandwidth(40000);
+  t->set_main_cache_reads(9000000);
+  t->set_post_cache_hits(7000000);
+  t->set_rdram_bytes(64000000);
+  t->set_subcube_fills(500000);
+  t->set_subcubes_touched(400000);
+  r.mutable_image()->set_psnr_db(999);
+  r.mutable_image()->set_pixels(131072);
+  r.mutable_sram()->set_cache_bits(201326592);
+  r.mutable_sram()->set_mapper_bits(39845888);
+  r.mutable_sram()->set_total_bits(241172480);
+  r.add_frames()->set_frame(0);
+  r.add_frames()->set_frame(1);
+  return r;
+}
+
+}  // namespace volmem::analysis::testing
