@@ -44,8 +44,10 @@
 #include <cmath>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
+#include "models.h"
 #include "status.h"
 
 namespace volmem::replay {
@@ -57,7 +59,34 @@ int64_t ns_cycles(double ns, double clock_mhz) {
 
 struct Channel {
   uint64_t fill_bytes_unit = 0;
-  double latency = 0, xfer = 0, per_fill = 0;
+  double latency = 0, xfer = 0, per_fill = 0, outstanding = 1;
+  // Row model (MODEL C2): hit/miss latency by whether a fill starts in the previous fill's row.
+  bool row_model = false;
+  double hit_latency = 0, miss_latency = 0;
+  uint64_t row_bytes = 1, previous_last_byte = 0;
+  bool have_previous = false;
+  double latency_sum = 0;
+  uint64_t latency_count = 0;
+
+  // Latency of the next fill in assignment order (updates the row state), counted into the average.
+  double next_fill_latency(uint64_t subcube) {
+    double lat = latency;
+    if (row_model) {
+      const uint64_t first = subcube * fill_bytes_unit;
+      const bool hit = have_previous && first / row_bytes == previous_last_byte / row_bytes;
+      have_previous = true;
+      previous_last_byte = first + fill_bytes_unit - 1;
+      lat = hit ? hit_latency : miss_latency;
+    }
+    latency_sum += lat;
+    ++latency_count;
+    return lat;
+  }
+  // After the fills are known: the average latency and the per-fill channel time t_f.
+  void settle() {
+    if (latency_count) latency = latency_sum / double(latency_count);
+    per_fill = std::max(xfer, (latency + xfer) / outstanding);
+  }
 };
 
 Channel channel_of(const pb::MemoryConfig& c) {
@@ -68,24 +97,28 @@ Channel channel_of(const pb::MemoryConfig& c) {
   ch.fill_bytes_unit = (half * half * half * 2 + granule - 1) / granule * granule;
   ch.xfer = double(static_cast<int64_t>(
       std::ceil(double(ch.fill_bytes_unit) * c.clock_mhz() / rd.sustained_bandwidth_mbs() - 1e-9)));
-  // With the row model, sub-cubes filled in id order mostly share rows: use the hit latency unless a
-  // fill spans at least a whole row.
-  double lat_ns = rd.request_latency_ns();
-  if (rd.row_hit_ns() > 0) lat_ns = ch.fill_bytes_unit >= rd.row_bytes() ? rd.row_miss_ns() : rd.row_hit_ns();
-  ch.latency = double(ns_cycles(lat_ns, c.clock_mhz()) + ns_cycles(rd.sram_write_ns(), c.clock_mhz()));
-  const double k = std::max<uint32_t>(1, rd.outstanding_requests());
-  ch.per_fill = std::max(ch.xfer, (ch.latency + ch.xfer) / k);
+  const double sram = double(ns_cycles(rd.sram_write_ns(), c.clock_mhz()));
+  ch.latency = double(ns_cycles(rd.request_latency_ns(), c.clock_mhz())) + sram;
+  ch.row_model = rd.row_hit_ns() > 0;
+  ch.hit_latency = double(ns_cycles(rd.row_hit_ns(), c.clock_mhz())) + sram;
+  ch.miss_latency = double(ns_cycles(rd.row_miss_ns(), c.clock_mhz())) + sram;
+  ch.row_bytes = std::max<uint32_t>(1, rd.row_bytes());
+  ch.outstanding = std::max<uint32_t>(1, rd.outstanding_requests());
+  ch.settle();
   return ch;
 }
 
 struct Unit {
   uint64_t samples = 0, rows = 0, touches = 0;
   std::vector<uint32_t> rows_index;  // into FrameTrace::rows, render order
-  std::vector<uint64_t> need;        // distinct sub-cubes touched (order is not used by the formula)
+  std::vector<uint64_t> need;        // Need(w), in the prefetcher's order
 };
 
-// MODEL §1 work units: slices, or (segment, slice) pairs segment-major.
-std::vector<Unit> units_of(const FrameTrace& t, uint32_t segment_rows) {
+// MODEL §1 work units: slices, or (segment, slice) pairs segment-major. Need(w) is the prefetcher's:
+// ORACLE the touch lists concatenated in first-touch order, GEOMETRIC the engine's scan conversion of
+// the slice plane from the frame geometry (replay::geometric_need, a function of the geometry only).
+std::vector<Unit> units_of(const FrameTrace& t, const pb::MemoryConfig& c, const uint32_t dims[3]) {
+  const uint32_t segment_rows = c.segment_rows();
   std::vector<std::pair<uint64_t, uint32_t>> keyed;  // (segment << 32 | slice, row)
   keyed.reserve(t.rows.size());
   for (uint32_t r = 0; r < t.rows.size(); ++r) {
@@ -95,10 +128,12 @@ std::vector<Unit> units_of(const FrameTrace& t, uint32_t segment_rows) {
   }
   if (segment_rows) std::stable_sort(keyed.begin(), keyed.end(), [](auto& a, auto& b) { return a.first < b.first; });
   std::vector<Unit> out;
+  std::vector<uint64_t> keys;
   uint64_t current = UINT64_MAX;
   for (auto& [key, r] : keyed) {
     if (key != current) {
       out.emplace_back();
+      keys.push_back(key);
       current = key;
     }
     Unit& u = out.back();
@@ -107,11 +142,33 @@ std::vector<Unit> units_of(const FrameTrace& t, uint32_t segment_rows) {
     u.rows += 1;
     u.touches += row.touch_count;
     u.rows_index.push_back(r);
-    for (uint32_t i = 0; i < row.touch_count; ++i) u.need.push_back(t.touches[row.touch_begin + i].id);
   }
-  for (Unit& u : out) {
-    std::sort(u.need.begin(), u.need.end());
-    u.need.erase(std::unique(u.need.begin(), u.need.end()), u.need.end());
+  const bool geometric = c.prefetch().mode() == pb::PrefetchConfig::GEOMETRIC;
+  GridInfo grid;
+  grid.n = c.subcube_edge();
+  for (int a = 0; a < 3; ++a) {
+    grid.dims[a] = dims[a];
+    grid.grid[a] = (dims[a] + grid.n - 1) / grid.n;
+  }
+  std::unordered_set<uint64_t> seen;
+  for (size_t w = 0; w < out.size(); ++w) {
+    Unit& u = out[w];
+    if (geometric) {
+      const uint32_t slice = uint32_t(keys[w] & 0xffffffffu), segment = uint32_t(keys[w] >> 32);
+      const uint32_t height = t.info.geometry().grid_height();
+      const uint32_t v_begin = segment_rows ? segment * segment_rows : 0;
+      const uint32_t v_end = segment_rows ? std::min(height, v_begin + segment_rows) : height;
+      u.need = geometric_need(grid, t.info.geometry(), slice, v_begin, v_end);
+      continue;
+    }
+    seen.clear();
+    for (uint32_t r : u.rows_index) {
+      const RowRecord& row = t.rows[r];
+      for (uint32_t i = 0; i < row.touch_count; ++i) {
+        uint64_t id = t.touches[row.touch_begin + i].id;
+        if (seen.insert(id).second) u.need.push_back(id);
+      }
+    }
   }
   return out;
 }
@@ -150,8 +207,8 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
   const uint32_t lookahead = c.prefetch().lookahead_slices();
   const bool prefetch = c.prefetch().mode() != pb::PrefetchConfig::NONE;
   const bool blocking = c.cache().blocking();
-  const Channel ch = channel_of(c);
-  const std::vector<Unit> units = units_of(frame, c.segment_rows());
+  Channel ch = channel_of(c);
+  const std::vector<Unit> units = units_of(frame, c, dims);
 
   pb::FrameStats st;
   st.set_frame(frame.info.frame());
@@ -217,7 +274,10 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
       }
       for (uint64_t id : units[w].need) {
         auto it = filled_at.find(id);
-        if (it == filled_at.end() || gen - it->second > readable - 1) filled_at[id] = gen;
+        if (it == filled_at.end() || gen - it->second > readable - 1) {
+          filled_at[id] = gen;
+          ch.next_fill_latency(id);
+        }
       }
       gen_fills += fresh;
       unit_fills[w] = fresh;
@@ -232,8 +292,9 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
         const RowRecord& row = frame.rows[r];
         uint32_t group_ordinal = UINT32_MAX;
         uint32_t group_size = 0;
+        double group_latency = 0;
         auto close_group = [&] {
-          if (group_size) demand += ch.latency + group_size * ch.xfer;
+          if (group_size) demand += group_latency + group_size * ch.xfer;
           group_size = 0;
         };
         for (uint32_t i = 0; i < row.touch_count; ++i) {
@@ -241,9 +302,11 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
           auto it = filled_at.find(touch.id);
           bool miss = it == filled_at.end() || double(fills) - double(it->second) >= capacity;
           if (!miss) continue;
+          const double lat = ch.next_fill_latency(touch.id);
           if (touch.ordinal != group_ordinal) {
             close_group();
             group_ordinal = touch.ordinal;
+            group_latency = lat;
           }
           ++group_size;
           filled_at[touch.id] = int64_t(fills);
@@ -255,6 +318,7 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
     }
   }
 
+  ch.settle();
   // A5 / A6: fluid channel and rotation waits.
   double bank_wait = 0, bandwidth = 0, waits = 0;
   if (prefetch && !units.empty()) {

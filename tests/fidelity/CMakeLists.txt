@@ -1,0 +1,13 @@
+# Fidelity levels (label "fidelity"): timing == data on small traces, documented error bounds of the
+# subcube and analytic levels against timing for every preset on a set of scenes, the sparse mapper
+# and lazily evaluated procedural volumes on a 2048^3 walk-through.
+volmem_gtest(fidelity_levels_test LABEL fidelity SOURCES fidelity_levels_test.cpp
+             LIBS volmem_reference_sim volmem_replay volmem_formats)
+volmem_gtest(fidelity_bounds_test LABEL fidelity SOURCES fidelity_bounds_test.cpp
+             LIBS volmem_reference_sim volmem_replay volmem_formats)
+volmem_gtest(fidelity_sparse_test LABEL fidelity SOURCES fidelity_sparse_test.cpp
+             LIBS volmem_reference_sim volmem_replay volmem_formats)
+# The dense-mapper comparison allocates the full 2048^3 mapping table (GiBs): opt-in.
+volmem_gtest(fidelity_sparse_large_test LABEL fidelity EXTRA_LABELS large SOURCES fidelity_sparse_test.cpp
+             LIBS volmem_reference_sim volmem_replay volmem_formats TIMEOUT 900)
+target_compile_definitions(fidelity_sparse_large_test PRIVATE VOLMEM_FIDELITY_LARGE=1)

@@ -1,0 +1,139 @@
+// Documented error bounds of the fast levels (MODEL.md §8): for every preset in configs/memory/ and
+// every scene of the set (orbit, fly-through, walk-through; perspective and parallel), the `subcube`
+// and `analytic` levels' total cycles stay within the bound of `timing`'s, and so does each stall
+// cause (as a share of timing's cycles). A bound is exceeded -> the test fails and names the case.
+// Set VOLMEM_FIDELITY_PRINT=1 to print every measured error (how the bounds were chosen).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "replay.h"
+#include "synthetic_scene.h"
+#include "trace_io.h"
+
+namespace volmem {
+namespace {
+
+namespace fs = std::filesystem;
+
+const uint32_t kEdge = 48;
+
+struct Scene {
+  std::string name;
+  testscene::PathKind kind;
+  bool perspective;
+};
+
+const std::vector<Scene> kScenes = {
+    {"orbit-perspective", testscene::PathKind::kOrbit, true},
+    {"orbit-parallel", testscene::PathKind::kOrbit, false},
+    {"fly-through-perspective", testscene::PathKind::kFlyThrough, true},
+    {"fly-through-parallel", testscene::PathKind::kFlyThrough, false},
+    {"walk-through-perspective", testscene::PathKind::kWalkThrough, true},
+};
+
+// Bounds, in percent of timing's total cycles (MODEL.md §8.1 lists the same numbers and how they were
+// measured). `cycles` bounds |level - timing| / timing of the total; `stall` bounds the same difference
+// for each stall cause; `min_ratio` bounds level / timing from below (the subcube level drops the
+// post-caches, so it must not come out faster than timing).
+struct Bound {
+  double cycles, stall, min_ratio;
+};
+
+Bound bound_for(replay::Fidelity level, const pb::MemoryConfig& c) {
+  const bool post_caches_matter = c.post_cache().entries() > 0 && c.pipelines() > c.read_ports_per_unit();
+  if (level == replay::Fidelity::kSubcube) {
+    // Exact up to the first-touch approximation when post-caches cannot change the timing; with
+    // post-caches and contending pipelines it over-counts reads and port contention (measured worst
+    // 76.6 %, walk-through on ddr4-3200/hbm2, where port contention is all there is).
+    return post_caches_matter ? Bound{90, 90, 0.99} : Bound{0.5, 0.5, 0.99};
+  }
+  // Analytic: measured worst 5.1 % cycles, 5.2 % per cause (non-blocking); blocking 9.3 % cycles, with
+  // the bandwidth / write_block split off by up to 18 %.
+  return c.cache().blocking() ? Bound{12, 22, 0} : Bound{7, 7, 0};
+}
+
+std::string write_trace(const Scene& s, const fs::path& dir) {
+  std::string path = (dir / (s.name + ".vtr")).string();
+  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
+  testscene::write_synthetic_trace(path, "marschner-lobb:size=48", dims, 4,
+                                   testscene::make_path(s.kind, s.perspective, kEdge, 2, 40));
+  return path;
+}
+
+struct Errors {
+  double cycles = 0;
+  double stall[5] = {0, 0, 0, 0, 0};
+};
+
+Errors errors(const pb::FrameStats& level, const pb::FrameStats& timing) {
+  Errors e;
+  const double c = double(timing.cycles());
+  e.cycles = std::fabs(double(level.cycles()) - c) / c * 100;
+  const pb::StallCycles& a = level.stall_cycles();
+  const pb::StallCycles& b = timing.stall_cycles();
+  const uint64_t av[5] = {a.demand_miss(), a.bank_wait(), a.write_block(), a.bandwidth(), a.port_contention()};
+  const uint64_t bv[5] = {b.demand_miss(), b.bank_wait(), b.write_block(), b.bandwidth(), b.port_contention()};
+  for (int i = 0; i < 5; ++i) e.stall[i] = std::fabs(double(av[i]) - double(bv[i])) / c * 100;
+  return e;
+}
+
+const char* const kCause[5] = {"demand_miss", "bank_wait", "write_block", "bandwidth", "port_contention"};
+
+TEST(FidelityBounds, SubcubeAndAnalyticWithinDocumentedBoundsForEveryPresetAndScene) {
+  fs::path dir = fs::temp_directory_path() / ("volmem-fidelity-bounds-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const bool print = std::getenv("VOLMEM_FIDELITY_PRINT") != nullptr;
+  std::vector<std::string> presets;
+  for (const auto& e : fs::directory_iterator(fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory")) {
+    if (e.path().extension() == ".pbtxt") presets.push_back(e.path().string());
+  }
+  std::sort(presets.begin(), presets.end());
+  ASSERT_FALSE(presets.empty());
+  std::map<std::string, double> worst;
+  for (const Scene& scene : kScenes) {
+    TraceReader reader(write_trace(scene, dir));
+    for (const std::string& preset : presets) {
+      pb::MemoryConfig config = replay::load_memory_config(preset, {});
+      replay::ReplayOptions o;
+      o.threads = 1;
+      o.fidelity = replay::Fidelity::kTiming;
+      pb::ReplayReport timing = replay::run_replay(reader, config, o);
+      for (replay::Fidelity level : {replay::Fidelity::kSubcube, replay::Fidelity::kAnalytic}) {
+        const Bound bound = bound_for(level, config);
+        o.fidelity = level;
+        pb::ReplayReport r = replay::run_replay(reader, config, o);
+        Errors e = errors(r.totals(), timing.totals());
+        const std::string where = std::string(replay::fidelity_name(level)) + " " + fs::path(preset).stem().string() +
+                                  " on " + scene.name;
+        if (print) {
+          std::printf("%-50s cycles %7.2f%%", where.c_str(), e.cycles);
+          for (int i = 0; i < 5; ++i) std::printf("  %s %6.2f%%", kCause[i], e.stall[i]);
+          std::printf("   (timing %llu, level %llu)\n", (unsigned long long)timing.totals().cycles(),
+                      (unsigned long long)r.totals().cycles());
+        }
+        EXPECT_LE(e.cycles, bound.cycles) << where << ": cycles error above the documented bound";
+        EXPECT_GE(double(r.totals().cycles()), bound.min_ratio * double(timing.totals().cycles())) << where;
+        EXPECT_EQ(r.totals().samples(), timing.totals().samples()) << where;
+        for (int i = 0; i < 5; ++i) EXPECT_LE(e.stall[i], bound.stall) << where << ": " << kCause[i] << " error";
+        std::string key = replay::fidelity_name(level);
+        worst[key] = std::max(worst[key], e.cycles);
+      }
+    }
+  }
+  if (print) {
+    for (auto& [k, v] : worst) std::printf("worst %s cycles error %.2f%%\n", k.c_str(), v);
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace volmem
