@@ -4,6 +4,7 @@
 // the sanitizer build, where any out-of-bounds read fails the test.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <functional>
 #include <random>
 
@@ -54,7 +55,12 @@ void fuzz(const TempDir& dir, const std::string& name, const std::string& origin
   int accepted = 0, refused = 0;
   read(dir.write(name, original));  // the unmutated file must be valid
   for (int i = 0; i < rounds; ++i) {
-    const std::string path = dir.write(name, mutate(original, rng));
+    // a fresh name per round: rewriting one file in place makes ext4 flush it on every close
+    const std::string path = dir.write(std::to_string(i) + "_" + name, mutate(original, rng));
+    struct Remove {
+      std::string p;
+      ~Remove() { std::remove(p.c_str()); }
+    } remove_after{path};
     try {
       read(path);
       ++accepted;
@@ -85,11 +91,11 @@ TEST(Mutation, VolumeReadersNeverCrash) {
   write_nrrd_volume(dir.file("src.nrrd"), dims, VoxelType::kFloat32, f.data(), false);
   write_nrrd_volume(dir.file("srcgz.nrrd"), dims, VoxelType::kFloat32, f.data(), true);
   write_den_volume(dir.file("src.den"), dims, u.data(), true);
-  fuzz(dir, "m.nii", testing::read_all(dir.file("src.nii")), 200, open_and_read, 1);
-  fuzz(dir, "m.nii.gz", testing::read_all(dir.file("src.nii.gz")), 200, open_and_read, 2);
-  fuzz(dir, "m.nrrd", testing::read_all(dir.file("src.nrrd")), 200, open_and_read, 3);
-  fuzz(dir, "mgz.nrrd", testing::read_all(dir.file("srcgz.nrrd")), 200, open_and_read, 4);
-  fuzz(dir, "m.den", testing::read_all(dir.file("src.den")), 200, open_and_read, 5);
+  fuzz(dir, "m.nii", testing::read_all(dir.file("src.nii")), 400, open_and_read, 1);
+  fuzz(dir, "m.nii.gz", testing::read_all(dir.file("src.nii.gz")), 400, open_and_read, 2);
+  fuzz(dir, "m.nrrd", testing::read_all(dir.file("src.nrrd")), 400, open_and_read, 3);
+  fuzz(dir, "mgz.nrrd", testing::read_all(dir.file("srcgz.nrrd")), 400, open_and_read, 4);
+  fuzz(dir, "m.den", testing::read_all(dir.file("src.den")), 400, open_and_read, 5);
 }
 
 TEST(Mutation, ImageReadersNeverCrash) {
@@ -98,8 +104,8 @@ TEST(Mutation, ImageReadersNeverCrash) {
   for (size_t i = 0; i < img.rgba.size(); ++i) img.rgba[i] = float(i % 7) / 7;
   write_png(dir.file("src.png"), img);
   write_exact_image(dir.file("src.vmimg"), img);
-  fuzz(dir, "m.png", testing::read_all(dir.file("src.png")), 200, [](const std::string& p) { read_png(p); }, 6);
-  fuzz(dir, "m.vmimg", testing::read_all(dir.file("src.vmimg")), 200, [](const std::string& p) { read_exact_image(p); }, 7);
+  fuzz(dir, "m.png", testing::read_all(dir.file("src.png")), 300, [](const std::string& p) { read_png(p); }, 6);
+  fuzz(dir, "m.vmimg", testing::read_all(dir.file("src.vmimg")), 300, [](const std::string& p) { read_exact_image(p); }, 7);
 }
 
 TEST(Mutation, ConfigAndJsonReadersNeverCrash) {
@@ -107,7 +113,7 @@ TEST(Mutation, ConfigAndJsonReadersNeverCrash) {
   const std::string config =
       "name: \"paper\"\nclock_mhz: 200\ncache { banks: 3 blocking: false mapper: DENSE }\n"
       "rdram { request_latency_ns: 120 sustained_bandwidth_mbs: 480 }\nprefetch { mode: GEOMETRIC lookahead_slices: 2 }\n";
-  fuzz(dir, "m.pbtxt", config, 800,
+  fuzz(dir, "m.pbtxt", config, 1500,
        [](const std::string& p) {
          pb::MemoryConfig c;
          read_text_config(p, &c);
@@ -117,7 +123,7 @@ TEST(Mutation, ConfigAndJsonReadersNeverCrash) {
   r.set_trace("t");
   r.mutable_totals()->set_cycles(12345);
   r.mutable_config()->mutable_cache()->set_banks(3);
-  fuzz(dir, "m.json", to_json(r), 800,
+  fuzz(dir, "m.json", to_json(r), 1500,
        [](const std::string& p) {
          pb::ReplayReport back;
          read_json_file(p, &back);
