@@ -68,6 +68,7 @@ FrameResult run_with(const FrameSetup& s, EngineLevel level) {
 template <class MapperT>
 FrameResult run_mapper(const FrameSetup& s, EngineLevel level, PostCacheKind pc) {
   switch (pc) {
+    case PostCacheKind::kSingle: return run_with<MapperT, SingleEntryPostCache>(s, level);
     case PostCacheKind::kLru: return run_with<MapperT, LruPostCache>(s, level);
     case PostCacheKind::kFifo: return run_with<MapperT, FifoPostCache>(s, level);
     default: return run_with<MapperT, NoPostCache>(s, level);

@@ -5,7 +5,7 @@
 namespace volmem::replay {
 
 enum class EngineLevel { kData, kTiming, kSubcube };
-enum class PostCacheKind { kNone, kLru, kFifo };
+enum class PostCacheKind { kNone, kSingle, kLru, kFifo };  // kSingle: one entry (LRU = FIFO)
 
 FrameResult run_frame(const FrameSetup& setup, EngineLevel level, bool sparse_mapper, PostCacheKind post_cache);
 

@@ -10,6 +10,7 @@
 #include <cassert>
 #include <cstdint>
 #include <optional>
+#include <type_traits>
 #include <vector>
 
 #include "image.h"
@@ -55,8 +56,17 @@ struct NoPostCache {
   void insert(uint64_t, uint16_t) {}
 };
 
+// A post-cache of exactly one entry per unit: the engine tracks it as each unit's last coordinates.
+struct SingleEntryPostCache {
+  explicit SingleEntryPostCache(uint32_t = 1) {}
+  bool lookup(uint64_t, uint16_t*) { return false; }
+  void insert(uint64_t, uint16_t) {}
+};
+
 template <Mapper MapperT, class PostCacheT, bool kData>
 class FrameEngine {
+  static constexpr bool kSingle = std::is_same_v<PostCacheT, SingleEntryPostCache>;
+
  public:
   explicit FrameEngine(const FrameSetup& s)
       : s_(s), mem_(s.mem, s.grid.subcube_count(), s.rdram) {
@@ -103,6 +113,7 @@ class FrameEngine {
     }
     finish_stats(t);
     result_.stats.set_main_cache_reads(8 * samples_);
+    result_.stats.set_post_cache_hits(0);
     result_.stats.set_max_unit_reads(samples_);
     return std::move(result_);
   }
@@ -122,7 +133,9 @@ class FrameEngine {
     uint64_t read_id[8] = {};
     uint32_t read_slot[8] = {};
     uint32_t read_off[8] = {};
-    uint16_t vals[8] = {};
+    uint16_t uval[8] = {};                  // data mode: the value each unit delivered
+    uint32_t cx[2] = {}, cy[2] = {}, cz[2] = {};  // single-entry post-caches: each unit's last voxel
+    uint64_t verified_timed[8] = {}, verified_until[8] = {};
     // resolved sub-cube per unit (valid for one work unit: epoch)
     uint64_t cached_id[8] = {};
     uint32_t cached_slot[8] = {}, cached_gen[8] = {}, cached_epoch[8] = {};
@@ -280,6 +293,9 @@ class FrameEngine {
     set_run(p, r, k, 0);
   }
 
+  // A sample is about to be processed: find its post-cache misses and resolve the sub-cubes of
+  // those reads (MODEL.md §2, §9.1, §9.3). Per axis, unit u's voxel is the even (u bit 0) or odd
+  // (u bit 1) one of {b, b+1}, so the 8 units' coordinates come from 2 candidates per axis.
   void take(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
     const uint32_t bx = uint32_t(p.x >> kFracBits), by = uint32_t(p.y >> kFracBits), bz = uint32_t(p.z >> kFracBits);
     p.in_progress = true;
@@ -290,33 +306,50 @@ class FrameEngine {
     p.bx = bx;
     p.by = by;
     p.bz = bz;
-    const uint32_t bp = (bx & 1) | (by & 1) << 1 | (bz & 1) << 2;
-    uint8_t miss = 0;
+    const uint32_t cx[2] = {(bx + 1) & ~1u, bx | 1u}, cy[2] = {(by + 1) & ~1u, by | 1u},
+                   cz[2] = {(bz + 1) & ~1u, bz | 1u};
+    uint8_t miss;
+    if constexpr (kSingle) {
+      // One entry per unit: a unit misses exactly when its voxel coordinate changed on some axis.
+      miss = p.have_last ? uint8_t((cx[0] != p.cx[0] ? 0x55 : 0) | (cx[1] != p.cx[1] ? 0xAA : 0) |
+                                   (cy[0] != p.cy[0] ? 0x33 : 0) | (cy[1] != p.cy[1] ? 0xCC : 0) |
+                                   (cz[0] != p.cz[0] ? 0x0F : 0) | (cz[1] != p.cz[1] ? 0xF0 : 0))
+                         : uint8_t(0xFF);
+      for (int i = 0; i < 2; ++i) p.cx[i] = cx[i], p.cy[i] = cy[i], p.cz[i] = cz[i];
+    } else {
+      miss = 0;
+      const uint64_t kx[2] = {cx[0], cx[1]}, ky[2] = {key_[1][cy[0]], key_[1][cy[1]]},
+                     kz[2] = {key_[2][cz[0]], key_[2][cz[1]]};
+      for (uint32_t u = 0; u < 8; ++u) {
+        const uint64_t key = kx[u & 1] + ky[(u >> 1) & 1] + kz[u >> 2];
+        p.key[u] = key;
+        uint16_t v;
+        if (s_.post_entries > 0 && p.pc[u].lookup(key, &v)) {
+          if constexpr (kData) p.uval[u] = v;
+          continue;
+        }
+        miss |= uint8_t(1u << u);
+      }
+    }
+    p.miss = p.rem = miss;
+    if (!miss) return;
+    const uint64_t ix[2] = {sc_[0][cx[0]], sc_[0][cx[1]]}, iy[2] = {sc_[1][cy[0]], sc_[1][cy[1]]},
+                   iz[2] = {sc_[2][cz[0]], sc_[2][cz[1]]};
     uint64_t pending[8];
     int npending = 0;
     for (uint32_t u = 0; u < 8; ++u) {
-      const uint32_t vx = bx + ((bx ^ u) & 1), vy = by + ((by ^ (u >> 1)) & 1), vz = bz + ((bz ^ (u >> 2)) & 1);
-      const uint64_t key = vx + key_[1][vy] + key_[2][vz];
-      uint16_t v;
-      if (s_.post_entries > 0 && p.pc[u].lookup(key, &v)) {
-        if constexpr (kData) p.vals[bp ^ u] = v;
-        continue;
-      }
-      miss |= uint8_t(1u << u);
-      p.key[u] = key;
-      const uint64_t id = sc_[0][vx] + sc_[1][vy] + sc_[2][vz];
+      if (!(miss >> u & 1)) continue;
+      const uint64_t id = ix[u & 1] + iy[(u >> 1) & 1] + iz[u >> 2];
       p.read_id[u] = id;
-      if constexpr (kData) p.read_off[u] = off_[0][vx] + off_[1][vy] + off_[2][vz];
+      if constexpr (kData)
+        p.read_off[u] = off_[0][cx[u & 1]] + off_[1][cy[(u >> 1) & 1]] + off_[2][cz[u >> 2]];
       if (p.cached_id[u] == id && p.cached_epoch[u] == epoch_ &&
-          (s_.prefetcher || mem_.valid(Assignment{p.cached_gen[u], 0, 0}))) {
-        p.read_slot[u] = p.cached_slot[u];
+          (s_.prefetcher || mem_.valid(Assignment{p.cached_gen[u], 0, 0})))
         continue;
-      }
       bool seen = false;
       for (int i = 0; i < npending; ++i) seen |= pending[i] == id;
       if (!seen) pending[npending++] = id;
     }
-    p.miss = p.rem = miss;
     if (npending == 0) return;
     std::sort(pending, pending + npending);
     Assignment a[8];
@@ -327,8 +360,9 @@ class FrameEngine {
         if (pending[i] != p.read_id[u]) continue;
         p.cached_id[u] = pending[i];
         p.cached_gen[u] = a[i].gen;
-        p.cached_slot[u] = p.read_slot[u] = mem_.slot_index(a[i]);
+        p.cached_slot[u] = mem_.slot_index(a[i]);
         p.cached_epoch[u] = epoch_;
+        p.verified_timed[u] = ~uint64_t{0};
       }
     }
   }
@@ -337,21 +371,30 @@ class FrameEngine {
     const uint8_t miss = p.miss;
     const RowRecord& row = s_.frame->rows[p.row];
     if (miss) {
-      const uint32_t bp = (p.bx & 1) | (p.by & 1) << 1 | (p.bz & 1) << 2;
+      const uint64_t timed = mem_.timed_count();
       for (uint32_t u = 0; u < 8; ++u) {
         if (!(miss >> u & 1)) continue;
-        check_read(p.read_id[u], p.read_slot[u], c, row.slice);
+        // The slot check is cached per unit until a new fill is timed or the known content expires.
+        if (p.verified_timed[u] != timed || c >= p.verified_until[u]) {
+          check_read(p.read_id[u], p.cached_slot[u], c, row.slice);
+          const SlotState& st = mem_.slots[p.cached_slot[u]];
+          const bool holds = st.current == p.read_id[u];
+          p.verified_timed[u] = holds ? timed : ~uint64_t{0};
+          p.verified_until[u] = !holds ? 0 : st.pending == kNoSubcube ? UINT64_MAX : st.pending_done;
+        }
         uint16_t v = 0;
-        if constexpr (kData) v = p.vals[bp ^ u] = read_value(p.read_slot[u], p.read_off[u]);
-        if (s_.post_entries > 0) p.pc[u].insert(p.key[u], v);
-        ++unit_reads_[u];
+        if constexpr (kData) v = p.uval[u] = read_value(p.cached_slot[u], p.read_off[u]);
+        if constexpr (!kSingle)
+          if (s_.post_entries > 0) p.pc[u].insert(p.key[u], v);
       }
-      reads_ += std::popcount(miss);
     }
-    hits_ += 8 - std::popcount(miss);
+    ++miss_histogram_[miss];
     if constexpr (kData) {
+      const uint32_t bp = (p.bx & 1) | (p.by & 1) << 1 | (p.bz & 1) << 2;
+      uint16_t vox[8];
+      for (uint32_t u = 0; u < 8; ++u) vox[u ^ bp] = p.uval[u];
       comp_->begin_row(row.slice, row.v);
-      comp_->add_sample(p.vals, p.x, p.y, p.z, p.col);
+      comp_->add_sample(vox, p.x, p.y, p.z, p.col);
     }
     p.have_last = true;
     p.in_progress = false;
@@ -539,14 +582,20 @@ class FrameEngine {
     s.set_frame_seconds(seconds);
     s.set_fps(seconds > 0 ? 1.0 / seconds : 0);
     s.set_hazards(hazards_);
-    s.set_main_cache_reads(reads_);
-    s.set_post_cache_hits(hits_);
     s.set_subcube_fills(mem_.fills.size());
     s.set_rdram_bytes(mem_.fills.size() * s_.fill_bytes_all_units);
     s.set_bank_rotations(mem_.rotations);
     s.set_ideal_cycles(ideal_);
     s.set_subcubes_touched(touched_);
-    s.set_max_unit_reads(*std::max_element(unit_reads_, unit_reads_ + 8));
+    uint64_t unit_reads[8] = {}, reads = 0;
+    for (uint32_t m = 1; m < 256; ++m) {
+      if (!miss_histogram_[m]) continue;
+      for (uint32_t u = 0; u < 8; ++u)
+        if (m >> u & 1) unit_reads[u] += miss_histogram_[m], reads += miss_histogram_[m];
+    }
+    s.set_main_cache_reads(reads);
+    s.set_post_cache_hits(8 * samples_ - reads);
+    s.set_max_unit_reads(*std::max_element(unit_reads, unit_reads + 8));
     result_.mapper_bytes = mem_.mapper.memory_bytes();
   }
 
@@ -566,8 +615,8 @@ class FrameEngine {
   struct {
     uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0, port_contention = 0;
   } st_;
-  uint64_t cycles_ = 0, ideal_ = 0, samples_ = 0, hazards_ = 0, reads_ = 0, hits_ = 0, touched_ = 0;
-  uint64_t unit_reads_[8] = {};
+  uint64_t cycles_ = 0, ideal_ = 0, samples_ = 0, hazards_ = 0, touched_ = 0;
+  uint64_t miss_histogram_[256] = {};
 };
 
 }  // namespace volmem::replay

@@ -129,6 +129,7 @@ class MemorySystem {
 
   // ---- rotation (prefetch mode) ----
   uint32_t writable_gen() const { return writable_gen_; }
+  uint64_t timed_count() const { return timed_; }
   // The renderer needs the writable generation at time t: wait for its fills, rotate (MODEL.md §5).
   Wait rotate(uint64_t t) {
     const uint32_t k = writable_gen_;

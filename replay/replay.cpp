@@ -180,7 +180,8 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   const bool sparse = use_sparse_mapper(config, grid);
   PostCacheKind pc = PostCacheKind::kNone;
   if (config.post_cache().entries() > 0)
-    pc = config.post_cache().replacement() == pb::PostCacheConfig::FIFO ? PostCacheKind::kFifo : PostCacheKind::kLru;
+    pc = config.post_cache().entries() == 1 ? PostCacheKind::kSingle
+         : config.post_cache().replacement() == pb::PostCacheConfig::FIFO ? PostCacheKind::kFifo : PostCacheKind::kLru;
   const EngineLevel level = data ? EngineLevel::kData : subcube_level ? EngineLevel::kSubcube : EngineLevel::kTiming;
 
   unsigned threads = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());

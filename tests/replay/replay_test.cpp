@@ -1,0 +1,374 @@
+// Replay engine tests: every preset loads; config errors name file, line and field; DESIGN §4
+// invariants; hazards for an undersized bank (and a damaged image in data mode, an identical one
+// with a correct bank); determinism across thread counts; mismatched traces are refused.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+
+#include <google/protobuf/util/message_differencer.h>
+
+#include "models.h"
+#include "recorder.h"
+#include "replay.h"
+#include "status.h"
+#include "trace_builder.h"
+#include "trace_io.h"
+#include "volume.h"
+
+namespace volmem {
+namespace {
+
+namespace fs = std::filesystem;
+using replay::Fidelity;
+
+fs::path temp_dir() {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("volmem-replay-test-" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+std::string preset(const std::string& name) {
+  return (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / (name + ".pbtxt")).string();
+}
+
+std::vector<std::string> preset_names() {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory"))
+    if (e.path().extension() == ".pbtxt") out.push_back(e.path().stem().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// A small recorded scene, made once per test binary: Shepp-Logan 48^3, 2-frame orbit, 96x96.
+const std::string& small_trace() {
+  static const std::string path = [] {
+    tracegen::RecordRequest req;
+    req.volume_spec = "shepp-logan:size=48";
+    req.path_spec = "orbit:frames=2";
+    req.width = req.height = 96;
+    req.out = (temp_dir() / "small.trace").string();
+    req.quiet = true;
+    tracegen::run_recording(req);
+    return req.out;
+  }();
+  return path;
+}
+
+pb::ReplayReport run(const std::string& cfg, std::vector<std::string> sets = {},
+                     Fidelity f = Fidelity::kTiming, unsigned threads = 1, const std::string& trace = small_trace()) {
+  TraceReader reader(trace);
+  replay::ReplayOptions o;
+  o.fidelity = f;
+  o.threads = threads;
+  return replay::run_replay(reader, replay::load_memory_config(preset(cfg), sets), o);
+}
+
+uint64_t stall_sum(const pb::FrameStats& s) {
+  const pb::StallCycles& c = s.stall_cycles();
+  return c.demand_miss() + c.bank_wait() + c.write_block() + c.bandwidth() + c.port_contention();
+}
+
+void write_file(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ReplayConfig, EveryPresetLoadsAndValidates) {
+  const std::vector<std::string> names = preset_names();
+  for (const char* must : {"paper", "paper-no-prefetch", "paper-blocking", "paper-no-postcache", "paper-1-pipeline",
+                           "paper-segments-128", "conventional-dram", "ddr4-3200", "hbm2"})
+    EXPECT_NE(std::find(names.begin(), names.end(), must), names.end()) << must;
+  for (const std::string& n : names) {
+    pb::MemoryConfig c = replay::load_memory_config(preset(n), {});
+    EXPECT_EQ(c.name(), n) << "preset name field should match its file";
+    EXPECT_EQ(c.unit_count(), 8u);
+  }
+  const pb::MemoryConfig paper = replay::load_memory_config(preset("paper"), {});
+  EXPECT_EQ(paper.pipelines(), 2u);
+  EXPECT_EQ(paper.cache().banks(), 3u);
+  EXPECT_EQ(paper.subcube_edge(), 4u);
+  EXPECT_EQ(paper.prefetch().mode(), pb::PrefetchConfig::GEOMETRIC);
+  // the paper's bound for a 512^3 volume, n = 4: N^2 * 4n voxels per bank
+  const uint32_t d512[3] = {512, 512, 512};
+  EXPECT_EQ(replay::effective_bank_size_voxels(paper, d512), 512ull * 512 * 16);
+  const uint32_t d128[3] = {128, 128, 128};
+  EXPECT_EQ(replay::effective_bank_size_voxels(paper, d128), 128ull * 128 * 16);
+  const pb::MemoryConfig seg = replay::load_memory_config(preset("paper-segments-128"), {});
+  EXPECT_EQ(replay::effective_bank_size_voxels(seg, d512), 3ull * 4 * 512 * 128);
+}
+
+TEST(ReplayConfig, ErrorsNameFileLineAndField) {
+  const fs::path bad = temp_dir() / "bad.pbtxt";
+  write_file(bad, "clock_mhz: 200\ncache {\n  bankz: 3\n}\n");
+  std::string e = error_of([&] { replay::load_memory_config(bad.string(), {}); });
+  EXPECT_NE(e.find("bad.pbtxt"), std::string::npos) << e;
+  EXPECT_NE(e.find("line 3"), std::string::npos) << e;
+  EXPECT_NE(e.find("bankz"), std::string::npos) << e;
+
+  write_file(bad, "clock_mhz: fast\n");
+  e = error_of([&] { replay::load_memory_config(bad.string(), {}); });
+  EXPECT_NE(e.find("line 1"), std::string::npos) << e;
+
+  write_file(bad, "cache { banks: 1 }\n");
+  e = error_of([&] { replay::load_memory_config(bad.string(), {}); });
+  EXPECT_NE(e.find("bad.pbtxt"), std::string::npos) << e;
+  EXPECT_NE(e.find("cache.banks"), std::string::npos) << e;
+
+  for (const char* s : {"subcube_edge=3", "unit_count=4", "clock_mhz=0", "pipelines=0", "read_ports_per_unit=0",
+                        "rdram.sustained_bandwidth_mbs=0", "cache.bank_size_voxels=10"}) {
+    e = error_of([&] { replay::load_memory_config(preset("paper"), {s}); });
+    const std::string field = std::string(s).substr(0, std::string(s).find('='));
+    EXPECT_NE(e.find(field), std::string::npos) << s << ": " << e;
+  }
+  e = error_of([&] { replay::load_memory_config(preset("paper"), {"cache.nosuch=1"}); });
+  EXPECT_NE(e.find("nosuch"), std::string::npos) << e;
+  // a valid override takes effect
+  EXPECT_EQ(replay::load_memory_config(preset("paper"), {"pipelines=3"}).pipelines(), 3u);
+}
+
+TEST(ReplayConfig, SramCostFollowsTheFormula) {
+  pb::MemoryConfig c = replay::load_memory_config(preset("paper"), {"cache.bank_size_voxels=4194304"});
+  const uint32_t d[3] = {512, 512, 512};
+  const pb::SramCost s = replay::sram_cost(c, d);
+  EXPECT_EQ(s.cache_bits(), 3ull * 4194304 * 16);
+  EXPECT_EQ(s.mapper_entries(), 128ull * 128 * 128);
+  // bank id (2 bits for 3 banks) + slot (16 bits for 65536 slots) + valid
+  EXPECT_EQ(s.mapper_entry_bits(), 2u + 16u + 1u);
+  EXPECT_EQ(s.total_bits(), s.cache_bits() + s.mapper_bits());
+  EXPECT_EQ(s.bank_voxels_per_unit() * 8, s.bank_voxels_total());
+}
+
+TEST(ReplayInvariants, EveryPresetHoldsThem) {
+  for (const std::string& n : preset_names()) {
+    const pb::ReplayReport r = run(n);
+    const pb::MemoryConfig c = replay::load_memory_config(preset(n), {});
+    ASSERT_EQ(r.frames_size(), 2) << n;
+    for (const pb::FrameStats& f : r.frames()) {
+      EXPECT_GT(f.samples(), 0u) << n;
+      EXPECT_LE(stall_sum(f), f.cycles()) << n;
+      EXPECT_GE(f.cycles(), f.ideal_cycles()) << n;
+      EXPECT_EQ(f.ideal_cycles() >= (f.samples() + c.pipelines() - 1) / c.pipelines(), true) << n;
+      // one read per unit per cycle per port
+      EXPECT_GE(f.cycles() * c.read_ports_per_unit(), f.max_unit_reads()) << n;
+      // every sub-cube read was filled at least once
+      EXPECT_GE(f.subcube_fills(), f.subcubes_touched()) << n;
+      EXPECT_EQ(f.main_cache_reads() + f.post_cache_hits(), 8 * f.samples()) << n;
+      EXPECT_EQ(f.rdram_bytes(), f.subcube_fills() * 8 * 32u * (n == "ddr4-3200" ? 2 : 1)) << n;
+      EXPECT_EQ(f.hazards(), 0u) << n << ": correctly sized presets are hazard-free";
+      if (c.pipelines() == 1) {
+        EXPECT_EQ(f.cycles(), f.samples() + stall_sum(f)) << n;
+      }
+    }
+    EXPECT_GT(r.totals().fps(), 0) << n;
+    EXPECT_EQ(r.totals().samples(), r.frames(0).samples() + r.frames(1).samples());
+  }
+}
+
+TEST(ReplayInvariants, NothingAbleToStallGivesIdealCycles) {
+  // Oracle prefetch with the whole volume in one bank, ports for every pipeline, instant memory: the
+  // only stall left is the unavoidable wait for the very first fills at time 0.
+  for (uint32_t P : {1u, 2u, 3u}) {
+    const pb::ReplayReport r =
+        run("paper", {"pipelines=" + std::to_string(P), "read_ports_per_unit=" + std::to_string(P),
+                      "prefetch.mode=ORACLE", "cache.bank_size_voxels=1000000", "rdram.request_latency_ns=0",
+                      "rdram.sram_write_ns=0", "rdram.peak_bandwidth_mbs=1e9", "rdram.sustained_bandwidth_mbs=1e9",
+                      "rdram.outstanding_requests=64"});
+    for (const pb::FrameStats& f : r.frames()) {
+      EXPECT_EQ(f.stall_cycles().port_contention(), 0u);
+      EXPECT_EQ(f.stall_cycles().demand_miss(), 0u);
+      EXPECT_EQ(f.stall_cycles().write_block(), 0u);
+      EXPECT_EQ(f.cycles(), f.ideal_cycles() + stall_sum(f));
+      EXPECT_LT(stall_sum(f) * 20, f.cycles()) << "only the fills issued at time 0 can be waited for";
+      EXPECT_EQ(f.stall_cycles().bandwidth() + f.stall_cycles().bank_wait(), stall_sum(f));
+    }
+  }
+}
+
+TEST(ReplayInvariants, MechanismsMoveTheNumbersTheRightWay) {
+  const double paper = run("paper").totals().fps();
+  EXPECT_GT(paper, run("paper-no-prefetch").totals().fps());
+  EXPECT_GT(paper, run("paper-blocking").totals().fps());
+  EXPECT_GT(paper, run("paper-1-pipeline").totals().fps());
+  EXPECT_GT(run("paper-no-postcache").totals().main_cache_reads(), run("paper").totals().main_cache_reads());
+  EXPECT_GT(run("paper-no-prefetch").totals().stall_cycles().demand_miss(), 0u);
+  EXPECT_GT(run("paper-blocking").totals().stall_cycles().write_block(), 0u);
+  EXPECT_EQ(run("paper").totals().stall_cycles().demand_miss(), 0u) << "geometric prefetch covers every need";
+  EXPECT_GT(run("paper-no-postcache").totals().stall_cycles().port_contention(),
+            run("paper").totals().stall_cycles().port_contention());
+}
+
+TEST(ReplayHazards, UndersizedBanksAreDetected) {
+  const pb::ReplayReport r = run("paper", {"cache.bank_size_percent_of_bound=12"});
+  EXPECT_GT(r.totals().hazards(), 0u);
+  ASSERT_GT(r.hazard_log_size(), 0);
+  EXPECT_LE(r.hazard_log_size(), 16);
+  EXPECT_NE(r.hazard_log(0).found(), r.hazard_log(0).subcube());
+  // the same with oracle prefetch and the sub-cube level
+  EXPECT_GT(run("paper", {"cache.bank_size_percent_of_bound=12", "prefetch.mode=ORACLE"}).totals().hazards(), 0u);
+  EXPECT_GT(run("paper", {"cache.bank_size_percent_of_bound=12"}, Fidelity::kSubcube).totals().hazards(), 0u);
+}
+
+TEST(ReplayData, ImageIdenticalWhenCorrectDamagedWhenUndersized) {
+  const pb::ReplayReport good = run("paper", {}, Fidelity::kData);
+  ASSERT_TRUE(good.has_image());
+  EXPECT_EQ(good.image().differing_pixels(), 0u);
+  EXPECT_GT(good.image().pixels(), 0u);
+  EXPECT_EQ(good.image().frames_size(), 2);
+  const pb::ReplayReport timing = run("paper");
+  EXPECT_EQ(good.totals().cycles(), timing.totals().cycles()) << "data and timing levels share the timing";
+  const pb::ReplayReport bad = run("paper", {"cache.bank_size_percent_of_bound=12"}, Fidelity::kData);
+  EXPECT_GT(bad.totals().hazards(), 0u);
+  EXPECT_GT(bad.image().differing_pixels(), 0u) << "a hazard must really corrupt the image";
+  EXPECT_LT(bad.image().psnr_db(), 999);
+  // post-cache variants deliver the same data
+  for (const char* pc : {"post_cache.entries=0", "post_cache.entries=4", "post_cache.replacement=FIFO"}) {
+    std::vector<std::string> sets = {pc};
+    if (std::string(pc).find("FIFO") != std::string::npos) sets.push_back("post_cache.entries=3");
+    EXPECT_EQ(run("paper", sets, Fidelity::kData).image().differing_pixels(), 0u) << pc;
+  }
+}
+
+TEST(ReplayDeterminism, SameReportForAnyThreadCountAndMapper) {
+  pb::ReplayReport a = run("paper", {}, Fidelity::kTiming, 1);
+  pb::ReplayReport b = run("paper", {}, Fidelity::kTiming, 2);
+  pb::ReplayReport c = run("paper", {"cache.mapper=SPARSE"}, Fidelity::kTiming, 2);
+  for (pb::ReplayReport* r : {&a, &b, &c}) {
+    r->clear_replay_speed();
+    r->clear_config();
+    r->clear_sram();
+    r->clear_models();
+  }
+  EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(a, b));
+  EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(a, c)) << "sparse and dense mappers agree";
+}
+
+TEST(ReplayFrames, RangeGivesTheSameFrameNumbers) {
+  const pb::ReplayReport all = run("paper");
+  TraceReader reader(small_trace());
+  replay::ReplayOptions o;
+  o.frame_first = 1;
+  o.frame_end = 2;
+  const pb::ReplayReport one = replay::run_replay(reader, replay::load_memory_config(preset("paper"), {}), o);
+  ASSERT_EQ(one.frames_size(), 1);
+  EXPECT_EQ(one.frames(0).frame(), 1u);
+  EXPECT_EQ(one.frames(0).cycles(), all.frames(1).cycles());
+}
+
+TEST(ReplaySubcube, LevelRunsWithoutVoxelsAndReportsWhatItDrops) {
+  const pb::ReplayReport r = run("paper", {}, Fidelity::kSubcube);
+  EXPECT_EQ(r.fidelity(), "subcube");
+  EXPECT_EQ(r.totals().post_cache_hits(), 0u);
+  EXPECT_EQ(r.totals().main_cache_reads(), 8 * r.totals().samples());
+  EXPECT_GT(r.dropped_size(), 0);
+  EXPECT_EQ(r.totals().samples(), run("paper").totals().samples());
+  EXPECT_EQ(r.totals().hazards(), 0u);
+}
+
+TEST(ReplayTraceChecks, MismatchedSubcubeEdgeAndVolumeAreRefused) {
+  std::string e = error_of([] { run("paper", {"subcube_edge=8"}); });
+  EXPECT_NE(e.find("sub-cube edge"), std::string::npos) << e;
+  TraceReader reader(small_trace());
+  std::unique_ptr<VolumeSource> other = open_volume("shepp-logan:size=40");
+  replay::ReplayOptions o;
+  o.fidelity = Fidelity::kData;
+  o.volume = other.get();
+  e = error_of([&] { replay::run_replay(reader, replay::load_memory_config(preset("paper"), {}), o); });
+  EXPECT_NE(e.find("40x40x40"), std::string::npos) << e;
+}
+
+TEST(ReplayTraceChecks, HashMismatchIsRefused) {
+  // A hand-built frame whose recorded voxel-stream hash is wrong.
+  const uint32_t dims[3] = {16, 16, 16};
+  FrameBuilder fb(0, dims, 4);
+  for (uint32_t v = 0; v < 4; ++v)
+    for (uint32_t c = 0; c < 8; ++c)
+      fb.add_sample(0, v, c, int64_t(c + 2) * kFixedOne, int64_t(v + 3) * kFixedOne, 5 * kFixedOne);
+  FrameTrace f = fb.finish();
+  f.info.set_voxel_hash(f.info.voxel_hash() ^ 1);
+  pb::TraceHeader h;
+  h.mutable_volume()->set_spec("spheres:size=16");
+  h.mutable_volume()->set_dim_x(16);
+  h.mutable_volume()->set_dim_y(16);
+  h.mutable_volume()->set_dim_z(16);
+  h.mutable_renderer()->set_subcube_edge(4);
+  h.set_frame_count(1);
+  h.add_levels("subcube");
+  h.add_levels("voxel");
+  const std::string path = (temp_dir() / "badhash.trace").string();
+  // Refused wherever it is first noticed: by the writer, or by replay's decode of the frame.
+  const std::string e = error_of([&] {
+    {
+      TraceWriter w(path, h);
+      w.add_frame(f, nullptr);
+      w.finish();
+    }
+    TraceReader reader(path);
+    replay::ReplayOptions o;
+    o.fidelity = Fidelity::kTiming;
+    replay::run_replay(reader, replay::load_memory_config(preset("paper"), {"prefetch.mode=ORACLE"}), o);
+  });
+  EXPECT_NE(e.find("hash"), std::string::npos) << e;
+}
+
+TEST(ReplayModels, OnlyEnabledModelsAreChosen) {
+  replay::GridInfo g;
+  g.n = 4;
+  g.grid[0] = g.grid[1] = g.grid[2] = 16;
+  auto names = [&](const pb::MemoryConfig& c) {
+    std::string s;
+    for (const replay::ModelChoice& m : replay::choose_models(c, g)) s += std::string(m.name) + ",";
+    return s;
+  };
+  EXPECT_EQ(names(replay::load_memory_config(preset("paper"), {})), "fixed,dense,geometric,lru,");
+  EXPECT_EQ(names(replay::load_memory_config(preset("paper-no-prefetch"), {"post_cache.entries=0"})), "fixed,dense,");
+  EXPECT_EQ(names(replay::load_memory_config(preset("ddr4-3200"), {"cache.mapper=SPARSE"})), "rowbuffer,sparse,geometric,lru,");
+  g.grid[0] = g.grid[1] = g.grid[2] = 512;  // 2^27 sub-cubes: AUTO picks the sparse table
+  EXPECT_TRUE(replay::use_sparse_mapper(replay::load_memory_config(preset("paper"), {}), g));
+}
+
+TEST(ReplayGeometric, NeedCoversEveryTouchedSubcube) {
+  TraceReader reader(small_trace());
+  const pb::TraceHeader& h = reader.header();
+  replay::GridInfo g;
+  g.n = 4;
+  g.dims[0] = h.volume().dim_x();
+  g.dims[1] = h.volume().dim_y();
+  g.dims[2] = h.volume().dim_z();
+  for (int a = 0; a < 3; ++a) g.grid[a] = (g.dims[a] + 3) / 4;
+  for (uint32_t fi = 0; fi < reader.frame_count(); ++fi) {
+    const FrameTrace f = reader.read_frame(fi, StreamSelection{true, false});
+    std::map<uint32_t, std::vector<uint64_t>> per_slice;
+    for (const RowRecord& r : f.rows)
+      for (uint32_t t = r.touch_begin; t < r.touch_begin + r.touch_count; ++t) per_slice[r.slice].push_back(f.touches[t].id);
+    uint64_t need_total = 0, touched_total = 0;
+    for (auto& [slice, ids] : per_slice) {
+      std::vector<uint64_t> need =
+          replay::geometric_need(g, f.info.geometry(), slice, 0, f.info.geometry().grid_height());
+      std::sort(need.begin(), need.end());
+      EXPECT_TRUE(std::adjacent_find(need.begin(), need.end()) == need.end()) << "no repeats";
+      std::sort(ids.begin(), ids.end());
+      ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+      for (uint64_t id : ids) EXPECT_TRUE(std::binary_search(need.begin(), need.end(), id)) << "slice " << slice;
+      need_total += need.size();
+      touched_total += ids.size();
+    }
+    EXPECT_LT(need_total, 3 * touched_total) << "the scan conversion should stay close to the real need";
+  }
+}
+
+}  // namespace
+}  // namespace volmem
