@@ -42,6 +42,7 @@ TransferLut TransferLut::build(const pb::TransferFunction& tf, const std::string
   TransferLut lut;
   lut.entries.resize(size_t(kLutSize) * 4);
   lut.opaque_prefix.resize(kLutSize + 1);
+  lut.sigma.resize(kLutSize);
   int seg = 0;
   for (uint32_t i = 0; i < kLutSize; ++i) {
     const double t = double(i) / double(kLutSize - 1);
@@ -62,6 +63,7 @@ TransferLut TransferLut::build(const pb::TransferFunction& tf, const std::string
     e[1] = float(g);
     e[2] = float(bl);
     e[3] = float(sigma);
+    lut.sigma[i] = e[3];
     lut.opaque_prefix[i + 1] = lut.opaque_prefix[i] + (e[3] > 0.f ? 1u : 0u);
   }
   return lut;

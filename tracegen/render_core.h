@@ -41,6 +41,7 @@ inline constexpr uint32_t kLutSize = 65536;  // one entry per quantised 16-bit v
 // 1 - exp(-sigma*L) = 1 - (1-alpha)^L, the usual slice-spacing correction.
 struct TransferLut {
   std::vector<float> entries;           // kLutSize * 4: r, g, b, sigma
+  std::vector<float> sigma;             // kLutSize: sigma alone, a compact table for the transparency test
   std::vector<uint32_t> opaque_prefix;  // kLutSize + 1: number of entries with sigma > 0 below index i
 
   // Throws volmem::Error(source, "point <k>", problem) on fewer than two points, unsorted values,
@@ -114,9 +115,9 @@ inline Rgba shade_sample(const RenderSetup& s, const uint16_t vox[8], int64_t x,
   const float c0 = c00 + fy * (c10 - c00), c1 = c01 + fy * (c11 - c01);
   const float value = c0 + fz * (c1 - c0);
   const uint32_t index = uint32_t(value + 0.5f);
-  const float* e = &s.lut.entries[size_t(index) * 4];
-  const float sigma = e[3];
+  const float sigma = s.lut.sigma[index];
   if (sigma == 0.f) return Rgba{};
+  const float* e = &s.lut.entries[size_t(index) * 4];
   const float alpha = 1.f - std::exp(-sigma * s.path_length(c, v));
   // Analytic gradient of the trilinear interpolant (same 8 voxels), in world units.
   const float dx0 = (v1 - v0) + fy * ((v3 - v2) - (v1 - v0));

@@ -61,17 +61,14 @@ class RowSubcubeSet {
   uint32_t stamp_ = 1;
 };
 
-// What one thread produces for the slice in flight.
+// What one thread produces over the frame; merged into render order once, at the end of the frame.
 struct ThreadState {
   RowSubcubeSet set;
   std::vector<RowRecord> rows;           // touch_begin/run_begin index the vectors below
   std::vector<SubcubeTouch> touches;
   std::vector<ColumnRun> runs;
-  void clear_slice() {
-    rows.clear();
-    touches.clear();
-    runs.clear();
-  }
+  std::vector<size_t> slice_rows_end;    // rows.size() at the end of each slice
+  uint64_t sample_total = 0;
 };
 
 struct Footprint {
@@ -153,6 +150,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     Footprint fp_cur;
     bool fp_transparent = false, fp_inserted = false, in_run = false;
     uint32_t ordinal = 0;
+    ColumnRun run{0, 0};  // the run being extended; pushed when the next one starts or the row ends
     int64_t x = p0[0] + int64_t(lo) * step[0], y = p0[1] + int64_t(lo) * step[1], z = p0[2] + int64_t(lo) * step[2];
     uint16_t vox[8];
     for (uint32_t c = lo; c < hi; ++c, x += step[0], y += step[1], z += step[2]) {
@@ -182,45 +180,59 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
         }
       }
       if (!in_run) {
-        st.runs.push_back(ColumnRun{c, 0});
+        if (run.length) st.runs.push_back(run);
+        run = ColumnRun{c, 0};
         in_run = true;
       }
-      ++st.runs.back().length;
+      ++run.length;
       volume_.neighbourhood(bx, by, bz, vox);
       comp.add_sample_at(vox, x, y, z, c, v);
       ++ordinal;
     }
+    if (run.length) st.runs.push_back(run);
     if (ordinal == 0) {  // every column terminated or leapt: the row takes no samples and is not recorded
       st.runs.resize(row.run_begin);
       st.touches.resize(row.touch_begin);
       return;
     }
     row.sample_count = ordinal;
+    st.sample_total += ordinal;
     row.run_count = uint32_t(st.runs.size()) - row.run_begin;
     row.touch_count = uint32_t(st.touches.size()) - row.touch_begin;
     st.rows.push_back(row);
   };
 
-  // Appends the slice's rows in v order (row chunk j was rendered by thread j % threads).
-  auto merge_slice = [&]() {
+  // Merges all threads' rows into render order: slice by slice, and within a slice in v order (row chunk j
+  // was rendered by thread j % threads, so each thread's rows of a slice are already in v order).
+  auto merge_frame = [&]() {
+    size_t rows = 0, touches = 0, runs = 0;
+    for (const ThreadState& st : states) {
+      rows += st.rows.size();
+      touches += st.touches.size();
+      runs += st.runs.size();
+    }
+    ft.rows.reserve(rows);
+    ft.touches.reserve(touches);
+    ft.runs.reserve(runs);
     std::vector<size_t> cursor(threads, 0);
-    for (uint32_t j = 0; j < chunks; ++j) {
-      ThreadState& st = states[j % threads];
-      size_t& i = cursor[j % threads];
-      const uint32_t v_end = (j + 1) * kRowChunk;
-      for (; i < st.rows.size() && st.rows[i].v < v_end; ++i) {
-        RowRecord r = st.rows[i];
-        r.sample_begin = frame_samples;
-        frame_samples += r.sample_count;
-        const uint32_t tb = r.touch_begin, rb = r.run_begin;
-        r.touch_begin = uint32_t(ft.touches.size());
-        r.run_begin = uint32_t(ft.runs.size());
-        ft.touches.insert(ft.touches.end(), st.touches.begin() + tb, st.touches.begin() + tb + r.touch_count);
-        ft.runs.insert(ft.runs.end(), st.runs.begin() + rb, st.runs.begin() + rb + r.run_count);
-        ft.rows.push_back(r);
+    for (uint32_t s = 0; s < g.slices; ++s) {
+      for (uint32_t j = 0; j < chunks; ++j) {
+        ThreadState& st = states[j % threads];
+        size_t& i = cursor[j % threads];
+        const uint32_t v_end = (j + 1) * kRowChunk;
+        for (; i < st.slice_rows_end[s] && st.rows[i].v < v_end; ++i) {
+          RowRecord r = st.rows[i];
+          r.sample_begin = frame_samples;
+          frame_samples += r.sample_count;
+          const uint32_t tb = r.touch_begin, rb = r.run_begin;
+          r.touch_begin = uint32_t(ft.touches.size());
+          r.run_begin = uint32_t(ft.runs.size());
+          ft.touches.insert(ft.touches.end(), st.touches.begin() + tb, st.touches.begin() + tb + r.touch_count);
+          ft.runs.insert(ft.runs.end(), st.runs.begin() + rb, st.runs.begin() + rb + r.run_count);
+          ft.rows.push_back(r);
+        }
       }
     }
-    for (ThreadState& st : states) st.clear_slice();
   };
 
   std::exception_ptr failure;
@@ -228,10 +240,14 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   uint32_t slice_done = 0;
   auto on_slice_end = [&]() noexcept {
     try {
-      merge_slice();
+      uint64_t samples = 0;
+      for (ThreadState& st : states) {
+        st.slice_rows_end.push_back(st.rows.size());
+        samples += st.sample_total;
+      }
       ++slice_done;
       if (slice_done < g.slices) comp.advance_light_to(slice_done);
-      if (opt.progress) opt.progress(slice_done, g.slices, frame_samples);
+      if (opt.progress) opt.progress(slice_done, g.slices, samples);
     } catch (...) {
       std::lock_guard<std::mutex> lock(failure_lock);
       if (!failure) failure = std::current_exception();
@@ -261,6 +277,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   worker(0);
   for (std::thread& th : pool) th.join();
   if (failure) std::rethrow_exception(failure);
+  merge_frame();
 
   ft.info.set_sample_count(frame_samples);
   ft.info.set_row_count(uint32_t(ft.rows.size()));
