@@ -460,10 +460,12 @@ class FrameEngine {
 
   void arbitrate(uint64_t c) {
     const uint32_t P = s_.pipelines;
+    // rotating priority: pipeline (c mod P) first (no division on the common P = 2 path)
+    const uint32_t first = P == 2 ? uint32_t(c & 1) : uint32_t(c % P);
     if (s_.ports == 1) {
       uint8_t taken = 0;
-      for (uint32_t i = 0; i < P; ++i) {
-        Pipe& p = pipes_[(c + i) % P];
+      for (uint32_t i = 0, k = first; i < P; ++i, k = k + 1 == P ? 0 : k + 1) {
+        Pipe& p = pipes_[k];
         if (!p.in_progress) continue;
         const uint8_t g = p.rem & uint8_t(~taken);
         p.rem &= uint8_t(~g);
@@ -472,8 +474,8 @@ class FrameEngine {
       return;
     }
     uint32_t used[8] = {};
-    for (uint32_t i = 0; i < P; ++i) {
-      Pipe& p = pipes_[(c + i) % P];
+    for (uint32_t i = 0, k = first; i < P; ++i, k = k + 1 == P ? 0 : k + 1) {
+      Pipe& p = pipes_[k];
       if (!p.in_progress) continue;
       for (uint32_t u = 0; u < 8; ++u)
         if ((p.rem >> u & 1) && used[u] < s_.ports) {
