@@ -3,6 +3,7 @@
 #include <google/protobuf/struct.pb.h>
 
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <memory>
 
@@ -44,6 +45,10 @@ double speedup(const pb::ReplayReport& r, const pb::ReplayReport& ref) {
   return w > 0 ? ref.replay_speed().wall_seconds() / w : INFINITY;
 }
 
+double cpu_speedup(const FidelityLevelResult& r, const FidelityLevelResult& ref) {
+  return r.cpu_seconds > 0 ? ref.cpu_seconds / r.cpu_seconds : INFINITY;
+}
+
 
 }  // namespace
 
@@ -57,7 +62,9 @@ std::vector<FidelityLevelResult> run_fidelity_study(const TraceReader& trace, co
     options.frame_first = frame_first;
     options.frame_end = frame_end;
     options.threads = threads;
-    out.push_back({level, replay::run_replay(trace, config, options)});
+    const std::clock_t cpu0 = std::clock();
+    pb::ReplayReport report = replay::run_replay(trace, config, options);
+    out.push_back({level, std::move(report), double(std::clock() - cpu0) / CLOCKS_PER_SEC});
   }
   return out;
 }
@@ -67,15 +74,16 @@ std::string fidelity_table_text(const std::vector<FidelityLevelResult>& results,
   const pb::ReplayReport& ref = results.front().report;
   const pb::FrameStats& rt = ref.totals();
   TextTable speed;
-  speed.header = {"level", "wall s", "samples/s", "speed-up", "cycles", "cycles err", "fps", "fps err"};
+  speed.header = {"level", "wall s", "cpu s", "samples/s", "speed-up", "cpu speed-up", "cycles", "cycles err", "fps", "fps err"};
   TextTable stalls;
   stalls.header = {"level"};
   for (const StallField& f : kStalls) stalls.header.push_back(std::string(f.name) + " (err)");
   for (const FidelityLevelResult& r : results) {
     const pb::FrameStats& t = r.report.totals();
     speed.rows.push_back({replay::fidelity_name(r.level), format_number(r.report.replay_speed().wall_seconds(), 4),
-                          format_number(r.report.replay_speed().samples_per_second(), 4),
-                          format_number(speedup(r.report, ref), 4) + "x", format_number(double(t.cycles())),
+                          format_number(r.cpu_seconds, 4), format_number(r.report.replay_speed().samples_per_second(), 4),
+                          format_number(speedup(r.report, ref), 4) + "x",
+                          format_number(cpu_speedup(r, results.front()), 4) + "x", format_number(double(t.cycles())),
                           format_percent(relative_error_pct(double(t.cycles()), double(rt.cycles()))),
                           format_number(t.fps(), 5), format_percent(relative_error_pct(t.fps(), rt.fps()))});
     std::vector<std::string> row = {replay::fidelity_name(r.level)};
@@ -119,6 +127,8 @@ std::string fidelity_json(const std::vector<FidelityLevelResult>& results, const
     num(&f["wall_seconds"], r.report.replay_speed().wall_seconds());
     num(&f["samples_per_second"], r.report.replay_speed().samples_per_second());
     num(&f["speedup_vs_reference"], speedup(r.report, *ref));
+    num(&f["cpu_seconds"], r.cpu_seconds);
+    num(&f["cpu_speedup_vs_reference"], cpu_speedup(r, results.front()));
     num(&f["samples"], double(t.samples()));
     num(&f["cycles"], double(t.cycles()));
     num(&f["fps"], t.fps());

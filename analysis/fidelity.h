@@ -19,6 +19,7 @@ namespace volmem::analysis {
 struct FidelityLevelResult {
   replay::Fidelity level;
   pb::ReplayReport report;
+  double cpu_seconds = 0;  // process CPU time of the level (all threads): robust on a loaded machine
 };
 
 // Runs the levels in order (data first: the reference for the errors). `threads` as ReplayOptions.
