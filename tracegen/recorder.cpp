@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <thread>
+#include <algorithm>
 
 #include "bricked_volume.h"
 #include "render_core.h"
@@ -51,11 +53,15 @@ class Progress {
 
 }  // namespace
 
+uint32_t default_threads() { return std::clamp(std::thread::hardware_concurrency(), 1u, 8u); }
+
 RecordRequest default_scene() {
   RecordRequest r;
   r.volume_spec = "shepp-logan:size=128";
   r.path_spec = "orbit:frames=8,elevation=20";
-  r.width = r.height = 256;
+  // 320x320 keeps the rear-slice spacing of the default orbit below one voxel without supersampling
+  // (256x256 would need a 512x512 grid): about 4.5 M samples per frame.
+  r.width = r.height = 320;
   return r;
 }
 

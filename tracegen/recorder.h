@@ -9,6 +9,9 @@
 
 namespace volmem::tracegen {
 
+// Render threads when not given: the machine's cores (at most 8); the trace does not depend on it.
+uint32_t default_threads();
+
 struct RecordRequest {
   std::string volume_spec;
   std::string path_spec;
@@ -17,7 +20,7 @@ struct RecordRequest {
   std::string png_dir;           // frames as PNG (frame_0000.png ...); empty: none
   uint32_t width = 256, height = 256;
   uint32_t subcube_edge = 4;
-  uint32_t threads = 1;
+  uint32_t threads = default_threads();
   bool record_subcubes = true, record_voxels = true;
   bool early_termination = false;
   double termination_alpha = 0.98;
@@ -28,7 +31,7 @@ struct RecordRequest {
   bool quiet = false;
 };
 
-// The embedded default scene (scripts/demo.sh): a 128^3 Shepp-Logan phantom, an 8-frame orbit, 256x256.
+// The embedded default scene (scripts/demo.sh): a 128^3 Shepp-Logan phantom, an 8-frame orbit, 320x320.
 RecordRequest default_scene();
 
 struct RecordSummary {

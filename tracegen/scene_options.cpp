@@ -15,7 +15,7 @@ void add_scene_options(CLI::App* cmd, RecordRequest* req, SceneOptionText* text)
   cmd->add_option("--transfer", req->transfer_spec, "transfer function: .pbtxt file or preset (ct-bone, mri-head, "
                                                      "marschner-lobb, shepp-logan, spheres); default per volume");
   cmd->add_option("--subcube-edge", req->subcube_edge, "sub-cube edge n in object voxels (even, >= 2; default 4)");
-  cmd->add_option("--threads", req->threads, "render threads (the trace is identical for any count; default 1)");
+  cmd->add_option("--threads", req->threads, "render threads (the trace is identical for any count; default: the machine's cores)");
   cmd->add_option("--levels", text->levels, "streams to record: subcube,voxel (default both)");
   cmd->add_option("--slice-spacing", req->slice_spacing, "voxels between slices (default 1)");
   cmd->add_option("--max-rear-spacing", req->max_rear_spacing, "anti-aliasing bound on the rear slice's sample spacing (default 1)");
@@ -23,7 +23,7 @@ void add_scene_options(CLI::App* cmd, RecordRequest* req, SceneOptionText* text)
   cmd->add_option("--termination-alpha", req->termination_alpha, "early termination threshold (default 0.98)");
   cmd->add_flag("--space-leaping", req->space_leaping, "skip samples whose sub-cubes are all transparent");
   cmd->add_flag("--shadows", req->shadows, "absorb incident light (light buffer carried slice to slice)");
-  cmd->add_flag("--default-scene", text->default_scene, "the embedded default scene (128^3 Shepp-Logan, 8-frame orbit, 256x256)");
+  cmd->add_flag("--default-scene", text->default_scene, "the embedded default scene (128^3 Shepp-Logan, 8-frame orbit, 320x320)");
   cmd->add_flag("--quiet", req->quiet, "no progress line and no summary");
 }
 
