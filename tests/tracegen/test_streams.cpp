@@ -250,3 +250,16 @@ TEST(Options, ShadowsAbsorbLightWithoutExtraAccesses) {
 }
 
 }  // namespace
+
+// A 2048^3 procedural volume is never materialised: only the bricks the samples touch are evaluated.
+TEST(Volume, HugeProceduralVolumeEvaluatesOnlyTouchedBricks) {
+  vt::RecordRequest r = request("marschner-lobb:size=2048", "walkthrough", 24, 24);
+  r.slice_spacing = 64;        // coarse, to keep the test fast; the laziness is what is tested
+  r.max_rear_spacing = 256;
+  Scene sc(r);
+  const vt::RenderedFrame rf = sc.render(12, 2);
+  EXPECT_GT(rf.trace.info.sample_count(), 100u);
+  EXPECT_GT(sc.volume->bricks_built(), 0u);
+  EXPECT_LT(sc.volume->bricks_built() * 50, sc.volume->brick_count()) << "evaluated too much of the volume";
+  expect_subcubes_match_brute_force(rf.trace, rf.geometry.dims, 4);
+}
