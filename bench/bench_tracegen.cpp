@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -55,6 +56,15 @@ Fixture& fixture(uint32_t size) {
   return *f;
 }
 
+// Process CPU seconds (all threads): under a loaded machine wall-clock rates mislead, so the benchmarks
+// also report samples per CPU-second; on an idle 2-core machine, 2 threads reach about twice that per
+// wall second.
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
 std::string temp_trace(const std::string& tag) {
   return (std::filesystem::temp_directory_path() / ("bench_tracegen_" + tag + "_" + std::to_string(getpid()) + ".trace")).string();
 }
@@ -68,12 +78,14 @@ void BM_Render(benchmark::State& state) {
   opt.threads = threads;
   renderer.render(0, f.cameras[0], opt);  // warm: bricks built
   uint64_t samples = 0;
+  const double cpu0 = cpu_seconds();
   for (auto _ : state) {
     vt::RenderedFrame rf = renderer.render(0, f.cameras[0], opt);
     samples += rf.trace.info.sample_count();
     benchmark::DoNotOptimize(rf.image.rgba.data());
   }
   state.counters["samples/s"] = benchmark::Counter(double(samples), benchmark::Counter::kIsRate);
+  state.counters["samples/cpu-s"] = double(samples) / (cpu_seconds() - cpu0);
   state.counters["samples/frame"] = double(samples) / double(state.iterations());
 }
 
@@ -87,6 +99,7 @@ void BM_Record(benchmark::State& state) {
   renderer.render(0, f.cameras[0], opt);
   const std::string path = temp_trace("record");
   uint64_t samples = 0;
+  const double cpu0 = cpu_seconds();
   for (auto _ : state) {
     volmem::TraceWriter w(path, f.header);
     vt::RenderedFrame rf = renderer.render(0, f.cameras[0], opt);
@@ -95,6 +108,7 @@ void BM_Record(benchmark::State& state) {
     w.finish();
     samples += rf.trace.info.sample_count();
   }
+  state.counters["samples/cpu-s"] = double(samples) / (cpu_seconds() - cpu0);
   // Bytes per sample per stream, from the file just written.
   volmem::TraceReader reader(path);
   const volmem::TraceSummary s = volmem::summarize_trace(reader);
@@ -122,6 +136,7 @@ void BM_Decode(benchmark::State& state) {
   volmem::TraceReader reader(path);
   uint64_t samples = 0;
   const bool walk = state.range(1) != 0;
+  const double cpu0 = cpu_seconds();
   for (auto _ : state) {
     const volmem::FrameTrace t = reader.read_frame(0, volmem::StreamSelection{false, true});
     int64_t acc = 0;
@@ -131,6 +146,7 @@ void BM_Decode(benchmark::State& state) {
     benchmark::DoNotOptimize(acc);
     samples += t.sample_count();
   }
+  state.counters["samples/cpu-s"] = double(samples) / (cpu_seconds() - cpu0);
   std::filesystem::remove(path);
   state.counters["samples/s"] = benchmark::Counter(double(samples), benchmark::Counter::kIsRate);
 }
