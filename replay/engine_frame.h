@@ -87,7 +87,6 @@ class FrameEngine {
       }
     }
     n3_ = n * n * n;
-    if constexpr (kData) slot_data_.assign(size_t(s.mem.banks) * s.mem.slots * n3_, 0);
     pipes_.resize(s.pipelines);
     for (Pipe& p : pipes_)
       for (auto& pc : p.pc) pc = PostCacheT(std::max<uint32_t>(1, s.post_entries));
@@ -224,8 +223,8 @@ class FrameEngine {
       h.set_frame(s_.frame->info.frame());
       h.set_slice(slice);
       h.set_subcube(id);
-      h.set_bank(slot / s_.mem.slots);
-      h.set_slot(slot % s_.mem.slots);
+      h.set_bank(mem_.bank_of(slot));
+      h.set_slot(mem_.slot_of(slot));
       h.set_found(held == kNoSubcube ? UINT64_MAX : held);
       result_.hazards.push_back(h);
     }
@@ -235,6 +234,8 @@ class FrameEngine {
   uint16_t read_value(uint32_t slot, uint32_t off) {
     SlotState& st = mem_.slots[slot];
     if (st.current == kNoSubcube) return 0;
+    if (slot_data_.size() < (size_t(slot) + 1) * n3_)  // grows with the slots actually used
+      slot_data_.resize(std::max(slot_data_.size() * 2, (size_t(slot) + 1) * n3_));
     uint16_t* buf = &slot_data_[size_t(slot) * n3_];
     if (st.loaded != st.current) load_subcube(st.current, buf), st.loaded = st.current;
     return buf[off];

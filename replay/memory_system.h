@@ -47,7 +47,7 @@ template <Mapper MapperT>
 class MemorySystem {
  public:
   MemorySystem(const MemoryParams& p, uint64_t subcube_count, IRdram* rdram)
-      : mapper(subcube_count), slots(size_t(p.banks) * p.slots), p_(p), R_(p.banks - 1), rdram_(rdram) {
+      : mapper(subcube_count), p_(p), R_(p.banks - 1), rdram_(rdram) {
     rdram_->reset();
     writable_time_.push_back(0);  // generation 0's bank is writable from time 0
   }
@@ -57,7 +57,11 @@ class MemorySystem {
   // ---- assignment ----
   uint32_t next_fill_gen() const { return opened_ && (open_count_ >= p_.slots || open_closed_) ? open_gen_ + 1 : open_gen_; }
   bool valid(const Assignment& a) const { return !opened_ || a.gen + p_.banks > open_gen_; }
-  uint32_t slot_index(const Assignment& a) const { return (a.gen % p_.banks) * p_.slots + a.slot; }
+  // Slot-major numbering (slot * B + bank): the slot arrays grow only as far as slots are used, so
+  // state stays proportional to the sub-cubes the scene touches even with huge banks.
+  uint32_t slot_index(const Assignment& a) const { return a.slot * p_.banks + a.gen % p_.banks; }
+  uint32_t bank_of(uint32_t index) const { return index % p_.banks; }
+  uint32_t slot_of(uint32_t index) const { return index / p_.banks; }
 
   Assignment assign_fill(uint64_t id, uint32_t tag, uint64_t now) {
     if (!opened_) {
@@ -68,6 +72,7 @@ class MemorySystem {
       open_closed_ = false;
     }
     Assignment a{open_gen_, open_count_++, tag};
+    if (slots.size() <= slot_index(a)) slots.resize(std::max<size_t>(slot_index(a) + 1, slots.size() * 2));
     if (gen_last_fill_.size() <= a.gen) gen_last_fill_.resize(a.gen + 1, kNoFill);
     gen_last_fill_[a.gen] = fills.size();
     Fill f;
@@ -205,7 +210,7 @@ class MemorySystem {
       f.ideal = eligible + latency + p_.xfer;
       last_issue_ = issue;
       last_done_ = f.done;
-      SlotState& s = slots[(f.gen % p_.banks) * p_.slots + f.slot];
+      SlotState& s = slots[slot_index(Assignment{f.gen, f.slot, 0})];
       if (s.pending != kNoSubcube) s.current = s.pending;  // it completed before this fill was eligible
       s.pending = f.id;
       s.pending_done = f.done;

@@ -11,25 +11,33 @@ namespace volmem::replay {
 namespace {
 class OraclePrefetcher final : public IPrefetcher {
  public:
-  explicit OraclePrefetcher(const GridInfo& grid) : stamp_(grid.subcube_count(), 0) {}
+  explicit OraclePrefetcher(const GridInfo&) {}
   void need(const FrameTrace& f, const WorkUnit& u, std::vector<uint64_t>* out) override {
     if (!f.has_subcubes)
       throw Error("", "frame " + std::to_string(f.info.frame()), "oracle prefetch needs the sub-cube stream");
-    ++epoch_;
+    uint64_t touches = 0;
+    for (uint32_t r = u.row_begin; r < u.row_end; ++r) touches += f.rows[r].touch_count;
+    // Open-addressing set sized to this unit's touches (state proportional to the touched sub-cubes,
+    // never to the volume).
+    size_t cap = 16;
+    while (cap < 2 * touches) cap *= 2;
+    set_.assign(cap, kEmpty);
     for (uint32_t r = u.row_begin; r < u.row_end; ++r) {
       const RowRecord& row = f.rows[r];
       for (uint32_t t = row.touch_begin; t < row.touch_begin + row.touch_count; ++t) {
         const uint64_t id = f.touches[t].id;
-        if (stamp_[id] == epoch_) continue;
-        stamp_[id] = epoch_;
+        size_t i = size_t((id * 0x9E3779B97F4A7C15ull) >> 20) & (cap - 1);
+        while (set_[i] != kEmpty && set_[i] != id) i = (i + 1) & (cap - 1);
+        if (set_[i] == id) continue;
+        set_[i] = id;
         out->push_back(id);
       }
     }
   }
 
  private:
-  std::vector<uint32_t> stamp_;  // last Need list that holds the sub-cube (per call epoch)
-  uint32_t epoch_ = 0;
+  static constexpr uint64_t kEmpty = ~uint64_t{0};
+  std::vector<uint64_t> set_;
 };
 }  // namespace
 
