@@ -71,6 +71,14 @@ struct ThreadState {
   uint64_t sample_total = 0;
 };
 
+}  // namespace
+
+struct RenderScratch {
+  std::vector<ThreadState> states;
+};
+
+namespace {
+
 struct Footprint {
   uint32_t x0 = ~0u, x1 = 0, y0 = 0, y1 = 0, z0 = 0, z1 = 0;
   bool operator==(const Footprint&) const = default;
@@ -88,6 +96,8 @@ FrameRenderer::FrameRenderer(const BrickedVolume& volume, const pb::TraceHeader&
     for (uint32_t i = 0; i < dim; ++i) subcube_of_[a][i] = i / n;
   }
 }
+
+FrameRenderer::~FrameRenderer() = default;
 
 RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, const RenderOptions& opt) const {
   RenderedFrame out;
@@ -107,7 +117,17 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   *ft.info.mutable_geometry() = g.slice;
 
   const uint32_t threads = std::max<uint32_t>(1, opt.threads);
-  std::vector<ThreadState> states(threads);
+  // Reuse the previous frame's buffers (their capacity): fresh ones cost a page fault per 4 KiB.
+  if (!scratch_) scratch_ = std::make_unique<RenderScratch>();
+  std::vector<ThreadState>& states = scratch_->states;
+  states.resize(threads);
+  for (ThreadState& st : states) {
+    st.rows.clear();
+    st.touches.clear();
+    st.runs.clear();
+    st.slice_rows_end.clear();
+    st.sample_total = 0;
+  }
   const bool early = rs.early_termination();
   const float term_alpha = float(rs.termination_alpha());
   const bool leap = rs.space_leaping();

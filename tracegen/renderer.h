@@ -13,6 +13,7 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <memory>
 
 #include "bricked_volume.h"
 #include "geometry.h"
@@ -39,10 +40,14 @@ struct RenderedFrame {
   Image image;        // premultiplied RGBA, no background
 };
 
+struct RenderScratch;  // per-thread row buffers, kept between frames (renderer.cpp)
+
+// Not reentrant: one render() at a time per renderer (it reuses its scratch buffers).
 class FrameRenderer {
  public:
   // The header parts describe the scene; volume_ref must match the bricked volume. Throws on bad input.
   FrameRenderer(const BrickedVolume& volume, const pb::TraceHeader& header);
+  ~FrameRenderer();
   RenderedFrame render(uint32_t frame, const pb::Camera& camera, const RenderOptions& options) const;
 
  private:
@@ -50,6 +55,7 @@ class FrameRenderer {
   pb::TraceHeader header_;
   std::vector<uint32_t> subcube_of_[3];  // voxel coordinate -> sub-cube coordinate
   uint32_t subcube_grid_[3];
+  mutable std::unique_ptr<RenderScratch> scratch_;
 };
 
 // Fills FrameInfo.subcube_hash / voxel_hash with the container's hash functions.
