@@ -2,6 +2,7 @@
 // effective bank size (DESIGN §2.2, §2.4).
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "replay.h"
 #include "status.h"
@@ -68,6 +69,22 @@ void validate_memory_config(const pb::MemoryConfig& c, const std::string& source
   require(r.row_bytes() >= 1, source, "rdram.row_bytes", "must be >= 1");
   require(std::isfinite(r.sram_write_ns()) && r.sram_write_ns() >= 0, source, "rdram.sram_write_ns",
           "must be >= 0");
+  // Time is counted in 64-bit cycles: a single fill's latency or transfer beyond 2^40 cycles (~1.5 h at
+  // 200 MHz) could wrap the frame counters (and overflows the ns -> cycles conversion long before 2^64),
+  // so such configs are refused instead of being silently mis-timed.
+  constexpr double kMaxFillCycles = 1099511627776.0;  // 2^40
+  const std::pair<const char*, double> times[] = {{"rdram.request_latency_ns", r.request_latency_ns()},
+                                                  {"rdram.row_hit_ns", r.row_hit_ns()},
+                                                  {"rdram.row_miss_ns", r.row_miss_ns()},
+                                                  {"rdram.sram_write_ns", r.sram_write_ns()}};
+  for (const auto& [field, ns] : times)
+    require(ns * c.clock_mhz() / 1000.0 <= kMaxFillCycles, source, field,
+            "is more than 2^40 cycles at clock_mhz; a fill cannot be timed in 64-bit cycles");
+  const double fill_bytes =
+      std::ceil(double(n / 2) * (n / 2) * (n / 2) * 2 / r.transfer_granule_bytes()) * r.transfer_granule_bytes();
+  require(fill_bytes * c.clock_mhz() / r.sustained_bandwidth_mbs() <= kMaxFillCycles, source,
+          "rdram.sustained_bandwidth_mbs",
+          "too low: one fill would take more than 2^40 cycles to transfer, beyond what 64-bit cycles can count");
   const pb::CacheConfig& k = c.cache();
   require(k.banks() >= 2, source, "cache.banks", "must be >= 2 (one writable, at least one readable)");
   require(k.banks() <= 4096, source, "cache.banks", "must be <= 4096");
