@@ -16,3 +16,4 @@ extremes_test(extremes_size_test SOURCES size_test.cpp)
 # The opt-in part of the size extremes (README.md): 4096x4096 image, whole 2048^3 view, 2048^3 replay.
 extremes_test(extremes_size_large_test SOURCES size_large_test.cpp EXTRA_LABELS large)
 extremes_test(extremes_shading_test SOURCES shading_test.cpp)
+extremes_test(extremes_memory_test SOURCES memory_test.cpp)
