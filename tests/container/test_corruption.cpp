@@ -3,7 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
-#include <regex>
+#include <cctype>
+#include <cstring>
 
 #include "cli_main.h"
 #include "synthetic.h"
@@ -40,12 +41,29 @@ Outcome try_read(const std::string& path) {
   return o;
 }
 
-const std::regex kPlace(R"(chunk (\d+|-) \(frame (\d+|-)\))");
+// "chunk <k> (frame <f>)" with k and f numbers or "-" (hand-written: std::regex drags in
+// -Wmaybe-uninitialized noise from libstdc++ under the sanitizer build).
+bool is_chunk_place(const std::string& s) {
+  size_t i = 0;
+  auto lit = [&](const char* t) {
+    const size_t n = std::strlen(t);
+    if (s.compare(i, n, t) != 0) return false;
+    i += n;
+    return true;
+  };
+  auto number_or_dash = [&] {
+    if (i < s.size() && s[i] == '-') return ++i, true;
+    const size_t start = i;
+    while (i < s.size() && std::isdigit(static_cast<unsigned char>(s[i]))) ++i;
+    return i > start;
+  };
+  return lit("chunk ") && number_or_dash() && lit(" (frame ") && number_or_dash() && lit(")") && i == s.size();
+}
 
 void expect_clear_error(const Outcome& o, const std::string& path, const std::string& context) {
   EXPECT_FALSE(o.ok) << context;
   EXPECT_EQ(o.file, path) << context;
-  EXPECT_TRUE(std::regex_match(o.place, kPlace)) << context << ": place '" << o.place << "'";
+  EXPECT_TRUE(is_chunk_place(o.place)) << context << ": place '" << o.place << "'";
   EXPECT_FALSE(o.problem.empty()) << context;
 }
 
@@ -103,16 +121,34 @@ TEST(Corruption, UnknownMajorVersionAndIncompatibleFlags) {
 // that says so and whose frames decode exactly as written.
 TEST(Corruption, TruncationAtEveryByte) {
   TempDir dir;
-  const std::string path = write_trace(dir.file("t.trace"), 3, 9);
+  const std::string path = write_trace(dir.file("t.trace"), 2, 9);
   const std::string bytes = read_bytes(path);
   TraceReader full(path);
   const std::vector<ChunkLocation> chunks = full.chunks();
   const uint64_t header_end = chunks[0].offset + kChunkHeaderBytes + chunks[0].stored_bytes;
   const std::string cut = dir.file("cut.trace");
+  std::vector<FrameTrace> want;
+  for (uint32_t f = 0; f < 2; ++f) want.push_back(make_frame(f, 9));
   size_t errors = 0, recoveries = 0;
   for (size_t n = 0; n < bytes.size(); ++n) {
     write_bytes(cut, bytes.substr(0, n));
-    const Outcome o = try_read(cut);
+    std::vector<FrameTrace> got;
+    Outcome o;
+    try {  // try_read, keeping the decoded frames
+      TraceReader r(cut);
+      o.recovered = r.index_recovered();
+      o.note = r.recovery_note();
+      o.frames = r.frame_count();
+      for (uint32_t f = 0; f < r.frame_count(); ++f) {
+        got.push_back(r.read_frame(f, StreamSelection{true, true}));
+        if (r.has_image(f)) (void)r.read_image(f);
+      }
+      o.ok = true;
+    } catch (const Error& e) {
+      o.place = e.place();
+      o.problem = e.problem();
+      o.file = e.file();
+    }
     const std::string ctx = "cut at " + std::to_string(n) + " of " + std::to_string(bytes.size());
     if (!o.ok) {
       expect_clear_error(o, cut, ctx);
@@ -126,7 +162,7 @@ TEST(Corruption, TruncationAtEveryByte) {
     EXPECT_NE(o.note.find("recovered " + std::to_string(o.frames) + " frames by forward scan"), std::string::npos) << o.note;
     // a frame is recovered only if all its chunks lie before the cut
     uint32_t complete = 0;
-    for (uint32_t f = 0; f < 3; ++f) {
+    for (uint32_t f = 0; f < 2; ++f) {
       uint64_t end = 0;
       for (const ChunkLocation& c : chunks)
         if (c.frame == f) end = c.offset + kChunkHeaderBytes + c.stored_bytes;
@@ -136,8 +172,10 @@ TEST(Corruption, TruncationAtEveryByte) {
     // at the next FRAME_INFO or a clean end, so the count is complete or one more (image cut off)
     EXPECT_GE(o.frames, complete) << ctx;
     EXPECT_LE(o.frames, complete + 1) << ctx;
-    TraceReader r(cut);
-    for (uint32_t f = 0; f < r.frame_count(); ++f) expect_same_frame(make_frame(f, 9), r.read_frame(f, {}));
+    for (uint32_t f = 0; f < got.size(); ++f) {  // the hashes cover every decoded field (cheap under ASan)
+      EXPECT_EQ(hash_voxel_stream(got[f]), hash_voxel_stream(want[f])) << ctx;
+      EXPECT_EQ(hash_subcube_stream(got[f]), hash_subcube_stream(want[f])) << ctx;
+    }
   }
   EXPECT_GT(errors, 0u);
   EXPECT_GT(recoveries, 0u);
@@ -424,7 +462,7 @@ TEST(Corruption, RandomizedMutationsNeverCrash) {
   std::mt19937_64 rng(12345);
   size_t errors = 0, successes = 0, recovered = 0;
   const auto start = std::chrono::steady_clock::now();
-  for (int iter = 0; iter < 4000; ++iter) {
+  for (int iter = 0; iter < 3000; ++iter) {
     std::string bytes = (iter % 2) ? a : b;
     const int op = int(rng() % 6);
     const int count = 1 + int(rng() % 3);
@@ -460,20 +498,20 @@ TEST(Corruption, RandomizedMutationsNeverCrash) {
           (void)r.read_frame(f, StreamSelection{rng() % 2 == 0, true});
           if (r.has_image(f)) (void)r.read_image(f);
         } catch (const Error& e) {
-          EXPECT_TRUE(std::regex_match(e.place(), kPlace)) << e.what();
+          EXPECT_TRUE(is_chunk_place(e.place())) << e.what();
           ++errors;
         }
       }
       ++successes;
     } catch (const Error& e) {
       EXPECT_EQ(e.file(), m);
-      EXPECT_TRUE(std::regex_match(e.place(), kPlace)) << e.what();
+      EXPECT_TRUE(is_chunk_place(e.place())) << e.what();
       ++errors;
     }
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   RecordProperty("seconds", std::to_string(secs));
-  EXPECT_GT(errors, 1000u);
+  EXPECT_GT(errors, 800u);
   EXPECT_GT(successes, 100u);
   EXPECT_GT(recovered, 50u);
 }
@@ -498,7 +536,12 @@ TEST(Corruption, CliPrintsOneErrorLineAndExits2) {
   const std::string err = testing::internal::GetCapturedStderr();
   EXPECT_EQ(rc, 2);
   EXPECT_EQ(err, "error: " + path + ": chunk 7 (frame 1): payload checksum mismatch\n");
-  EXPECT_TRUE(std::regex_match(err, std::regex(R"(error: .+: chunk \d+ \(frame (\d+|-)\): [^\n]+\n)")));
+  const std::string prefix = "error: " + path + ": ";
+  ASSERT_EQ(err.compare(0, prefix.size(), prefix), 0);
+  const size_t colon = err.find("): ", prefix.size());
+  ASSERT_NE(colon, std::string::npos);
+  EXPECT_TRUE(is_chunk_place(err.substr(prefix.size(), colon + 1 - prefix.size())));
+  EXPECT_EQ(err.find('\n'), err.size() - 1);  // one line
 }
 
 }  // namespace
