@@ -114,6 +114,35 @@ struct Unit {
   std::vector<uint64_t> need;        // Need(w), in the prefetcher's order
 };
 
+// A set of sub-cube ids that is cheap per insert: a bitmap over the sub-cube grid when the grid has at
+// most 2^28 sub-cubes (32 MiB), else a hash set. clear() only resets the bits that were set.
+class IdSet {
+ public:
+  explicit IdSet(uint64_t id_count) {
+    if (id_count <= (uint64_t(1) << 28)) bits_.assign((id_count + 63) / 64, 0);
+  }
+  bool insert(uint64_t id) {
+    if (bits_.empty()) return hashed_.insert(id).second;
+    uint64_t& word = bits_[id >> 6];
+    const uint64_t bit = uint64_t(1) << (id & 63);
+    if (word & bit) return false;
+    word |= bit;
+    inserted_.push_back(id);
+    return true;
+  }
+  void clear() {
+    for (uint64_t id : inserted_) bits_[id >> 6] = 0;
+    inserted_.clear();
+    hashed_.clear();
+  }
+  uint64_t size() const { return bits_.empty() ? hashed_.size() : inserted_.size(); }
+
+ private:
+  std::vector<uint64_t> bits_;
+  std::vector<uint64_t> inserted_;
+  std::unordered_set<uint64_t> hashed_;
+};
+
 // MODEL §1 work units: slices, or (segment, slice) pairs segment-major. Need(w) is the prefetcher's:
 // ORACLE the touch lists concatenated in first-touch order, GEOMETRIC the engine's scan conversion of
 // the slice plane from the frame geometry (replay::geometric_need, a function of the geometry only).
@@ -150,7 +179,7 @@ std::vector<Unit> units_of(const FrameTrace& t, const pb::MemoryConfig& c, const
     grid.dims[a] = dims[a];
     grid.grid[a] = (dims[a] + grid.n - 1) / grid.n;
   }
-  std::unordered_set<uint64_t> seen;
+  IdSet seen(grid.subcube_count());
   for (size_t w = 0; w < out.size(); ++w) {
     Unit& u = out[w];
     if (geometric) {
@@ -166,7 +195,7 @@ std::vector<Unit> units_of(const FrameTrace& t, const pb::MemoryConfig& c, const
       const RowRecord& row = t.rows[r];
       for (uint32_t i = 0; i < row.touch_count; ++i) {
         uint64_t id = t.touches[row.touch_begin + i].id;
-        if (seen.insert(id).second) u.need.push_back(id);
+        if (seen.insert(id)) u.need.push_back(id);
       }
     }
   }
@@ -386,11 +415,9 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
   st.set_rdram_bytes(fills * ch.fill_bytes_unit * 8);
   st.set_subcube_fills(fills);
   st.set_bank_rotations(uint64_t(generations));
-  std::vector<uint64_t> distinct;
-  distinct.reserve(frame.touches.size());
-  for (const SubcubeTouch& t : frame.touches) distinct.push_back(t.id);
-  std::sort(distinct.begin(), distinct.end());
-  st.set_subcubes_touched(uint64_t(std::unique(distinct.begin(), distinct.end()) - distinct.begin()));
+  IdSet distinct(uint64_t((dims[0] + n - 1) / n) * ((dims[1] + n - 1) / n) * ((dims[2] + n - 1) / n));
+  for (const SubcubeTouch& t : frame.touches) distinct.insert(t.id);
+  st.set_subcubes_touched(distinct.size());
   st.set_max_unit_reads(u64(reads_total / 8));
   return st;
 }
