@@ -99,6 +99,7 @@ void write_sweep_manifest(const std::string& dir, const SweepSpec& spec) {
 
 SweepSpec read_sweep_manifest(const std::string& dir) {
   const std::string path = (fs::path(dir) / "sweep.txt").string();
+  if (fs::is_directory(path)) throw Error(path, "", "is a directory, not a sweep manifest");
   std::ifstream in(path);
   if (!in) throw Error(path, "", "no sweep manifest here (not a directory written by analysis sweep)");
   SweepSpec spec;
@@ -115,6 +116,8 @@ SweepSpec read_sweep_manifest(const std::string& dir) {
     else if (key == "vary") spec.axes.push_back(parse_vary(value));
     else throw Error(path, "line " + std::to_string(number), "unknown key '" + key + "'");
   }
+  if (spec.trace.empty() || spec.config.empty() || spec.axes.empty())
+    throw Error(path, "", "incomplete sweep manifest: it needs trace, config and vary lines");
   return spec;
 }
 
@@ -206,6 +209,11 @@ void check_points(const SweepSpec& spec, const std::vector<SweepPoint>& points) 
     replay::load_memory_config(spec.config, overrides);
   }
   replay::parse_fidelity(spec.fidelity);
+  // The trace too, once, before any point: a bad trace is one error, not one per point.
+  const TraceReader trace(spec.trace);
+  if (trace.index_recovered())
+    throw Error(spec.trace, "index", "the trace is damaged or incomplete (" + trace.recovery_note() +
+                                         "); re-record it or repair it with tracegen");
 }
 
 }  // namespace
