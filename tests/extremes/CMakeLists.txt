@@ -18,3 +18,4 @@ extremes_test(extremes_size_large_test SOURCES size_large_test.cpp EXTRA_LABELS 
 extremes_test(extremes_shading_test SOURCES shading_test.cpp)
 extremes_test(extremes_memory_test SOURCES memory_test.cpp)
 extremes_test(extremes_determinism_test SOURCES determinism_test.cpp)
+extremes_test(extremes_bad_input_test SOURCES bad_input_test.cpp)
