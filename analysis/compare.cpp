@@ -217,7 +217,19 @@ std::vector<std::string> Comparison::regressions() const {
 
 pb::ReplayReport load_report(const std::string& path) {
   pb::ReplayReport r;
-  read_json_file(path, &r);
+  try {
+    read_json_file(path, &r);
+  } catch (const Error& e) {
+    // the JSON parser's message spans lines (with a caret); CI logs want one line
+    std::string problem;
+    for (char c : e.problem()) {
+      if (c == '\n' || c == '\r' || c == '^') c = ' ';
+      if (c == ' ' && (problem.empty() || problem.back() == ' ')) continue;
+      problem += c;
+    }
+    while (!problem.empty() && problem.back() == ' ') problem.pop_back();
+    throw Error(e.file(), e.place(), problem);
+  }
   if (!r.has_totals()) throw Error(path, "totals", "not a replay report: it has no \"totals\" object");
   if (r.totals().samples() == 0 || r.totals().cycles() == 0)
     throw Error(path, "totals", "not a usable replay report: totals.samples and totals.cycles must be > 0");
@@ -282,8 +294,8 @@ void register_compare_command(CLI::App& app) {
                  "1: a metric regressed beyond it (named in the output); 2: bad input.");
   sub->add_option("base", opt->base, "baseline report (JSON written by replay run --report)")->required();
   sub->add_option("new", opt->next, "new report to check against the baseline")->required();
-  sub->add_option("--tolerance", opt->tolerances, "METRIC=PCT allowed worsening (repeatable). " +
-                                                      volmem::analysis::tolerance_help());
+  sub->add_option("--tolerance", opt->tolerances,
+                  "METRIC=PCT allowed worsening in percent (repeatable; defaults below)");
   sub->add_option("--markdown", opt->markdown, "also write the comparison as a Markdown file");
   sub->footer(volmem::analysis::tolerance_help());
   volmem::analysis::set_command_action(sub, [opt] {
