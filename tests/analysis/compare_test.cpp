@@ -49,7 +49,7 @@ TEST(ToleranceTest, ParsesNamesGlobsOffAndLaterWins) {
 }
 
 TEST(ToleranceTest, RejectsMalformedArguments) {
-  for (const char* bad : {"cycles", "cycles=", "=3", "cycles=-1", "cycles=abc", "cycles=1x", "nosuch=1", "stal*=1"}) {
+  for (const char* bad : {"cycles", "cycles=", "=3", "cycles=-1", "cycles=abc", "cycles=1x", "nosuch=1", "nosuch*=1"}) {
     EXPECT_THROW(ToleranceTable::parse({bad}), Error) << bad;
   }
 }
