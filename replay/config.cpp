@@ -110,10 +110,15 @@ uint64_t effective_bank_size_voxels(const pb::MemoryConfig& config, const uint32
   if (config.cache().bank_size_voxels() != 0) return config.cache().bank_size_voxels();
   // Analytic bound (DESIGN §2.4): N^2 * 4n for whole slices, 3n * N * S_z for segments; N is the
   // largest volume edge, rounded up to whole sub-cubes.
+  // Decision: S_z enters the segment bound as at least 2n rows. However few scanlines a segment has,
+  // its strip still touches whole sub-cube layers (n voxels tall, plus the interpolation neighbour
+  // layer), so 3n * N * S_z undersizes the banks for S_z < 2n: the extremes suite measured hazards at
+  // S_z = 1..3 (and at 4 with a supersampled grid) and none from 2n = 8 rows up.
   const uint64_t n = config.subcube_edge();
   uint64_t N = std::max({dims[0], dims[1], dims[2]});
   N = (N + n - 1) / n * n;
-  uint64_t v = config.segment_rows() > 0 ? 3 * n * N * config.segment_rows() : N * N * 4 * n;
+  const uint64_t segment_rows = std::max<uint64_t>(config.segment_rows(), 2 * n);
+  uint64_t v = config.segment_rows() > 0 ? 3 * n * N * segment_rows : N * N * 4 * n;
   const uint32_t percent = config.cache().bank_size_percent_of_bound();
   if (percent != 0) v = v * percent / 100;
   const uint64_t n3 = n * n * n;

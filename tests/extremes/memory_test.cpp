@@ -119,7 +119,6 @@ struct MemoryCase {
   std::string refused_field;    // non-empty: validation must refuse, naming this field
   bool hazard_free = true;
   uint64_t min_cycles = 0;      // lower bound on total cycles (e.g. beyond 2^32)
-  std::string skip_reason;      // a known open problem (see /tmp/volmem_extremes_findings.md)
 };
 void PrintTo(const MemoryCase& c, std::ostream* os) { *os << c.name; }
 
@@ -134,10 +133,6 @@ MemoryCase runs(std::string name, uint32_t n, std::vector<std::string> ov, uint6
 MemoryCase refused(std::string name, uint32_t n, std::vector<std::string> ov, std::string field) {
   MemoryCase c = runs(std::move(name), n, std::move(ov));
   c.refused_field = std::move(field);
-  return c;
-}
-MemoryCase skipped(MemoryCase c, std::string reason) {
-  c.skip_reason = std::move(reason);
   return c;
 }
 MemoryCase hazardous(std::string name, uint32_t n, std::vector<std::string> ov) {
@@ -158,7 +153,6 @@ pb::ReplayReport replay(const std::string& trace, const pb::MemoryConfig& cfg,
 class MemoryExtremes : public ::testing::TestWithParam<MemoryCase> {};
 TEST_P(MemoryExtremes, RunsWithInvariantsOrIsRefused) {
   const MemoryCase& mc = GetParam();
-  if (!mc.skip_reason.empty()) GTEST_SKIP() << mc.skip_reason;
   std::vector<std::string> ov = {"subcube_edge=" + std::to_string(mc.n)};
   ov.insert(ov.end(), mc.overrides.begin(), mc.overrides.end());
   if (!mc.refused_field.empty()) {
@@ -220,9 +214,10 @@ INSTANTIATE_TEST_SUITE_P(
         // The analytic segment bound 3n*N*S_z (DESIGN §2.4), the default bank size with segments, is too
         // small for S_z below about 2n rows: the replay correctly counts hazards, so "correctly sized"
         // does not hold for the default. Finding F3.
-        skipped(runs("segments_1_row_default_bound", 4, {"segment_rows=1"}),
-                "finding F3 (/tmp/volmem_extremes_findings.md): the default segment bank size 3n*N*S_z "
-                "undersizes banks for S_z < ~2n; replay reports hazards"),
+        // The default segment bound counts at least 2n rows (replay/config.cpp), so one-row segments
+        // are correctly sized (finding F3).
+        runs("segments_1_row_default_bound", 4, {"segment_rows=1"}),
+        runs("segments_3_rows_default_bound", 4, {"segment_rows=3"}),
         runs("pipelines_64", 4, {"pipelines=64"}),
         runs("lookahead_0", 4, {"prefetch.lookahead_slices=0"}),
         runs("lookahead_huge", 4, {"prefetch.lookahead_slices=1000000"}),
