@@ -209,7 +209,11 @@ void check_points(const SweepSpec& spec, const std::vector<SweepPoint>& points) 
     replay::load_memory_config(spec.config, overrides);
   }
   replay::parse_fidelity(spec.fidelity);
-  // The trace too, once, before any point: a bad trace is one error, not one per point.
+}
+
+// The trace, once, before any point: a bad trace is one error, not one per point. Done by the command,
+// not by run_sweep/emit_jobs, whose runners decide how (and whether) they read the trace.
+void check_sweep_trace(const SweepSpec& spec) {
   const TraceReader trace(spec.trace);
   if (trace.index_recovered())
     throw Error(spec.trace, "index", "the trace is damaged or incomplete (" + trace.recovery_note() +
@@ -374,6 +378,7 @@ void register_sweep_command(CLI::App& app) {
   sub->add_flag("--quiet", opt->quiet, "no progress lines");
   set_command_action(sub, [opt] {
     for (const std::string& v : opt->vary) opt->spec.axes.push_back(parse_vary(v));
+    check_sweep_trace(opt->spec);
     if (opt->emit) {
       for (const std::string& line : emit_jobs(opt->spec, opt->out, opt->replay_bin)) std::printf("%s\n", line.c_str());
       return 0;
