@@ -108,7 +108,7 @@ TEST_F(FidelityLevels, EveryLevelReportsItsSpeedAndWhatItModels) {
     EXPECT_GT(r.replay_speed().samples_per_second(), 0);
     EXPECT_GT(r.models_size(), 0);
     EXPECT_EQ(r.totals().samples(), run(orbit_, c, replay::Fidelity::kTiming).totals().samples());
-    if (f != replay::Fidelity::kData && f != replay::Fidelity::kTiming) EXPECT_GT(r.dropped_size(), 0);
+    if (f != replay::Fidelity::kData && f != replay::Fidelity::kTiming) { EXPECT_GT(r.dropped_size(), 0); }
   }
 }
 

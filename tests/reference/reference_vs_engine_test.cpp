@@ -208,7 +208,7 @@ TEST(ReferenceVsEngine, DemandFetchAndBlocking) {
         for (const Scene& scene : scenes()) {
           expect_equal(std::string(mode) + " " + blocking + " " + look, scene, config, &ex);
         }
-        if (std::string(mode) == "prefetch.mode=NONE") EXPECT_GT(ex.stalls[reference::kDemandMiss], 0u);
+        if (std::string(mode) == "prefetch.mode=NONE") { EXPECT_GT(ex.stalls[reference::kDemandMiss], 0u); }
         if (std::string(mode) == "prefetch.mode=ORACLE" && std::string(blocking) == "cache.blocking=true") {
           EXPECT_GT(ex.stalls[reference::kWriteBlock], 0u);
         }
