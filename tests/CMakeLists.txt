@@ -1,16 +1,27 @@
 # Test suite. Each module's tests live in their own folder with their own CMakeLists.txt.
 # Labels: every test has its module label; "extremes" marks the stability suite; "large" marks the
-# opt-in tests with big volumes or long paths (ctest -L large), excluded from the default run by
-# the README's test command (ctest -LE large).
+# opt-in tests with big volumes or long paths, built only with -DVOLMEM_LARGE_TESTS=ON (then ctest -L large).
 include(GoogleTest)
+option(VOLMEM_LARGE_TESTS "Build and register the opt-in tests labelled large (big volumes, long paths)" OFF)
+
 function(volmem_gtest name)
   cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES;LIBS;EXTRA_LABELS" ${ARGN})
+  # Opt-in tests are not even built unless asked for: cmake -DVOLMEM_LARGE_TESTS=ON, then ctest -L large.
+  if("large" IN_LIST T_EXTRA_LABELS AND NOT VOLMEM_LARGE_TESTS)
+    return()
+  endif()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABEL};${T_EXTRA_LABELS}" TIMEOUT ${T_TIMEOUT}
+  # One label per test: gtest_discover_tests splices PROPERTIES into set_tests_properties() and
+  # splits a list value, so only one label survives reliably (a second one garbled TIMEOUT).
+  set(label ${T_LABEL})
+  if("large" IN_LIST T_EXTRA_LABELS)
+    set(label large)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} TIMEOUT ${T_TIMEOUT}
                        DISCOVERY_TIMEOUT 60)
 endfunction()
 

@@ -1,5 +1,6 @@
 # The extremes suite (issue 7): numerical stability at the extremes and robustness under bad input.
-# Every test carries the label "extremes"; the slow ones also "large" (opt-in, see README.md).
+# Every test carries the label "extremes"; the slow ones "large" instead (opt-in, -DVOLMEM_LARGE_TESTS=ON,
+# see README.md).
 # Tests that drive the real CLIs find them through compile definitions naming the built executables.
 set(EXTREMES_LIBS volmem_analysis volmem_replay volmem_tracegen volmem_formats)
 function(extremes_test name)
@@ -9,6 +10,9 @@ function(extremes_test name)
   endif()
   volmem_gtest(${name} LABEL extremes SOURCES ${E_SOURCES} LIBS ${EXTREMES_LIBS} EXTRA_LABELS ${E_EXTRA_LABELS}
                TIMEOUT ${E_TIMEOUT})
+  if(NOT TARGET ${name})  # an opt-in test that this configuration does not build
+    return()
+  endif()
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE VOLMEM_TRACEGEN_BIN="$<TARGET_FILE:tracegen>"
                              VOLMEM_REPLAY_BIN="$<TARGET_FILE:replay>" VOLMEM_ANALYSIS_BIN="$<TARGET_FILE:analysis>")

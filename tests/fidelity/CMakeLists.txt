@@ -10,6 +10,8 @@ volmem_gtest(fidelity_sparse_test LABEL fidelity SOURCES fidelity_sparse_test.cp
 # The dense-mapper comparison allocates the full 2048^3 mapping table (GiBs): opt-in.
 volmem_gtest(fidelity_sparse_large_test LABEL fidelity EXTRA_LABELS large SOURCES fidelity_sparse_test.cpp
              LIBS volmem_reference_sim volmem_replay volmem_formats TIMEOUT 900)
-target_compile_definitions(fidelity_sparse_large_test PRIVATE VOLMEM_FIDELITY_LARGE=1)
+if(TARGET fidelity_sparse_large_test)
+  target_compile_definitions(fidelity_sparse_large_test PRIVATE VOLMEM_FIDELITY_LARGE=1)
+endif()
 volmem_gtest(fidelity_study_test LABEL fidelity SOURCES fidelity_study_test.cpp
              LIBS volmem_analysis volmem_reference_sim volmem_replay volmem_formats)
