@@ -66,6 +66,19 @@ struct SingleEntryPostCache {
 template <Mapper MapperT, class PostCacheT, bool kData>
 class FrameEngine {
   static constexpr bool kSingle = std::is_same_v<PostCacheT, SingleEntryPostCache>;
+  // Timing level generates each pipeline's samples ahead (DESIGN §6): which units miss their
+  // post-cache and whether any missing unit's sub-cube changed depend only on the pipeline's own
+  // sample sequence, never on time, so the cycle loop sees a precomputed mask per sample and runs
+  // the sub-cube resolution only when a unit crossed into another sub-cube. Data mode takes the
+  // plain per-sample path (post-cache values depend on time through hazards); tests hold the two
+  // to the same cycles and stalls.
+  static constexpr bool kFast = !kData;
+  static constexpr uint32_t kBlock = 256;
+  struct Generated {
+    uint32_t bx, by, bz;  // base voxel
+    uint8_t miss;         // units that miss their post-cache
+    uint8_t resolve;      // some missing unit's sub-cube is not the one cached for it
+  };
 
  public:
   explicit FrameEngine(const FrameSetup& s)
@@ -122,7 +135,8 @@ class FrameEngine {
     // cursor over the chunk's samples
     uint32_t row = 0, run = 0, col = 0, run_end = 0;
     int64_t x = 0, y = 0, z = 0;
-    uint64_t left = 0;
+    uint64_t left = 0;  // samples the cursor has not yet passed
+    uint64_t todo = 0;  // samples of the chunk not yet completed
     // sample in progress
     bool in_progress = false;
     uint8_t miss = 0, rem = 0;
@@ -133,13 +147,24 @@ class FrameEngine {
     uint32_t read_slot[8] = {};
     uint32_t read_off[8] = {};
     uint16_t uval[8] = {};                  // data mode: the value each unit delivered
-    uint32_t cx[2] = {}, cy[2] = {}, cz[2] = {};  // single-entry post-caches: each unit's last voxel
+    // single-entry post-caches: each unit's last voxel (~0: none yet) and, fast path, its sub-cube
+    uint32_t cx[2] = {~0u, ~0u}, cy[2] = {~0u, ~0u}, cz[2] = {~0u, ~0u};
+    uint64_t scx[2] = {}, scy[2] = {}, scz[2] = {};
     uint64_t verified_timed[8] = {}, verified_until[8] = {};
     // resolved sub-cube per unit (valid for one work unit: epoch)
     uint64_t cached_id[8] = {};
     uint32_t cached_slot[8] = {}, cached_gen[8] = {}, cached_epoch[8] = {};
     PostCacheT pc[8];
     uint64_t contention = 0, last_done = 0, samples = 0;
+    // Summary of verified_*: every unit in ok_mask was verified at timed count ok_timed and stays
+    // verified before cycle ok_until, so a sample missing only those units needs no slot check.
+    uint8_t ok_mask = 0;
+    uint64_t ok_timed = 0, ok_until = 0;
+    // Timing fast path: samples generated ahead of the cycle loop (see generate()).
+    uint64_t gen_id[8] = {};
+    uint8_t gen_valid = 0;
+    uint32_t blk_pos = 0, blk_len = 0;
+    Generated block[kBlock];
   };
   struct Frozen {
     uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0;
@@ -294,22 +319,19 @@ class FrameEngine {
     set_run(p, r, k, 0);
   }
 
-  // A sample is about to be processed: find its post-cache misses and resolve the sub-cubes of
-  // those reads (MODEL.md §2, §9.1, §9.3). Per axis, unit u's voxel is the even (u bit 0) or odd
-  // (u bit 1) one of {b, b+1}, so the 8 units' coordinates come from 2 candidates per axis.
-  void take(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
-    const uint32_t bx = uint32_t(p.x >> kFracBits), by = uint32_t(p.y >> kFracBits), bz = uint32_t(p.z >> kFracBits);
-    p.in_progress = true;
-    if (p.have_last && bx == p.bx && by == p.by && bz == p.bz && s_.post_entries > 0) {
-      p.miss = p.rem = 0;  // same base: every unit's voxel is its post-cache's newest entry
-      return;
-    }
+  // Which of the 8 units miss their post-cache for the sample with base (bx, by, bz) (MODEL.md §2,
+  // §9.1), advancing the post-caches: per axis, unit u's voxel is the even (u bit 0) or odd (u bit 1)
+  // one of {b, b+1}, so the 8 units' coordinates come from 2 candidates per axis. Plain path: the
+  // misses are inserted when the sample completes; fast path: at once (same order per pipeline).
+  uint8_t post_cache_misses(Pipe& p, uint32_t bx, uint32_t by, uint32_t bz) {
+    if (p.have_last && bx == p.bx && by == p.by && bz == p.bz && s_.post_entries > 0)
+      return 0;  // same base: every unit's voxel is its post-cache's newest entry
     p.bx = bx;
     p.by = by;
     p.bz = bz;
     const uint32_t cx[2] = {(bx + 1) & ~1u, bx | 1u}, cy[2] = {(by + 1) & ~1u, by | 1u},
                    cz[2] = {(bz + 1) & ~1u, bz | 1u};
-    uint8_t miss;
+    uint8_t miss = 0;
     if constexpr (kSingle) {
       // One entry per unit: a unit misses exactly when its voxel coordinate changed on some axis.
       miss = p.have_last ? uint8_t((cx[0] != p.cx[0] ? 0x55 : 0) | (cx[1] != p.cx[1] ? 0xAA : 0) |
@@ -318,7 +340,6 @@ class FrameEngine {
                          : uint8_t(0xFF);
       for (int i = 0; i < 2; ++i) p.cx[i] = cx[i], p.cy[i] = cy[i], p.cz[i] = cz[i];
     } else {
-      miss = 0;
       const uint64_t kx[2] = {cx[0], cx[1]}, ky[2] = {key_[1][cy[0]], key_[1][cy[1]]},
                      kz[2] = {key_[2][cz[0]], key_[2][cz[1]]};
       for (uint32_t u = 0; u < 8; ++u) {
@@ -330,23 +351,180 @@ class FrameEngine {
           continue;
         }
         miss |= uint8_t(1u << u);
+        if constexpr (kFast)
+          if (s_.post_entries > 0) p.pc[u].insert(key, 0);
       }
     }
-    p.miss = p.rem = miss;
-    if (!miss) return;
-    const uint64_t ix[2] = {sc_[0][cx[0]], sc_[0][cx[1]]}, iy[2] = {sc_[1][cy[0]], sc_[1][cy[1]]},
-                   iz[2] = {sc_[2][cz[0]], sc_[2][cz[1]]};
+    p.have_last = true;
+    return miss;
+  }
+
+  // The sub-cubes of the 8 units' voxels for base (bx, by, bz): id of unit u =
+  // ix[u & 1] + iy[(u >> 1) & 1] + iz[u >> 2].
+  struct UnitSubcubes {
+    uint64_t ix[2], iy[2], iz[2];
+    uint64_t id(uint32_t u) const { return ix[u & 1] + iy[(u >> 1) & 1] + iz[u >> 2]; }
+  };
+  UnitSubcubes unit_subcubes(uint32_t bx, uint32_t by, uint32_t bz) const {
+    return {{sc_[0][(bx + 1) & ~1u], sc_[0][bx | 1u]},
+            {sc_[1][(by + 1) & ~1u], sc_[1][by | 1u]},
+            {sc_[2][(bz + 1) & ~1u], sc_[2][bz | 1u]}};
+  }
+
+  // Plain path: a sample is about to be processed: find its post-cache misses and resolve them.
+  void take(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
+    p.in_progress = true;
+    p.miss = p.rem =
+        post_cache_misses(p, uint32_t(p.x >> kFracBits), uint32_t(p.y >> kFracBits), uint32_t(p.z >> kFracBits));
+    if (p.miss) resolve_reads(p, w, c, fz);
+  }
+
+  // Fast path: the next generated sample; resolution only if a missing unit changed sub-cube.
+  void take_generated(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
+    if (p.blk_pos == p.blk_len) generate(p);
+    const Generated& g = p.block[p.blk_pos++];
+    p.in_progress = true;
+    p.miss = p.rem = g.miss;
+    if (g.resolve) {
+      p.bx = g.bx;
+      p.by = g.by;
+      p.bz = g.bz;
+      resolve_reads(p, w, c, fz);
+    }
+  }
+
+  // Generates the pipeline's next samples (at most kBlock) from its cursor, a run at a time.
+  // `resolve` replays the cache test of resolve_reads() (cached_id / cached_epoch) on the
+  // generator's own copy, which sees the same reads in the same order; without a prefetcher that
+  // test also depends on time (the valid flag), so every sample with a miss is resolved.
+  void generate(Pipe& p) {
+    uint32_t k = 0;
+    while (k < kBlock && p.left > 0) {
+      const RowRecord& row = s_.frame->rows[p.row];
+      const uint32_t count = uint32_t(std::min<uint64_t>({uint64_t(p.run_end - p.col), p.left, uint64_t(kBlock - k)}));
+      if constexpr (kSingle) generate_single(p, row, count, &p.block[k]);
+      else generate_general(p, row, count, &p.block[k]);
+      k += count;
+      skip(p, row, count);
+    }
+    p.blk_pos = 0;
+    p.blk_len = k;
+  }
+
+  // Moves the cursor `count` samples on within its run (to the next run if it ends there).
+  void skip(Pipe& p, const RowRecord& row, uint32_t count) {
+    p.left -= count;
+    p.col += count;
+    p.x += int64_t(count) * row.step[0];
+    p.y += int64_t(count) * row.step[1];
+    p.z += int64_t(count) * row.step[2];
+    if (p.left == 0 || p.col < p.run_end) return;
+    uint32_t r = p.row, k = p.run + 1;
+    while (k >= s_.frame->rows[r].run_count) {
+      ++r;
+      k = 0;
+    }
+    set_run(p, r, k, 0);
+  }
+
+  // Single-entry post-caches, branch-free per sample: a unit misses iff one of its voxel
+  // coordinates changed (the even or odd candidate of some axis), and its sub-cube changed iff that
+  // candidate's sub-cube coordinate changed. The previous coordinates start at ~0 (all miss).
+  void generate_single(Pipe& p, const RowRecord& row, uint32_t count, Generated* out) {
+    int64_t x = p.x, y = p.y, z = p.z;
+    const int64_t dx = row.step[0], dy = row.step[1], dz = row.step[2];
+    uint32_t c[6] = {p.cx[0], p.cx[1], p.cy[0], p.cy[1], p.cz[0], p.cz[1]};
+    uint64_t sc[6] = {p.scx[0], p.scx[1], p.scy[0], p.scy[1], p.scz[0], p.scz[1]};
+    uint8_t valid = p.gen_valid;
+    const bool prefetch = s_.prefetcher != nullptr;
+    const uint64_t *sc_x = sc_[0].data(), *sc_y = sc_[1].data(), *sc_z = sc_[2].data();
+    for (uint32_t i = 0; i < count; ++i, x += dx, y += dy, z += dz) {
+      const uint32_t bx = uint32_t(x >> kFracBits), by = uint32_t(y >> kFracBits), bz = uint32_t(z >> kFracBits);
+      const uint32_t n[6] = {(bx + 1) & ~1u, bx | 1u, (by + 1) & ~1u, by | 1u, (bz + 1) & ~1u, bz | 1u};
+      const uint64_t ns[6] = {sc_x[n[0]], sc_x[n[1]], sc_y[n[2]], sc_y[n[3]], sc_z[n[4]], sc_z[n[5]]};
+      static constexpr uint8_t kUnits[6] = {0x55, 0xAA, 0x33, 0xCC, 0x0F, 0xF0};
+      uint8_t miss = 0, moved = 0;
+      for (int a = 0; a < 6; ++a) {
+        miss |= uint8_t(-uint8_t(n[a] != c[a]) & kUnits[a]);
+        moved |= uint8_t(-uint8_t(ns[a] != sc[a]) & kUnits[a]);
+        c[a] = n[a];
+        sc[a] = ns[a];
+      }
+      Generated& g = out[i];
+      g.bx = bx;
+      g.by = by;
+      g.bz = bz;
+      g.miss = miss;
+      g.resolve = uint8_t(((prefetch ? (moved | uint8_t(~valid)) : 0xFF) & miss) != 0);
+      valid |= miss;
+    }
+    for (int i = 0; i < 2; ++i) {
+      p.cx[i] = c[i], p.cy[i] = c[2 + i], p.cz[i] = c[4 + i];
+      p.scx[i] = sc[i], p.scy[i] = sc[2 + i], p.scz[i] = sc[4 + i];
+    }
+    p.gen_valid = valid;
+  }
+
+  void generate_general(Pipe& p, const RowRecord& row, uint32_t count, Generated* out) {
+    int64_t x = p.x, y = p.y, z = p.z;
+    for (uint32_t i = 0; i < count; ++i, x += row.step[0], y += row.step[1], z += row.step[2]) {
+      Generated& g = out[i];
+      g.bx = uint32_t(x >> kFracBits);
+      g.by = uint32_t(y >> kFracBits);
+      g.bz = uint32_t(z >> kFracBits);
+      g.miss = post_cache_misses(p, g.bx, g.by, g.bz);
+      g.resolve = 0;
+      if (!g.miss) continue;
+      if (!s_.prefetcher) {
+        g.resolve = 1;
+        continue;
+      }
+      const UnitSubcubes sc = unit_subcubes(g.bx, g.by, g.bz);
+      for (uint32_t m = g.miss; m; m &= m - 1) {
+        const uint32_t u = uint32_t(std::countr_zero(m));
+        const uint64_t id = sc.id(u);
+        g.resolve |= uint8_t(!(p.gen_valid >> u & 1) || p.gen_id[u] != id);
+        p.gen_id[u] = id;
+      }
+      p.gen_valid |= g.miss;
+    }
+  }
+
+  // Resolves the sub-cubes of the sample's post-cache misses (p.miss at base p.bx/by/bz) that are not
+  // cached for their unit in this work unit: demand fetch, rotation (MODEL.md §5, §7, §9.3).
+  void resolve_reads(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
+    const uint8_t miss = p.miss;
+    const UnitSubcubes sc = unit_subcubes(p.bx, p.by, p.bz);
     uint64_t pending[8];
     int npending = 0;
     for (uint32_t u = 0; u < 8; ++u) {
       if (!(miss >> u & 1)) continue;
-      const uint64_t id = ix[u & 1] + iy[(u >> 1) & 1] + iz[u >> 2];
+      const uint64_t id = sc.id(u);
       p.read_id[u] = id;
-      if constexpr (kData)
+      if constexpr (kData) {
+        const uint32_t cx[2] = {(p.bx + 1) & ~1u, p.bx | 1u}, cy[2] = {(p.by + 1) & ~1u, p.by | 1u},
+                       cz[2] = {(p.bz + 1) & ~1u, p.bz | 1u};
         p.read_off[u] = off_[0][cx[u & 1]] + off_[1][cy[(u >> 1) & 1]] + off_[2][cz[u >> 2]];
+      }
       if (p.cached_id[u] == id && p.cached_epoch[u] == epoch_ &&
           (s_.prefetcher || mem_.valid(Assignment{p.cached_gen[u], 0, 0})))
         continue;
+      if (s_.prefetcher) {
+        // With a prefetcher, a sub-cube resolved once in this work unit keeps its assignment for the
+        // rest of it (the prefetcher runs only at unit starts, a demand fill happens only to an
+        // unassigned sub-cube) and needs no rotation again: reuse it, with its slot check.
+        const Resolved& r = recent_[recent_index(id)];
+        if (r.id == id && r.epoch == epoch_) {
+          p.cached_id[u] = id;
+          p.cached_gen[u] = r.gen;
+          p.cached_slot[u] = r.slot;
+          p.cached_epoch[u] = epoch_;
+          p.verified_timed[u] = r.verified_timed;
+          p.verified_until[u] = r.verified_until;
+          p.ok_mask &= uint8_t(~(1u << u));
+          continue;
+        }
+      }
       bool seen = false;
       for (int i = 0; i < npending; ++i) seen |= pending[i] == id;
       if (!seen) pending[npending++] = id;
@@ -355,6 +533,9 @@ class FrameEngine {
     std::sort(pending, pending + npending);
     Assignment a[8];
     resolve(pending, npending, w, c, a, fz);
+    if (s_.prefetcher)
+      for (int i = 0; i < npending; ++i)
+        recent_[recent_index(pending[i])] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
     for (uint32_t u = 0; u < 8; ++u) {
       if (!(miss >> u & 1)) continue;
       for (int i = 0; i < npending; ++i) {
@@ -364,44 +545,66 @@ class FrameEngine {
         p.cached_slot[u] = mem_.slot_index(a[i]);
         p.cached_epoch[u] = epoch_;
         p.verified_timed[u] = ~uint64_t{0};
+        p.ok_mask &= uint8_t(~(1u << u));
       }
     }
   }
 
-  void complete(Pipe& p, uint64_t c) {
+  // The sample completes in cycle c: its slot checks (hazards), data-mode values and compositing.
+  void complete(Pipe& p, uint64_t c, uint32_t slice) {
     const uint8_t miss = p.miss;
-    const RowRecord& row = s_.frame->rows[p.row];
-    if (miss) {
-      const uint64_t timed = mem_.timed_count();
+    const uint64_t timed = mem_.timed_count();
+    if (miss && ((miss & ~p.ok_mask) || p.ok_timed != timed || c >= p.ok_until)) verify_reads(p, c, slice);
+    if constexpr (kData) {
       for (uint32_t u = 0; u < 8; ++u) {
         if (!(miss >> u & 1)) continue;
-        // The slot check is cached per unit until a new fill is timed or the known content expires.
-        if (p.verified_timed[u] != timed || c >= p.verified_until[u]) {
-          check_read(p.read_id[u], p.cached_slot[u], c, row.slice);
-          const SlotState& st = mem_.slots[p.cached_slot[u]];
-          const bool holds = st.current == p.read_id[u];
-          p.verified_timed[u] = holds ? timed : ~uint64_t{0};
-          p.verified_until[u] = !holds ? 0 : st.pending == kNoSubcube ? UINT64_MAX : st.pending_done;
-        }
-        uint16_t v = 0;
-        if constexpr (kData) v = p.uval[u] = read_value(p.cached_slot[u], p.read_off[u]);
+        const uint16_t v = p.uval[u] = read_value(p.cached_slot[u], p.read_off[u]);
         if constexpr (!kSingle)
           if (s_.post_entries > 0) p.pc[u].insert(p.key[u], v);
       }
     }
     ++miss_histogram_[miss];
     if constexpr (kData) {
+      const RowRecord& row = s_.frame->rows[p.row];
       const uint32_t bp = (p.bx & 1) | (p.by & 1) << 1 | (p.bz & 1) << 2;
       uint16_t vox[8];
       for (uint32_t u = 0; u < 8; ++u) vox[u ^ bp] = p.uval[u];
       comp_->begin_row(row.slice, row.v);
       comp_->add_sample(vox, p.x, p.y, p.z, p.col);
     }
-    p.have_last = true;
     p.in_progress = false;
     p.last_done = c;
     ++p.samples;
-    advance(p);
+    --p.todo;
+    if constexpr (!kFast) advance(p);
+  }
+
+  // Slot checks of the sample's reads. A unit's check is cached until a new fill is timed or the
+  // content it verified expires; ok_mask / ok_until summarise those caches for complete().
+  void verify_reads(Pipe& p, uint64_t c, uint32_t slice) {
+    const uint64_t timed = mem_.timed_count();
+    for (uint32_t u = 0; u < 8; ++u) {
+      if (!(p.miss >> u & 1)) continue;
+      if (p.verified_timed[u] == timed && c < p.verified_until[u]) continue;
+      check_read(p.cached_id[u], p.cached_slot[u], c, slice);
+      const SlotState& st = mem_.slots[p.cached_slot[u]];
+      const bool holds = st.current == p.cached_id[u];
+      p.verified_timed[u] = holds ? timed : ~uint64_t{0};
+      p.verified_until[u] = !holds ? 0 : st.pending == kNoSubcube ? UINT64_MAX : st.pending_done;
+      if (s_.prefetcher) {
+        Resolved& r = recent_[recent_index(p.cached_id[u])];
+        if (r.id == p.cached_id[u] && r.epoch == epoch_ && r.slot == p.cached_slot[u])
+          r.verified_timed = p.verified_timed[u], r.verified_until = p.verified_until[u];
+      }
+    }
+    p.ok_mask = 0;
+    p.ok_timed = timed;
+    p.ok_until = UINT64_MAX;
+    for (uint32_t u = 0; u < 8; ++u) {
+      if (p.verified_timed[u] != timed) continue;
+      p.ok_mask |= uint8_t(1u << u);
+      p.ok_until = std::min(p.ok_until, p.verified_until[u]);
+    }
   }
 
   uint64_t run_voxel_unit(uint32_t w, uint64_t start) {
@@ -413,11 +616,13 @@ class FrameEngine {
     for (uint32_t k = 0; k < P; ++k) {
       Pipe& p = pipes_[k];
       const uint64_t first = k * L;
-      p.left = first < u.samples ? std::min(L, u.samples - first) : 0;
+      p.left = p.todo = first < u.samples ? std::min(L, u.samples - first) : 0;
       p.contention = 0;
       p.samples = 0;
       p.last_done = start;
       p.in_progress = false;
+      p.gen_valid = 0;  // the generator's copy of the cache test starts afresh (epoch_)
+      p.blk_pos = p.blk_len = 0;
       if (p.left) {
         seek(p, u, first);
         ++active;
@@ -429,9 +634,10 @@ class FrameEngine {
     while (active > 0) {
       for (uint32_t k = 0; k < P; ++k) {
         Pipe& p = pipes_[k];
-        if (p.left == 0 || p.in_progress) continue;
+        if (p.todo == 0 || p.in_progress) continue;
         skip_write_block(c, fz);
-        take(p, w, c, fz);
+        if constexpr (kFast) take_generated(p, w, c, fz);
+        else take(p, w, c, fz);
       }
       skip_write_block(c, fz);
       if (contended) arbitrate(c);
@@ -440,8 +646,8 @@ class FrameEngine {
         if (!p.in_progress) continue;
         if (!contended) p.rem = 0;  // enough ports for everyone: every read is granted
         if (p.rem == 0) {
-          complete(p, c);
-          if (p.left == 0) --active;
+          complete(p, c, u.slice);
+          if (p.todo == 0) --active;
         } else {
           ++p.contention;
         }
@@ -585,8 +791,8 @@ class FrameEngine {
     s.set_frame_seconds(seconds);
     s.set_fps(seconds > 0 ? 1.0 / seconds : 0);
     s.set_hazards(hazards_);
-    s.set_subcube_fills(mem_.fills.size());
-    s.set_rdram_bytes(mem_.fills.size() * s_.fill_bytes_all_units);
+    s.set_subcube_fills(mem_.fill_count());
+    s.set_rdram_bytes(mem_.fill_count() * s_.fill_bytes_all_units);
     s.set_bank_rotations(mem_.rotations);
     s.set_ideal_cycles(ideal_);
     s.set_subcubes_touched(touched_);
@@ -601,6 +807,18 @@ class FrameEngine {
     s.set_max_unit_reads(*std::max_element(unit_reads, unit_reads + 8));
     result_.mapper_bytes = mem_.mapper.memory_bytes();
   }
+
+  // Sub-cubes resolved in the current work unit (prefetch mode), a direct-mapped table shared by
+  // the pipelines: a unit that moves into a sub-cube a neighbouring unit, row or pipeline already
+  // read in this work unit copies its assignment and slot check instead of resolving it again.
+  struct Resolved {
+    uint64_t id = kNoSubcube;
+    uint32_t epoch = 0, gen = 0, slot = 0;
+    uint64_t verified_timed = ~uint64_t{0}, verified_until = 0;
+  };
+  static constexpr int kRecentBits = 11;
+  static size_t recent_index(uint64_t id) { return size_t((id * 0x9E3779B97F4A7C15ull) >> (64 - kRecentBits)); }
+  std::vector<Resolved> recent_ = std::vector<Resolved>(size_t{1} << kRecentBits);
 
   const FrameSetup& s_;
   MemorySystem<MapperT> mem_;

@@ -41,6 +41,7 @@ struct MemoryParams {
   bool prefetch = true;     // false: demand-filled cache (MODEL.md §7)
   uint64_t xfer = 1;        // transfer cycles per fill
   uint32_t outstanding = 1; // K
+  bool blocking = false;     // write intervals are queried (MODEL.md §6)
 };
 
 template <Mapper MapperT>
@@ -74,13 +75,14 @@ class MemorySystem {
     Assignment a{open_gen_, open_count_++, tag};
     if (slots.size() <= slot_index(a)) slots.resize(std::max<size_t>(slot_index(a) + 1, slots.size() * 2));
     if (gen_last_fill_.size() <= a.gen) gen_last_fill_.resize(a.gen + 1, kNoFill);
-    gen_last_fill_[a.gen] = fills.size();
+    gen_last_fill_[a.gen] = fill_count();
     Fill f;
     f.id = id;
     f.gen = a.gen;
     f.slot = a.slot;
     f.processed = now;
-    fills.push_back(f);
+    retire_fills();
+    fills_.push_back(f);
     return a;
   }
 
@@ -130,7 +132,9 @@ class MemorySystem {
     time_fills();
     return a;
   }
-  uint64_t last_fill_done() const { return fills.back().done; }
+  uint64_t last_fill_done() const { return fills_.back().done; }
+  // Fills assigned so far in this frame.
+  size_t fill_count() const { return fill_base_ + fills_.size(); }
 
   // ---- rotation (prefetch mode) ----
   uint32_t writable_gen() const { return writable_gen_; }
@@ -142,7 +146,7 @@ class MemorySystem {
     Wait w;
     w.end = t;
     if (k < gen_last_fill_.size() && gen_last_fill_[k] != kNoFill) {
-      const Fill& f = fills[gen_last_fill_[k]];
+      const Fill& f = fill(gen_last_fill_[k]);
       w.end = std::max(t, f.done);
       const uint64_t from = std::max(t, f.ideal);
       w.bandwidth = w.end > from ? w.end - from : 0;
@@ -170,22 +174,37 @@ class MemorySystem {
   // ---- blocking cache: write intervals [data_start, done) of timed fills, in order ----
   // Returns the end of the write interval covering cycle c, or c if none does.
   uint64_t write_block_end(uint64_t c) {
-    while (block_next_ < timed_ && fills[block_next_].done <= c) ++block_next_;
-    if (block_next_ < timed_ && fills[block_next_].data_start <= c) return fills[block_next_].done;
+    while (block_next_ < timed_ && fill(block_next_).done <= c) ++block_next_;
+    if (block_next_ < timed_ && fill(block_next_).data_start <= c) return fill(block_next_).done;
     return c;
   }
   // Start of the next write interval at or after c (UINT64_MAX if none is timed yet).
   uint64_t next_write_start(uint64_t c) {
-    while (block_next_ < timed_ && fills[block_next_].done <= c) ++block_next_;
-    return block_next_ < timed_ ? std::max(c, fills[block_next_].data_start) : UINT64_MAX;
+    while (block_next_ < timed_ && fill(block_next_).done <= c) ++block_next_;
+    return block_next_ < timed_ ? std::max(c, fill(block_next_).data_start) : UINT64_MAX;
   }
 
-  std::vector<Fill> fills;
   std::vector<SlotState> slots;
   uint64_t rotations = 0;
 
  private:
   static constexpr size_t kNoFill = ~size_t{0};
+
+  // Fills are kept in a window [fill_base_, fill_count()): a frame of a 512^3 volume assigns
+  // millions, but only the untimed ones, the last K timed (issue rule), the write-block cursor's and
+  // the writable generation's last fill are ever looked at again.
+  Fill& fill(size_t i) { return fills_[i - fill_base_]; }
+  const Fill& fill(size_t i) const { return fills_[i - fill_base_]; }
+  void retire_fills() {
+    if (fills_.size() < 256) return;  // small enough to keep (and the small tests still retire)
+    size_t keep = timed_ >= p_.outstanding ? timed_ - p_.outstanding : 0;
+    if (p_.blocking) keep = std::min(keep, block_next_);
+    if (writable_gen_ < gen_last_fill_.size() && gen_last_fill_[writable_gen_] != kNoFill)
+      keep = std::min(keep, gen_last_fill_[writable_gen_]);
+    if (keep < fill_base_ || keep - fill_base_ < fills_.size() / 2) return;
+    fills_.erase(fills_.begin(), fills_.begin() + ptrdiff_t(keep - fill_base_));
+    fill_base_ = keep;
+  }
 
   bool is_resident(const MapperEntry* e, uint32_t M) const {
     return e && e->count > 0 && valid(e->newest) && uint64_t(e->newest.gen) + R_ >= uint64_t(M) + 1;
@@ -193,8 +212,8 @@ class MemorySystem {
 
   // Times every assigned fill whose bank is writable, in assignment order (MODEL.md §5).
   void time_fills() {
-    while (timed_ < fills.size()) {
-      Fill& f = fills[timed_];
+    while (timed_ < fill_count()) {
+      Fill& f = fill(timed_);
       uint64_t eligible = f.processed;
       if (p_.prefetch) {
         if (f.gen > writable_gen_) break;
@@ -202,7 +221,7 @@ class MemorySystem {
       }
       f.eligible = eligible;
       uint64_t issue = std::max(eligible, last_issue_);
-      if (timed_ >= p_.outstanding) issue = std::max(issue, fills[timed_ - p_.outstanding].done);
+      if (timed_ >= p_.outstanding) issue = std::max(issue, fill(timed_ - p_.outstanding).done);
       const uint64_t latency = rdram_->latency_cycles(f.id);
       f.issue = issue;
       f.data_start = std::max(issue + latency, last_done_);
@@ -226,6 +245,8 @@ class MemorySystem {
   uint32_t writable_gen_ = 0;
   std::vector<uint64_t> writable_time_;
   std::vector<size_t> gen_last_fill_;
+  std::vector<Fill> fills_;
+  size_t fill_base_ = 0;
   size_t timed_ = 0, block_next_ = 0;
   uint64_t last_issue_ = 0, last_done_ = 0;
 };

@@ -55,6 +55,35 @@ Plane plane_from(const pb::SliceGeometry& g) {
   return p;
 }
 
+// floor(x) as an integer sort key; projections far outside the image (grazing planes) saturate.
+int64_t grid_key(double x) {
+  constexpr double kLimit = 1e15;
+  return x > -kLimit ? (x < kLimit ? int64_t(std::floor(x)) : int64_t(kLimit)) : -int64_t(kLimit);
+}
+
+// Orders by (row, col, id). Rows span little more than the image height, so a counting sort by
+// row followed by small per-row sorts replaces one large comparison sort (this runs per work unit
+// over tens of thousands of sub-cubes on a 512^3 volume).
+template <class Keyed>
+void sort_by_row_then_column(std::vector<Keyed>& v) {
+  if (v.empty()) return;
+  int64_t lo = v[0].row, hi = v[0].row;
+  for (const Keyed& k : v) lo = std::min(lo, k.row), hi = std::max(hi, k.row);
+  const auto by_col = [](const Keyed& x, const Keyed& y) { return x.col != y.col ? x.col < y.col : x.id < y.id; };
+  if (uint64_t(hi - lo) >= 4 * v.size() + 1024) {  // far-spread rows (extreme geometry): plain sort
+    std::sort(v.begin(), v.end(), [&](const Keyed& x, const Keyed& y) { return x.row != y.row ? x.row < y.row : by_col(x, y); });
+    return;
+  }
+  std::vector<uint32_t> start(size_t(hi - lo) + 2, 0);
+  for (const Keyed& k : v) ++start[size_t(k.row - lo) + 1];
+  for (size_t r = 1; r < start.size(); ++r) start[r] += start[r - 1];
+  std::vector<Keyed> sorted(v.size());
+  std::vector<uint32_t> next(start.begin(), start.end() - 1);
+  for (const Keyed& k : v) sorted[next[size_t(k.row - lo)]++] = k;
+  for (size_t r = 0; r + 1 < start.size(); ++r) std::sort(sorted.begin() + start[r], sorted.begin() + start[r + 1], by_col);
+  v.swap(sorted);
+}
+
 }  // namespace
 
 std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
@@ -79,7 +108,7 @@ std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeomet
   const double n = grid.n;
   const double eps = 1e-3;
   struct Keyed {
-    double row, col;
+    int64_t row, col;  // grid row and column where the sub-cube's centre projects (floored)
     uint64_t id;
   };
   std::vector<Keyed> found;
@@ -119,15 +148,12 @@ std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeomet
         for (int i = 0; i < 3; ++i) centre[i] = (idx[i] + 0.5) * n - P.eye[i];
         const double U = dot3(centre, P.u) * scale, V = dot3(centre, P.v) * scale;
         const double row = (1 - V / sy) * P.H / 2, col = (U / sx + 1) * P.W / 2;
-        found.push_back({std::floor(row), std::floor(col), idx[0] + uint64_t(grid.grid[0]) * (idx[1] + uint64_t(grid.grid[1]) * idx[2])});
+        found.push_back({grid_key(row), grid_key(col),
+                         idx[0] + uint64_t(grid.grid[0]) * (idx[1] + uint64_t(grid.grid[1]) * idx[2])});
       }
     }
   }
-  std::sort(found.begin(), found.end(), [](const Keyed& x, const Keyed& y) {
-    if (x.row != y.row) return x.row < y.row;
-    if (x.col != y.col) return x.col < y.col;
-    return x.id < y.id;
-  });
+  sort_by_row_then_column(found);
   out.reserve(found.size());
   for (const Keyed& k : found) out.push_back(k.id);
   return out;

@@ -183,6 +183,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   mp.prefetch = config.prefetch().mode() != pb::PrefetchConfig::NONE;
   mp.xfer = fill_transfer_cycles(config);
   mp.outstanding = config.rdram().outstanding_requests();
+  mp.blocking = config.cache().blocking();
   if (uint64_t(mp.slots) * mp.banks >= (uint64_t{1} << 32))
     throw Error("memory config", "field cache.bank_size_voxels", "banks too large to model (" + std::to_string(bank) + " voxels per bank)");
   const bool sparse = use_sparse_mapper(config, grid);
