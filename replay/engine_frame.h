@@ -6,6 +6,7 @@
 // with events only at first touches.
 #pragma once
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cassert>
 #include <cstdint>
@@ -74,10 +75,14 @@ class FrameEngine {
   // to the same cycles and stalls.
   static constexpr bool kFast = !kData;
   static constexpr uint32_t kBlock = 256;
+  enum Action : uint8_t { kNothing = 0, kResolve = 1, kMerge = 2 };
   struct Generated {
     uint32_t bx, by, bz;  // base voxel
     uint8_t miss;         // units that miss their post-cache
-    uint8_t resolve;      // some missing unit's sub-cube is not the one cached for it
+    uint8_t action;       // kResolve: some missing unit's sub-cube is not the one cached for it;
+                          // kMerge: the units `merge` moved into the sub-cube their sibling
+                          // (unit ^ merge_xor) holds; nothing else changed
+    uint8_t merge, merge_xor;
   };
 
  public:
@@ -100,6 +105,10 @@ class FrameEngine {
       }
     }
     n3_ = n * n * n;
+    subcube_shift_ = std::has_single_bit(n) ? uint32_t(std::countr_zero(n)) : 0;  // n >= 2: 0 = not a power of 2
+    uint32_t max_dim = std::max({s.grid.dims[0], s.grid.dims[1], s.grid.dims[2]});
+    subcube_of_.resize(size_t(max_dim) + 2);
+    for (uint32_t b = 0; b < subcube_of_.size(); ++b) subcube_of_[b] = b / n;
     pipes_.resize(s.pipelines);
     for (Pipe& p : pipes_)
       for (auto& pc : p.pc) pc = PostCacheT(std::max<uint32_t>(1, s.post_entries));
@@ -149,7 +158,8 @@ class FrameEngine {
     uint16_t uval[8] = {};                  // data mode: the value each unit delivered
     // single-entry post-caches: each unit's last voxel (~0: none yet) and, fast path, its sub-cube
     uint32_t cx[2] = {~0u, ~0u}, cy[2] = {~0u, ~0u}, cz[2] = {~0u, ~0u};
-    uint64_t scx[2] = {}, scy[2] = {}, scz[2] = {};
+    uint32_t gen_base[3] = {};  // fast path: the base of the last generated sample
+    bool gen_started = false;
     uint64_t verified_timed[8] = {}, verified_until[8] = {};
     // resolved sub-cube per unit (valid for one work unit: epoch)
     uint64_t cached_id[8] = {};
@@ -385,11 +395,29 @@ class FrameEngine {
     const Generated& g = p.block[p.blk_pos++];
     p.in_progress = true;
     p.miss = p.rem = g.miss;
-    if (g.resolve) {
+    if (g.action == kResolve) {
       p.bx = g.bx;
       p.by = g.by;
       p.bz = g.bz;
       resolve_reads(p, w, c, fz);
+    } else if (g.action == kMerge) {
+      merge_from_siblings(p, g.merge, g.merge_xor);
+    }
+  }
+
+  // The units in `units` moved into the sub-cube their sibling (u ^ x) holds, resolved in this work
+  // unit: resolve_reads() would find the sibling's assignment (stable within the unit, MODEL.md
+  // §9.2) and no rotation to wait for, so copy it with the sibling's slot check.
+  void merge_from_siblings(Pipe& p, uint8_t units, uint8_t x) {
+    for (uint32_t m = units; m; m &= m - 1) {
+      const uint32_t u = uint32_t(std::countr_zero(m)), v = u ^ x;
+      p.cached_id[u] = p.cached_id[v];
+      p.cached_gen[u] = p.cached_gen[v];
+      p.cached_slot[u] = p.cached_slot[v];
+      p.cached_epoch[u] = epoch_;
+      p.verified_timed[u] = p.verified_timed[v];
+      p.verified_until[u] = p.verified_until[v];
+      p.ok_mask = uint8_t((p.ok_mask & ~(1u << u)) | ((p.ok_mask >> v & 1u) << u));
     }
   }
 
@@ -402,7 +430,10 @@ class FrameEngine {
     while (k < kBlock && p.left > 0) {
       const RowRecord& row = s_.frame->rows[p.row];
       const uint32_t count = uint32_t(std::min<uint64_t>({uint64_t(p.run_end - p.col), p.left, uint64_t(kBlock - k)}));
-      if constexpr (kSingle) generate_single(p, row, count, &p.block[k]);
+      if constexpr (kSingle) {
+        if (subcube_shift_) generate_single<true>(p, row, count, &p.block[k]);
+        else generate_single<false>(p, row, count, &p.block[k]);
+      }
       else generate_general(p, row, count, &p.block[k]);
       k += count;
       skip(p, row, count);
@@ -427,43 +458,75 @@ class FrameEngine {
     set_run(p, r, k, 0);
   }
 
-  // Single-entry post-caches, branch-free per sample: a unit misses iff one of its voxel
-  // coordinates changed (the even or odd candidate of some axis), and its sub-cube changed iff that
-  // candidate's sub-cube coordinate changed. The previous coordinates start at ~0 (all miss).
+  // Single-entry post-caches, per axis from the base b and the previous base pb: the even
+  // candidate (b+1)&~1 changes iff (b+1)^(pb+1) > 1, the odd one b|1 iff b^pb > 1 (so a unit misses
+  // iff one of its coordinates changed); for even n the even candidate lies in sub-cube (b+1)/n and
+  // the odd one in b/n, so a unit's sub-cube changed iff one of those changed. kPow2: n = 1 << shift.
+  template <bool kPow2>
   void generate_single(Pipe& p, const RowRecord& row, uint32_t count, Generated* out) {
-    int64_t x = p.x, y = p.y, z = p.z;
-    const int64_t dx = row.step[0], dy = row.step[1], dz = row.step[2];
-    uint32_t c[6] = {p.cx[0], p.cx[1], p.cy[0], p.cy[1], p.cz[0], p.cz[1]};
-    uint64_t sc[6] = {p.scx[0], p.scx[1], p.scy[0], p.scy[1], p.scz[0], p.scz[1]};
+    static constexpr uint8_t kEven[3] = {0x55, 0x33, 0x0F}, kOdd[3] = {0xAA, 0xCC, 0xF0};
+    int64_t pos[3] = {p.x, p.y, p.z};
+    const int64_t step[3] = {row.step[0], row.step[1], row.step[2]};
+    uint32_t pb[3] = {p.gen_base[0], p.gen_base[1], p.gen_base[2]};
+    uint8_t first = p.gen_started ? 0 : 0xFF;  // the frame's first sample misses everywhere
     uint8_t valid = p.gen_valid;
     const bool prefetch = s_.prefetcher != nullptr;
-    const uint64_t *sc_x = sc_[0].data(), *sc_y = sc_[1].data(), *sc_z = sc_[2].data();
-    for (uint32_t i = 0; i < count; ++i, x += dx, y += dy, z += dz) {
-      const uint32_t bx = uint32_t(x >> kFracBits), by = uint32_t(y >> kFracBits), bz = uint32_t(z >> kFracBits);
-      const uint32_t n[6] = {(bx + 1) & ~1u, bx | 1u, (by + 1) & ~1u, by | 1u, (bz + 1) & ~1u, bz | 1u};
-      const uint64_t ns[6] = {sc_x[n[0]], sc_x[n[1]], sc_y[n[2]], sc_y[n[3]], sc_z[n[4]], sc_z[n[5]]};
-      static constexpr uint8_t kUnits[6] = {0x55, 0xAA, 0x33, 0xCC, 0x0F, 0xF0};
-      uint8_t miss = 0, moved = 0;
-      for (int a = 0; a < 6; ++a) {
-        miss |= uint8_t(-uint8_t(n[a] != c[a]) & kUnits[a]);
-        moved |= uint8_t(-uint8_t(ns[a] != sc[a]) & kUnits[a]);
-        c[a] = n[a];
-        sc[a] = ns[a];
+    const uint32_t shift = subcube_shift_;
+    const uint32_t* q = subcube_of_.data();  // b -> b / n
+    for (uint32_t i = 0; i < count; ++i) {
+      uint32_t b[3];
+      uint8_t miss = first, split = 0;  // split: axes whose candidates lie in different sub-cubes
+      uint32_t moved_cands = 0;         // bit 2a: axis a's even candidate changed sub-cube, 2a+1: odd
+      for (int a = 0; a < 3; ++a) {
+        b[a] = uint32_t(pos[a] >> kFracBits);
+        pos[a] += step[a];
+        const uint32_t e = (b[a] + 1) ^ (pb[a] + 1), o = b[a] ^ pb[a];
+        miss |= uint8_t((e > 1 ? kEven[a] : 0) | (o > 1 ? kOdd[a] : 0));
+        if constexpr (kPow2) {
+          moved_cands |= uint32_t((e >> shift) != 0) << (2 * a) | uint32_t((o >> shift) != 0) << (2 * a + 1);
+          split |= uint8_t((((b[a] + 1) & ((1u << shift) - 1)) == 0) << a);
+        } else {
+          moved_cands |= uint32_t(q[b[a] + 1] != q[pb[a] + 1]) << (2 * a) | uint32_t(q[b[a]] != q[pb[a]]) << (2 * a + 1);
+          split |= uint8_t((q[b[a] + 1] != q[b[a]]) << a);
+        }
+        pb[a] = b[a];
       }
+      first = 0;
+      const uint8_t moved = kMovedUnits[moved_cands];
       Generated& g = out[i];
-      g.bx = bx;
-      g.by = by;
-      g.bz = bz;
+      g.bx = b[0];
+      g.by = b[1];
+      g.bz = b[2];
       g.miss = miss;
-      g.resolve = uint8_t(((prefetch ? (moved | uint8_t(~valid)) : 0xFF) & miss) != 0);
+      g.action = ((prefetch ? (moved | uint8_t(~valid)) : 0xFF) & miss) ? kResolve : kNothing;
+      ++miss_histogram_[miss];
+      if (g.action && prefetch && (moved_cands & (moved_cands - 1)) == 0 && moved_cands) {
+        // One candidate moved: if into the sub-cube of its axis's other candidate, whose units were
+        // resolved in this work unit, and every other missing unit is cached, it is a merge.
+        const int j = std::countr_zero(moved_cands), axis = j >> 1;
+        const uint8_t units = (j & 1) ? kOdd[axis] : kEven[axis], siblings = uint8_t(0xFF ^ units) & (kEven[axis] | kOdd[axis]);
+        if (!(split >> axis & 1) && (valid & siblings) == siblings && (uint8_t(~valid) & miss & uint8_t(~units)) == 0) {
+          g.action = kMerge;
+          g.merge = units;
+          g.merge_xor = uint8_t(1u << axis);
+        }
+      }
       valid |= miss;
     }
-    for (int i = 0; i < 2; ++i) {
-      p.cx[i] = c[i], p.cy[i] = c[2 + i], p.cz[i] = c[4 + i];
-      p.scx[i] = sc[i], p.scy[i] = sc[2 + i], p.scz[i] = sc[4 + i];
-    }
+    for (int a = 0; a < 3; ++a) p.gen_base[a] = pb[a];
+    if (count) p.gen_started = true;
     p.gen_valid = valid;
   }
+
+  // Units whose sub-cube changed, from the moved-candidate bits of generate_single().
+  static constexpr auto kMovedUnits = [] {
+    std::array<uint8_t, 64> t{};
+    constexpr uint8_t units[6] = {0x55, 0xAA, 0x33, 0xCC, 0x0F, 0xF0};
+    for (uint32_t m = 0; m < 64; ++m)
+      for (int j = 0; j < 6; ++j)
+        if (m >> j & 1) t[m] |= units[j];
+    return t;
+  }();
 
   void generate_general(Pipe& p, const RowRecord& row, uint32_t count, Generated* out) {
     int64_t x = p.x, y = p.y, z = p.z;
@@ -473,17 +536,18 @@ class FrameEngine {
       g.by = uint32_t(y >> kFracBits);
       g.bz = uint32_t(z >> kFracBits);
       g.miss = post_cache_misses(p, g.bx, g.by, g.bz);
-      g.resolve = 0;
+      g.action = kNothing;
+      ++miss_histogram_[g.miss];
       if (!g.miss) continue;
       if (!s_.prefetcher) {
-        g.resolve = 1;
+        g.action = kResolve;
         continue;
       }
       const UnitSubcubes sc = unit_subcubes(g.bx, g.by, g.bz);
       for (uint32_t m = g.miss; m; m &= m - 1) {
         const uint32_t u = uint32_t(std::countr_zero(m));
         const uint64_t id = sc.id(u);
-        g.resolve |= uint8_t(!(p.gen_valid >> u & 1) || p.gen_id[u] != id);
+        if (!(p.gen_valid >> u & 1) || p.gen_id[u] != id) g.action = kResolve;
         p.gen_id[u] = id;
       }
       p.gen_valid |= g.miss;
@@ -563,8 +627,8 @@ class FrameEngine {
           if (s_.post_entries > 0) p.pc[u].insert(p.key[u], v);
       }
     }
-    ++miss_histogram_[miss];
     if constexpr (kData) {
+      ++miss_histogram_[miss];  // the fast path counts when it generates
       const RowRecord& row = s_.frame->rows[p.row];
       const uint32_t bp = (p.bx & 1) | (p.by & 1) << 1 | (p.bz & 1) << 2;
       uint16_t vox[8];
@@ -632,6 +696,14 @@ class FrameEngine {
     uint64_t c = start;
     const bool contended = P > 1 && s_.ports < P;
     while (active > 0) {
+      if constexpr (kFast) {
+        if (!s_.blocking && active == P && (P == 1 || P == 2)) {
+          c += P == 1 ? quiet_cycles<1>(c, contended) : quiet_cycles<2>(c, contended);
+          active = 0;
+          for (uint32_t k = 0; k < P; ++k) active += pipes_[k].todo > 0;
+          if (active == 0) break;
+        }
+      }
       for (uint32_t k = 0; k < P; ++k) {
         Pipe& p = pipes_[k];
         if (p.todo == 0 || p.in_progress) continue;
@@ -663,6 +735,46 @@ class FrameEngine {
     (void)stalls;
     add_unit(u, T, fz, pipes_[crit].contention, L);
     return start + T;
+  }
+
+  // From cycle c, the cycles in which every pipeline takes a generated sample that needs no
+  // resolution and no slot check and no two pipelines miss at the same unit (when ports are
+  // contended): each sample completes in its own cycle and nothing else happens (MODEL.md §2, §3),
+  // so they are counted in bulk. Returns how many; 0 if the next cycle needs the full treatment.
+  template <uint32_t NP>
+  uint64_t quiet_cycles(uint64_t c, bool contended) {
+    const uint64_t timed = mem_.timed_count();
+    const Generated* g[NP];
+    uint8_t ok[NP];
+    uint64_t n = UINT64_MAX;
+    for (uint32_t k = 0; k < NP; ++k) {
+      Pipe& p = pipes_[k];
+      if (p.in_progress || p.todo == 0) return 0;
+      if (p.blk_pos == p.blk_len) generate(p);
+      n = std::min<uint64_t>(n, p.blk_len - p.blk_pos);
+      g[k] = p.block + p.blk_pos;
+      ok[k] = p.ok_timed == timed && c < p.ok_until ? p.ok_mask : 0;
+      if (ok[k]) n = std::min(n, p.ok_until - c);
+    }
+    uint64_t i = 0;
+    if constexpr (NP == 1) {
+      while (i < n && !g[0][i].action && !(g[0][i].miss & ~ok[0])) ++i;
+    } else {
+      const uint8_t clash = contended ? 0xFF : 0;
+      for (; i < n; ++i) {
+        const Generated &a = g[0][i], &b = g[1][i];
+        if ((a.action | b.action) || ((a.miss & ~ok[0]) | (b.miss & ~ok[1]) | (a.miss & b.miss & clash))) break;
+      }
+    }
+    if (i == 0) return 0;
+    for (uint32_t k = 0; k < NP; ++k) {
+      Pipe& p = pipes_[k];
+      p.blk_pos += uint32_t(i);
+      p.todo -= i;
+      p.samples += i;
+      p.last_done = c + i - 1;
+    }
+    return i;
   }
 
   void arbitrate(uint64_t c) {
@@ -826,6 +938,8 @@ class FrameEngine {
   std::vector<uint32_t> off_[3];
   std::vector<uint64_t> key_[3];
   uint32_t n3_ = 0;
+  uint32_t subcube_shift_ = 0;         // log2 n if n is a power of two, else 0
+  std::vector<uint32_t> subcube_of_;   // b -> b / n (n not a power of two)
   std::vector<Pipe> pipes_;
   std::vector<uint64_t> need_;
   std::vector<Event> events_;
