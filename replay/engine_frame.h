@@ -557,9 +557,36 @@ class FrameEngine {
   // Resolves the sub-cubes of the sample's post-cache misses (p.miss at base p.bx/by/bz) that are not
   // cached for their unit in this work unit: demand fetch, rotation (MODEL.md §5, §7, §9.3).
   void resolve_reads(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
+    uint64_t pending[8];
+    const int npending = known_reads(p, pending);
+    if (npending == 0) return;
+    const uint8_t miss = p.miss;
+    std::sort(pending, pending + npending);
+    Assignment a[8];
+    resolve(pending, npending, w, c, a, fz);
+    if (s_.prefetcher)
+      for (int i = 0; i < npending; ++i)
+        recent_[recent_index(pending[i])] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
+    for (uint32_t u = 0; u < 8; ++u) {
+      if (!(miss >> u & 1)) continue;
+      for (int i = 0; i < npending; ++i) {
+        if (pending[i] != p.read_id[u]) continue;
+        p.cached_id[u] = pending[i];
+        p.cached_gen[u] = a[i].gen;
+        p.cached_slot[u] = mem_.slot_index(a[i]);
+        p.cached_epoch[u] = epoch_;
+        p.verified_timed[u] = ~uint64_t{0};
+        p.ok_mask &= uint8_t(~(1u << u));
+      }
+    }
+  }
+
+  // The part of resolve_reads() that needs no memory-system action: reads served by the unit's
+  // cached sub-cube or by one resolved earlier in this work unit. Puts the distinct rest in
+  // pending[] and returns how many; idempotent, so it may run again on the same sample.
+  int known_reads(Pipe& p, uint64_t* pending) {
     const uint8_t miss = p.miss;
     const UnitSubcubes sc = unit_subcubes(p.bx, p.by, p.bz);
-    uint64_t pending[8];
     int npending = 0;
     for (uint32_t u = 0; u < 8; ++u) {
       if (!(miss >> u & 1)) continue;
@@ -585,7 +612,12 @@ class FrameEngine {
           p.cached_epoch[u] = epoch_;
           p.verified_timed[u] = r.verified_timed;
           p.verified_until[u] = r.verified_until;
-          p.ok_mask &= uint8_t(~(1u << u));
+          if (r.verified_timed == p.ok_timed) {  // keeps the summary's invariant (verify_reads)
+            p.ok_mask |= uint8_t(1u << u);
+            p.ok_until = std::min(p.ok_until, r.verified_until);
+          } else {
+            p.ok_mask &= uint8_t(~(1u << u));
+          }
           continue;
         }
       }
@@ -593,25 +625,7 @@ class FrameEngine {
       for (int i = 0; i < npending; ++i) seen |= pending[i] == id;
       if (!seen) pending[npending++] = id;
     }
-    if (npending == 0) return;
-    std::sort(pending, pending + npending);
-    Assignment a[8];
-    resolve(pending, npending, w, c, a, fz);
-    if (s_.prefetcher)
-      for (int i = 0; i < npending; ++i)
-        recent_[recent_index(pending[i])] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
-    for (uint32_t u = 0; u < 8; ++u) {
-      if (!(miss >> u & 1)) continue;
-      for (int i = 0; i < npending; ++i) {
-        if (pending[i] != p.read_id[u]) continue;
-        p.cached_id[u] = pending[i];
-        p.cached_gen[u] = a[i].gen;
-        p.cached_slot[u] = mem_.slot_index(a[i]);
-        p.cached_epoch[u] = epoch_;
-        p.verified_timed[u] = ~uint64_t{0};
-        p.ok_mask &= uint8_t(~(1u << u));
-      }
-    }
+    return npending;
   }
 
   // The sample completes in cycle c: its slot checks (hazards), data-mode values and compositing.
@@ -738,43 +752,69 @@ class FrameEngine {
   }
 
   // From cycle c, the cycles in which every pipeline takes a generated sample that needs no
-  // resolution and no slot check and no two pipelines miss at the same unit (when ports are
-  // contended): each sample completes in its own cycle and nothing else happens (MODEL.md §2, §3),
-  // so they are counted in bulk. Returns how many; 0 if the next cycle needs the full treatment.
+  // memory-system action (its reads are cached or resolved earlier in the work unit) and no slot
+  // check, and no two pipelines miss at the same unit (when ports are contended): each sample
+  // completes in its own cycle and nothing else happens (MODEL.md §2, §3), so they are counted in
+  // bulk. Returns how many; 0 if the next cycle needs the full treatment. The cache work of the
+  // sample it stops at may already be done; take_generated() repeats it, to the same effect.
   template <uint32_t NP>
   uint64_t quiet_cycles(uint64_t c, bool contended) {
     const uint64_t timed = mem_.timed_count();
-    const Generated* g[NP];
-    uint8_t ok[NP];
+    Pipe* pp[NP];
     uint64_t n = UINT64_MAX;
     for (uint32_t k = 0; k < NP; ++k) {
       Pipe& p = pipes_[k];
       if (p.in_progress || p.todo == 0) return 0;
       if (p.blk_pos == p.blk_len) generate(p);
       n = std::min<uint64_t>(n, p.blk_len - p.blk_pos);
-      g[k] = p.block + p.blk_pos;
-      ok[k] = p.ok_timed == timed && c < p.ok_until ? p.ok_mask : 0;
-      if (ok[k]) n = std::min(n, p.ok_until - c);
+      pp[k] = &p;
     }
+    uint8_t ok[NP];
+    uint64_t limit = UINT64_MAX;  // cycles from c + limit on need a slot check
+    auto refresh = [&](uint32_t k, uint64_t i) {
+      const Pipe& p = *pp[k];
+      ok[k] = p.ok_timed == timed && c + i < p.ok_until ? p.ok_mask : 0;
+      if (ok[k]) limit = std::min(limit, p.ok_until - c);
+    };
+    for (uint32_t k = 0; k < NP; ++k) refresh(k, 0);
+    const uint8_t clash = NP > 1 && contended ? 0xFF : 0;
     uint64_t i = 0;
-    if constexpr (NP == 1) {
-      while (i < n && !g[0][i].action && !(g[0][i].miss & ~ok[0])) ++i;
-    } else {
-      const uint8_t clash = contended ? 0xFF : 0;
-      for (; i < n; ++i) {
-        const Generated &a = g[0][i], &b = g[1][i];
-        if ((a.action | b.action) || ((a.miss & ~ok[0]) | (b.miss & ~ok[1]) | (a.miss & b.miss & clash))) break;
+    for (; i < n && i < limit; ++i) {
+      uint8_t any = 0;
+      for (uint32_t k = 0; k < NP; ++k) {
+        const Generated& g = pp[k]->block[pp[k]->blk_pos + i];
+        if (g.action) {
+          if (!known_action(*pp[k], g)) goto stop;
+          refresh(k, i);
+        }
+        if (g.miss & ~ok[k]) goto stop;
+        if (g.miss & any) goto stop;
+        any |= g.miss & clash;
       }
     }
+  stop:
     if (i == 0) return 0;
-    for (uint32_t k = 0; k < NP; ++k) {
-      Pipe& p = pipes_[k];
-      p.blk_pos += uint32_t(i);
-      p.todo -= i;
-      p.samples += i;
-      p.last_done = c + i - 1;
+    for (Pipe* p : pp) {
+      p->blk_pos += uint32_t(i);
+      p->todo -= i;
+      p->samples += i;
+      p->last_done = c + i - 1;
     }
     return i;
+  }
+
+  // A generated sample's cache work when it needs nothing from the memory system; false if it does.
+  bool known_action(Pipe& p, const Generated& g) {
+    if (g.action == kMerge) {
+      merge_from_siblings(p, g.merge, g.merge_xor);
+      return true;
+    }
+    p.bx = g.bx;
+    p.by = g.by;
+    p.bz = g.bz;
+    p.miss = g.miss;
+    uint64_t pending[8];
+    return known_reads(p, pending) == 0;
   }
 
   void arbitrate(uint64_t c) {
