@@ -464,6 +464,7 @@ class FrameEngine {
   // the odd one in b/n, so a unit's sub-cube changed iff one of those changed. kPow2: n = 1 << shift.
   template <bool kPow2>
   void generate_single(Pipe& p, const RowRecord& row, uint32_t count, Generated* out) {
+    static_assert(kBlock < 65536);
     static constexpr uint8_t kEven[3] = {0x55, 0x33, 0x0F}, kOdd[3] = {0xAA, 0xCC, 0xF0};
     int64_t pos[3] = {p.x, p.y, p.z};
     const int64_t step[3] = {row.step[0], row.step[1], row.step[2]};
@@ -473,15 +474,17 @@ class FrameEngine {
     const bool prefetch = s_.prefetcher != nullptr;
     const uint32_t shift = subcube_shift_;
     const uint32_t* q = subcube_of_.data();  // b -> b / n
+    uint64_t reads_lo = 0, reads_hi = 0;       // count <= kBlock fits the 16-bit lanes
     for (uint32_t i = 0; i < count; ++i) {
       uint32_t b[3];
-      uint8_t miss = first, split = 0;  // split: axes whose candidates lie in different sub-cubes
-      uint32_t moved_cands = 0;         // bit 2a: axis a's even candidate changed sub-cube, 2a+1: odd
+      uint8_t split = 0;          // split: axes whose candidates lie in different sub-cubes
+      uint32_t changed = 0;       // bit 2a: axis a's even candidate changed, 2a+1: its odd one
+      uint32_t moved_cands = 0;   // the same for the candidates' sub-cubes
       for (int a = 0; a < 3; ++a) {
         b[a] = uint32_t(pos[a] >> kFracBits);
         pos[a] += step[a];
         const uint32_t e = (b[a] + 1) ^ (pb[a] + 1), o = b[a] ^ pb[a];
-        miss |= uint8_t((e > 1 ? kEven[a] : 0) | (o > 1 ? kOdd[a] : 0));
+        changed |= uint32_t(e > 1) << (2 * a) | uint32_t(o > 1) << (2 * a + 1);
         if constexpr (kPow2) {
           moved_cands |= uint32_t((e >> shift) != 0) << (2 * a) | uint32_t((o >> shift) != 0) << (2 * a + 1);
           split |= uint8_t((((b[a] + 1) & ((1u << shift) - 1)) == 0) << a);
@@ -491,6 +494,7 @@ class FrameEngine {
         }
         pb[a] = b[a];
       }
+      const uint8_t miss = kMovedUnits[changed] | first;
       first = 0;
       const uint8_t moved = kMovedUnits[moved_cands];
       Generated& g = out[i];
@@ -499,7 +503,8 @@ class FrameEngine {
       g.bz = b[2];
       g.miss = miss;
       g.action = ((prefetch ? (moved | uint8_t(~valid)) : 0xFF) & miss) ? kResolve : kNothing;
-      ++miss_histogram_[miss];
+      reads_lo += kSpread[0][miss];
+      reads_hi += kSpread[1][miss];
       if (g.action && prefetch && (moved_cands & (moved_cands - 1)) == 0 && moved_cands) {
         // One candidate moved: if into the sub-cube of its axis's other candidate, whose units were
         // resolved in this work unit, and every other missing unit is cached, it is a merge.
@@ -514,6 +519,7 @@ class FrameEngine {
       valid |= miss;
     }
     for (int a = 0; a < 3; ++a) p.gen_base[a] = pb[a];
+    add_unit_reads(reads_lo, reads_hi);
     if (count) p.gen_started = true;
     p.gen_valid = valid;
   }
@@ -537,7 +543,7 @@ class FrameEngine {
       g.bz = uint32_t(z >> kFracBits);
       g.miss = post_cache_misses(p, g.bx, g.by, g.bz);
       g.action = kNothing;
-      ++miss_histogram_[g.miss];
+      add_unit_reads(kSpread[0][g.miss], kSpread[1][g.miss]);
       if (!g.miss) continue;
       if (!s_.prefetcher) {
         g.action = kResolve;
@@ -642,7 +648,7 @@ class FrameEngine {
       }
     }
     if constexpr (kData) {
-      ++miss_histogram_[miss];  // the fast path counts when it generates
+      add_unit_reads(kSpread[0][miss], kSpread[1][miss]);  // the fast path counts when it generates
       const RowRecord& row = s_.frame->rows[p.row];
       const uint32_t bp = (p.bx & 1) | (p.by & 1) << 1 | (p.bz & 1) << 2;
       uint16_t vox[8];
@@ -948,15 +954,11 @@ class FrameEngine {
     s.set_bank_rotations(mem_.rotations);
     s.set_ideal_cycles(ideal_);
     s.set_subcubes_touched(touched_);
-    uint64_t unit_reads[8] = {}, reads = 0;
-    for (uint32_t m = 1; m < 256; ++m) {
-      if (!miss_histogram_[m]) continue;
-      for (uint32_t u = 0; u < 8; ++u)
-        if (m >> u & 1) unit_reads[u] += miss_histogram_[m], reads += miss_histogram_[m];
-    }
+    uint64_t reads = 0;
+    for (uint64_t r : unit_reads_) reads += r;
     s.set_main_cache_reads(reads);
     s.set_post_cache_hits(8 * samples_ - reads);
-    s.set_max_unit_reads(*std::max_element(unit_reads, unit_reads + 8));
+    s.set_max_unit_reads(*std::max_element(unit_reads_, unit_reads_ + 8));
     result_.mapper_bytes = mem_.mapper.memory_bytes();
   }
 
@@ -991,7 +993,23 @@ class FrameEngine {
     uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0, port_contention = 0;
   } st_;
   uint64_t cycles_ = 0, ideal_ = 0, samples_ = 0, hazards_ = 0, touched_ = 0;
-  uint64_t miss_histogram_[256] = {};
+  uint64_t unit_reads_[8] = {};  // main-cache reads per memory unit
+
+  // Per-unit read counting without a memory increment per sample: a miss mask spread to one
+  // 16-bit lane per unit (units 0-3 and 4-7), summed in registers and flushed per generated block.
+  static constexpr auto kSpread = [] {
+    std::array<std::array<uint64_t, 256>, 2> t{};
+    for (uint32_t m = 0; m < 256; ++m)
+      for (uint32_t u = 0; u < 8; ++u)
+        if (m >> u & 1) t[u >> 2][m] |= uint64_t{1} << (16 * (u & 3));
+    return t;
+  }();
+  void add_unit_reads(uint64_t lo, uint64_t hi) {
+    for (uint32_t u = 0; u < 4; ++u) {
+      unit_reads_[u] += (lo >> (16 * u)) & 0xFFFF;
+      unit_reads_[4 + u] += (hi >> (16 * u)) & 0xFFFF;
+    }
+  }
 };
 
 }  // namespace volmem::replay
