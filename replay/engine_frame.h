@@ -79,10 +79,10 @@ class FrameEngine {
   struct Generated {
     uint32_t bx, by, bz;  // base voxel
     uint8_t miss;         // units that miss their post-cache
-    uint8_t action;       // kResolve: some missing unit's sub-cube is not the one cached for it;
-                          // kMerge: the units `merge` moved into the sub-cube their sibling
-                          // (unit ^ merge_xor) holds; nothing else changed
-    uint8_t merge, merge_xor;
+    uint8_t action;       // kResolve: the missing units `units` may not hit the sub-cube cached for
+                          // them (the other missing ones do); kMerge: the units `units` moved into
+                          // the sub-cube their sibling (unit ^ merge_xor) holds; nothing else changed
+    uint8_t units, merge_xor;
   };
 
  public:
@@ -109,6 +109,7 @@ class FrameEngine {
     uint32_t max_dim = std::max({s.grid.dims[0], s.grid.dims[1], s.grid.dims[2]});
     subcube_of_.resize(size_t(max_dim) + 2);
     for (uint32_t b = 0; b < subcube_of_.size(); ++b) subcube_of_[b] = b / n;
+    narrow_ = (uint64_t(max_dim) + 1) << kFracBits < (uint64_t{1} << 31);
     pipes_.resize(s.pipelines);
     for (Pipe& p : pipes_)
       for (auto& pc : p.pc) pc = PostCacheT(std::max<uint32_t>(1, s.post_entries));
@@ -386,7 +387,7 @@ class FrameEngine {
     p.in_progress = true;
     p.miss = p.rem =
         post_cache_misses(p, uint32_t(p.x >> kFracBits), uint32_t(p.y >> kFracBits), uint32_t(p.z >> kFracBits));
-    if (p.miss) resolve_reads(p, w, c, fz);
+    if (p.miss) resolve_reads(p, p.miss, w, c, fz);
   }
 
   // Fast path: the next generated sample; resolution only if a missing unit changed sub-cube.
@@ -399,9 +400,9 @@ class FrameEngine {
       p.bx = g.bx;
       p.by = g.by;
       p.bz = g.bz;
-      resolve_reads(p, w, c, fz);
+      resolve_reads(p, g.units, w, c, fz);
     } else if (g.action == kMerge) {
-      merge_from_siblings(p, g.merge, g.merge_xor);
+      merge_from_siblings(p, g.units, g.merge_xor);
     }
   }
 
@@ -430,11 +431,12 @@ class FrameEngine {
     while (k < kBlock && p.left > 0) {
       const RowRecord& row = s_.frame->rows[p.row];
       const uint32_t count = uint32_t(std::min<uint64_t>({uint64_t(p.run_end - p.col), p.left, uint64_t(kBlock - k)}));
-      if constexpr (kSingle) {
+      if (kSingle && narrow_) {
         if (subcube_shift_) generate_single<true>(p, row, count, &p.block[k]);
         else generate_single<false>(p, row, count, &p.block[k]);
+      } else {
+        generate_general(p, row, count, &p.block[k]);
       }
-      else generate_general(p, row, count, &p.block[k]);
       k += count;
       skip(p, row, count);
     }
@@ -462,47 +464,68 @@ class FrameEngine {
   // candidate (b+1)&~1 changes iff (b+1)^(pb+1) > 1, the odd one b|1 iff b^pb > 1 (so a unit misses
   // iff one of its coordinates changed); for even n the even candidate lies in sub-cube (b+1)/n and
   // the odd one in b/n, so a unit's sub-cube changed iff one of those changed. kPow2: n = 1 << shift.
+  // Each axis is one pass over the run in 32-bit arithmetic (positions < 2^31: narrow_), which the
+  // compiler vectorises; a last scalar pass turns the bits into masks and actions.
+  // kPow2: `sub` is log2 n; else it is unused and q maps b -> b / n.
+  template <bool kPow2, int A>
+  static uint32_t axis_bits(uint32_t b, uint32_t pb, uint32_t sub, const uint32_t* q) {
+    const uint32_t e = (b + 1) ^ (pb + 1), o = b ^ pb;
+    uint32_t v = uint32_t(e > 1) << (2 * A) | uint32_t(o > 1) << (2 * A + 1);  // bits 0-5: candidate changed
+    if constexpr (kPow2) {  // bits 6-11: candidate's sub-cube changed; 12-14: candidates in two sub-cubes
+      v |= uint32_t((e >> sub) != 0) << (6 + 2 * A) | uint32_t((o >> sub) != 0) << (7 + 2 * A) |
+           uint32_t(((b + 1) & ((1u << sub) - 1)) == 0) << (12 + A);
+    } else {
+      v |= uint32_t(q[b + 1] != q[pb + 1]) << (6 + 2 * A) | uint32_t(q[b] != q[pb]) << (7 + 2 * A) |
+           uint32_t(q[b + 1] != q[b]) << (12 + A);
+    }
+    return v;
+  }
+
+  template <bool kPow2, int A>
+  void axis_pass(const Pipe& p, int64_t pos, int64_t step, uint32_t count) {
+    uint32_t* __restrict base = scratch_base_[A];
+    uint16_t* __restrict bits = scratch_bits_;
+    const uint32_t sub = subcube_shift_;
+    const uint32_t* q = subcube_of_.data();
+    const uint32_t x0 = uint32_t(pos), dx = uint32_t(step);  // mod 2^32: exact while positions < 2^31
+    uint32_t x = x0, px = x0 - dx;
+    for (uint32_t i = 0; i < count; ++i, px = x, x += dx) {
+      const uint32_t b = x >> kFracBits, pb = px >> kFracBits;
+      base[i] = b;
+      const uint16_t v = uint16_t(axis_bits<kPow2, A>(b, pb, sub, q));
+      bits[i] = A == 0 ? v : uint16_t(bits[i] | v);
+    }
+    // The run's first sample follows the pipeline's previous sample, not x0 - dx.
+    const uint16_t first = uint16_t(axis_bits<kPow2, A>(base[0], p.gen_base[A], sub, q));
+    const uint16_t mine = uint16_t(axis_bits<kPow2, A>(base[0], (x0 - dx) >> kFracBits, sub, q));
+    bits[0] = uint16_t((bits[0] & ~mine) | first);
+  }
+
   template <bool kPow2>
   void generate_single(Pipe& p, const RowRecord& row, uint32_t count, Generated* out) {
     static_assert(kBlock < 65536);
     static constexpr uint8_t kEven[3] = {0x55, 0x33, 0x0F}, kOdd[3] = {0xAA, 0xCC, 0xF0};
-    int64_t pos[3] = {p.x, p.y, p.z};
-    const int64_t step[3] = {row.step[0], row.step[1], row.step[2]};
-    uint32_t pb[3] = {p.gen_base[0], p.gen_base[1], p.gen_base[2]};
+    if (count == 0) return;
+    axis_pass<kPow2, 0>(p, p.x, row.step[0], count);
+    axis_pass<kPow2, 1>(p, p.y, row.step[1], count);
+    axis_pass<kPow2, 2>(p, p.z, row.step[2], count);
     uint8_t first = p.gen_started ? 0 : 0xFF;  // the frame's first sample misses everywhere
     uint8_t valid = p.gen_valid;
     const bool prefetch = s_.prefetcher != nullptr;
-    const uint32_t shift = subcube_shift_;
-    const uint32_t* q = subcube_of_.data();  // b -> b / n
-    uint64_t reads_lo = 0, reads_hi = 0;       // count <= kBlock fits the 16-bit lanes
+    uint64_t reads_lo = 0, reads_hi = 0;  // count <= kBlock fits the 16-bit lanes
     for (uint32_t i = 0; i < count; ++i) {
-      uint32_t b[3];
-      uint8_t split = 0;          // split: axes whose candidates lie in different sub-cubes
-      uint32_t changed = 0;       // bit 2a: axis a's even candidate changed, 2a+1: its odd one
-      uint32_t moved_cands = 0;   // the same for the candidates' sub-cubes
-      for (int a = 0; a < 3; ++a) {
-        b[a] = uint32_t(pos[a] >> kFracBits);
-        pos[a] += step[a];
-        const uint32_t e = (b[a] + 1) ^ (pb[a] + 1), o = b[a] ^ pb[a];
-        changed |= uint32_t(e > 1) << (2 * a) | uint32_t(o > 1) << (2 * a + 1);
-        if constexpr (kPow2) {
-          moved_cands |= uint32_t((e >> shift) != 0) << (2 * a) | uint32_t((o >> shift) != 0) << (2 * a + 1);
-          split |= uint8_t((((b[a] + 1) & ((1u << shift) - 1)) == 0) << a);
-        } else {
-          moved_cands |= uint32_t(q[b[a] + 1] != q[pb[a] + 1]) << (2 * a) | uint32_t(q[b[a]] != q[pb[a]]) << (2 * a + 1);
-          split |= uint8_t((q[b[a] + 1] != q[b[a]]) << a);
-        }
-        pb[a] = b[a];
-      }
-      const uint8_t miss = kMovedUnits[changed] | first;
+      const uint32_t bits = scratch_bits_[i];
+      const uint32_t moved_cands = (bits >> 6) & 63;  // bit 2a: axis a's even candidate, 2a+1: odd
+      const uint8_t miss = kMovedUnits[bits & 63] | first;
       first = 0;
       const uint8_t moved = kMovedUnits[moved_cands];
       Generated& g = out[i];
-      g.bx = b[0];
-      g.by = b[1];
-      g.bz = b[2];
+      g.bx = scratch_base_[0][i];
+      g.by = scratch_base_[1][i];
+      g.bz = scratch_base_[2][i];
       g.miss = miss;
-      g.action = ((prefetch ? (moved | uint8_t(~valid)) : 0xFF) & miss) ? kResolve : kNothing;
+      g.units = (prefetch ? (moved | uint8_t(~valid)) : 0xFF) & miss;
+      g.action = g.units ? kResolve : kNothing;
       reads_lo += kSpread[0][miss];
       reads_hi += kSpread[1][miss];
       if (g.action && prefetch && (moved_cands & (moved_cands - 1)) == 0 && moved_cands) {
@@ -510,17 +533,17 @@ class FrameEngine {
         // resolved in this work unit, and every other missing unit is cached, it is a merge.
         const int j = std::countr_zero(moved_cands), axis = j >> 1;
         const uint8_t units = (j & 1) ? kOdd[axis] : kEven[axis], siblings = uint8_t(0xFF ^ units) & (kEven[axis] | kOdd[axis]);
-        if (!(split >> axis & 1) && (valid & siblings) == siblings && (uint8_t(~valid) & miss & uint8_t(~units)) == 0) {
+        if (!(bits >> (12 + axis) & 1) && (valid & siblings) == siblings && (uint8_t(~valid) & miss & uint8_t(~units)) == 0) {
           g.action = kMerge;
-          g.merge = units;
+          g.units = units;
           g.merge_xor = uint8_t(1u << axis);
         }
       }
       valid |= miss;
     }
-    for (int a = 0; a < 3; ++a) p.gen_base[a] = pb[a];
+    for (int a = 0; a < 3; ++a) p.gen_base[a] = scratch_base_[a][count - 1];
     add_unit_reads(reads_lo, reads_hi);
-    if (count) p.gen_started = true;
+    p.gen_started = true;
     p.gen_valid = valid;
   }
 
@@ -547,34 +570,36 @@ class FrameEngine {
       if (!g.miss) continue;
       if (!s_.prefetcher) {
         g.action = kResolve;
+        g.units = g.miss;
         continue;
       }
       const UnitSubcubes sc = unit_subcubes(g.bx, g.by, g.bz);
+      g.units = 0;
       for (uint32_t m = g.miss; m; m &= m - 1) {
         const uint32_t u = uint32_t(std::countr_zero(m));
         const uint64_t id = sc.id(u);
-        if (!(p.gen_valid >> u & 1) || p.gen_id[u] != id) g.action = kResolve;
+        if (!(p.gen_valid >> u & 1) || p.gen_id[u] != id) g.units |= uint8_t(1u << u);
         p.gen_id[u] = id;
       }
+      if (g.units) g.action = kResolve;
       p.gen_valid |= g.miss;
     }
   }
 
   // Resolves the sub-cubes of the sample's post-cache misses (p.miss at base p.bx/by/bz) that are not
   // cached for their unit in this work unit: demand fetch, rotation (MODEL.md §5, §7, §9.3).
-  void resolve_reads(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
+  void resolve_reads(Pipe& p, uint8_t units, uint32_t w, uint64_t& c, Frozen& fz) {
     uint64_t pending[8];
-    const int npending = known_reads(p, pending);
+    const int npending = known_reads(p, units, pending);
     if (npending == 0) return;
-    const uint8_t miss = p.miss;
     std::sort(pending, pending + npending);
     Assignment a[8];
     resolve(pending, npending, w, c, a, fz);
     if (s_.prefetcher)
       for (int i = 0; i < npending; ++i)
         recent_[recent_index(pending[i])] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
-    for (uint32_t u = 0; u < 8; ++u) {
-      if (!(miss >> u & 1)) continue;
+    for (uint32_t m = units; m; m &= m - 1) {
+      const uint32_t u = uint32_t(std::countr_zero(m));
       for (int i = 0; i < npending; ++i) {
         if (pending[i] != p.read_id[u]) continue;
         p.cached_id[u] = pending[i];
@@ -590,12 +615,12 @@ class FrameEngine {
   // The part of resolve_reads() that needs no memory-system action: reads served by the unit's
   // cached sub-cube or by one resolved earlier in this work unit. Puts the distinct rest in
   // pending[] and returns how many; idempotent, so it may run again on the same sample.
-  int known_reads(Pipe& p, uint64_t* pending) {
-    const uint8_t miss = p.miss;
+  // `units`: the missing units to look at (the others are known to hit their cached sub-cube).
+  int known_reads(Pipe& p, uint8_t units, uint64_t* pending) {
     const UnitSubcubes sc = unit_subcubes(p.bx, p.by, p.bz);
     int npending = 0;
-    for (uint32_t u = 0; u < 8; ++u) {
-      if (!(miss >> u & 1)) continue;
+    for (uint32_t m = units; m; m &= m - 1) {
+      const uint32_t u = uint32_t(std::countr_zero(m));
       const uint64_t id = sc.id(u);
       p.read_id[u] = id;
       if constexpr (kData) {
@@ -812,7 +837,7 @@ class FrameEngine {
   // A generated sample's cache work when it needs nothing from the memory system; false if it does.
   bool known_action(Pipe& p, const Generated& g) {
     if (g.action == kMerge) {
-      merge_from_siblings(p, g.merge, g.merge_xor);
+      merge_from_siblings(p, g.units, g.merge_xor);
       return true;
     }
     p.bx = g.bx;
@@ -820,7 +845,7 @@ class FrameEngine {
     p.bz = g.bz;
     p.miss = g.miss;
     uint64_t pending[8];
-    return known_reads(p, pending) == 0;
+    return known_reads(p, g.units, pending) == 0;
   }
 
   void arbitrate(uint64_t c) {
@@ -982,6 +1007,9 @@ class FrameEngine {
   uint32_t n3_ = 0;
   uint32_t subcube_shift_ = 0;         // log2 n if n is a power of two, else 0
   std::vector<uint32_t> subcube_of_;   // b -> b / n (n not a power of two)
+  bool narrow_ = false;                // every fixed-point position fits 31 bits (generate_single)
+  uint32_t scratch_base_[3][kBlock];   // generate_single's per-axis passes
+  uint16_t scratch_bits_[kBlock];
   std::vector<Pipe> pipes_;
   std::vector<uint64_t> need_;
   std::vector<Event> events_;
