@@ -76,8 +76,7 @@ class FrameEngine {
   static constexpr bool kFast = !kData;
   static constexpr uint32_t kBlock = 256;
   enum Action : uint8_t { kNothing = 0, kResolve = 1, kMerge = 2 };
-  struct Generated {
-    uint32_t bx, by, bz;  // base voxel
+  struct Generated {       // the base voxel is in Pipe::gen_b at the same index
     uint8_t miss;         // units that miss their post-cache
     uint8_t action;       // kResolve: the missing units `units` may not hit the sub-cube cached for
                           // them (the other missing ones do); kMerge: the units `units` moved into
@@ -176,6 +175,7 @@ class FrameEngine {
     uint8_t gen_valid = 0;
     uint32_t blk_pos = 0, blk_len = 0;
     Generated block[kBlock];
+    uint32_t gen_b[3][kBlock];  // base voxel of each generated sample, per axis
   };
   struct Frozen {
     uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0;
@@ -393,13 +393,14 @@ class FrameEngine {
   // Fast path: the next generated sample; resolution only if a missing unit changed sub-cube.
   void take_generated(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
     if (p.blk_pos == p.blk_len) generate(p);
-    const Generated& g = p.block[p.blk_pos++];
+    const uint32_t at = p.blk_pos++;
+    const Generated& g = p.block[at];
     p.in_progress = true;
     p.miss = p.rem = g.miss;
     if (g.action == kResolve) {
-      p.bx = g.bx;
-      p.by = g.by;
-      p.bz = g.bz;
+      p.bx = p.gen_b[0][at];
+      p.by = p.gen_b[1][at];
+      p.bz = p.gen_b[2][at];
       resolve_reads(p, g.units, w, c, fz);
     } else if (g.action == kMerge) {
       merge_from_siblings(p, g.units, g.merge_xor);
@@ -418,8 +419,11 @@ class FrameEngine {
       p.cached_epoch[u] = epoch_;
       p.verified_timed[u] = p.verified_timed[v];
       p.verified_until[u] = p.verified_until[v];
-      p.ok_mask = uint8_t((p.ok_mask & ~(1u << u)) | ((p.ok_mask >> v & 1u) << u));
     }
+    // each moved unit takes its sibling's summary bit: siblings sit x below (odd side) or above
+    const bool odd_side = (std::countr_zero(units) & x) != 0;
+    const uint8_t from = odd_side ? uint8_t(p.ok_mask << x) : uint8_t(p.ok_mask >> x);
+    p.ok_mask = uint8_t((p.ok_mask & ~units) | (from & units));
   }
 
   // Generates the pipeline's next samples (at most kBlock) from its cursor, a run at a time.
@@ -432,10 +436,10 @@ class FrameEngine {
       const RowRecord& row = s_.frame->rows[p.row];
       const uint32_t count = uint32_t(std::min<uint64_t>({uint64_t(p.run_end - p.col), p.left, uint64_t(kBlock - k)}));
       if (kSingle && narrow_) {
-        if (subcube_shift_) generate_single<true>(p, row, count, &p.block[k]);
-        else generate_single<false>(p, row, count, &p.block[k]);
+        if (subcube_shift_) generate_single<true>(p, row, count, k);
+        else generate_single<false>(p, row, count, k);
       } else {
-        generate_general(p, row, count, &p.block[k]);
+        generate_general(p, row, count, k);
       }
       k += count;
       skip(p, row, count);
@@ -482,8 +486,8 @@ class FrameEngine {
   }
 
   template <bool kPow2, int A>
-  void axis_pass(const Pipe& p, int64_t pos, int64_t step, uint32_t count) {
-    uint32_t* __restrict base = scratch_base_[A];
+  void axis_pass(Pipe& p, int64_t pos, int64_t step, uint32_t count, uint32_t at) {
+    uint32_t* __restrict base = p.gen_b[A] + at;
     uint16_t* __restrict bits = scratch_bits_;
     const uint32_t sub = subcube_shift_;
     const uint32_t* q = subcube_of_.data();
@@ -502,13 +506,14 @@ class FrameEngine {
   }
 
   template <bool kPow2>
-  void generate_single(Pipe& p, const RowRecord& row, uint32_t count, Generated* out) {
+  void generate_single(Pipe& p, const RowRecord& row, uint32_t count, uint32_t at) {
     static_assert(kBlock < 65536);
     static constexpr uint8_t kEven[3] = {0x55, 0x33, 0x0F}, kOdd[3] = {0xAA, 0xCC, 0xF0};
     if (count == 0) return;
-    axis_pass<kPow2, 0>(p, p.x, row.step[0], count);
-    axis_pass<kPow2, 1>(p, p.y, row.step[1], count);
-    axis_pass<kPow2, 2>(p, p.z, row.step[2], count);
+    axis_pass<kPow2, 0>(p, p.x, row.step[0], count, at);
+    axis_pass<kPow2, 1>(p, p.y, row.step[1], count, at);
+    axis_pass<kPow2, 2>(p, p.z, row.step[2], count, at);
+    Generated* out = p.block + at;
     uint8_t first = p.gen_started ? 0 : 0xFF;  // the frame's first sample misses everywhere
     uint8_t valid = p.gen_valid;
     const bool prefetch = s_.prefetcher != nullptr;
@@ -520,9 +525,6 @@ class FrameEngine {
       first = 0;
       const uint8_t moved = kMovedUnits[moved_cands];
       Generated& g = out[i];
-      g.bx = scratch_base_[0][i];
-      g.by = scratch_base_[1][i];
-      g.bz = scratch_base_[2][i];
       g.miss = miss;
       g.units = (prefetch ? (moved | uint8_t(~valid)) : 0xFF) & miss;
       g.action = g.units ? kResolve : kNothing;
@@ -541,7 +543,7 @@ class FrameEngine {
       }
       valid |= miss;
     }
-    for (int a = 0; a < 3; ++a) p.gen_base[a] = scratch_base_[a][count - 1];
+    for (int a = 0; a < 3; ++a) p.gen_base[a] = p.gen_b[a][at + count - 1];
     add_unit_reads(reads_lo, reads_hi);
     p.gen_started = true;
     p.gen_valid = valid;
@@ -557,14 +559,14 @@ class FrameEngine {
     return t;
   }();
 
-  void generate_general(Pipe& p, const RowRecord& row, uint32_t count, Generated* out) {
+  void generate_general(Pipe& p, const RowRecord& row, uint32_t count, uint32_t at) {
     int64_t x = p.x, y = p.y, z = p.z;
     for (uint32_t i = 0; i < count; ++i, x += row.step[0], y += row.step[1], z += row.step[2]) {
-      Generated& g = out[i];
-      g.bx = uint32_t(x >> kFracBits);
-      g.by = uint32_t(y >> kFracBits);
-      g.bz = uint32_t(z >> kFracBits);
-      g.miss = post_cache_misses(p, g.bx, g.by, g.bz);
+      Generated& g = p.block[at + i];
+      const uint32_t bx = p.gen_b[0][at + i] = uint32_t(x >> kFracBits);
+      const uint32_t by = p.gen_b[1][at + i] = uint32_t(y >> kFracBits);
+      const uint32_t bz = p.gen_b[2][at + i] = uint32_t(z >> kFracBits);
+      g.miss = post_cache_misses(p, bx, by, bz);
       g.action = kNothing;
       add_unit_reads(kSpread[0][g.miss], kSpread[1][g.miss]);
       if (!g.miss) continue;
@@ -573,7 +575,7 @@ class FrameEngine {
         g.units = g.miss;
         continue;
       }
-      const UnitSubcubes sc = unit_subcubes(g.bx, g.by, g.bz);
+      const UnitSubcubes sc = unit_subcubes(bx, by, bz);
       g.units = 0;
       for (uint32_t m = g.miss; m; m &= m - 1) {
         const uint32_t u = uint32_t(std::countr_zero(m));
@@ -840,9 +842,10 @@ class FrameEngine {
       merge_from_siblings(p, g.units, g.merge_xor);
       return true;
     }
-    p.bx = g.bx;
-    p.by = g.by;
-    p.bz = g.bz;
+    const size_t at = size_t(&g - p.block);
+    p.bx = p.gen_b[0][at];
+    p.by = p.gen_b[1][at];
+    p.bz = p.gen_b[2][at];
     p.miss = g.miss;
     uint64_t pending[8];
     return known_reads(p, g.units, pending) == 0;
@@ -1008,8 +1011,7 @@ class FrameEngine {
   uint32_t subcube_shift_ = 0;         // log2 n if n is a power of two, else 0
   std::vector<uint32_t> subcube_of_;   // b -> b / n (n not a power of two)
   bool narrow_ = false;                // every fixed-point position fits 31 bits (generate_single)
-  uint32_t scratch_base_[3][kBlock];   // generate_single's per-axis passes
-  uint16_t scratch_bits_[kBlock];
+  uint16_t scratch_bits_[kBlock];      // generate_single's per-axis passes
   std::vector<Pipe> pipes_;
   std::vector<uint64_t> need_;
   std::vector<Event> events_;
