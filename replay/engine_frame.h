@@ -813,6 +813,19 @@ class FrameEngine {
     const uint8_t clash = NP > 1 && contended ? 0xFF : 0;
     uint64_t i = 0;
     for (; i < n && i < limit; ++i) {
+      // The common stretch first, a branch per cycle: no action, no check, no clash.
+      const uint64_t end = std::min(n, limit);
+      if constexpr (NP == 1) {
+        const Generated* g0 = pp[0]->block + pp[0]->blk_pos;
+        while (i < end && !(g0[i].action | (g0[i].miss & ~ok[0]))) ++i;
+      } else {
+        const Generated *g0 = pp[0]->block + pp[0]->blk_pos, *g1 = pp[1]->block + pp[1]->blk_pos;
+        const uint8_t ok0 = ok[0], ok1 = ok[1];
+        while (i < end && !(g0[i].action | g1[i].action | (g0[i].miss & ~ok0) | (g1[i].miss & ~ok1) |
+                            (g0[i].miss & g1[i].miss & clash)))
+          ++i;
+      }
+      if (i == end) break;
       uint8_t any = 0;
       for (uint32_t k = 0; k < NP; ++k) {
         const Generated& g = pp[k]->block[pp[k]->blk_pos + i];
