@@ -42,18 +42,19 @@ const std::vector<Scene>& scenes() {
   return s;
 }
 
-// One trace per scene, written once per test binary run.
-const std::string& trace_path(const Scene& scene) {
+// One trace per scene and sub-cube edge, written once per test binary run.
+const std::string& trace_path(const Scene& scene, uint32_t subcube_edge = 4) {
   static std::map<std::string, std::string> paths;
-  auto it = paths.find(scene.name);
+  const std::string key = scene.name + "-n" + std::to_string(subcube_edge);
+  auto it = paths.find(key);
   if (it != paths.end()) return it->second;
   fs::path dir = fs::temp_directory_path() / ("volmem-ref-" + std::to_string(::getpid()));
   fs::create_directories(dir);
-  std::string path = (dir / (scene.name + ".vtr")).string();
+  std::string path = (dir / (key + ".vtr")).string();
   const uint32_t dims[3] = {kEdge, kEdge, kEdge};
-  testscene::write_synthetic_trace(path, "marschner-lobb:size=32", dims, 4,
+  testscene::write_synthetic_trace(path, "marschner-lobb:size=32", dims, subcube_edge,
                                    testscene::make_path(scene.kind, scene.perspective, kEdge, 2, 20));
-  return paths[scene.name] = path;
+  return paths[key] = path;
 }
 
 std::vector<std::string> presets() {
@@ -83,7 +84,7 @@ struct Exercised {
 void expect_equal(const std::string& label, const Scene& scene, const pb::MemoryConfig& config,
                   Exercised* exercised = nullptr) {
   SCOPED_TRACE(label + " on " + scene.name);
-  TraceReader reader(trace_path(scene));
+  TraceReader reader(trace_path(scene, config.subcube_edge()));
   replay::ReplayOptions options;
   options.fidelity = replay::Fidelity::kTiming;
   options.threads = 1;
@@ -213,6 +214,22 @@ TEST(ReferenceVsEngine, DemandFetchAndBlocking) {
           EXPECT_GT(ex.stalls[reference::kWriteBlock], 0u);
         }
       }
+    }
+  }
+}
+
+// The timing engine derives sub-cube changes with shifts when n is a power of two and with a
+// table otherwise (engine_frame.h, generate_single): n = 6 takes the table path.
+TEST(ReferenceVsEngine, SubcubeEdgeNotAPowerOfTwo) {
+  const std::string paper = (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string();
+  for (const char* bank : {"cache.bank_size_voxels=20736", "cache.bank_size_voxels=3456"}) {  // 96, 16 slots
+    for (const char* entries : {"post_cache.entries=1", "post_cache.entries=3"}) {
+      pb::MemoryConfig config = load(paper, {"subcube_edge=6", bank, entries});
+      Exercised ex;
+      for (const Scene& scene : scenes()) expect_equal(std::string("n=6 ") + bank + " " + entries, scene, config, &ex);
+      EXPECT_GT(ex.rotations, 0u);
+      EXPECT_GT(ex.hits, 0u);
+      if (std::string(bank) == "cache.bank_size_voxels=3456") { EXPECT_GT(ex.hazards, 0u); }
     }
   }
 }
