@@ -113,6 +113,10 @@ std::unique_ptr<IPrefetcher> make_prefetch_geometric(const GridInfo& grid, const
 // geometry is incomplete.
 std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
                                      uint32_t v_begin, uint32_t v_end);
+// The same scan over the whole sub-cube column grid (geometric_need() scans only the columns near the
+// work unit's rectangle): the plain form its fast one is tested against.
+std::vector<uint64_t> geometric_need_whole_grid(const GridInfo& grid, const pb::SliceGeometry& geometry,
+                                                uint32_t slice, uint32_t v_begin, uint32_t v_end);
 
 // ---- The one registry table (registry.cpp) -----------------------------------------------------
 enum class ModelKind { kRdram, kMapper, kPrefetcher, kPostCache };

@@ -84,10 +84,47 @@ void sort_by_row_then_column(std::vector<Keyed>& v) {
   v.swap(sorted);
 }
 
-}  // namespace
 
-std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
-                                     uint32_t v_begin, uint32_t v_end) {
+// The columns [lo, hi) per plane axis (b, c) that can pass the overlap test of geometric_need():
+// those near the (b, c) shadow of the widened rectangle's corners. A kept column's corner points lie
+// in the plane within their own diameter (at most sqrt(6) (n + 2) voxels, since |dir_a| >= 1/sqrt(3))
+// of that rectangle, so that margin loses none. Needs an orthonormal frame; else the whole grid.
+struct ColumnRange {
+  uint32_t lo[2], hi[2];
+};
+ColumnRange column_range(const GridInfo& grid, const Plane& P, double d, double scale, int b, int c,
+                         const double (&u_range)[2], const double (&v_range)[2]) {
+  ColumnRange r{{0, 0}, {grid.grid[b], grid.grid[c]}};
+  const double tol = 1e-9;
+  const bool orthonormal = std::fabs(dot3(P.u, P.u) - 1) < tol && std::fabs(dot3(P.v, P.v) - 1) < tol &&
+                           std::fabs(dot3(P.dir, P.dir) - 1) < tol && std::fabs(dot3(P.u, P.v)) < tol &&
+                           std::fabs(dot3(P.u, P.dir)) < tol && std::fabs(dot3(P.v, P.dir)) < tol;
+  if (!orthonormal || !(scale > 0) || !std::isfinite(d)) return r;
+  const double to_voxels = 1.0 / scale;  // plane units -> voxels (d in perspective)
+  double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+  for (double U : u_range)
+    for (double V : v_range) {
+      const int axes[2] = {b, c};
+      for (int k = 0; k < 2; ++k) {
+        const int i = axes[k];
+        const double p = P.eye[i] + d * P.dir[i] + U * to_voxels * P.u[i] + V * to_voxels * P.v[i];
+        lo[k] = std::min(lo[k], p);
+        hi[k] = std::max(hi[k], p);
+      }
+    }
+  const double n = grid.n, margin = 2.5 * (n + 2) + 2;
+  for (int k = 0; k < 2; ++k) {
+    const uint32_t cells = k == 0 ? grid.grid[b] : grid.grid[c];
+    const double first = std::floor((lo[k] - margin) / n), last = std::floor((hi[k] + margin) / n) + 1;
+    if (!std::isfinite(first) || !std::isfinite(last)) continue;
+    r.lo[k] = uint32_t(std::clamp(first, 0.0, double(cells)));
+    r.hi[k] = uint32_t(std::clamp(last, 0.0, double(cells)));
+  }
+  return r;
+}
+
+std::vector<uint64_t> scan_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
+                                uint32_t v_begin, uint32_t v_end, bool whole_grid) {
   std::vector<uint64_t> out;
   if (v_begin >= v_end) return out;
   const Plane P = plane_from(geometry);
@@ -113,10 +150,13 @@ std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeomet
   };
   std::vector<Keyed> found;
   uint32_t idx[3];
-  for (uint32_t ib = 0; ib < grid.grid[b]; ++ib) {
+  ColumnRange cols{{0, 0}, {grid.grid[b], grid.grid[c]}};
+  if (!whole_grid)
+    cols = column_range(grid, P, d, scale, b, c, {u_lo - slack, u_hi + slack}, {v_lo - slack, v_hi + slack});
+  for (uint32_t ib = cols.lo[0]; ib < cols.hi[0]; ++ib) {
     // samples whose base floor(p_b) reaches sub-cube ib: p_b in [ib n - 1, (ib+1) n)
     const double b0 = ib * n - 1 - eps, b1 = (ib + 1) * n + eps;
-    for (uint32_t ic = 0; ic < grid.grid[c]; ++ic) {
+    for (uint32_t ic = cols.lo[1]; ic < cols.hi[1]; ++ic) {
       const double c0 = ic * n - 1 - eps, c1 = (ic + 1) * n + eps;
       double amin = 1e300, amax = -1e300, umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
       for (int k = 0; k < 4; ++k) {
@@ -157,6 +197,18 @@ std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeomet
   out.reserve(found.size());
   for (const Keyed& k : found) out.push_back(k.id);
   return out;
+}
+
+}  // namespace
+
+std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
+                                     uint32_t v_begin, uint32_t v_end) {
+  return scan_need(grid, geometry, slice, v_begin, v_end, false);
+}
+
+std::vector<uint64_t> geometric_need_whole_grid(const GridInfo& grid, const pb::SliceGeometry& geometry,
+                                                uint32_t slice, uint32_t v_begin, uint32_t v_end) {
+  return scan_need(grid, geometry, slice, v_begin, v_end, true);
 }
 
 namespace {

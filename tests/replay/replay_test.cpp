@@ -5,9 +5,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <random>
 #include <string>
 
 #include <google/protobuf/util/message_differencer.h>
@@ -368,6 +370,73 @@ TEST(ReplayGeometric, NeedCoversEveryTouchedSubcube) {
     }
     EXPECT_LT(need_total, 3 * touched_total) << "the scan conversion should stay close to the real need";
   }
+}
+
+// geometric_need() scans only the sub-cube columns near the work unit's rectangle; it must give
+// exactly the list of the scan over the whole column grid, for cameras outside and inside the volume,
+// axis-aligned and grazing, perspective and parallel, whole slices and segments.
+TEST(ReplayGeometric, RestrictedScanEqualsTheWholeGridScan) {
+  replay::GridInfo g;
+  g.n = 4;
+  g.dims[0] = 40, g.dims[1] = 36, g.dims[2] = 44;
+  for (int a = 0; a < 3; ++a) g.grid[a] = (g.dims[a] + g.n - 1) / g.n;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  auto normalise = [](double* v) {
+    const double l = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int i = 0; i < 3; ++i) v[i] /= l;
+  };
+  uint64_t compared = 0, cut = 0, restricted_total = 0;
+  for (int cam = 0; cam < 60; ++cam) {
+    double dir[3], up[3] = {0, 0, 1};
+    if (cam < 6) {  // axis-aligned views
+      for (double& x : dir) x = 0;
+      dir[cam % 3] = cam < 3 ? 1 : -1;
+      if (cam % 3 == 2) up[0] = 1, up[2] = 0;
+    } else if (cam < 12) {  // grazing: nearly along a body diagonal or an edge
+      dir[0] = 1, dir[1] = 1, dir[2] = cam % 2 ? 1 : 1e-3;
+    } else {
+      for (double& x : dir) x = unit(rng);
+    }
+    normalise(dir);
+    double u[3] = {dir[1] * up[2] - dir[2] * up[1], dir[2] * up[0] - dir[0] * up[2], dir[0] * up[1] - dir[1] * up[0]};
+    normalise(u);
+    double v[3] = {u[1] * dir[2] - u[2] * dir[1], u[2] * dir[0] - u[0] * dir[2], u[0] * dir[1] - u[1] * dir[0]};
+    normalise(v);
+    const bool inside = cam % 3 == 1;
+    const double centre[3] = {20, 18, 22}, radius = inside ? 5 : 70;
+    pb::SliceGeometry geo;
+    for (int i = 0; i < 3; ++i) {
+      geo.add_eye(centre[i] - radius * dir[i]);
+      geo.add_view_dir(dir[i]);
+      geo.add_u_axis(u[i]);
+      geo.add_v_axis(v[i]);
+    }
+    geo.set_grid_width(48 + cam % 5);
+    geo.set_grid_height(40 + cam % 7);
+    geo.set_perspective(cam % 2 == 0);
+    geo.set_tan_half_fov(0.2 + 0.02 * (cam % 20));
+    geo.set_parallel_half_width(15 + cam % 11);
+    geo.set_first_slice_depth(inside ? 0.5 : radius - 35);
+    geo.set_slice_spacing(1);
+    for (uint32_t slice = 0; slice < 70; slice += 3) {
+      for (uint32_t seg : {0u, 8u}) {
+        const uint32_t H = geo.grid_height();
+        for (uint32_t v0 = 0; v0 < H; v0 += seg ? seg : H) {
+          const uint32_t v1 = seg ? std::min(H, v0 + seg) : H;
+          const std::vector<uint64_t> fast = replay::geometric_need(g, geo, slice, v0, v1);
+          const std::vector<uint64_t> whole = replay::geometric_need_whole_grid(g, geo, slice, v0, v1);
+          ASSERT_EQ(fast, whole) << "camera " << cam << " slice " << slice << " rows " << v0 << ".." << v1;
+          ++compared;
+          restricted_total += fast.size();
+          cut += fast.empty();
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 1000u);
+  EXPECT_GT(restricted_total, 10000u) << "the cameras must actually see the volume";
+  EXPECT_GT(cut, 0u) << "some work units lie outside the volume";
 }
 
 }  // namespace
