@@ -167,8 +167,9 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     row.run_begin = uint32_t(st.runs.size());
     row.touch_begin = uint32_t(st.touches.size());
     st.set.clear();
-    Footprint fp_cur;
-    bool fp_transparent = false, fp_inserted = false, in_run = false;
+    Footprint fp_cur, fp_last;  // fp_last: the row's last footprint whose sub-cubes went into the set
+    bool fp_transparent = false, fp_inserted = false, in_run = false, have_last = false;
+    uint32_t last_b[3] = {~0u, ~0u, ~0u};
     uint32_t ordinal = 0;
     ColumnRun run{0, 0};  // the run being extended; pushed when the next one starts or the row ends
     int64_t x = p0[0] + int64_t(lo) * step[0], y = p0[1] + int64_t(lo) * step[1], z = p0[2] + int64_t(lo) * step[2];
@@ -180,23 +181,35 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
       }
       const uint32_t bx = uint32_t(x >> kFracBits), by = uint32_t(y >> kFracBits), bz = uint32_t(z >> kFracBits);
       if (want_footprint) {
-        const Footprint fp{scx[bx], scx[bx + 1], scy[by], scy[by + 1], scz[bz], scz[bz + 1]};
-        if (!(fp == fp_cur)) {
-          fp_cur = fp;
-          fp_transparent = leap && footprint_transparent(fp);
-          fp_inserted = false;
+        if (bx != last_b[0] || by != last_b[1] || bz != last_b[2]) {  // same base, same footprint
+          last_b[0] = bx, last_b[1] = by, last_b[2] = bz;
+          const Footprint fp{scx[bx], scx[bx + 1], scy[by], scy[by + 1], scz[bz], scz[bz + 1]};
+          if (!(fp == fp_cur)) {
+            fp_cur = fp;
+            fp_transparent = leap && footprint_transparent(fp);
+            fp_inserted = false;
+          }
         }
+        const Footprint& fp = fp_cur;
         if (fp_transparent) {
           in_run = false;
           continue;
         }
         if (opt.record_subcubes && !fp_inserted) {
+          // The footprint's distinct sub-cubes in corner order; those of the row's last inserted
+          // footprint are in the set already, so only the others are looked up (same touches).
           for (int i = 0; i < 8; ++i) {
-            const uint64_t id = uint64_t(i & 1 ? fp.x1 : fp.x0) +
-                                uint64_t(gx) * (uint64_t(i & 2 ? fp.y1 : fp.y0) + uint64_t(gy) * (i & 4 ? fp.z1 : fp.z0));
+            if (((i & 1) && fp.x1 == fp.x0) || ((i & 2) && fp.y1 == fp.y0) || ((i & 4) && fp.z1 == fp.z0)) continue;
+            const uint32_t sx = i & 1 ? fp.x1 : fp.x0, sy = i & 2 ? fp.y1 : fp.y0, sz = i & 4 ? fp.z1 : fp.z0;
+            if (have_last && sx >= fp_last.x0 && sx <= fp_last.x1 && sy >= fp_last.y0 && sy <= fp_last.y1 &&
+                sz >= fp_last.z0 && sz <= fp_last.z1)
+              continue;
+            const uint64_t id = uint64_t(sx) + uint64_t(gx) * (uint64_t(sy) + uint64_t(gy) * sz);
             if (st.set.insert(id)) st.touches.push_back(SubcubeTouch{id, ordinal});
           }
           fp_inserted = true;
+          fp_last = fp;
+          have_last = true;
         }
       }
       if (!in_run) {
