@@ -492,17 +492,17 @@ class FrameEngine {
     const uint32_t sub = subcube_shift_;
     const uint32_t* q = subcube_of_.data();
     const uint32_t x0 = uint32_t(pos), dx = uint32_t(step);  // mod 2^32: exact while positions < 2^31
-    uint32_t x = x0, px = x0 - dx;
-    for (uint32_t i = 0; i < count; ++i, px = x, x += dx) {
+    // The run's first sample follows the pipeline's previous sample (a position x0 - dx may not exist).
+    base[0] = x0 >> kFracBits;
+    const uint16_t v0 = uint16_t(axis_bits<kPow2, A>(base[0], p.gen_base[A], sub, q));
+    bits[0] = A == 0 ? v0 : uint16_t(bits[0] | v0);
+    uint32_t px = x0, x = x0 + dx;
+    for (uint32_t i = 1; i < count; ++i, px = x, x += dx) {
       const uint32_t b = x >> kFracBits, pb = px >> kFracBits;
       base[i] = b;
       const uint16_t v = uint16_t(axis_bits<kPow2, A>(b, pb, sub, q));
       bits[i] = A == 0 ? v : uint16_t(bits[i] | v);
     }
-    // The run's first sample follows the pipeline's previous sample, not x0 - dx.
-    const uint16_t first = uint16_t(axis_bits<kPow2, A>(base[0], p.gen_base[A], sub, q));
-    const uint16_t mine = uint16_t(axis_bits<kPow2, A>(base[0], (x0 - dx) >> kFracBits, sub, q));
-    bits[0] = uint16_t((bits[0] & ~mine) | first);
   }
 
   template <bool kPow2>
