@@ -9,8 +9,8 @@ namespace extremes {
 namespace {
 
 // Opt-in (label large): the same walk-through replayed (sparse mapper over the 1.3e8-entry sub-cube
-// grid), oracle and geometric prefetch. Slow because of findings F1/F2 (replay's prefetchers scale with
-// the whole sub-cube grid, not with what the camera touches).
+// grid), oracle and geometric prefetch. Both prefetchers now scale with what the camera touches, not
+// with the whole sub-cube grid (findings F1/F2 of docs/extremes.md, fixed).
 TEST(Volume2048Large, ReplayWalkThrough) {
   Scene scene(request("marschner-lobb:size=2048", 16, 16));
   const vt::RenderedFrame rf = scene.render(corner_walk_camera(), 2);
