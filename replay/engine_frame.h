@@ -744,8 +744,11 @@ class FrameEngine {
     const bool contended = P > 1 && s_.ports < P;
     while (active > 0) {
       if constexpr (kFast) {
-        if (!s_.blocking && active == P && (P == 1 || P == 2)) {
-          c += P == 1 ? quiet_cycles<1>(c, contended) : quiet_cycles<2>(c, contended);
+        // A blocking cache freezes the renderer in write intervals (MODEL.md §6): quiet cycles end
+        // before the next one (no fill is timed during them, so the intervals stay as they are).
+        const uint64_t writes = s_.blocking ? mem_.next_write_start(c) : UINT64_MAX;
+        if (active == P && (P == 1 || P == 2) && writes > c) {
+          c += P == 1 ? quiet_cycles<1>(c, contended, writes - c) : quiet_cycles<2>(c, contended, writes - c);
           active = 0;
           for (uint32_t k = 0; k < P; ++k) active += pipes_[k].todo > 0;
           if (active == 0) break;
@@ -788,13 +791,14 @@ class FrameEngine {
   // memory-system action (its reads are cached or resolved earlier in the work unit) and no slot
   // check, and no two pipelines miss at the same unit (when ports are contended): each sample
   // completes in its own cycle and nothing else happens (MODEL.md §2, §3), so they are counted in
-  // bulk. Returns how many; 0 if the next cycle needs the full treatment. The cache work of the
-  // sample it stops at may already be done; take_generated() repeats it, to the same effect.
+  // bulk, at most max_cycles. Returns how many; 0 if the next cycle needs the full treatment. The
+  // cache work of the sample it stops at may already be done; take_generated() repeats it, to the
+  // same effect.
   template <uint32_t NP>
-  uint64_t quiet_cycles(uint64_t c, bool contended) {
+  uint64_t quiet_cycles(uint64_t c, bool contended, uint64_t max_cycles) {
     const uint64_t timed = mem_.timed_count();
     Pipe* pp[NP];
-    uint64_t n = UINT64_MAX;
+    uint64_t n = max_cycles;
     for (uint32_t k = 0; k < NP; ++k) {
       Pipe& p = pipes_[k];
       if (p.in_progress || p.todo == 0) return 0;
