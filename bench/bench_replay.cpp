@@ -1,8 +1,9 @@
 // Replay speed (timing level, post-caches on) on a 512^3 volume, 512x512 image, 1 and 2 threads, and
 // the frame rate each memory preset yields on that scene with its stall breakdown (as counters).
-// The scene is recorded once (2-frame orbit of a 512^3 Shepp-Logan phantom) and cached at
-// $VOLMEM_BENCH_TRACE (default /tmp/volmem-bench-512.trace); set VOLMEM_BENCH_EDGE to bench a
-// smaller edge (the image is then edge x edge).
+// The scene is recorded once (4-frame orbit of a 512^3 Shepp-Logan phantom, 1.6e9 samples) and cached
+// at $VOLMEM_BENCH_TRACE (default /tmp/volmem-bench-512-4f.trace); set VOLMEM_BENCH_EDGE to bench a
+// smaller edge (the image is then edge x edge). Frames replay in parallel, one per thread at a time,
+// so 4 frames let two threads balance when one core runs slower than the other.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -23,11 +24,11 @@ uint32_t edge() {
 const std::string& scene_trace() {
   static const std::string path = [] {
     const char* env = std::getenv("VOLMEM_BENCH_TRACE");
-    std::string p = env ? env : "/tmp/volmem-bench-" + std::to_string(edge()) + ".trace";
+    std::string p = env ? env : "/tmp/volmem-bench-" + std::to_string(edge()) + "-4f.trace";
     if (!std::filesystem::exists(p)) {
       volmem::tracegen::RecordRequest req;
       req.volume_spec = "shepp-logan:size=" + std::to_string(edge());
-      req.path_spec = "orbit:frames=2";
+      req.path_spec = "orbit:frames=4";
       req.width = req.height = edge();
       req.threads = 2;
       req.out = p;
