@@ -518,7 +518,8 @@ class FrameEngine {
     uint8_t valid = p.gen_valid;
     const bool prefetch = s_.prefetcher != nullptr;
     uint64_t reads_lo = 0, reads_hi = 0;  // count <= kBlock fits the 16-bit lanes
-    for (uint32_t i = 0; i < count; ++i) {
+    uint32_t i = 0;
+    for (; i < count && valid != 0xFF; ++i) {
       const uint32_t bits = scratch_bits_[i];
       const uint32_t moved_cands = (bits >> 6) & 63;  // bit 2a: axis a's even candidate, 2a+1: odd
       const uint8_t miss = kMovedUnits[bits & 63] | first;
@@ -543,11 +544,60 @@ class FrameEngine {
       }
       valid |= miss;
     }
+    if (prefetch) {
+      // Every unit cached in this work unit (the usual case after its first samples): the action
+      // follows from the moved candidates and split axes alone (kMoveActions, same rule as above).
+      for (; i < count; ++i) {
+        const uint32_t bits = scratch_bits_[i];
+        const uint8_t miss = kMovedUnits[bits & 63] | first;
+        first = 0;
+        const MoveAction& m = kMoveActions[bits >> 6];
+        Generated& g = out[i];
+        g.miss = miss;
+        g.action = m.action;
+        g.units = m.units;
+        g.merge_xor = m.merge_xor;
+        reads_lo += kSpread[0][miss];
+        reads_hi += kSpread[1][miss];
+      }
+    }
+    for (; i < count; ++i) {  // no prefetcher: every sample with a miss is resolved (generate())
+      const uint8_t miss = kMovedUnits[scratch_bits_[i] & 63] | first;
+      first = 0;
+      Generated& g = out[i];
+      g.miss = miss;
+      g.units = miss;
+      g.action = miss ? kResolve : kNothing;
+      reads_lo += kSpread[0][miss];
+      reads_hi += kSpread[1][miss];
+    }
     for (int a = 0; a < 3; ++a) p.gen_base[a] = p.gen_b[a][at + count - 1];
     add_unit_reads(reads_lo, reads_hi);
     p.gen_started = true;
     p.gen_valid = valid;
   }
+
+  // With every unit cached: the action of a sample from its moved-candidate bits (low 6) and split
+  // axes (high 3), i.e. bits >> 6 of generate_single(). Moved units always miss.
+  struct MoveAction {
+    uint8_t action, units, merge_xor;
+  };
+  static constexpr auto kMoveActions = [] {
+    std::array<MoveAction, 512> t{};
+    constexpr uint8_t even[3] = {0x55, 0x33, 0x0F}, odd[3] = {0xAA, 0xCC, 0xF0};
+    for (uint32_t k = 0; k < 512; ++k) {
+      const uint32_t mc = k & 63, split = k >> 6;
+      uint8_t moved = 0;
+      for (int j = 0; j < 6; ++j)
+        if (mc >> j & 1) moved |= uint8_t((j & 1) ? odd[j >> 1] : even[j >> 1]);
+      t[k] = {moved ? uint8_t(kResolve) : uint8_t(kNothing), moved, 0};
+      if (mc && (mc & (mc - 1)) == 0) {
+        const int j = std::countr_zero(mc), axis = j >> 1;
+        if (!(split >> axis & 1)) t[k] = {uint8_t(kMerge), moved, uint8_t(1u << axis)};
+      }
+    }
+    return t;
+  }();
 
   // Units whose sub-cube changed, from the moved-candidate bits of generate_single().
   static constexpr auto kMovedUnits = [] {
