@@ -398,13 +398,18 @@ class FrameEngine {
     p.in_progress = true;
     p.miss = p.rem = g.miss;
     if (g.action == kResolve) {
-      p.bx = p.gen_b[0][at];
-      p.by = p.gen_b[1][at];
-      p.bz = p.gen_b[2][at];
+      load_base(p, at);
       resolve_reads(p, g.units, w, c, fz);
     } else if (g.action == kMerge) {
       merge_from_siblings(p, g.units, g.merge_xor);
     }
+  }
+
+  // The base voxel of generated sample `at`, where resolve_reads() / known_reads() look for it.
+  void load_base(Pipe& p, uint32_t at) {
+    p.bx = p.gen_b[0][at];
+    p.by = p.gen_b[1][at];
+    p.bz = p.gen_b[2][at];
   }
 
   // The units in `units` moved into the sub-cube their sibling (u ^ x) holds, resolved in this work
@@ -426,10 +431,10 @@ class FrameEngine {
     p.ok_mask = uint8_t((p.ok_mask & ~units) | (from & units));
   }
 
-  // Generates the pipeline's next samples (at most kBlock) from its cursor, a run at a time.
-  // `resolve` replays the cache test of resolve_reads() (cached_id / cached_epoch) on the
-  // generator's own copy, which sees the same reads in the same order; without a prefetcher that
-  // test also depends on time (the valid flag), so every sample with a miss is resolved.
+  // Generates the pipeline's next samples (at most kBlock) from its cursor, a run at a time. The
+  // action replays the cache test of known_reads() (cached_id / cached_epoch) on the generator's own
+  // copy, which sees the same reads in the same order; without a prefetcher that test also depends
+  // on time (the valid flag), so every sample with a miss is resolved.
   void generate(Pipe& p) {
     uint32_t k = 0;
     while (k < kBlock && p.left > 0) {
@@ -508,7 +513,6 @@ class FrameEngine {
   template <bool kPow2>
   void generate_single(Pipe& p, const RowRecord& row, uint32_t count, uint32_t at) {
     static_assert(kBlock < 65536);
-    static constexpr uint8_t kEven[3] = {0x55, 0x33, 0x0F}, kOdd[3] = {0xAA, 0xCC, 0xF0};
     if (count == 0) return;
     axis_pass<kPow2, 0>(p, p.x, row.step[0], count, at);
     axis_pass<kPow2, 1>(p, p.y, row.step[1], count, at);
@@ -519,55 +523,43 @@ class FrameEngine {
     const bool prefetch = s_.prefetcher != nullptr;
     uint64_t reads_lo = 0, reads_hi = 0;  // count <= kBlock fits the 16-bit lanes
     uint32_t i = 0;
-    for (; i < count && valid != 0xFF; ++i) {
+    for (; i < count && (valid != 0xFF || !prefetch); ++i) {
       const uint32_t bits = scratch_bits_[i];
-      const uint32_t moved_cands = (bits >> 6) & 63;  // bit 2a: axis a's even candidate, 2a+1: odd
       const uint8_t miss = kMovedUnits[bits & 63] | first;
       first = 0;
-      const uint8_t moved = kMovedUnits[moved_cands];
+      const MoveAction& m = kMoveActions[bits >> 6];
       Generated& g = out[i];
       g.miss = miss;
-      g.units = (prefetch ? (moved | uint8_t(~valid)) : 0xFF) & miss;
+      g.units = (prefetch ? (m.units | uint8_t(~valid)) : 0xFF) & miss;
       g.action = g.units ? kResolve : kNothing;
       reads_lo += kSpread[0][miss];
       reads_hi += kSpread[1][miss];
-      if (g.action && prefetch && (moved_cands & (moved_cands - 1)) == 0 && moved_cands) {
-        // One candidate moved: if into the sub-cube of its axis's other candidate, whose units were
-        // resolved in this work unit, and every other missing unit is cached, it is a merge.
-        const int j = std::countr_zero(moved_cands), axis = j >> 1;
-        const uint8_t units = (j & 1) ? kOdd[axis] : kEven[axis], siblings = uint8_t(0xFF ^ units) & (kEven[axis] | kOdd[axis]);
-        if (!(bits >> (12 + axis) & 1) && (valid & siblings) == siblings && (uint8_t(~valid) & miss & uint8_t(~units)) == 0) {
+      if (prefetch && m.action == kMerge) {
+        // A merge only if the siblings were resolved in this work unit and every other missing
+        // unit is cached.
+        const bool odd_side = (std::countr_zero(m.units) & m.merge_xor) != 0;
+        const uint8_t siblings = odd_side ? uint8_t(m.units >> m.merge_xor) : uint8_t(m.units << m.merge_xor);
+        if ((valid & siblings) == siblings && (uint8_t(~valid) & miss & uint8_t(~m.units)) == 0) {
           g.action = kMerge;
-          g.units = units;
-          g.merge_xor = uint8_t(1u << axis);
+          g.units = m.units;
+          g.merge_xor = m.merge_xor;
         }
       }
       valid |= miss;
     }
-    if (prefetch) {
-      // Every unit cached in this work unit (the usual case after its first samples): the action
-      // follows from the moved candidates and split axes alone (kMoveActions, same rule as above).
-      for (; i < count; ++i) {
-        const uint32_t bits = scratch_bits_[i];
-        const uint8_t miss = kMovedUnits[bits & 63] | first;
-        first = 0;
-        const MoveAction& m = kMoveActions[bits >> 6];
-        Generated& g = out[i];
-        g.miss = miss;
-        g.action = m.action;
-        g.units = m.units;
-        g.merge_xor = m.merge_xor;
-        reads_lo += kSpread[0][miss];
-        reads_hi += kSpread[1][miss];
-      }
-    }
-    for (; i < count; ++i) {  // no prefetcher: every sample with a miss is resolved (generate())
-      const uint8_t miss = kMovedUnits[scratch_bits_[i] & 63] | first;
+    // Prefetch on and every unit cached in this work unit (the usual case after its first
+    // samples): the loop above reduces to kMoveActions' entry, without the per-sample tests of
+    // validity (a separate loop because this is the hottest one of the timing level).
+    for (; i < count; ++i) {
+      const uint32_t bits = scratch_bits_[i];
+      const uint8_t miss = kMovedUnits[bits & 63] | first;
       first = 0;
+      const MoveAction& m = kMoveActions[bits >> 6];
       Generated& g = out[i];
       g.miss = miss;
-      g.units = miss;
-      g.action = miss ? kResolve : kNothing;
+      g.action = m.action;
+      g.units = m.units;
+      g.merge_xor = m.merge_xor;
       reads_lo += kSpread[0][miss];
       reads_hi += kSpread[1][miss];
     }
@@ -577,28 +569,6 @@ class FrameEngine {
     p.gen_valid = valid;
   }
 
-  // With every unit cached: the action of a sample from its moved-candidate bits (low 6) and split
-  // axes (high 3), i.e. bits >> 6 of generate_single(). Moved units always miss.
-  struct MoveAction {
-    uint8_t action, units, merge_xor;
-  };
-  static constexpr auto kMoveActions = [] {
-    std::array<MoveAction, 512> t{};
-    constexpr uint8_t even[3] = {0x55, 0x33, 0x0F}, odd[3] = {0xAA, 0xCC, 0xF0};
-    for (uint32_t k = 0; k < 512; ++k) {
-      const uint32_t mc = k & 63, split = k >> 6;
-      uint8_t moved = 0;
-      for (int j = 0; j < 6; ++j)
-        if (mc >> j & 1) moved |= uint8_t((j & 1) ? odd[j >> 1] : even[j >> 1]);
-      t[k] = {moved ? uint8_t(kResolve) : uint8_t(kNothing), moved, 0};
-      if (mc && (mc & (mc - 1)) == 0) {
-        const int j = std::countr_zero(mc), axis = j >> 1;
-        if (!(split >> axis & 1)) t[k] = {uint8_t(kMerge), moved, uint8_t(1u << axis)};
-      }
-    }
-    return t;
-  }();
-
   // Units whose sub-cube changed, from the moved-candidate bits of generate_single().
   static constexpr auto kMovedUnits = [] {
     std::array<uint8_t, 64> t{};
@@ -606,6 +576,27 @@ class FrameEngine {
     for (uint32_t m = 0; m < 64; ++m)
       for (int j = 0; j < 6; ++j)
         if (m >> j & 1) t[m] |= units[j];
+    return t;
+  }();
+
+  // The action of a sample from its moved-candidate bits (low 6) and split axes (high 3), i.e. bits >> 6
+  // of generate_single(), when every unit is cached: resolve the units whose sub-cube changed (they
+  // always miss), or, when a single candidate moved into the sub-cube its axis's other candidate
+  // holds (that axis not split), merge them from their siblings.
+  struct MoveAction {
+    uint8_t action, units, merge_xor;
+  };
+  static constexpr auto kMoveActions = [] {
+    std::array<MoveAction, 512> t{};
+    for (uint32_t k = 0; k < 512; ++k) {
+      const uint32_t mc = k & 63, split = k >> 6;
+      const uint8_t moved = kMovedUnits[mc];
+      t[k] = {moved ? uint8_t(kResolve) : uint8_t(kNothing), moved, 0};
+      if (mc && (mc & (mc - 1)) == 0) {
+        const int j = std::countr_zero(mc), axis = j >> 1;
+        if (!(split >> axis & 1)) t[k] = {uint8_t(kMerge), moved, uint8_t(1u << axis)};
+      }
+    }
     return t;
   }();
 
@@ -909,10 +900,7 @@ class FrameEngine {
       merge_from_siblings(p, g.units, g.merge_xor);
       return true;
     }
-    const size_t at = size_t(&g - p.block);
-    p.bx = p.gen_b[0][at];
-    p.by = p.gen_b[1][at];
-    p.bz = p.gen_b[2][at];
+    load_base(p, uint32_t(&g - p.block));
     p.miss = g.miss;
     uint64_t pending[8];
     return known_reads(p, g.units, pending) == 0;

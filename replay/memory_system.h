@@ -191,8 +191,8 @@ class MemorySystem {
   static constexpr size_t kNoFill = ~size_t{0};
 
   // Fills are kept in a window [fill_base_, fill_count()): a frame of a 512^3 volume assigns
-  // millions, but only the untimed ones, the last K timed (issue rule), the write-block cursor's and
-  // the writable generation's last fill are ever looked at again.
+  // millions, but only the untimed ones, the last K timed (done_{f-K} of the issue rule), the
+  // write-block cursor's and the writable generation's last fill are ever looked at again.
   Fill& fill(size_t i) { return fills_[i - fill_base_]; }
   const Fill& fill(size_t i) const { return fills_[i - fill_base_]; }
   void retire_fills() {

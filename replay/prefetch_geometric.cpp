@@ -84,7 +84,6 @@ void sort_by_row_then_column(std::vector<Keyed>& v) {
   v.swap(sorted);
 }
 
-
 // The columns [lo, hi) per plane axis (b, c) that can pass the overlap test of geometric_need():
 // those near the (b, c) shadow of the widened rectangle's corners. A kept column's corner points lie
 // in the plane within their own diameter (at most sqrt(6) (n + 2) voxels, since |dir_a| >= 1/sqrt(3))
