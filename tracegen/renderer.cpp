@@ -167,8 +167,10 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     row.run_begin = uint32_t(st.runs.size());
     row.touch_begin = uint32_t(st.touches.size());
     st.set.clear();
-    Footprint fp_cur, fp_last;  // fp_last: the row's last footprint whose sub-cubes went into the set
-    bool fp_transparent = false, fp_inserted = false, in_run = false, have_last = false;
+    // fp_last: the row's last footprint whose sub-cubes went into the set (at first the default,
+    // an empty box: x0 > x1)
+    Footprint fp_cur, fp_last;
+    bool fp_transparent = false, fp_inserted = false, in_run = false;
     uint32_t last_b[3] = {~0u, ~0u, ~0u};
     uint32_t ordinal = 0;
     ColumnRun run{0, 0};  // the run being extended; pushed when the next one starts or the row ends
@@ -201,7 +203,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
           for (int i = 0; i < 8; ++i) {
             if (((i & 1) && fp.x1 == fp.x0) || ((i & 2) && fp.y1 == fp.y0) || ((i & 4) && fp.z1 == fp.z0)) continue;
             const uint32_t sx = i & 1 ? fp.x1 : fp.x0, sy = i & 2 ? fp.y1 : fp.y0, sz = i & 4 ? fp.z1 : fp.z0;
-            if (have_last && sx >= fp_last.x0 && sx <= fp_last.x1 && sy >= fp_last.y0 && sy <= fp_last.y1 &&
+            if (sx >= fp_last.x0 && sx <= fp_last.x1 && sy >= fp_last.y0 && sy <= fp_last.y1 &&
                 sz >= fp_last.z0 && sz <= fp_last.z1)
               continue;
             const uint64_t id = uint64_t(sx) + uint64_t(gx) * (uint64_t(sy) + uint64_t(gy) * sz);
@@ -209,7 +211,6 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
           }
           fp_inserted = true;
           fp_last = fp;
-          have_last = true;
         }
       }
       if (!in_run) {
