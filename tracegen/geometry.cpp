@@ -44,7 +44,97 @@ void fill(google::protobuf::RepeatedField<double>* f, const double v[3]) {
   for (int i = 0; i < 3; ++i) f->Add(v[i]);
 }
 
+// FrameInfo.geometry from the frame's fields.
+void fill_slice_geometry(FrameGeometry* gp, double rear_spacing) {
+  FrameGeometry& g = *gp;
+  pb::SliceGeometry& s = g.slice;
+  s.set_grid_width(g.grid_w);
+  s.set_grid_height(g.grid_h);
+  s.set_supersample(g.k);
+  s.set_slice_count(g.slices);
+  s.set_slice_spacing(g.spacing);
+  s.set_rear_sample_spacing(rear_spacing);
+  s.set_perspective(g.perspective);
+  fill(s.mutable_view_dir(), g.dir);
+  double origin[3];
+  for (int i = 0; i < 3; ++i) origin[i] = g.eye[i] + g.first_depth * g.dir[i];
+  fill(s.mutable_first_slice_origin(), origin);
+  s.set_first_slice_depth(g.first_depth);
+  fill(s.mutable_eye(), g.eye);
+  fill(s.mutable_u_axis(), g.u);
+  fill(s.mutable_v_axis(), g.v);
+  if (g.perspective) s.set_tan_half_fov(g.tan_y);
+  else s.set_parallel_half_width(g.half_w);
+}
+
+uint32_t paper_edge_of(const double extent[3]) {
+  const double longest = std::max({extent[0], extent[1], extent[2]});
+  return uint32_t(std::llround(longest)) + 1;
+}
+
+// PAPER framing (DESIGN §2.1): the paper's image data set, N slices of N x N samples at spacing one world
+// voxel, centred on the volume centre: its depth centre is the centre's depth along the viewing
+// direction, its cross-section is centred on the view axis (on the volume centre when the camera looks
+// at it, as orbits do). Parallel: a box. Perspective: the rearmost slice has sample spacing exactly 1
+// (the anti-aliasing limit) and nearer slices are denser, so the stack is a frustum; the camera's field
+// of view (or parallel height) is not used. Slices in front of the near plane are dropped; samples
+// outside the volume are clipped by the rows' active columns as in FIT.
+void paper_framing(const VolumeInfo& vol, const pb::Camera& cam, const pb::RendererSettings& rs,
+                   const double extent[3], double scale, FrameGeometry* gp) {
+  FrameGeometry& g = *gp;
+  const uint32_t n = paper_edge_of(extent);
+  if (n > kMaxGridEdge)
+    throw Error(vol.spec, "paper framing", "the image data set's edge " + std::to_string(n) + " is above " +
+                                               std::to_string(kMaxGridEdge));
+  if (rs.image_width() != n || rs.image_height() != n)
+    throw Error("", "image size",
+                std::to_string(rs.image_width()) + "x" + std::to_string(rs.image_height()) +
+                    " does not match the paper framing, whose image is the image data set's cross-section " +
+                    std::to_string(n) + "x" + std::to_string(n) + " (one sample per voxel of the longest edge)");
+  if (rs.slice_spacing() != 1)
+    throw Error("", "renderer.slice_spacing", "the paper framing samples at the volume's resolution: must be 1");
+  if (rs.max_rear_spacing() != 1)
+    throw Error("", "renderer.max_rear_spacing", "the paper framing puts the rear slice at one voxel: must be 1");
+  double c[3];
+  for (int a = 0; a < 3; ++a) c[a] = extent[a] / 2 - g.eye[a];
+  const double dc = dot3(c, g.dir);  // depth of the volume centre
+  const double half = (double(n) - 1) / 2;
+  const double rear = dc + half;
+  g.spacing = 1;
+  g.k = 1;
+  g.grid_w = g.grid_h = n;
+  g.first_depth = dc - half;
+  g.slices = n;
+  const double near_world = cam.near() * scale;
+  if (g.first_depth < near_world) {  // drop whole slices, keeping the lattice (and the rear slice)
+    const double skip = std::ceil(near_world - g.first_depth);
+    if (skip >= double(n)) {
+      g.slices = 0;
+    } else {
+      g.slices = n - uint32_t(skip);
+      g.first_depth += skip;
+    }
+  }
+  double rear_spacing = 1;
+  if (g.perspective) {
+    // tan chosen so the rear slice's N samples span N voxels; a stack wholly behind the eye (no
+    // slices) keeps the camera's field of view.
+    g.tan_y = g.tan_x = rear > near_world ? double(n) / (2 * rear) : std::tan(cam.fov_deg() * std::numbers::pi / 360.0);
+    if (g.slices) rear_spacing = rear * 2 * g.tan_x / double(n);
+  } else {
+    g.half_w = g.half_h = double(n) / 2;
+  }
+  g.slice.set_rear_sample_spacing(rear_spacing);
+}
+
 }  // namespace
+
+uint32_t paper_edge(const VolumeInfo& volume) {
+  double rel[3], extent[3];
+  relative_spacing(volume, rel);
+  half_extent(volume, rel, extent);
+  return paper_edge_of(extent);
+}
 
 void normalised_to_world(const VolumeInfo& volume, const double n[3], double w[3]) {
   double rel[3], extent[3];
@@ -82,6 +172,11 @@ FrameGeometry compute_geometry(const VolumeInfo& vol, const pb::Camera& cam, con
   cross3(g.u, g.dir, g.v);
 
   g.perspective = cam.projection() == pb::Camera::PERSPECTIVE;
+  if (rs.framing() == pb::RendererSettings::PAPER) {
+    paper_framing(vol, cam, rs, extent, scale, &g);
+    fill_slice_geometry(&g, g.slice.rear_sample_spacing());
+    return g;
+  }
   const double aspect = double(rs.image_width()) / double(rs.image_height());
   if (g.perspective) {
     g.tan_y = std::tan(cam.fov_deg() * std::numbers::pi / 360.0);
@@ -121,24 +216,7 @@ FrameGeometry compute_geometry(const VolumeInfo& vol, const pb::Camera& cam, con
   g.grid_w = rs.image_width() * g.k;
   g.grid_h = rs.image_height() * g.k;
 
-  pb::SliceGeometry& s = g.slice;
-  s.set_grid_width(g.grid_w);
-  s.set_grid_height(g.grid_h);
-  s.set_supersample(g.k);
-  s.set_slice_count(g.slices);
-  s.set_slice_spacing(g.spacing);
-  s.set_rear_sample_spacing(spacing1 / g.k);
-  s.set_perspective(g.perspective);
-  fill(s.mutable_view_dir(), g.dir);
-  double origin[3];
-  for (int i = 0; i < 3; ++i) origin[i] = g.eye[i] + g.first_depth * g.dir[i];
-  fill(s.mutable_first_slice_origin(), origin);
-  s.set_first_slice_depth(g.first_depth);
-  fill(s.mutable_eye(), g.eye);
-  fill(s.mutable_u_axis(), g.u);
-  fill(s.mutable_v_axis(), g.v);
-  if (g.perspective) s.set_tan_half_fov(g.tan_y);
-  else s.set_parallel_half_width(g.half_w);
+  fill_slice_geometry(&g, spacing1 / g.k);
   return g;
 }
 

@@ -37,10 +37,18 @@ struct FrameGeometry {
 inline constexpr uint32_t kMaxSupersample = 64;
 inline constexpr uint32_t kMaxGridEdge = 32768;
 
+// settings.framing selects FIT (the whole volume in view, supersampled k x k to meet max_rear_spacing)
+// or PAPER (the paper's image data set: N slices of N x N samples at one voxel spacing centred on the
+// volume, rear slice at spacing 1 under perspective, k = 1; needs an N x N image, see paper_edge).
 // Throws volmem::Error naming the camera field for degenerate cameras (eye on the look-at point, up
 // parallel to the view direction) or impossible settings.
 FrameGeometry compute_geometry(const VolumeInfo& volume, const pb::Camera& camera,
                                const pb::RendererSettings& settings);
+
+// The edge N of the PAPER framing's image data set (N^3 samples, image N x N): the number of samples at
+// one world voxel spacing along the volume's longest axis, round(longest world extent) + 1; for an
+// isotropic volume its largest dimension (the volume edge of a cube).
+uint32_t paper_edge(const VolumeInfo& volume);
 
 // Normalised -> world conversion for a volume (used by tests and the geometry).
 void normalised_to_world(const VolumeInfo& volume, const double n[3], double w[3]);

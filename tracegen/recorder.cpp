@@ -10,6 +10,7 @@
 #include <algorithm>
 
 #include "bricked_volume.h"
+#include "geometry.h"
 #include "render_core.h"
 #include "renderer.h"
 #include "scene.h"
@@ -129,6 +130,29 @@ pb::TraceHeader make_header(const RecordRequest& req, const VolumeInfo& vol) {
 
   *h.mutable_path() = load_camera_path(req.path_spec);
   h.set_frame_count(h.path().frames());
+  // Framing: --framing over the path's field. FIT leaves the field unset (FIT traces are byte for byte
+  // what they were before the field existed).
+  const pb::RendererSettings::Framing framing = req.framing ? *req.framing : h.path().framing();
+  if (framing == pb::RendererSettings::PAPER) {
+    r->set_framing(framing);
+    const uint32_t n = paper_edge(vol);
+    if (req.image_from_framing) {
+      r->set_image_width(n);
+      r->set_image_height(n);
+    } else if (req.width != n || req.height != n) {
+      throw Error("--image " + std::to_string(req.width) + "x" + std::to_string(req.height), "",
+                  "the paper framing's image is the image data set's cross-section, " + std::to_string(n) + "x" +
+                      std::to_string(n) + " for this volume (one sample per voxel of its longest edge, N = " +
+                      std::to_string(n) + "); pass --image " + std::to_string(n) + "x" + std::to_string(n) +
+                      ", omit --image, or use --framing fit");
+    }
+    if (req.slice_spacing != 1)
+      throw Error("--slice-spacing", "", "the paper framing samples at the volume's resolution (slice spacing 1); "
+                                         "omit it or use --framing fit");
+    if (req.max_rear_spacing != 1)
+      throw Error("--max-rear-spacing", "", "the paper framing puts the rear slice at one voxel (limit 1); "
+                                            "omit it or use --framing fit");
+  }
   if (req.record_subcubes) h.add_levels("subcube");
   if (req.record_voxels) h.add_levels("voxel");
   return h;

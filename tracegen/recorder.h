@@ -2,6 +2,7 @@
 // frame, write the trace (temporary name, renamed on success) and/or the frames as PNG.
 #pragma once
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "trace.pb.h"
@@ -19,6 +20,11 @@ struct RecordRequest {
   std::string out;               // trace file; empty: do not write a trace
   std::string png_dir;           // frames as PNG (frame_0000.png ...); empty: none
   uint32_t width = 256, height = 256;
+  // true: width/height were not asked for (no --image); the PAPER framing then uses its N x N, FIT
+  // keeps width x height. false: PAPER refuses a width x height other than N x N.
+  bool image_from_framing = false;
+  // --framing: overrides the camera path's framing field; unset: the path's (default FIT).
+  std::optional<pb::RendererSettings::Framing> framing;
   uint32_t subcube_edge = 4;
   uint32_t threads = default_threads();
   bool record_subcubes = true, record_voxels = true;

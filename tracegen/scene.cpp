@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -42,7 +43,7 @@ double parse_number(const std::string& spec, const std::string& key, const std::
 // orbit:frames=36,elevation=20,...
 pb::CameraPath parse_inline_orbit(const std::string& spec) {
   static const std::vector<std::string> kKeys = {"frames", "elevation", "radius", "fov",
-                                                 "parallel", "start", "sweep", "height"};
+                                                 "parallel", "start", "sweep", "height", "framing"};
   pb::CameraPath path;
   path.set_name("orbit");
   pb::CameraPath::Orbit* o = path.mutable_orbit();
@@ -64,6 +65,10 @@ pb::CameraPath parse_inline_orbit(const std::string& spec) {
       throw Error(spec, "key '" + key + "'", "unknown key (valid keys: " + join(kKeys) + ")");
     if (seen[key]) throw Error(spec, "key '" + key + "'", "given twice");
     seen[key] = true;
+    if (key == "framing") {
+      path.set_framing(parse_framing(spec + " key 'framing'", value));
+      continue;
+    }
     const double v = parse_number(spec, key, value);
     if (key == "frames") {
       if (v < 1 || v > 1e6 || v != std::floor(v))
@@ -149,6 +154,14 @@ std::vector<std::string> embedded_config_names(const std::string& kind) {
   for (const EmbeddedConfig& c : kEmbeddedConfigs)
     if (kind == c.kind) names.push_back(c.name);
   return names;
+}
+
+pb::RendererSettings::Framing parse_framing(const std::string& source, const std::string& text) {
+  std::string t = text;
+  for (char& ch : t) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+  if (t == "fit") return pb::RendererSettings::FIT;
+  if (t == "paper") return pb::RendererSettings::PAPER;
+  throw Error(source, "'" + text + "'", "unknown framing (valid: fit, paper)");
 }
 
 pb::CameraPath load_camera_path(const std::string& spec) {

@@ -17,11 +17,16 @@ std::vector<std::string> embedded_config_names(const std::string& kind);
 
 // A camera path from a spec:
 //   orbit:key=value,...     inline orbit (keys not given keep scene.proto's defaults); keys frames, elevation, radius, fov, parallel (0/1), start,
-//                           sweep, height (parallel view height); unknown keys are rejected
+//                           sweep, height (parallel view height), framing (fit or paper: the
+//                           image data set's framing, see geometry.h); unknown keys are rejected
 //   PATH.pbtxt              a CameraPath text file (errors name file, line and field)
-//   NAME                    a shipped path: orbit, orbit-parallel, flythrough, walkthrough
+//   NAME                    a shipped path (configs/paths): orbit, orbit-parallel, flythrough, walkthrough,
+//                           brain-front, paper, paper-views
 // The result is validated (see validate_camera_path).
 pb::CameraPath load_camera_path(const std::string& spec);
+// "fit" or "paper" (any case) -> RendererSettings.Framing; throws volmem::Error(source, 'text', ...) listing
+// the valid values otherwise (source names the flag or key, e.g. "--framing").
+pb::RendererSettings::Framing parse_framing(const std::string& source, const std::string& text);
 // Throws volmem::Error(source, field, problem) for paths that cannot be resolved (no frames, fewer than
 // two keyframes, times not increasing, bad field of view...).
 void validate_camera_path(const pb::CameraPath& path, const std::string& source);

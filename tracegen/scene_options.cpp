@@ -2,6 +2,7 @@
 
 #include <charconv>
 
+#include "scene.h"
 #include "status.h"
 
 namespace volmem::tracegen {
@@ -10,8 +11,13 @@ void add_scene_options(CLI::App* cmd, RecordRequest* req, SceneOptionText* text)
   cmd->add_option("--volume", req->volume_spec, "volume spec: file:PATH[,key=value] or marschner-lobb:size=N, "
                                                  "shepp-logan:size=N, spheres:size=N[,shells=K]");
   cmd->add_option("--path", req->path_spec, "camera path: a .pbtxt file, a shipped name (orbit, orbit-parallel, "
-                                             "flythrough, walkthrough) or orbit:frames=N,elevation=DEG,...");
-  cmd->add_option("--image", text->image, "image size WxH (default 256x256)");
+                                             "flythrough, walkthrough, paper, paper-views, brain-front) or "
+                                             "orbit:frames=N,elevation=DEG,...,framing=fit|paper");
+  cmd->add_option("--image", text->image, "image size WxH (default 256x256; paper framing: N x N, N the volume edge)")
+      ->each([text](const std::string&) { text->image_given = true; });
+  cmd->add_option("--framing", text->framing,
+                  "framing of the image data set: fit (whole volume in view, supersampled; the default) or paper "
+                  "(N^3 samples at the volume's resolution, volume cropped); overrides the path's 'framing'");
   cmd->add_option("--transfer", req->transfer_spec, "transfer function: .pbtxt file or preset (ct-bone, mri-head, "
                                                      "marschner-lobb, shepp-logan, spheres); default per volume");
   cmd->add_option("--subcube-edge", req->subcube_edge, "sub-cube edge n in object voxels (even, >= 2; default 4)");
@@ -34,6 +40,7 @@ void finish_scene_options(const SceneOptionText& text, RecordRequest* req) {
     if (req->path_spec.empty()) req->path_spec = d.path_spec;
     req->width = d.width;
     req->height = d.height;
+    req->image_from_framing = true;
   } else {
     const size_t x = text.image.find('x');
     uint32_t w = 0, h = 0;
@@ -48,7 +55,9 @@ void finish_scene_options(const SceneOptionText& text, RecordRequest* req) {
     if (!ok) throw Error("--image " + text.image, "", "expected WxH with positive integers, e.g. 512x512");
     req->width = w;
     req->height = h;
+    req->image_from_framing = !text.image_given;
   }
+  if (!text.framing.empty()) req->framing = parse_framing("--framing", text.framing);
   if (req->volume_spec.empty()) throw Error("--volume", "", "missing (or use --default-scene)");
   if (req->path_spec.empty()) throw Error("--path", "", "missing (or use --default-scene)");
   parse_levels(text.levels, req);

@@ -11,6 +11,8 @@ struct SceneOptionText {
   std::string image = "256x256";
   std::string levels = "subcube,voxel";
   bool default_scene = false;
+  bool image_given = false;  // --image on the command line
+  std::string framing;       // --framing fit|paper; empty: the path's
 };
 
 void add_scene_options(CLI::App* cmd, RecordRequest* req, SceneOptionText* text);

@@ -1,6 +1,7 @@
 // Camera paths, transfer functions, geometry: parsing, errors, interpolation, default framing.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "geometry.h"
@@ -74,7 +75,18 @@ TEST(CameraPath, FileErrorsNameFileLineAndField) {
 }
 
 TEST(CameraPath, ShippedPathsLoadAndFlyThroughHitsKeyframes) {
-  for (const std::string name : {"orbit", "orbit-parallel", "flythrough", "walkthrough"}) {
+  // every file in configs/paths is embedded and loads (the list comes from the directory, so a new
+  // shipped path is covered without touching this test)
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(VOLMEM_SOURCE_DIR) + "/configs/paths"))
+    if (e.path().extension() == ".pbtxt") files.push_back(e.path().stem().string());
+  std::sort(files.begin(), files.end());
+  std::vector<std::string> embedded = vt::embedded_config_names("paths");
+  std::sort(embedded.begin(), embedded.end());
+  EXPECT_EQ(files, embedded);
+  for (const std::string must : {"orbit", "orbit-parallel", "flythrough", "walkthrough", "brain-front", "paper", "paper-views"})
+    EXPECT_NE(std::find(files.begin(), files.end(), must), files.end()) << must;
+  for (const std::string& name : files) {
     const pb::CameraPath p = vt::load_camera_path(name);
     EXPECT_EQ(vt::resolve_cameras(p, name).size(), p.frames()) << name;
     // the shipped file and the embedded copy are the same config
