@@ -119,6 +119,25 @@ void check_view(const ViewCase& v) {
 
 }  // namespace
 
+const char* criterion_name(BankCriterion c) { return c == BankCriterion::kOneBank ? "one-bank" : "two-banks"; }
+
+BankCriterion parse_criterion(const std::string& s) {
+  if (s == "two-banks") return BankCriterion::kTwoBanks;
+  if (s == "one-bank") return BankCriterion::kOneBank;
+  throw Error("", "--criterion", "unknown criterion '" + s + "' (valid: one-bank, two-banks)");
+}
+
+uint64_t bound_unit_voxels(const BankBoundOptions& o) {
+  return o.segment_rows ? uint64_t(o.volume_edge) * o.segment_rows * o.subcube_edge
+                        : uint64_t(o.volume_edge) * o.volume_edge * o.subcube_edge;
+}
+
+const char* bound_unit_name(const BankBoundOptions& o) { return o.segment_rows ? "N*S_z*n" : "N^2*n"; }
+
+std::string fill_rule_name(const BankBoundOptions& o) {
+  return o.lookahead < 0 ? "BANK_SPACE" : "FIXED_UNITS:" + std::to_string(o.lookahead);
+}
+
 uint64_t WorkUnitSets::largest() const {
   uint64_t m = 0;
   for (size_t w = 0; w + 1 < offsets.size(); ++w) m = std::max(m, offsets[w + 1] - offsets[w]);
@@ -374,6 +393,18 @@ ViewBound bound_for_view(const BankBoundOptions& o, const WorkUnitSets& sets, co
   vb.work_units = sets.units();
   vb.largest_unit = sets.largest();
   if (vb.largest_unit == 0) return vb;
+  if (o.criterion == BankCriterion::kOneBank) {
+    // a bank of S slots holds every unit's whole Need set iff S >= the largest set: no search. The
+    // two-bank assignment at that size is simulated for its fill count, and must fit (it is the
+    // looser criterion).
+    vb.min_slots = vb.largest_unit;
+    AssignmentResult a = simulate_assignment(sets, count, vb.min_slots, o.banks, o.lookahead);
+    if (!a.fits)
+      throw Error("", "bank-bound " + view.name, "the two-bank assignment does not fit at the one-bank bound (" +
+                                                     std::to_string(vb.min_slots) + " sub-cubes): internal error");
+    vb.fills_at_bound = a.fills;
+    return vb;
+  }
   auto fits = [&](uint64_t slots) { return simulate_assignment(sets, count, slots, o.banks, o.lookahead).fits; };
   // no bank below largest/R can hold the largest unit; a bank of `largest` always suffices
   // (its fills span at most two banks, and residents outside them are refetched)
@@ -424,13 +455,16 @@ BankBoundResult find_bank_bound(const BankBoundOptions& o) {
   for (auto& e : errors)
     if (e) std::rethrow_exception(e);
   const uint64_t n3 = uint64_t(o.subcube_edge) * o.subcube_edge * o.subcube_edge;
-  for (size_t i = 0; i < r.views.size(); ++i)
+  for (size_t i = 0; i < r.views.size(); ++i) {
     if (r.views[i].min_slots > r.views[r.worst].min_slots) r.worst = i;
+    r.largest_unit = std::max(r.largest_unit, r.views[i].largest_unit);
+  }
   // Each view's search returned a size that fits that view, but the fit need not be monotonic in the
   // bank size, so the largest of them must be checked against every view (and raised until it fits).
   uint64_t bound = r.views.empty() ? 0 : r.views[r.worst].min_slots;
   const uint64_t G = o.volume_edge / o.subcube_edge;
-  for (bool raised = true; raised && bound;) {
+  // (one-bank: the largest set over all views holds every view's sets, nothing to verify)
+  for (bool raised = o.criterion == BankCriterion::kTwoBanks; raised && bound;) {
     raised = false;
     std::atomic<uint64_t> needed{bound};
     next = 0;
@@ -471,7 +505,44 @@ std::string vec_text(Vec3 v) {
 }
 }  // namespace
 
+namespace {
+// The one-bank report: the same table with the bound in N^2*n units (the paper's 4n analytic, 3n
+// simulated, are 4 and 3 of them).
+std::string format_one_bank_text(const BankBoundResult& r) {
+  const BankBoundOptions& o = r.options;
+  const uint64_t n3 = uint64_t(o.subcube_edge) * o.subcube_edge * o.subcube_edge;
+  const double unit = double(bound_unit_voxels(o));
+  const std::string uname = bound_unit_name(o);
+  TextTable t;
+  t.header = {"view", "direction", "work units", "largest unit (sub-cubes)", "bank (sub-cubes)",
+              "bank voxels (8 units)", "per unit", "bank / " + uname, "vs analytic", "fills at bound"};
+  for (const ViewBound& v : r.views)
+    t.rows.push_back({v.view.name, vec_text(v.view.dir), format_number(v.work_units), format_number(v.largest_unit),
+                      format_number(v.min_slots), format_number(v.min_slots * n3), format_number(v.min_slots * n3 / 8),
+                      format_number(double(v.min_slots * n3) / unit, 3),
+                      format_number(double(v.min_slots * n3) / r.analytic_voxels, 3), format_number(v.fills_at_bound)});
+  std::string s = "bank bound, criterion one-bank (every work unit's whole Need set fits in one bank, the paper's "
+                  "Appendix I): N=" + std::to_string(o.volume_edge) + " n=" + std::to_string(o.subcube_edge) +
+                  " (sub-cube edge in object voxels, DESIGN §2.2), banks=" + std::to_string(o.banks) + ", " +
+                  (o.segment_rows ? "segments of " + std::to_string(o.segment_rows) + " rows" : std::string("whole slices")) +
+                  "; fills at bound from the two-bank assignment with " +
+                  (o.lookahead < 0 ? std::string("banks closing when full") : "the renderer closing banks, prefetch " + std::to_string(o.lookahead) + " units ahead") +
+                  "\n\n" + t.to_text();
+  if (r.views.empty()) return s;
+  const ViewBound& w = r.views[r.worst];
+  s += "\nbound: " + format_number(r.bound_voxels) + " voxels per bank over 8 units (" + format_number(r.bound_voxels / 8) +
+       " per unit, " + format_number(r.bound_voxels / n3) + " sub-cubes) = " + format_number(r.bound_voxels / unit, 4) + " " +
+       uname + "\n";
+  s += "worst view: " + w.view.name + " " + vec_text(w.view.dir) + "\n";
+  s += std::string("analytic bound: ") + (o.segment_rows ? "3n*N*S_z = " : "N^2*4n = ") + format_number(r.analytic_voxels) +
+       " voxels (" + format_number(r.analytic_voxels / unit, 4) + " " + uname + "); simulated/analytic = " +
+       format_number(r.ratio, 4) + "\n";
+  return s;
+}
+}  // namespace
+
 std::string format_bank_bound_text(const BankBoundResult& r) {
+  if (r.options.criterion == BankCriterion::kOneBank) return format_one_bank_text(r);
   const BankBoundOptions& o = r.options;
   const uint64_t n3 = uint64_t(o.subcube_edge) * o.subcube_edge * o.subcube_edge;
   TextTable t;
@@ -507,11 +578,16 @@ std::string format_bank_bound_json(const BankBoundResult& r) {
   const BankBoundOptions& o = r.options;
   const uint64_t n3 = uint64_t(o.subcube_edge) * o.subcube_edge * o.subcube_edge;
   auto num = [](double v) { return format_number(v, 9); };
-  std::string s = "{\n  \"volume_edge\": " + num(o.volume_edge) + ",\n  \"subcube_edge\": " + num(o.subcube_edge) +
+  const double unit = double(bound_unit_voxels(o));
+  std::string s = "{\n  \"criterion\": \"" + std::string(criterion_name(o.criterion)) + "\"" +
+                  ",\n  \"volume_edge\": " + num(o.volume_edge) + ",\n  \"subcube_edge\": " + num(o.subcube_edge) +
                   ",\n  \"convention\": \"sub-cube edge n in object voxels; bank sizes in voxels over all 8 units\"" +
                   ",\n  \"banks\": " + num(o.banks) + ",\n  \"segment_rows\": " + num(o.segment_rows) +
-                  ",\n  \"lookahead\": " + std::to_string(o.lookahead) +
+                  ",\n  \"lookahead\": " + std::to_string(o.lookahead) + ",\n  \"fill_rule\": \"" + fill_rule_name(o) + "\"" +
                   ",\n  \"bound_voxels\": " + num(r.bound_voxels) + ",\n  \"bound_voxels_per_unit\": " + num(r.bound_voxels / 8) +
+                  ",\n  \"bound_unit\": \"" + bound_unit_name(o) + "\", \"bound_unit_voxels\": " + num(unit) +
+                  ",\n  \"bound_in_units\": " + num(r.bound_voxels / unit) + ",\n  \"analytic_in_units\": " + num(r.analytic_voxels / unit) +
+                  ",\n  \"largest_unit_subcubes\": " + num(r.largest_unit) +
                   ",\n  \"analytic_voxels\": " + num(r.analytic_voxels) + ",\n  \"ratio\": " + num(r.ratio) +
                   ",\n  \"verified_all_views\": true,\n  \"raised_for_all_views\": " + std::string(r.raised_for_all_views ? "true" : "false") +
                   ",\n  \"worst_view\": \"" + (r.views.empty() ? "" : r.views[r.worst].view.name) + "\",\n  \"views\": [";
@@ -521,6 +597,7 @@ std::string format_bank_bound_json(const BankBoundResult& r) {
          num(v.view.dir.y) + ", " + num(v.view.dir.z) + "], \"fov_deg\": " + num(v.view.fov_deg) +
          ", \"work_units\": " + num(v.work_units) + ", \"largest_unit_subcubes\": " + num(v.largest_unit) +
          ", \"bank_subcubes\": " + num(v.min_slots) + ", \"bank_voxels\": " + num(v.min_slots * n3) +
+         ", \"bank_in_units\": " + num(double(v.min_slots * n3) / unit) +
          ", \"fills_at_bound\": " + num(v.fills_at_bound) +
          ", \"monotone_near_bound\": " + (v.monotone_near_bound ? "true" : "false") + "}";
   }
@@ -538,6 +615,7 @@ void register_bank_bound_command(CLI::App& app) {
     BankBoundOptions bb;
     std::vector<double> fov{0};
     std::string json;
+    std::string criterion = "two-banks";
   };
   auto opt = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand(
@@ -559,11 +637,16 @@ void register_bank_bound_command(CLI::App& app) {
   sub->add_option("--lookahead", opt->bb.lookahead,
                   "model the renderer closing the open bank, prefetcher L work units ahead (-1: banks "
                   "close only when full, DESIGN §2.4)")->capture_default_str();
+  sub->add_option("--criterion", opt->criterion,
+                  "two-banks: every work unit fits in banks-1 banks under the bank assignment; one-bank: "
+                  "every work unit's whole Need set fits in one bank (the paper's criterion)")
+      ->capture_default_str();
   sub->add_flag("--exhaustive", opt->bb.exhaustive, "try every bank size instead of a binary search");
   sub->add_option("--threads", opt->bb.threads, "views searched in parallel (0 = all cores)");
   sub->add_option("--json", opt->json, "also write the result as JSON to this file ('-' = stdout instead of the table)");
   set_command_action(sub, [opt] {
     BankBoundOptions whole = opt->bb;
+    whole.criterion = parse_criterion(opt->criterion);
     whole.fov_deg = opt->fov;
     whole.segment_rows = 0;
     std::vector<BankBoundResult> results{find_bank_bound(whole)};

@@ -2,6 +2,11 @@
 // segment of S_z rows — finds all its sub-cubes in at most two banks, found by simulating the bank
 // assignment (MODEL.md §4-5: new sub-cubes of each work unit into the open bank in order, round
 // robin, the resident-reuse rule) over many view directions, instead of taking N^2*4n as given.
+// That is the "two-banks" criterion. The paper's own criterion ("one-bank", its Appendix I: one
+// whole slice fits in one bank) needs no assignment simulation: a bank of S sub-cubes holds any
+// slice's whole Need set iff S >= the largest set, so its bound is the largest work unit's distinct
+// sub-cubes, worst over the views (the analytic worst case z = x + y - N/2 gives 4n layers, the
+// paper's simulation 3n). At that size the two-bank assignment is simulated too, as a check.
 //
 // Geometry. A slice is the plane d.p = c (spacing 1 voxel along the unit view direction d) clipped
 // to the volume (sample positions p in [0, N-1]^3) and, with perspective, to the view frustum. A
@@ -27,7 +32,16 @@ struct ViewCase {
   double eye_distance = 2;  // eye distance from the volume centre, in volume edges (perspective only)
 };
 
+// Which bank size is sought (DESIGN §2.4).
+enum class BankCriterion {
+  kTwoBanks,  // every work unit finds its sub-cubes in at most banks-1 banks under the assignment
+  kOneBank,   // every work unit's whole Need set fits in one bank (the paper's criterion)
+};
+const char* criterion_name(BankCriterion c);          // "two-banks", "one-bank"
+BankCriterion parse_criterion(const std::string& s);  // throws volmem::Error naming --criterion
+
 struct BankBoundOptions {
+  BankCriterion criterion = BankCriterion::kTwoBanks;
   uint32_t volume_edge = 64;    // N
   uint32_t subcube_edge = 4;    // n (object voxels, even, divides N)
   uint32_t fibonacci_directions = 16;   // K quasi-random directions on the hemisphere
@@ -77,7 +91,8 @@ struct ViewBound {
   ViewCase view;
   uint64_t work_units = 0;
   uint64_t largest_unit = 0;   // sub-cubes of the largest slice/segment
-  uint64_t min_slots = 0;      // smallest bank (in sub-cubes) that fits every work unit
+  uint64_t min_slots = 0;      // smallest bank (in sub-cubes) that fits every work unit under the
+                               // criterion (one-bank: = largest_unit)
   uint64_t fills_at_bound = 0;
   bool monotone_near_bound = true;  // sizes just below the bound all fail (checked window)
 };
@@ -91,9 +106,18 @@ struct BankBoundResult {
   uint64_t analytic_voxels = 0;     // N^2*4n, or 3n*N*S_z with segments
   double ratio = 0;                 // bound / analytic
   bool raised_for_all_views = false;  // the largest per-view bound had to grow to fit every view
+  uint64_t largest_unit = 0;        // sub-cubes of the largest work unit over all views
 };
 
-// Smallest passing bank size for one view (binary search, or a scan when exhaustive).
+// The size unit the bounds are quoted in: N^2*n voxels for whole slices (the paper's 4n layers are
+// 4 units), N*S_z*n with segments (the analytic 3n*N*S_z is 3 units).
+uint64_t bound_unit_voxels(const BankBoundOptions& o);
+const char* bound_unit_name(const BankBoundOptions& o);  // "N^2*n" or "N*S_z*n"
+// The bank-filling rule the assignment ran with, in replay's terms (prefetch.lead).
+std::string fill_rule_name(const BankBoundOptions& o);
+
+// Smallest passing bank size for one view under o.criterion (two-banks: binary search, or a scan
+// when exhaustive; one-bank: the largest work unit).
 ViewBound bound_for_view(const BankBoundOptions& o, const WorkUnitSets& sets, const ViewCase& view);
 BankBoundResult find_bank_bound(const BankBoundOptions& o);
 

@@ -48,14 +48,20 @@ std::vector<SramRow> sram_curve(const SramOptions& o) {
       bb.banks = o.banks;
       bb.threads = o.threads;
       BankBoundResult b = find_bank_bound(bb);
+      bb.criterion = BankCriterion::kOneBank;
+      BankBoundResult one = find_bank_bound(bb);
       r.simulated_valid = true;
       r.simulated_edge = bb.volume_edge;
       r.simulated_ratio = b.ratio;
+      r.one_bank_ratio = one.ratio;
       uint64_t n3 = uint64_t(n) * n * n;
-      uint64_t voxels = bb.volume_edge == o.volume_edge
-                            ? b.bound_voxels
-                            : uint64_t(std::ceil(b.ratio * r.analytic.bank_voxels / n3)) * n3;  // whole sub-cubes
-      r.simulated = sram_breakdown(o.volume_edge, n, o.banks, voxels);
+      auto at_n = [&](const BankBoundResult& res) {
+        return bb.volume_edge == o.volume_edge
+                   ? res.bound_voxels
+                   : uint64_t(std::ceil(res.ratio * r.analytic.bank_voxels / n3)) * n3;  // whole sub-cubes
+      };
+      r.simulated = sram_breakdown(o.volume_edge, n, o.banks, at_n(b));
+      r.one_bank = sram_breakdown(o.volume_edge, n, o.banks, at_n(one));
     }
     rows.push_back(r);
   }
@@ -72,6 +78,17 @@ size_t sram_minimum(const std::vector<SramRow>& rows, bool simulated) {
   return best;
 }
 
+size_t sram_minimum_one_bank(const std::vector<SramRow>& rows) {
+  size_t best = 0;
+  for (size_t i = 0; i < rows.size(); ++i)
+    if (rows[i].one_bank.total_bits < rows[best].one_bank.total_bits) best = i;
+  return best;
+}
+
+double bank_in_n2n(uint32_t N, uint32_t n, uint64_t bank_voxels) {
+  return double(bank_voxels) / (double(N) * N * n);
+}
+
 namespace {
 std::string kbytes(uint64_t bits) {
   char buf[64];
@@ -85,8 +102,11 @@ std::string format_sram_text(const SramOptions& o, const std::vector<SramRow>& r
   t.header = {"n", "bank voxels (8 units)", "per unit", "slots", "cache KiB", "mapper entries", "entry bits",
               "mapper KiB", "total KiB"};
   if (o.simulate)
-    for (const char* h : {"sim bank voxels", "sim/analytic", "sim total KiB"}) t.header.push_back(h);
+    for (const char* h : {"sim bank voxels", "sim/analytic", "sim total KiB", "1-bank voxels", "1-bank/analytic",
+                          "1-bank total KiB"})
+      t.header.push_back(h);
   size_t min_a = sram_minimum(rows, false), min_s = o.simulate ? sram_minimum(rows, true) : 0;
+  size_t min_1 = o.simulate ? sram_minimum_one_bank(rows) : 0;
   for (size_t i = 0; i < rows.size(); ++i) {
     const SramRow& r = rows[i];
     const SramBreakdown& a = r.analytic;
@@ -96,17 +116,29 @@ std::string format_sram_text(const SramOptions& o, const std::vector<SramRow>& r
                                     kbytes(a.total_bits) + (i == min_a ? " <- min" : "")};
     if (o.simulate)
       for (const std::string& s : {format_number(r.simulated.bank_voxels), format_number(r.simulated_ratio, 3),
-                                   kbytes(r.simulated.total_bits) + (i == min_s ? " <- min" : "")})
+                                   kbytes(r.simulated.total_bits) + (i == min_s ? " <- min" : ""),
+                                   format_number(r.one_bank.bank_voxels), format_number(r.one_bank_ratio, 3),
+                                   kbytes(r.one_bank.total_bits) + (i == min_1 ? " <- min" : "")})
         row.push_back(s);
     t.rows.push_back(row);
   }
   std::string s = "SRAM cost, N=" + std::to_string(o.volume_edge) + ", B=" + std::to_string(o.banks) +
                   " banks, 16-bit voxels; n in object voxels (DESIGN §2.2), bank sizes over all 8 units\n"
-                  "cache = B x bank x 16 bits; mapper = N^3/n^3 x (ceil(log2 B) + ceil(log2 slots) + 1) bits\n\n" +
-                  t.to_text();
+                  "cache = B x bank x 16 bits; mapper = N^3/n^3 x (ceil(log2 B) + ceil(log2 slots) + 1) bits\n" +
+                  (o.simulate ? "sim = bank-bound, criterion two-banks (every slice's sub-cubes in at most two banks, banks close "
+                                "when full); 1-bank = criterion one-bank (every slice's whole Need set in one bank)\n"
+                              : "") +
+                  "\n" + t.to_text();
   s += "minimum (analytic bank N^2*4n): n=" + std::to_string(rows[min_a].n) + ", " + kbytes(rows[min_a].analytic.total_bits) + " KiB\n";
   if (o.simulate) {
     s += "minimum (simulated bank-bound): n=" + std::to_string(rows[min_s].n) + ", " + kbytes(rows[min_s].simulated.total_bits) + " KiB\n";
+    s += "minimum (one-bank bound): n=" + std::to_string(rows[min_1].n) + ", " + kbytes(rows[min_1].one_bank.total_bits) + " KiB\n";
+    s += "bank in units of N^2*n voxels (analytic N^2*4n = 4):";
+    for (const SramRow& r : rows)
+      s += " n=" + std::to_string(r.n) + ": one-bank " +
+           format_number(bank_in_n2n(o.volume_edge, r.n, r.one_bank.bank_voxels), 3) + ", two-banks " +
+           format_number(bank_in_n2n(o.volume_edge, r.n, r.simulated.bank_voxels), 3) + ";";
+    s.back() = '\n';
     for (const SramRow& r : rows)
       if (r.simulated_edge != o.volume_edge) {
         s += "note: bank-bound simulated at a smaller edge where N/n > " + std::to_string(o.max_subcubes_per_axis) +
@@ -120,7 +152,8 @@ std::string format_sram_text(const SramOptions& o, const std::vector<SramRow>& r
 std::string sram_csv(const std::vector<SramRow>& rows) {
   TextTable t;
   t.header = {"n", "bank_voxels", "slots", "cache_bits", "mapper_entries", "mapper_entry_bits", "mapper_bits",
-              "total_bits", "sim_edge", "sim_bank_voxels", "sim_cache_bits", "sim_mapper_bits", "sim_total_bits"};
+              "total_bits", "sim_edge", "sim_bank_voxels", "sim_cache_bits", "sim_mapper_bits", "sim_total_bits",
+              "one_bank_voxels", "one_bank_cache_bits", "one_bank_mapper_bits", "one_bank_total_bits"};
   for (const SramRow& r : rows) {
     const SramBreakdown& a = r.analytic;
     const SramBreakdown& s = r.simulated;
@@ -128,9 +161,11 @@ std::string sram_csv(const std::vector<SramRow>& rows) {
     std::vector<std::string> row = {std::to_string(r.n), f(a.bank_voxels), f(a.slots), f(a.cache_bits), f(a.mapper_entries),
                                     std::to_string(a.mapper_entry_bits), f(a.mapper_bits), f(a.total_bits)};
     if (r.simulated_valid) {
-      for (uint64_t v : {uint64_t(r.simulated_edge), s.bank_voxels, s.cache_bits, s.mapper_bits, s.total_bits}) row.push_back(f(v));
+      for (uint64_t v : {uint64_t(r.simulated_edge), s.bank_voxels, s.cache_bits, s.mapper_bits, s.total_bits,
+                         r.one_bank.bank_voxels, r.one_bank.cache_bits, r.one_bank.mapper_bits, r.one_bank.total_bits})
+        row.push_back(f(v));
     } else {
-      for (int i = 0; i < 5; ++i) row.push_back("");
+      for (int i = 0; i < 9; ++i) row.push_back("");
     }
     t.rows.push_back(row);
   }
@@ -148,13 +183,21 @@ std::string sram_json(const SramOptions& o, const std::vector<SramRow>& rows) {
   std::string s = "{\n  \"volume_edge\": " + std::to_string(o.volume_edge) + ",\n  \"banks\": " + std::to_string(o.banks) +
                   ",\n  \"convention\": \"n in object voxels; bank sizes in voxels over all 8 units; 16-bit voxels\"" +
                   ",\n  \"min_n_analytic\": " + std::to_string(rows[sram_minimum(rows, false)].n);
-  if (o.simulate) s += ",\n  \"min_n_simulated\": " + std::to_string(rows[sram_minimum(rows, true)].n);
+  if (o.simulate)
+    s += ",\n  \"min_n_simulated\": " + std::to_string(rows[sram_minimum(rows, true)].n) +
+         ",\n  \"min_n_one_bank\": " + std::to_string(rows[sram_minimum_one_bank(rows)].n) +
+         ",\n  \"simulated_criterion\": \"two-banks\", \"fill_rule\": \"BANK_SPACE\"";
   s += ",\n  \"rows\": [";
   for (size_t i = 0; i < rows.size(); ++i) {
     s += std::string(i ? "," : "") + "\n    {\"n\": " + std::to_string(rows[i].n) + ", \"analytic\": " + part(rows[i].analytic);
     if (rows[i].simulated_valid)
       s += ", \"simulated\": " + part(rows[i].simulated) + ", \"simulated_edge\": " + std::to_string(rows[i].simulated_edge) +
-           ", \"simulated_ratio\": " + format_number(rows[i].simulated_ratio, 6);
+           ", \"simulated_ratio\": " + format_number(rows[i].simulated_ratio, 6) +
+           ", \"one_bank\": " + part(rows[i].one_bank) + ", \"one_bank_ratio\": " + format_number(rows[i].one_bank_ratio, 6) +
+           ", \"bank_in_N2n\": {\"analytic\": " +
+           format_number(bank_in_n2n(o.volume_edge, rows[i].n, rows[i].analytic.bank_voxels), 6) + ", \"two_banks\": " +
+           format_number(bank_in_n2n(o.volume_edge, rows[i].n, rows[i].simulated.bank_voxels), 6) + ", \"one_bank\": " +
+           format_number(bank_in_n2n(o.volume_edge, rows[i].n, rows[i].one_bank.bank_voxels), 6) + "}";
     s += "}";
   }
   return s + "\n  ]\n}\n";
@@ -172,7 +215,8 @@ void register_sram_command(CLI::App& app) {
   auto opt = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand(
       "sram", "SRAM of the cache banks, the mapping table and their total against the sub-cube edge n, with "
-              "bank sizes from the analytic bound N^2*4n and from the simulated bank-bound; minimum marked");
+              "bank sizes from the analytic bound N^2*4n and from the simulated bank-bound under both criteria "
+              "(two-banks, one-bank); minimum marked");
   sub->add_option("--volume-edge", opt->sram.volume_edge, "N, the volume edge in voxels")->required();
   sub->add_option("--n", opt->sram.n, "sub-cube edges to evaluate")->delimiter(',')->capture_default_str();
   sub->add_option("--banks", opt->sram.banks, "B banks per unit")->capture_default_str();
@@ -206,7 +250,8 @@ void register_sram_command(CLI::App& app) {
                      "'' skip 1 using 1:($7/8192) with linespoints lw 2 title 'mapping table (analytic)', "
                      "'' skip 1 using 1:($8/8192) with linespoints lw 3 title 'total (analytic)'";
     if (opt->sram.simulate)
-      gp += ", '' skip 1 using 1:($13/8192) with linespoints lw 3 dt 2 title 'total (simulated bank-bound)'";
+      gp += ", '' skip 1 using 1:($13/8192) with linespoints lw 3 dt 2 title 'total (simulated bank-bound, two banks)'"
+            ", '' skip 1 using 1:($17/8192) with linespoints lw 3 dt 3 title 'total (one-bank bound)'";
     gp += "\n";
     bool plotted = run_gnuplot(dir + "/sram.gp", gp);
     std::printf("wrote %s/sram.csv, sram.json%s\n", opt->out.c_str(), plotted ? ", sram.png" : " (plot skipped)");

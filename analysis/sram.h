@@ -3,7 +3,9 @@
 //   mapper bits = N^3/n^3 entries x (ceil(log2 B) + ceil(log2 slots) + 1 valid bit),
 //                 slots = bank size / n^3 sub-cubes per bank
 // The cache grows with n (bank size ∝ n) and the table shrinks with 1/n^3, so the total has a
-// minimum. Bank sizes come from the analytic bound N^2*4n and from the simulated bank-bound.
+// minimum. Bank sizes come from the analytic bound N^2*4n and from the simulated bank-bound under
+// both of its criteria: two-banks (every slice finds its sub-cubes in two banks; the "simulated"
+// columns) and one-bank (every slice's whole Need set fits in one bank, the paper's criterion).
 #pragma once
 #include <cstdint>
 #include <string>
@@ -33,7 +35,12 @@ struct SramRow {
   SramBreakdown simulated;     // bank size from bank-bound
   uint32_t simulated_edge = 0; // volume edge the bank-bound ran at (scaled to N when smaller)
   double simulated_ratio = 0;  // simulated / analytic bank size
+  SramBreakdown one_bank;      // bank size from bank-bound --criterion one-bank (valid with simulated_valid)
+  double one_bank_ratio = 0;   // one-bank / analytic bank size
 };
+
+// A bank size in units of N^2*n voxels (the analytic bound N^2*4n is 4).
+double bank_in_n2n(uint32_t volume_edge, uint32_t subcube_edge, uint64_t bank_voxels);
 
 struct SramOptions {
   uint32_t volume_edge = 512;
@@ -49,6 +56,7 @@ struct SramOptions {
 std::vector<SramRow> sram_curve(const SramOptions& o);
 // Index of the row with the smallest total (analytic or simulated bank sizes).
 size_t sram_minimum(const std::vector<SramRow>& rows, bool simulated);
+size_t sram_minimum_one_bank(const std::vector<SramRow>& rows);  // with the one-bank bank sizes
 
 std::string format_sram_text(const SramOptions& o, const std::vector<SramRow>& rows);
 std::string sram_csv(const std::vector<SramRow>& rows);

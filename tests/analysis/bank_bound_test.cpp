@@ -3,10 +3,17 @@
 // hand-made sequence.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
 
 #include "bank_bound.h"
 #include "status.h"
+#include "test_util.h"
 
 namespace volmem::analysis {
 namespace {
@@ -134,6 +141,73 @@ TEST(BankBoundTest, PerspectiveOnlyRemovesSubcubes) {
   WorkUnitSets a = scan_convert(o, ortho), b = scan_convert(o, persp);
   EXPECT_LT(b.ids.size(), a.ids.size());
   EXPECT_GT(b.ids.size(), 0u);
+}
+
+// One-bank criterion (the paper's: a whole slice in one bank): the bound is the largest work unit,
+// worst over the views, with no assignment search. An axis-aligned slice meets two sub-cube layers,
+// 2*G^2 = 128 sub-cubes at N=32, n=4 = 2 N^2*n voxels; the two-bank assignment at that size loads
+// every sub-cube once. Over all views the bound equals the brute force's largest set and exceeds
+// the two-banks bound (a slice may straddle two banks).
+TEST(BankBoundTest, OneBankBoundIsTheLargestWorkUnit) {
+  BankBoundOptions o = small(32, 4);
+  o.criterion = BankCriterion::kOneBank;
+  ViewCase axis{"axis-z", {0, 0, 1}};
+  ViewBound b = bound_for_view(o, scan_convert(o, axis), axis);
+  EXPECT_EQ(b.min_slots, 128u);
+  EXPECT_EQ(b.fills_at_bound, 512u);
+  EXPECT_EQ(double(b.min_slots * 64) / bound_unit_voxels(o), 2.0);
+  uint64_t largest = 0;
+  std::string largest_view;
+  for (const ViewCase& v : bank_bound_views(o)) {
+    uint64_t l = enumerate_voxels(o, v).largest();
+    if (l > largest) largest = l, largest_view = v.name;
+  }
+  BankBoundResult one = find_bank_bound(o);
+  EXPECT_EQ(one.bound_voxels, largest * 64);
+  EXPECT_EQ(one.largest_unit, largest);
+  EXPECT_EQ(one.views[one.worst].view.name, largest_view);
+  EXPECT_FALSE(one.raised_for_all_views);
+  o.criterion = BankCriterion::kTwoBanks;
+  BankBoundResult two = find_bank_bound(o);
+  EXPECT_GT(one.bound_voxels, two.bound_voxels);
+  EXPECT_EQ(two.largest_unit, largest);
+  // the one-bank report quotes the bound in N^2*n units; the JSON names the criterion and the rule
+  std::string text = format_bank_bound_text(one), json = format_bank_bound_json(one);
+  char units[32];
+  std::snprintf(units, sizeof units, "%.4g N^2*n", double(one.bound_voxels) / (32 * 32 * 4));
+  EXPECT_NE(text.find(units), std::string::npos) << text;
+  EXPECT_NE(text.find("criterion one-bank"), std::string::npos);
+  EXPECT_NE(json.find("\"criterion\": \"one-bank\""), std::string::npos);
+  EXPECT_NE(format_bank_bound_json(two).find("\"criterion\": \"two-banks\""), std::string::npos);
+  EXPECT_NE(json.find("\"fill_rule\": \"BANK_SPACE\""), std::string::npos);
+  EXPECT_EQ(format_bank_bound_text(two).find("criterion"), std::string::npos);  // two-banks text as before
+}
+
+TEST(BankBoundTest, ParsesCriterion) {
+  EXPECT_EQ(parse_criterion("one-bank"), BankCriterion::kOneBank);
+  EXPECT_EQ(parse_criterion("two-banks"), BankCriterion::kTwoBanks);
+  EXPECT_THROW(parse_criterion("three-banks"), Error);
+  EXPECT_STREQ(criterion_name(BankCriterion::kOneBank), "one-bank");
+}
+
+// The CLI: --criterion one-bank prints the one-bank report; a bad value exits 2 naming the flag.
+TEST(BankBoundTest, CliCriterion) {
+  testing::TempDir dir;
+  auto run = [&](const std::string& args, std::string* out) {
+    std::string cmd = std::string(ANALYSIS_BIN) + " bank-bound " + args + " >" + dir.file("out") + " 2>&1";
+    int status = std::system(cmd.c_str());
+    std::ifstream in(dir.file("out"));
+    std::stringstream ss;
+    ss << in.rdbuf();
+    *out = ss.str();
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  };
+  std::string out;
+  EXPECT_EQ(run("--volume-edge 16 --n 4 --directions 0 --criterion one-bank --json -", &out), 0) << out;
+  EXPECT_NE(out.find("\"criterion\": \"one-bank\""), std::string::npos) << out;
+  EXPECT_EQ(run("--volume-edge 16 --n 4 --directions 0 --criterion three-banks", &out), 2) << out;
+  EXPECT_NE(out.find("--criterion"), std::string::npos) << out;
+  EXPECT_NE(out.find("three-banks"), std::string::npos) << out;
 }
 
 TEST(BankBoundTest, RejectsBadOptions) {

@@ -70,5 +70,30 @@ TEST(SramTest, SimulatedBanksAreSmaller) {
   EXPECT_EQ(rows[1].simulated_edge, 64u);
 }
 
+// Both bank-bound criteria: the one-bank bound (whole slice in one bank) lies between the two-banks
+// bound and the analytic N^2*4n, and the table, CSV and JSON carry it.
+TEST(SramTest, ReportsBothBankBoundCriteria) {
+  SramOptions o;
+  o.volume_edge = 32;
+  o.n = {2, 4};
+  o.threads = 2;
+  std::vector<SramRow> rows = sram_curve(o);
+  for (const SramRow& r : rows) {
+    EXPECT_GT(r.one_bank.bank_voxels, r.simulated.bank_voxels) << r.n;
+    EXPECT_LT(r.one_bank.bank_voxels, r.analytic.bank_voxels) << r.n;
+    EXPECT_EQ(r.one_bank.bank_voxels % (r.n * r.n * r.n), 0u);
+    EXPECT_NEAR(r.one_bank_ratio, double(r.one_bank.bank_voxels) / r.analytic.bank_voxels, 1e-9);
+    EXPECT_EQ(bank_in_n2n(32, r.n, r.analytic.bank_voxels), 4.0);
+  }
+  std::string text = format_sram_text(o, rows), csv = sram_csv(rows), json = sram_json(o, rows);
+  EXPECT_NE(text.find("1-bank total KiB"), std::string::npos);
+  EXPECT_NE(text.find("minimum (one-bank bound)"), std::string::npos);
+  EXPECT_NE(csv.find("one_bank_total_bits"), std::string::npos);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')).find("sim_total_bits,one_bank_voxels"), csv.find("sim_total_bits"));
+  EXPECT_NE(json.find("\"one_bank\": {\"bank_voxels\": " + std::to_string(rows[1].one_bank.bank_voxels)), std::string::npos);
+  EXPECT_NE(json.find("\"bank_in_N2n\""), std::string::npos);
+  EXPECT_NE(json.find("\"min_n_one_bank\""), std::string::npos);
+}
+
 }  // namespace
 }  // namespace volmem::analysis
