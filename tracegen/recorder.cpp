@@ -136,6 +136,9 @@ pb::TraceHeader make_header(const RecordRequest& req, const VolumeInfo& vol) {
   if (framing == pb::RendererSettings::PAPER) {
     r->set_framing(framing);
     const uint32_t n = paper_edge(vol);
+    if (n > 16384)
+      throw Error(req.volume_spec, "", "the paper framing's image would be " + std::to_string(n) + "x" +
+                                           std::to_string(n) + ", above 16384 per axis");
     if (req.image_from_framing) {
       r->set_image_width(n);
       r->set_image_height(n);
