@@ -20,22 +20,26 @@
 //        s = C(P-1, R) p_c^R / (R + 1)
 //    and the unit's read throughput caps the work unit: render_w = max(L_w (1 + s), reads_w / (8 R)).
 // A4 fills, generations, rotations (prefetch on): work units are grouped into generations as the
-//    prefetcher fills them: a generation takes the fills of L+1 consecutive units (the prefetcher
-//    processes unit w+L just before the renderer rotates at w, MODEL §9.6) or fewer if its C slots
-//    fill first. A needed sub-cube is resident if it was filled at most R-1 generations before the
+//    prefetcher fills them. Bank-space lead (the default): a generation takes fills until its C slots
+//    are full, the unit that overflows it split over it and the next. Fixed lead L: a generation takes
+//    the fills of L+1 consecutive units (the prefetcher processes unit w+L just before the renderer
+//    rotates at w, MODEL §9.6) or fewer if its C slots fill first. A needed sub-cube is resident if it was filled at most R-1 generations before the
 //    unit's own (R = banks - 1); otherwise it is filled again. Fills F = sum of those.
-// A5 timing: a fluid channel. Per fill t_f = max(xfer, (lat + xfer) / K). Unit x's fills are
-//    eligible when the prefetcher processes x (at the start of x - L) and its generation's bank is
-//    writable (the previous generation's rotation); they complete at
+// A5 timing: a fluid channel (xfer unrounded, store = the SRAM store after the last byte). Per fill
+//    t_f = max(xfer, (lat + xfer) / K). Unit x's fills are eligible when the prefetcher processes x
+//    (bank-space lead: when the unit before it fits the writable bank; fixed lead: at the start of
+//    x - L) and its generation's bank is writable (the previous generation's rotation); they leave the
+//    channel at
 //        done_x = max(done_{x-1}, eligible_x + lat + xfer - t_f) + F_x t_f.
 //    At the first unit of each generation the renderer waits for its generation's last fill:
-//        wait = max(0, done_last - t); bank_wait = min(wait, max(0, ideal_last - t)) with
-//        ideal_last = eligible_last + lat + xfer; bandwidth = wait - bank_wait.
-// A6 blocking cache: every fill's xfer cycles freeze the renderer except those hidden in a rotation
-//    wait: write_block = max(0, F xfer - sum(wait) * min(1, xfer / t_f)).
+//        wait = max(0, done_last + store - t); bank_wait = min(wait, max(0, ideal_last - t)) with
+//        ideal_last = eligible_last + lat + xfer + store; bandwidth = wait - bank_wait.
+// A6 blocking cache: every fill's SRAM write (w = ceil((n/2)^3 / write rate) cycles) freezes the
+//    renderer except those hidden in a rotation wait: write_block = max(0, F w - sum(wait) min(1, w / t_f)).
 // A7 no prefetch: a demand cache of B C slots with round-robin placement; a touch misses if the
 //    sub-cube was never filled or more than (B - 1/2) C fills happened since. The misses of one
-//    sample (same row and touch ordinal) are one group: demand_miss = sum over groups (lat + k xfer).
+//    sample (same row and touch ordinal) are one group:
+//        demand_miss = sum over groups (lat + k xfer + store + restart).
 // Hazards are not modelled (0). cycles = sum(render_w) + waits + write_block + demand_miss.
 #include "analytic.h"
 
@@ -48,6 +52,7 @@
 #include <vector>
 
 #include "models.h"
+#include "rdram_channel.h"
 #include "status.h"
 
 namespace volmem::replay {
@@ -60,6 +65,7 @@ int64_t ns_cycles(double ns, double clock_mhz) {
 struct Channel {
   uint64_t fill_bytes_unit = 0;
   double latency = 0, xfer = 0, per_fill = 0, outstanding = 1;
+  double store = 0, write = 1, restart = 0;  // SRAM store after the last byte, blocking write, miss restart
   // Row model (MODEL C2): hit/miss latency by whether a fill starts in the previous fill's row.
   bool row_model = false;
   double hit_latency = 0, miss_latency = 0;
@@ -91,19 +97,20 @@ struct Channel {
 
 Channel channel_of(const pb::MemoryConfig& c) {
   const pb::RdramConfig& rd = c.rdram();
+  const ChannelTiming timing = channel_timing(c);
   Channel ch;
-  const uint64_t half = c.subcube_edge() / 2;
-  const uint64_t granule = std::max<uint32_t>(1, rd.transfer_granule_bytes());
-  ch.fill_bytes_unit = (half * half * half * 2 + granule - 1) / granule * granule;
-  ch.xfer = double(static_cast<int64_t>(
-      std::ceil(double(ch.fill_bytes_unit) * c.clock_mhz() / rd.sustained_bandwidth_mbs() - 1e-9)));
-  const double sram = double(ns_cycles(rd.sram_write_ns(), c.clock_mhz()));
-  ch.latency = double(ns_cycles(rd.request_latency_ns(), c.clock_mhz())) + sram;
+  ch.fill_bytes_unit = fill_bytes_per_unit(c);
+  ch.xfer = double(timing.xfer_ticks) / double(kTicksPerCycle);  // the bus is not rounded to cycles (§5)
+  ch.store = double(timing.store_cycles);
+  ch.write = double(timing.write_cycles);
+  ch.restart = double(ns_cycles(c.prefetch().miss_restart_ns(), c.clock_mhz()));
+  auto cycles_of = [&](double ns) { return double(ns_to_ticks(ns, c.clock_mhz())) / double(kTicksPerCycle); };
+  ch.latency = cycles_of(rd.request_latency_ns());
   ch.row_model = rd.row_hit_ns() > 0;
-  ch.hit_latency = double(ns_cycles(rd.row_hit_ns(), c.clock_mhz())) + sram;
-  ch.miss_latency = double(ns_cycles(rd.row_miss_ns(), c.clock_mhz())) + sram;
+  ch.hit_latency = cycles_of(rd.row_hit_ns());
+  ch.miss_latency = cycles_of(rd.row_miss_ns());
   ch.row_bytes = std::max<uint32_t>(1, rd.row_bytes());
-  ch.outstanding = std::max<uint32_t>(1, rd.outstanding_requests());
+  ch.outstanding = timing.outstanding;
   ch.settle();
   return ch;
 }
@@ -233,6 +240,7 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
   const uint32_t banks = c.cache().banks();
   const int64_t readable = int64_t(banks) - 1;
   const uint64_t slots = std::max<uint64_t>(1, effective_bank_size_voxels(c, dims) / (uint64_t(n) * n * n));
+  const bool fixed_lead = c.prefetch().lead() == pb::PrefetchConfig::FIXED_UNITS;
   const uint32_t lookahead = c.prefetch().lookahead_slices();
   const bool prefetch = c.prefetch().mode() != pb::PrefetchConfig::NONE;
   const bool blocking = c.cache().blocking();
@@ -289,17 +297,20 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
       return k;
     };
     for (size_t w = 0; w < units.size(); ++w) {
-      if (w > 0 && w >= gen_first + lookahead + 1) {
+      if (fixed_lead && w > 0 && w >= gen_first + lookahead + 1) {
         ++gen;
         gen_first = w;
         gen_fills = 0;
       }
       uint64_t fresh = count_new(units[w], gen);
+      uint64_t carried = 0;  // bank-space rule: the part of this unit's fills that went into the full bank
       if (gen_fills > 0 && gen_fills + fresh > slots) {
+        carried = fixed_lead ? 0 : slots - gen_fills;
         ++gen;
         gen_first = w;
         gen_fills = 0;
         fresh = count_new(units[w], gen);
+        carried = std::min(carried, fresh);
       }
       for (uint64_t id : units[w].need) {
         auto it = filled_at.find(id);
@@ -308,7 +319,7 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
           ch.next_fill_latency(id);
         }
       }
-      gen_fills += fresh;
+      gen_fills += fresh - carried;
       unit_fills[w] = fresh;
       unit_gen[w] = gen;
       fills += fresh;
@@ -323,7 +334,7 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
         uint32_t group_size = 0;
         double group_latency = 0;
         auto close_group = [&] {
-          if (group_size) demand += group_latency + group_size * ch.xfer;
+          if (group_size) demand += group_latency + group_size * ch.xfer + ch.store + ch.restart;
           group_size = 0;
         };
         for (uint32_t i = 0; i < row.touch_count; ++i) {
@@ -369,7 +380,12 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
     int64_t rotated = -1;
     for (size_t w = 0; w < units.size(); ++w) {
       start[w] = t;
-      assign_through(w + lookahead, t);
+      if (fixed_lead) {
+        assign_through(w + lookahead, t);
+      } else {  // bank-space rule: through the first unit whose fills reach beyond the writable bank
+        while (assigned < units.size() && (assigned <= w || unit_gen[assigned - 1] <= rotated + 1))
+          assign_through(assigned, t);
+      }
       if (unit_gen[w] > rotated) {  // first unit reading a new generation: rotate (wait for its fills)
         for (int64_t g = rotated + 1; g <= unit_gen[w]; ++g) {
           size_t last = 0;
@@ -377,8 +393,8 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
           for (size_t x = 0; x < assigned; ++x) {
             if (unit_gen[x] == g && unit_fills[x] > 0) { last = x; any = true; }
           }
-          double wait = any ? std::max(0.0, done[last] - t) : 0.0;
-          double ideal = any ? eligible[last] + ch.latency + ch.xfer : t;
+          double wait = any ? std::max(0.0, done[last] + ch.store - t) : 0.0;
+          double ideal = any ? eligible[last] + ch.latency + ch.xfer + ch.store : t;
           double bw = std::min(wait, std::max(0.0, ideal - t));
           bank_wait += bw;
           bandwidth += wait - bw;
@@ -393,7 +409,7 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
   }
   double write_block = 0;
   if (blocking && prefetch) {
-    write_block = std::max(0.0, double(fills) * ch.xfer - waits * std::min(1.0, ch.xfer / ch.per_fill));
+    write_block = std::max(0.0, double(fills) * ch.write - waits * std::min(1.0, ch.write / ch.per_fill));
   }
 
   const double cycles = ideal_total + port_total + waits + write_block + demand;

@@ -103,6 +103,16 @@ void validate_memory_config(const pb::MemoryConfig& c, const std::string& source
   require(c.post_cache().entries() <= 64, source, "post_cache.entries", "must be in 0..64");
   require(c.prefetch().lookahead_slices() <= 1u << 20, source, "prefetch.lookahead_slices",
           "must be <= 2^20");
+  require(!c.prefetch().has_lookahead_slices() || c.prefetch().lead() == pb::PrefetchConfig::FIXED_UNITS, source,
+          "prefetch.lookahead_slices",
+          "applies only with prefetch.lead: FIXED_UNITS (the default lead, BANK_SPACE, runs ahead as far as the "
+          "writable bank's free slots allow)");
+  require(std::isfinite(c.prefetch().miss_restart_ns()) && c.prefetch().miss_restart_ns() >= 0 &&
+              c.prefetch().miss_restart_ns() * c.clock_mhz() / 1000.0 <= kMaxFillCycles,
+          source, "prefetch.miss_restart_ns", "must be a finite number >= 0 and at most 2^40 cycles");
+  require(std::isfinite(k.sram_write_voxels_per_cycle()) && k.sram_write_voxels_per_cycle() >= 1e-6 &&
+              k.sram_write_voxels_per_cycle() <= 1e6,
+          source, "cache.sram_write_voxels_per_cycle", "must be a number in [1e-6, 1e6]");
   require(c.segment_rows() <= 1u << 24, source, "segment_rows", "must be <= 2^24");
 }
 

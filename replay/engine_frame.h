@@ -28,7 +28,10 @@ struct FrameSetup {
   GridInfo grid;
   MemoryParams mem;
   std::vector<WorkUnit> units;
-  uint32_t pipelines = 1, ports = 1, post_entries = 0, lookahead = 0;
+  uint32_t pipelines = 1, ports = 1, post_entries = 0;
+  bool fixed_lead = false;     // prefetch.lead FIXED_UNITS: `lookahead` units ahead; else bank space
+  uint32_t lookahead = 0;
+  uint64_t miss_restart = 0;   // cycles a demand miss adds to its fill's stored time (prefetch.miss_restart_ns)
   bool blocking = false;
   IPrefetcher* prefetcher = nullptr;  // null: demand fetch (prefetch NONE)
   IRdram* rdram = nullptr;
@@ -190,7 +193,13 @@ class FrameEngine {
       s_.prefetcher->need(*s_.frame, s_.units[u], &need_);
       mem_.process(u, need_, t);
     };
-    if (w == 0) {
+    if (!s_.fixed_lead) {
+      // Bank-space lead (MODEL.md §5, DESIGN §2.4): the unit about to be rendered, then the following
+      // ones while the next fill would still go into the writable bank. The unit that overflows it is
+      // taken too (its remaining fills open the next bank) and the prefetcher stops there until a
+      // rotation makes that bank writable.
+      while (prefetched_ < U && (prefetched_ <= w || mem_.next_fill_gen() <= mem_.writable_gen())) process(prefetched_++);
+    } else if (w == 0) {
       for (uint32_t u = 0; u <= s_.lookahead && u < U; ++u) process(u);
     } else if (uint64_t(w) + s_.lookahead < U) {
       process(w + s_.lookahead);
@@ -211,7 +220,7 @@ class FrameEngine {
     for (int i = 0; i < count; ++i) {
       if (!missing[i]) continue;
       mem_.demand(ids[i], w, c);
-      demand_done = std::max(demand_done, mem_.last_fill_done());
+      if (!s_.prefetcher) demand_done = std::max(demand_done, mem_.last_fill_done() + s_.miss_restart);
     }
     uint32_t max_gen = 0;
     for (int i = 0; i < count; ++i) {
@@ -239,6 +248,10 @@ class FrameEngine {
         fz.bandwidth += wt.bandwidth;
       }
       c = wt.end;
+    }
+    if (any_missing) {  // the pipeline's stall and restart after a late prefetch's demand fill (§7)
+      fz.demand_miss += s_.miss_restart;
+      c += s_.miss_restart;
     }
   }
 
@@ -1069,6 +1082,7 @@ class FrameEngine {
   uint16_t scratch_bits_[kBlock];      // generate_single's per-axis passes
   std::vector<Pipe> pipes_;
   std::vector<uint64_t> need_;
+  uint32_t prefetched_ = 0;  // bank-space lead: work units [0, prefetched_) processed
   std::vector<Event> events_;
   std::vector<uint16_t> slot_data_, box_;
   std::optional<render::Compositor> comp_;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "models.h"
+#include "rdram_channel.h"
 
 namespace volmem::replay {
 
@@ -17,7 +18,9 @@ struct Fill {
   uint64_t id = 0;
   uint32_t gen = 0, slot = 0;
   uint64_t processed = 0;  // time the prefetcher (or a demand) assigned it
-  uint64_t eligible = 0, issue = 0, data_start = 0, done = 0, ideal = 0;
+  uint64_t eligible = 0, issue = 0, done = 0, ideal = 0;  // cycles (issue rounded down); done = stored
+  uint64_t write_start = 0;  // blocking cache: the SRAM write occupies [write_start, done)
+  Ticks bus_done = 0;        // its last byte leaves the channel (frees its internal bank)
 };
 
 // What one slot holds: `current`, plus at most one timed fill still in flight (MODEL.md §4: a slot
@@ -39,8 +42,7 @@ struct MemoryParams {
   uint32_t banks = 3;
   uint32_t slots = 1;       // C per bank
   bool prefetch = true;     // false: demand-filled cache (MODEL.md §7)
-  uint64_t xfer = 1;        // transfer cycles per fill
-  uint32_t outstanding = 1; // K
+  ChannelTiming channel;     // RDRAM channel and SRAM store timing (rdram_channel.h)
   bool blocking = false;     // write intervals are queried (MODEL.md §6)
 };
 
@@ -96,7 +98,9 @@ class MemorySystem {
       if (!e || e->count == 0 || !valid(e->newest)) any_new = true;
       else newest_resident = std::max(newest_resident, e->newest.gen);
     }
-    uint32_t M = any_new ? next_fill_gen() : newest_resident;
+    // The renderer's rotations only move forward: when w is rendered, every unit processed before it
+    // has been rendered, so w reads no older window than theirs (newest_read_floor_).
+    uint32_t M = std::max(any_new ? next_fill_gen() : newest_resident, newest_read_floor_);
     for (int guard = 0; guard < 1 << 20; ++guard) {
       uint64_t resident = 0;
       uint32_t max_gen = 0;
@@ -114,9 +118,11 @@ class MemorySystem {
         const uint64_t room = (opened_ && g0 == open_gen_) ? p_.slots - open_count_ : p_.slots;
         M2 = g0 + uint32_t(fresh > room ? (fresh - room + p_.slots - 1) / p_.slots : 0);
       }
+      M2 = std::max(M2, newest_read_floor_);
       if (M2 == M) break;
       M = M2;
     }
+    newest_read_floor_ = M;
     for (uint64_t id : need) {
       if (is_resident(mapper.find(id), M)) continue;
       const Assignment a = assign_fill(id, unit, now);
@@ -171,17 +177,21 @@ class MemorySystem {
     return s.current;
   }
 
-  // ---- blocking cache: write intervals [data_start, done) of timed fills, in order ----
+  // Saturated-throughput measurement (rdram_channel.h): the first fill's first byte, the last one's last.
+  Ticks first_data_start_ticks() const { return first_data_start_; }
+  Ticks last_bus_done_ticks() const { return last_bus_done_; }
+
+  // ---- blocking cache: write intervals [write_start, done) of timed fills, in order ----
   // Returns the end of the write interval covering cycle c, or c if none does.
   uint64_t write_block_end(uint64_t c) {
     while (block_next_ < timed_ && fill(block_next_).done <= c) ++block_next_;
-    if (block_next_ < timed_ && fill(block_next_).data_start <= c) return fill(block_next_).done;
+    if (block_next_ < timed_ && fill(block_next_).write_start <= c) return fill(block_next_).done;
     return c;
   }
   // Start of the next write interval at or after c (UINT64_MAX if none is timed yet).
   uint64_t next_write_start(uint64_t c) {
     while (block_next_ < timed_ && fill(block_next_).done <= c) ++block_next_;
-    return block_next_ < timed_ ? std::max(c, fill(block_next_).data_start) : UINT64_MAX;
+    return block_next_ < timed_ ? std::max(c, fill(block_next_).write_start) : UINT64_MAX;
   }
 
   std::vector<SlotState> slots;
@@ -197,7 +207,7 @@ class MemorySystem {
   const Fill& fill(size_t i) const { return fills_[i - fill_base_]; }
   void retire_fills() {
     if (fills_.size() < 256) return;  // small enough to keep (and the small tests still retire)
-    size_t keep = timed_ >= p_.outstanding ? timed_ - p_.outstanding : 0;
+    size_t keep = timed_ >= p_.channel.outstanding ? timed_ - p_.channel.outstanding : 0;
     if (p_.blocking) keep = std::min(keep, block_next_);
     if (writable_gen_ < gen_last_fill_.size() && gen_last_fill_[writable_gen_] != kNoFill)
       keep = std::min(keep, gen_last_fill_[writable_gen_]);
@@ -210,8 +220,14 @@ class MemorySystem {
     return e && e->count > 0 && valid(e->newest) && uint64_t(e->newest.gen) + R_ >= uint64_t(M) + 1;
   }
 
-  // Times every assigned fill whose bank is writable, in assignment order (MODEL.md §5).
+  // Times every assigned fill whose bank is writable, in assignment order (MODEL.md §5). Channel
+  // times are bus ticks; what the renderer sees is whole cycles:
+  //   issue_f      = max(eligible_f, issue_{f-1}, bus_done_{f-K})
+  //   data_start_f = max(issue_f + latency_f, bus_done_{f-1})
+  //   bus_done_f   = data_start_f + xfer
+  //   done_f       = ceil(bus_done_f) + store          (cycles: stored in the SRAM, usable)
   void time_fills() {
+    const ChannelTiming& ch = p_.channel;
     while (timed_ < fill_count()) {
       Fill& f = fill(timed_);
       uint64_t eligible = f.processed;
@@ -220,15 +236,18 @@ class MemorySystem {
         eligible = std::max(eligible, writable_time_[f.gen]);
       }
       f.eligible = eligible;
-      uint64_t issue = std::max(eligible, last_issue_);
-      if (timed_ >= p_.outstanding) issue = std::max(issue, fill(timed_ - p_.outstanding).done);
-      const uint64_t latency = rdram_->latency_cycles(f.id);
-      f.issue = issue;
-      f.data_start = std::max(issue + latency, last_done_);
-      f.done = f.data_start + p_.xfer;
-      f.ideal = eligible + latency + p_.xfer;
+      Ticks issue = std::max(Ticks(eligible) * kTicksPerCycle, last_issue_);
+      if (timed_ >= ch.outstanding) issue = std::max(issue, fill(timed_ - ch.outstanding).bus_done);
+      const uint64_t latency = rdram_->latency_ticks(f.id);
+      const Ticks data_start = std::max(issue + latency, last_bus_done_);
+      if (timed_ == 0) first_data_start_ = data_start;
+      f.issue = uint64_t(issue / kTicksPerCycle);
+      f.bus_done = data_start + ch.xfer_ticks;
+      f.done = ticks_to_cycles_ceil(f.bus_done) + ch.store_cycles;
+      f.write_start = std::max(f.issue, f.done > ch.write_cycles ? f.done - ch.write_cycles : 0);
+      f.ideal = ticks_to_cycles_ceil(Ticks(eligible) * kTicksPerCycle + latency + ch.xfer_ticks) + ch.store_cycles;
       last_issue_ = issue;
-      last_done_ = f.done;
+      last_bus_done_ = f.bus_done;
       SlotState& s = slots[slot_index(Assignment{f.gen, f.slot, 0})];
       if (s.pending != kNoSubcube) s.current = s.pending;  // it completed before this fill was eligible
       s.pending = f.id;
@@ -243,12 +262,13 @@ class MemorySystem {
   uint32_t open_gen_ = 0, open_count_ = 0;
   bool open_closed_ = false, opened_ = false;
   uint32_t writable_gen_ = 0;
+  uint32_t newest_read_floor_ = 0;  // the newest generation a processed unit reads (§5 step 2)
   std::vector<uint64_t> writable_time_;
   std::vector<size_t> gen_last_fill_;
   std::vector<Fill> fills_;
   size_t fill_base_ = 0;
   size_t timed_ = 0, block_next_ = 0;
-  uint64_t last_issue_ = 0, last_done_ = 0;
+  Ticks last_issue_ = 0, last_bus_done_ = 0, first_data_start_ = 0;
 };
 
 }  // namespace volmem::replay

@@ -28,15 +28,20 @@ namespace volmem::replay {
 class IRdram {
  public:
   virtual ~IRdram() = default;
-  virtual uint64_t latency_cycles(uint64_t subcube_id) = 0;  // stateful: row buffer remembers the last fill
+  // Request to first data of the next fill, in bus ticks (rdram_channel.h); stateful: a row buffer
+  // remembers the last fill. The SRAM store is not part of it (cache side).
+  virtual uint64_t latency_ticks(uint64_t subcube_id) = 0;
   virtual void reset() = 0;                                  // frame start
 };
 
 // ns -> cycles as MODEL.md C1 prescribes.
 uint64_t ns_to_cycles(double ns, double clock_mhz);
+// ns -> bus ticks (1/4096 cycle, rdram_channel.h), rounded up.
+uint64_t ns_to_ticks(double ns, double clock_mhz);
 // Bytes one fill moves per unit: (n/2)^3 16-bit voxels rounded up to whole transfer granules.
 uint64_t fill_bytes_per_unit(const pb::MemoryConfig& c);
-// Transfer cycles of one fill per unit at the sustained bandwidth.
+// Transfer cycles of one fill per unit at the sustained bandwidth, rounded up (for estimates; the
+// channel itself runs in ticks).
 uint64_t fill_transfer_cycles(const pb::MemoryConfig& c);
 
 std::unique_ptr<IRdram> make_rdram_fixed(const pb::MemoryConfig& c);

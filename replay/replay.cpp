@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "engine.h"
+#include "rdram_channel.h"
 #include "render_core.h"
 #include "status.h"
 #if __has_include("analytic.h") && defined(VOLMEM_HAVE_ANALYTIC)
@@ -95,6 +96,18 @@ void fill_common_report_fields(const TraceReader& trace, const pb::MemoryConfig&
   const pb::VolumeRef& v = trace.header().volume();
   const uint32_t dims[3] = {v.dim_x(), v.dim_y(), v.dim_z()};
   *r->mutable_sram() = sram_cost(config, dims);
+  pb::ChannelReport* m = r->mutable_memory();
+  m->set_saturated_bandwidth_mbs(measured_saturated_bandwidth_mbs(config));
+  const ChannelTiming ch = channel_timing(config);
+  const double access = config.rdram().row_hit_ns() > 0 ? config.rdram().row_miss_ns() : config.rdram().request_latency_ns();
+  m->set_isolated_fill_cycles(ticks_to_cycles_ceil(Ticks(ns_to_ticks(access, config.clock_mhz())) + ch.xfer_ticks) +
+                              ch.store_cycles);
+  if (config.prefetch().mode() == pb::PrefetchConfig::NONE)
+    m->set_bank_filling("none (demand fetch)");
+  else if (config.prefetch().lead() == pb::PrefetchConfig::FIXED_UNITS)
+    m->set_bank_filling("fixed: " + std::to_string(config.prefetch().lookahead_slices()) + " work units ahead, the rotation closes the open bank");
+  else
+    m->set_bank_filling("bank-space: following work units go into the writable bank until it is full");
 }
 
 pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& config, const ReplayOptions& options) {
@@ -181,8 +194,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   mp.banks = config.cache().banks();
   mp.slots = uint32_t(bank / n3);
   mp.prefetch = config.prefetch().mode() != pb::PrefetchConfig::NONE;
-  mp.xfer = fill_transfer_cycles(config);
-  mp.outstanding = config.rdram().outstanding_requests();
+  mp.channel = channel_timing(config);
   mp.blocking = config.cache().blocking();
   if (uint64_t(mp.slots) * mp.banks >= (uint64_t{1} << 32))
     throw Error("memory config", "field cache.bank_size_voxels", "banks too large to model (" + std::to_string(bank) + " voxels per bank)");
@@ -217,7 +229,9 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
         s.pipelines = config.pipelines();
         s.ports = config.read_ports_per_unit();
         s.post_entries = subcube_level ? 0 : config.post_cache().entries();
+        s.fixed_lead = config.prefetch().lead() == pb::PrefetchConfig::FIXED_UNITS;
         s.lookahead = config.prefetch().lookahead_slices();
+        s.miss_restart = ns_to_cycles(config.prefetch().miss_restart_ns(), config.clock_mhz());
         s.blocking = config.cache().blocking();
         std::unique_ptr<IPrefetcher> prefetcher = make_prefetcher(config, grid, ft.info.geometry());
         s.prefetcher = prefetcher.get();

@@ -56,6 +56,13 @@ int64_t ns_to_cycles(double ns, double clock_mhz) {
   return static_cast<int64_t>(std::ceil(ns * clock_mhz / 1000.0 - 1e-9));
 }
 
+// §5: the RDRAM channel keeps time in ticks of 1/4096 pipeline cycle.
+constexpr int64_t kTick = 4096;
+int64_t ns_to_ticks(double ns, double clock_mhz) {
+  if (ns <= 0) return 0;
+  return static_cast<int64_t>(std::ceil(ns * clock_mhz / 1000.0 * double(kTick) - 1e-6));
+}
+
 struct Assignment {
   bool present = false;
   int64_t generation = 0;
@@ -73,9 +80,11 @@ struct Fill {
   uint32_t slot = 0;
   int64_t processed_at = 0;       // prefetch processing time, or the cycle of the demand miss
   bool demand_without_prefetch = false;
-  int64_t latency = 0;
+  int64_t latency = 0;            // ticks (1/4096 cycle): request to first data
   bool issued = false;
-  int64_t issue = 0, data_start = 0, done = 0;
+  int64_t issue = 0, data_start = 0, bus_done = 0;  // ticks: the channel is not rounded to cycles
+  int64_t done = 0;               // cycle: stored in the SRAM
+  int64_t write_start = 0;        // blocking cache: the SRAM write occupies [write_start, done)
   bool applied = false;           // its data is in the slot
 };
 
@@ -96,6 +105,7 @@ struct Pipeline {
   int check_phase = 0;             // 0: demand check, 1: waiting for demand fills, 2: rotation check
   std::vector<size_t> demand_fills;
   bool sample_had_demand = false;
+  int64_t restart_until = -1;      // §7: the stall/restart after a demand miss ends here
   uint64_t samples_done = 0;
   int64_t last_completion = -1;
   uint64_t stalls[kStallCauses] = {0, 0, 0, 0, 0};
@@ -115,6 +125,8 @@ class Simulator {
     slots_ = setup.bank_size_voxels / (uint64_t(n_) * n_ * n_);
     if (slots_ == 0) throw std::logic_error("reference: bank holds no sub-cube");
     lookahead_ = config.prefetch().lookahead_slices();
+    fixed_lead_ = config.prefetch().lead() == pb::PrefetchConfig::FIXED_UNITS;
+    restart_ = ns_to_cycles(config.prefetch().miss_restart_ns(), config.clock_mhz());
     prefetch_ = config.prefetch().mode() != pb::PrefetchConfig::NONE;
     blocking_ = config.cache().blocking();
     post_entries_ = config.post_cache().entries();
@@ -125,14 +137,17 @@ class Simulator {
     uint64_t raw_bytes = half * half * half * 2;
     uint64_t granule = std::max<uint32_t>(1, rd.transfer_granule_bytes());
     fill_bytes_ = (raw_bytes + granule - 1) / granule * granule;
-    xfer_ = static_cast<int64_t>(
-        std::ceil(double(fill_bytes_) * config.clock_mhz() / rd.sustained_bandwidth_mbs() - 1e-9));
+    // §5: the data bus moves a fill in fill_bytes / sustained, in ticks of 1/4096 cycle (nearest).
+    xfer_ = std::max<int64_t>(1, std::llround(double(fill_bytes_) * config.clock_mhz() / rd.sustained_bandwidth_mbs() * kTick));
     outstanding_ = std::max<uint32_t>(1, rd.outstanding_requests());
     row_model_ = rd.row_hit_ns() > 0;  // C2
     sram_write_ = ns_to_cycles(rd.sram_write_ns(), config.clock_mhz());
-    request_latency_ = ns_to_cycles(rd.request_latency_ns(), config.clock_mhz());
-    row_hit_ = ns_to_cycles(rd.row_hit_ns(), config.clock_mhz());
-    row_miss_ = ns_to_cycles(rd.row_miss_ns(), config.clock_mhz());
+    request_latency_ = ns_to_ticks(rd.request_latency_ns(), config.clock_mhz());
+    row_hit_ = ns_to_ticks(rd.row_hit_ns(), config.clock_mhz());
+    row_miss_ = ns_to_ticks(rd.row_miss_ns(), config.clock_mhz());
+    const double unit_voxels = double(half * half * half);  // one fill's voxels per unit
+    write_cycles_ = std::max<int64_t>(
+        1, static_cast<int64_t>(std::ceil(unit_voxels / config.cache().sram_write_voxels_per_cycle() - 1e-9)));
     row_bytes_ = std::max<uint32_t>(1, rd.row_bytes());
     post_caches_.assign(size_t(pipelines_) * 8, {});
     writable_since_[0] = 0;  // §5: generation 0's bank is writable from time 0
@@ -174,7 +189,12 @@ class Simulator {
     const int64_t start = now_;
     // §5 prefetcher: at time 0 it processes units 0..L, afterwards unit w+L at the start of unit w
     // (§9.6: before the renderer takes its first samples).
-    if (prefetch_) {
+    if (prefetch_ && !fixed_lead_) {
+      // Bank-space lead: unit w itself, then following units while the next fill would still go
+      // into the writable bank (the unit that overflows it is taken too).
+      while (prefetched_ < units_.size() && (prefetched_ <= w || next_position().first <= writable_gen_))
+        process_prefetch(prefetched_++);
+    } else if (prefetch_) {
       if (w == 0) {
         for (size_t j = 0; j <= lookahead_ && j < units_.size(); ++j) process_prefetch(j);
       } else if (w + lookahead_ < units_.size()) {
@@ -300,6 +320,7 @@ class Simulator {
     p.state = PipeState::kChecking;
     p.check_phase = 0;
     p.sample_had_demand = false;
+    p.restart_until = -1;
     p.demand_fills.clear();
   }
 
@@ -347,12 +368,19 @@ class Simulator {
       demand_check(p);
       p.check_phase = prefetch_ ? 2 : 1;
     }
-    if (p.check_phase == 1) {  // §7 without prefetch: frozen [t, done_f) of the sample's fills
+    if (p.check_phase == 1) {  // §7 without prefetch: frozen [t, done_f + restart) of the sample's fills
+      int64_t last_done = 0;
       for (size_t f : p.demand_fills) {
         if (!(fills_[f].issued && fills_[f].done <= now_)) {
           stall_all(kDemandMiss);
           return false;
         }
+        last_done = std::max(last_done, fills_[f].done);
+      }
+      if (p.restart_until < 0) p.restart_until = last_done + restart_;
+      if (now_ < p.restart_until) {
+        stall_all(kDemandMiss);
+        return false;
       }
       return true;
     }
@@ -362,6 +390,13 @@ class Simulator {
       for (const Read& r : p.reads) newest = std::max(newest, assignment_for_read(r.subcube).generation);
       if (newest < writable_gen_) {
         wait_active_ = false;
+        if (p.sample_had_demand) {  // §7: the stall and restart after a late prefetch's demand fill
+          if (p.restart_until < 0) p.restart_until = now_ + restart_;
+          if (now_ < p.restart_until) {
+            stall_all(kDemandMiss);
+            return false;
+          }
+        }
         return true;
       }
       const int64_t k_gen = writable_gen_;
@@ -405,7 +440,7 @@ class Simulator {
     for (size_t i = fills_.size(); i-- > 0 && !last;) {
       if (fills_[i].generation == gen) last = &fills_[i];
     }
-    int64_t ideal = eligible_time(*last).value() + last->latency + xfer_;
+    int64_t ideal = ceil_cycles(eligible_time(*last).value() * kTick + last->latency + xfer_) + sram_write_;
     return now_ >= std::max(wait_start_, ideal) ? kBandwidth : kBankWait;
   }
 
@@ -478,14 +513,17 @@ class Simulator {
       auto g = mapped_gen(x);
       if (!g) ++unmapped; else newest_valid = std::max(newest_valid, *g);
     }
-    int64_t m = unmapped > 0 ? open_g : newest_valid;
+    // Rotations only move forward: w is rendered after every unit processed before it, so M is at
+    // least the newest generation those read.
+    int64_t m = std::max(unmapped > 0 ? open_g : newest_valid, read_floor_);
     for (int guard = 0;; ++guard) {
       if (guard > 1000000) throw std::logic_error("reference: residency iteration does not converge");
       std::vector<uint64_t> fresh = non_resident(m);
-      int64_t next_m = fresh.empty() ? newest_resident(m) : last_fill_generation(fresh.size());
+      int64_t next_m = std::max(fresh.empty() ? newest_resident(m) : last_fill_generation(fresh.size()), read_floor_);
       if (next_m == m) break;
       m = next_m;
     }
+    read_floor_ = m;
     for (uint64_t x : non_resident(m)) assign_fill(x, now_, int64_t(w), false);
   }
 
@@ -522,12 +560,12 @@ class Simulator {
   }
 
   int64_t fill_latency(uint64_t subcube) {
-    if (!row_model_) return request_latency_ + sram_write_;
+    if (!row_model_) return request_latency_;
     uint64_t first_byte = subcube * fill_bytes_;
     bool hit = have_previous_fill_ && first_byte / row_bytes_ == previous_last_byte_ / row_bytes_;
     have_previous_fill_ = true;
     previous_last_byte_ = first_byte + fill_bytes_ - 1;
-    return (hit ? row_hit_ : row_miss_) + sram_write_;
+    return hit ? row_hit_ : row_miss_;
   }
 
   // §9.2 / C5: the assignment a read in the current work unit uses.
@@ -545,22 +583,28 @@ class Simulator {
     return std::max(f.processed_at, writable_since_.at(f.generation));
   }
 
-  // Issues, in assignment order, every fill that may issue in the current cycle:
-  // issue_f = max(eligible_f, issue_{f-1}, done_{f-K}).
+  // Issues, in assignment order, every fill that may issue in the current cycle: eligible, and one
+  // of the K internal banks frees (its fill's last byte leaves the channel) before the cycle ends.
+  // Times inside the channel are ticks: issue_f = max(eligible_f, issue_{f-1}, bus_done_{f-K}).
   void issue_fills() {
     while (next_issue_ < fills_.size()) {
       Fill& f = fills_[next_issue_];
       std::optional<int64_t> eligible = eligible_time(f);
       if (!eligible || *eligible > now_) return;
-      if (next_issue_ >= outstanding_ && fills_[next_issue_ - outstanding_].done > now_) return;
+      int64_t issue = std::max(*eligible * kTick, next_issue_ > 0 ? fills_[next_issue_ - 1].issue : 0);
+      if (next_issue_ >= outstanding_) issue = std::max(issue, fills_[next_issue_ - outstanding_].bus_done);
+      if (issue >= (now_ + 1) * kTick) return;  // its bank is still busy in this cycle
       f.issued = true;
-      f.issue = now_;
-      int64_t previous_done = next_issue_ > 0 ? fills_[next_issue_ - 1].done : 0;
-      f.data_start = std::max(f.issue + f.latency, previous_done);
-      f.done = f.data_start + xfer_;
+      f.issue = issue;
+      int64_t previous_bus_done = next_issue_ > 0 ? fills_[next_issue_ - 1].bus_done : 0;
+      f.data_start = std::max(f.issue + f.latency, previous_bus_done);
+      f.bus_done = f.data_start + xfer_;
+      f.done = ceil_cycles(f.bus_done) + sram_write_;  // the SRAM store is on the cache side
+      f.write_start = std::max(f.issue / kTick, f.done - write_cycles_);
       ++next_issue_;
     }
   }
+  static int64_t ceil_cycles(int64_t ticks) { return (ticks + kTick - 1) / kTick; }
 
   // Fills complete in assignment order (data_start_f >= done_{f-1}), so the ones not yet applied are
   // a suffix of fills_ starting at first_unapplied_; only that suffix is scanned.
@@ -577,7 +621,7 @@ class Simulator {
   bool some_fill_writing() const {
     for (size_t i = first_unapplied_; i < next_issue_; ++i) {
       const Fill& f = fills_[i];
-      if (f.data_start <= now_ && now_ < f.done) return true;
+      if (f.write_start <= now_ && now_ < f.done) return true;
     }
     return false;
   }
@@ -591,6 +635,11 @@ class Simulator {
   uint32_t pipelines_ = 1, ports_ = 1, banks_ = 3, readable_ = 2;
   uint64_t slots_ = 1;
   size_t lookahead_ = 2;
+  bool fixed_lead_ = false;
+  int64_t read_floor_ = 0;   // §5 step 2: the newest generation a processed unit reads
+  size_t prefetched_ = 0;     // bank-space lead: units [0, prefetched_) processed
+  int64_t restart_ = 0;       // §7 miss restart, cycles
+  int64_t write_cycles_ = 1;  // §6 SRAM write of one fill
   bool prefetch_ = true, blocking_ = false, lru_ = true;
   uint32_t post_entries_ = 1;
   uint64_t fill_bytes_ = 32;

@@ -13,8 +13,9 @@ using reference::FrameResult;
 using reference::SimSetup;
 using reference::simulate_frame;
 
-// The paper's RDRAM (MODEL C1/C2): latency = ceil(120 ns) 24 + ceil(133 ns) 27 = 51 cycles,
-// xfer = ceil(32 B * 200 / 480) = 14 cycles, two outstanding requests.
+// The paper's RDRAM (MODEL C1/C2, §5): request to first data 24 cycles, the bus moves 32 B in
+// 13.33 cycles (ticks, not rounded to cycles), stored 27 cycles (133 ns) after the last byte, two
+// internal banks: an isolated fill is stored ceil(24 + 13.33) + 27 = 65 cycles after its request.
 pb::MemoryConfig paper_like() {
   pb::MemoryConfig c;
   c.set_clock_mhz(200);
@@ -77,11 +78,12 @@ TEST(ReferenceSim, OnePostCacheEntryHalvesReadsAlongX) {
 
 TEST(ReferenceSim, StartupRotationWaitSplitsIntoBankWaitAndBandwidth) {
   FrameResult r = simulate_frame(one_row(), paper_like(), setup16(16 * 64));
-  // Four fills at time 0, K = 2: done = 65, 79, 130, 144. The last fill's ideal completion is
-  // 0 + 51 + 14 = 65: [0,65) bank_wait, [65,144) bandwidth.
+  // Four fills at time 0, K = 2 (x = 13.333 cycles): the bus is done at 24 + x, 24 + 2x, then (the
+  // third waits for the first's bank) 48 + 2x and 48 + 3x = 88, so stored at 65, 78, 102, 115. The
+  // last fill's ideal completion is ceil(0 + 24 + x) + 27 = 65: [0,65) bank_wait, [65,115) bandwidth.
   EXPECT_EQ(r.stalls[reference::kBankWait], 65u);
-  EXPECT_EQ(r.stalls[reference::kBandwidth], 79u);
-  EXPECT_EQ(r.cycles, 144u + 14);
+  EXPECT_EQ(r.stalls[reference::kBandwidth], 50u);
+  EXPECT_EQ(r.cycles, 115u + 14);
   EXPECT_EQ(r.bank_rotations, 1u);
   EXPECT_EQ(r.subcube_fills, 4u);
 }
@@ -91,16 +93,16 @@ TEST(ReferenceSim, TwoPipelinesAlternateOnOnePort) {
   c.set_pipelines(2);
   FrameResult r = simulate_frame(one_row(), c, setup16(16 * 64));
   // Both need all 8 units in every cycle; priority alternates, so 14 samples take 14 cycles after
-  // the 144-cycle wait; pipeline 1 finishes last with 7 port stalls.
-  EXPECT_EQ(r.cycles, 144u + 14);
+  // the 115-cycle wait; pipeline 1 finishes last with 7 port stalls.
+  EXPECT_EQ(r.cycles, 115u + 14);
   EXPECT_EQ(r.ideal_cycles, 7u);
   EXPECT_EQ(r.stalls[reference::kPortContention], 7u);
-  EXPECT_EQ(r.stalls[reference::kBankWait] + r.stalls[reference::kBandwidth], 144u);
+  EXPECT_EQ(r.stalls[reference::kBankWait] + r.stalls[reference::kBandwidth], 115u);
   // Two ports: no contention at all.
   c.set_read_ports_per_unit(2);
   FrameResult r2 = simulate_frame(one_row(), c, setup16(16 * 64));
   EXPECT_EQ(r2.stalls[reference::kPortContention], 0u);
-  EXPECT_EQ(r2.cycles, 144u + 7);
+  EXPECT_EQ(r2.cycles, 115u + 7);
 }
 
 TEST(ReferenceSim, BlockingCacheFreezesDuringEveryWrite) {

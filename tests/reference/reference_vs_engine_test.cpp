@@ -203,8 +203,16 @@ TEST(ReferenceVsEngine, DemandFetchAndBlocking) {
   const std::string paper = (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string();
   for (const char* mode : {"prefetch.mode=NONE", "prefetch.mode=ORACLE"}) {
     for (const char* blocking : {"cache.blocking=false", "cache.blocking=true"}) {
-      for (const char* look : {"prefetch.lookahead_slices=0", "prefetch.lookahead_slices=3"}) {
-        pb::MemoryConfig config = load(paper, {kScaledBank, mode, blocking, look});
+      for (const char* look : {"prefetch.lead=BANK_SPACE", "prefetch.lead=FIXED_UNITS prefetch.lookahead_slices=0",
+                               "prefetch.lead=FIXED_UNITS prefetch.lookahead_slices=3",
+                               "prefetch.miss_restart_ns=500 cache.sram_write_voxels_per_cycle=0.5"}) {
+        std::vector<std::string> sets = {kScaledBank, mode, blocking};
+        for (std::string rest = look; !rest.empty();) {
+          const size_t sp = rest.find(' ');
+          sets.push_back(rest.substr(0, sp));
+          rest = sp == std::string::npos ? "" : rest.substr(sp + 1);
+        }
+        pb::MemoryConfig config = load(paper, sets);
         Exercised ex;
         for (const Scene& scene : scenes()) {
           expect_equal(std::string(mode) + " " + blocking + " " + look, scene, config, &ex);
