@@ -40,6 +40,7 @@ struct FrameSetup {
   // data mode
   const VolumeSource* volume = nullptr;
   const render::RenderSetup* render = nullptr;
+  bool profile = false;        // one stats.profile entry per work unit (replay run --profile)
 };
 
 struct FrameResult {
@@ -1028,6 +1029,30 @@ class FrameEngine {
     st_.bandwidth += fz.bandwidth;
     st_.write_block += fz.write_block;
     st_.port_contention += contention;
+    if (s_.profile) add_unit_profile(u, T, fz, contention, ideal);
+  }
+
+  // Per work unit, never per sample (MODEL.md §3 "Per-work-unit profile"): the unit's fills and
+  // rotations are those since the previous unit's end, so the entries sum to the frame's totals.
+  void add_unit_profile(const WorkUnit& u, uint64_t T, const Frozen& fz, uint64_t contention, uint64_t ideal) {
+    pb::FrameProfile* fp = result_.stats.mutable_profile();
+    pb::WorkUnitProfile* e = fp->add_units();
+    e->set_unit(uint32_t(fp->units_size() - 1));
+    e->set_slice(u.slice);
+    e->set_segment(u.segment);  // cleared by run_replay when work units are whole slices
+    e->set_samples(u.samples);
+    e->set_cycles(T);
+    e->set_ideal_cycles(ideal);
+    pb::StallCycles* sc = e->mutable_stall_cycles();
+    sc->set_demand_miss(fz.demand_miss);
+    sc->set_bank_wait(fz.bank_wait);
+    sc->set_write_block(fz.write_block);
+    sc->set_bandwidth(fz.bandwidth);
+    sc->set_port_contention(contention);
+    e->set_subcube_fills(mem_.fill_count() - profile_fills_);
+    e->set_bank_rotations(mem_.rotations - profile_rotations_);
+    profile_fills_ = mem_.fill_count();
+    profile_rotations_ = mem_.rotations;
   }
 
   void finish_stats(uint64_t) {
@@ -1093,6 +1118,7 @@ class FrameEngine {
   } st_;
   uint64_t cycles_ = 0, ideal_ = 0, samples_ = 0, hazards_ = 0, touched_ = 0;
   uint64_t unit_reads_[8] = {};  // main-cache reads per memory unit
+  uint64_t profile_fills_ = 0, profile_rotations_ = 0;  // --profile: counts at the previous unit's end
 
   // Per-unit read counting without a memory increment per sample: a miss mask spread to one
   // 16-bit lane per unit (units 0-3 and 4-7), summed in registers and flushed per generated block.

@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
   std::string trace_path, config_path, frames, fidelity = "timing", image_dir, report_path;
   std::vector<std::string> sets;
   unsigned threads = 0;
-  bool quiet = false;
+  bool quiet = false, profile = false;
   CLI::App* run = app.add_subcommand("run", "replay a trace and report cycles, stalls, fps, SRAM");
   run->add_option("trace", trace_path, "trace file")->required();
   run->add_option("--config", config_path, "memory config (text format, configs/memory/*.pbtxt)")->required();
@@ -56,6 +56,10 @@ int main(int argc, char** argv) {
   run->add_option("--image-dir", image_dir, "data fidelity: write replayed frames (PNG + exact) here");
   run->add_option("--threads", threads, "frames replayed in parallel (0 = all cores)");
   run->add_option("--report", report_path, "write the JSON report here");
+  run->add_flag("--profile", profile,
+                "per-work-unit profile in the report: each frame's profile.units lists every slice or "
+                "(segment, slice) with its cycles, stall cycles by cause, fills and rotations (not analytic; "
+                "plot it with `analysis profile`)");
   run->add_flag("--quiet", quiet, "no table and no progress on stdout/stderr");
   std::string describe_path;
   std::vector<std::string> describe_sets;
@@ -75,6 +79,7 @@ int main(int argc, char** argv) {
     if (!frames.empty()) parse_frames(frames, &o);
     o.threads = threads;
     o.image_dir = image_dir;
+    o.profile = profile;
     if (!quiet && isatty(2)) {
       o.progress = [](const replay::Progress& p) {
         std::fprintf(stderr, "\rreplay: %u/%u frames, %.3g samples/s", p.frames_done, p.frames_total,

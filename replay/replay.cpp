@@ -116,6 +116,9 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   const pb::TraceHeader& h = trace.header();
   const std::string& path = trace.path();
   if (options.fidelity == Fidelity::kAnalytic) {
+    if (options.profile)
+      throw Error(path, "--profile", "not available at fidelity analytic (it estimates frame totals, not a "
+                                     "timeline of work units); use timing, data or subcube");
 #if defined(VOLMEM_HAVE_ANALYTIC)
     pb::ReplayReport r = estimate_analytic(trace, config, options);
     fill_common_report_fields(trace, config, &r);
@@ -245,7 +248,10 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
           s.volume = volume;
           s.render = &*rs;
         }
+        s.profile = options.profile;
         job.result = run_frame(s, level, sparse, pc);
+        if (options.profile && config.segment_rows() == 0)  // work units are whole slices: no segment
+          for (pb::WorkUnitProfile& e : *job.result.stats.mutable_profile()->mutable_units()) e.clear_segment();
         if (data) {
           if (!options.image_dir.empty()) {
             write_exact_image(frame_file(options.image_dir, f, "exact"), job.result.image);

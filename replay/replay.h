@@ -30,6 +30,7 @@ struct ReplayOptions {
   unsigned threads = 0;                  // frames replayed in parallel; 0 = all cores
   std::string image_dir;                 // data fidelity: write replayed frames (PNG + exact form) here
   const VolumeSource* volume = nullptr;  // data fidelity: voxel source; null = open the trace header's spec
+  bool profile = false;                  // per-work-unit entries in each frame's FrameStats.profile (not analytic)
   std::function<void(const Progress&)> progress;  // called from the coordinating thread, may be empty
 };
 
