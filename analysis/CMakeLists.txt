@@ -8,6 +8,7 @@ set(ANALYSIS_SOURCES
   sram.cpp
   plot.cpp
   report.cpp
+  profile.cpp
 )
 # The speed-versus-accuracy study (fidelity teammate) joins the library when its file exists.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fidelity.cpp)

@@ -23,3 +23,4 @@ void register_sweep_command(CLI::App& app);    // also registers "collect"
 void register_bank_bound_command(CLI::App& app);
 void register_sram_command(CLI::App& app);
 void register_report_command(CLI::App& app);
+void register_profile_command(CLI::App& app);

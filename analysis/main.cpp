@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   register_bank_bound_command(app);
   register_sram_command(app);
   register_report_command(app);
+  register_profile_command(app);
 #ifdef VOLMEM_HAVE_FIDELITY_COMMAND
   register_fidelity_command(app);
 #endif

@@ -16,3 +16,10 @@ set_tests_properties(analysis_ci_example PROPERTIES LABELS analysis TIMEOUT 120)
 volmem_gtest(analysis_bank_bound_replay_test LABEL analysis
   SOURCES bank_bound_replay_test.cpp
   LIBS volmem_analysis volmem_reference_sim volmem_replay volmem_formats)
+
+# The per-work-unit profile through the real CLIs: replay run --profile (sums, timing = data, off =
+# unchanged) and analysis profile (PNG + .dat + .gp, bad input refused).
+volmem_gtest(analysis_profile_test LABEL analysis SOURCES profile_test.cpp LIBS volmem_formats)
+target_compile_definitions(analysis_profile_test PRIVATE TRACEGEN_BIN="$<TARGET_FILE:tracegen>"
+                           REPLAY_BIN="$<TARGET_FILE:replay>" ANALYSIS_BIN="$<TARGET_FILE:analysis>")
+add_dependencies(analysis_profile_test tracegen replay analysis)
