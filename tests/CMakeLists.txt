@@ -25,8 +25,6 @@ function(volmem_gtest name)
                        DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(sub container formats tracegen replay reference fidelity analysis extremes interop)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
-    add_subdirectory(${sub})
-  endif()
+foreach(sub container formats tracegen replay reference fidelity analysis extremes interop paper)
+  add_subdirectory(${sub})  # a missing or renamed directory fails the configure step
 endforeach()
