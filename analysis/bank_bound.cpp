@@ -88,19 +88,6 @@ struct Grid {
   }
 };
 
-// Slice offsets c: from just inside the volume's nearest corner to its farthest, 1 voxel apart.
-std::vector<double> slice_offsets(uint32_t N, Vec3 d) {
-  double lo = 0, hi = 0;
-  for (int a = 0; a < 3; ++a) {
-    double da = comp(d, a) * (N - 1.0);
-    lo += std::min(0.0, da);
-    hi += std::max(0.0, da);
-  }
-  std::vector<double> cs;
-  for (double c = lo + 0.5; c < hi; c += 1.0) cs.push_back(c);
-  return cs;
-}
-
 // The prefetcher's order inside a work unit: by row (bands of n voxels along v), then along u.
 void sort_prefetch_order(const Grid& g, const ImageAxes& ax, uint32_t* first, uint32_t* last) {
   std::sort(first, last, [&](uint32_t a, uint32_t b) {
@@ -115,9 +102,35 @@ void sort_prefetch_order(const Grid& g, const ImageAxes& ax, uint32_t* first, ui
 
 void check_view(const ViewCase& v) {
   if (!(std::fabs(dot(v.dir, v.dir) - 1) < 1e-9)) throw Error("", "view " + v.name, "direction is not a unit vector");
+  if (!(v.phase >= 0 && v.phase < 1)) throw Error("", "view " + v.name, "slice phase must be in [0, 1) voxels");
 }
 
 }  // namespace
+
+std::vector<double> slice_depths(uint32_t N, Vec3 d, double phase) {
+  double lo = 0, hi = 0;
+  for (int a = 0; a < 3; ++a) {
+    double da = comp(d, a) * (N - 1.0);
+    lo += std::min(0.0, da);
+    hi += std::max(0.0, da);
+  }
+  // like the renderer: depth of slice k = first + k * spacing, up to the farthest corner inclusive
+  std::vector<double> cs;
+  for (uint64_t k = 0;; ++k) {
+    double c = lo + (phase + double(k));
+    if (c > hi + 1e-9) break;
+    cs.push_back(c);
+  }
+  return cs;
+}
+
+double paper_framing_phase(uint32_t N, Vec3 d) {
+  // first slice at depth(centre) - (N-1)/2, nearest corner at depth(centre) - (N-1)/2 * |d|_1
+  double offset = (N - 1.0) / 2 * (std::fabs(d.x) + std::fabs(d.y) + std::fabs(d.z) - 1);
+  double f = offset - std::floor(offset);
+  if (f > 1 - 1e-9) f = 0;
+  return f < 1e-9 ? 0 : f;
+}
 
 const char* criterion_name(BankCriterion c) { return c == BankCriterion::kOneBank ? "one-bank" : "two-banks"; }
 
@@ -151,6 +164,9 @@ void validate_bank_bound_options(const BankBoundOptions& o) {
     throw Error("", "--volume-edge", "volume edge must be a multiple of the sub-cube edge n");
   if (o.volume_edge / o.subcube_edge > 2048) throw Error("", "--volume-edge", "more than 2048 sub-cubes per axis");
   if (o.banks < 3) throw Error("", "--banks", "need at least 3 banks (two readable, one writable)");
+  if (o.slice_phases.empty() && !o.paper_phase) throw Error("", "--phases", "no slice phase to try");
+  for (double p : o.slice_phases)
+    if (!(p >= 0 && p < 1)) throw Error("", "--phases", "slice phases must be in [0, 1) voxels");
   for (double f : o.fov_deg)
     if (f < 0 || f >= 170) throw Error("", "--perspective", "field of view must be in [0, 170) degrees");
   if (o.eye_distance <= 0.87) throw Error("", "--eye-distance", "the eye must be outside the volume (> 0.87 edges)");
@@ -180,9 +196,20 @@ std::vector<ViewCase> bank_bound_views(const BankBoundOptions& o) {
   std::vector<ViewCase> views;
   for (double fov : o.fov_deg)
     for (auto& [name, d] : dirs) {
-      ViewCase v{name, d, fov, o.eye_distance};
-      if (fov > 0) v.name += "@fov" + format_number(fov);
-      views.push_back(v);
+      std::vector<std::pair<double, bool>> phases;
+      for (double p : o.slice_phases) phases.emplace_back(p, false);
+      if (o.paper_phase) {
+        double pp = paper_framing_phase(o.volume_edge, d);
+        bool listed = false;
+        for (double p : o.slice_phases) listed |= std::fabs(p - pp) < 1e-6;
+        if (!listed) phases.emplace_back(pp, true);
+      }
+      for (auto [phase, paper] : phases) {
+        ViewCase v{name, d, fov, o.eye_distance, phase, paper};
+        if (fov > 0) v.name += "@fov" + format_number(fov);
+        v.name += "+" + format_number(phase, 4) + (paper ? "(paper)" : "");
+        views.push_back(v);
+      }
     }
   return views;
 }
@@ -211,7 +238,7 @@ WorkUnitSets scan_convert(const BankBoundOptions& o, const ViewCase& view) {
   }
   const uint32_t segments = S ? uint32_t(std::floor((vmax - vmin) / S)) + 1 : 1;
 
-  std::vector<double> cs = slice_offsets(o.volume_edge, d);
+  std::vector<double> cs = slice_depths(o.volume_edge, d, view.phase);
   // per slice, per segment: the ids (segment-major order is built at the end)
   std::vector<std::vector<std::vector<uint32_t>>> per(segments, std::vector<std::vector<uint32_t>>(cs.size()));
   std::vector<uint32_t> col;
@@ -228,6 +255,7 @@ WorkUnitSets scan_convert(const BankBoundOptions& o, const ViewCase& view) {
         double mx = std::max(d1 * lo1, d1 * hi1) + std::max(d2 * lo2, d2 * hi2);
         double zlo = (c - mx) / da, zhi = (c - mn) / da;
         if (da < 0) std::swap(zlo, zhi);
+        zlo -= 1e-9, zhi += 1e-9;  // a touch counts, within rounding (as in enumerate_voxels)
         if (zhi < 0 || zlo > N1) continue;
         // sub-cube k's widened box along a is [k*n - 1, (k+1)*n]: it meets [zlo, zhi] for these k
         int64_t klo = std::max<int64_t>(0, int64_t(std::ceil(zlo / g.n - 1)));
@@ -288,7 +316,7 @@ WorkUnitSets enumerate_voxels(const BankBoundOptions& o, const ViewCase& view) {
   const double pos = std::max(0.0, d.x) + std::max(0.0, d.y) + std::max(0.0, d.z);
   WorkUnitSets out;
   std::vector<char> mark(size_t(g.G) * g.G * g.G);
-  for (double c : slice_offsets(o.volume_edge, d)) {
+  for (double c : slice_depths(o.volume_edge, d, view.phase)) {
     std::vector<uint32_t> ids;
     std::fill(mark.begin(), mark.end(), 0);
     const uint32_t last = o.volume_edge - 2;  // base voxel b: its footprint b..b+1 stays inside
@@ -296,7 +324,9 @@ WorkUnitSets enumerate_voxels(const BankBoundOptions& o, const ViewCase& view) {
       for (uint32_t y = 0; y <= last; ++y)
         for (uint32_t x = 0; x <= last; ++x) {
           double base = d.x * x + d.y * y + d.z * z;
-          if (c < base + neg || c > base + pos) continue;  // the plane misses the cell [b, b+1]^3
+          // the plane misses the cell [b, b+1]^3 (a touch counts: within rounding, as at phase 0 the
+          // first plane touches the nearest corner)
+          if (c < base + neg - 1e-9 || c > base + pos + 1e-9) continue;
           for (int m = 0; m < 8; ++m) {
             uint32_t id = g.id((x + (m & 1)) / g.n, (y + ((m >> 1) & 1)) / g.n, (z + ((m >> 2) & 1)) / g.n);
             if (!mark[id]) {
@@ -420,8 +450,9 @@ ViewBound bound_for_view(const BankBoundOptions& o, const WorkUnitSets& sets, co
       else lo = mid + 1;
     }
     vb.min_slots = lo;
-    // the search assumes monotonicity: check that a window of sizes just below the bound fails
-    for (uint64_t s = vb.min_slots > 8 ? vb.min_slots - 8 : 1; s < vb.min_slots; ++s)
+    // the search assumes monotonicity: check that a window of sizes just below the bound fails (4
+    // sizes: with 4-5 slice phases per direction the window is a large share of the run time)
+    for (uint64_t s = vb.min_slots > 4 ? vb.min_slots - 4 : 1; s < vb.min_slots; ++s)
       if (s >= (vb.largest_unit + R - 1) / R && fits(s)) vb.monotone_near_bound = false;
   }
   vb.fills_at_bound = simulate_assignment(sets, count, vb.min_slots, o.banks, o.lookahead).fills;
@@ -506,6 +537,18 @@ std::string vec_text(Vec3 v) {
 }  // namespace
 
 namespace {
+// "slice phases 0, 0.25, 0.5, 0.75 and the PAPER framing's" (voxels beyond the nearest corner)
+std::string phases_text(const BankBoundOptions& o) {
+  std::string s = "slice phases";
+  for (size_t i = 0; i < o.slice_phases.size(); ++i)
+    s += std::string(i ? (i + 1 == o.slice_phases.size() && !o.paper_phase ? " and " : ", ") : " ") +
+         format_number(o.slice_phases[i], 4);
+  if (o.paper_phase) s += std::string(o.slice_phases.empty() ? " " : " and ") + "the PAPER framing's";
+  return s + " (voxels beyond the nearest corner; view name +phase)";
+}
+}  // namespace
+
+namespace {
 // The one-bank report: the same table with the bound in N^2*n units (the paper's 4n analytic, 3n
 // simulated, are 4 and 3 of them).
 std::string format_one_bank_text(const BankBoundResult& r) {
@@ -527,7 +570,7 @@ std::string format_one_bank_text(const BankBoundResult& r) {
                   (o.segment_rows ? "segments of " + std::to_string(o.segment_rows) + " rows" : std::string("whole slices")) +
                   "; fills at bound from the two-bank assignment with " +
                   (o.lookahead < 0 ? std::string("banks closing when full") : "the renderer closing banks, prefetch " + std::to_string(o.lookahead) + " units ahead") +
-                  "\n\n" + t.to_text();
+                  "; " + phases_text(o) + "\n\n" + t.to_text();
   if (r.views.empty()) return s;
   const ViewBound& w = r.views[r.worst];
   s += "\nbound: " + format_number(r.bound_voxels) + " voxels per bank over 8 units (" + format_number(r.bound_voxels / 8) +
@@ -559,7 +602,7 @@ std::string format_bank_bound_text(const BankBoundResult& r) {
                   " (a work unit must fit in " + std::to_string(o.banks - 1) + "), " +
                   (o.segment_rows ? "segments of " + std::to_string(o.segment_rows) + " rows" : std::string("whole slices")) +
                   ", " + (o.lookahead < 0 ? std::string("banks close when full") : "renderer closes banks, prefetch " + std::to_string(o.lookahead) + " units ahead") +
-                  "\n\n" + t.to_text();
+                  "; " + phases_text(o) + "\n\n" + t.to_text();
   bool monotone = true;
   for (const ViewBound& v : r.views) monotone &= v.monotone_near_bound;
   if (!monotone) s += "(!) a bank size below this view's bound also fits: the fit is not monotonic in the bank size here\n";
@@ -583,6 +626,11 @@ std::string format_bank_bound_json(const BankBoundResult& r) {
                   ",\n  \"volume_edge\": " + num(o.volume_edge) + ",\n  \"subcube_edge\": " + num(o.subcube_edge) +
                   ",\n  \"convention\": \"sub-cube edge n in object voxels; bank sizes in voxels over all 8 units\"" +
                   ",\n  \"banks\": " + num(o.banks) + ",\n  \"segment_rows\": " + num(o.segment_rows) +
+                  ",\n  \"slice_phases\": [" + [&] {
+                    std::string p;
+                    for (size_t i = 0; i < o.slice_phases.size(); ++i) p += (i ? ", " : "") + num(o.slice_phases[i]);
+                    return p;
+                  }() + "], \"paper_phase\": " + (o.paper_phase ? "true" : "false") +
                   ",\n  \"lookahead\": " + std::to_string(o.lookahead) + ",\n  \"fill_rule\": \"" + fill_rule_name(o) + "\"" +
                   ",\n  \"bound_voxels\": " + num(r.bound_voxels) + ",\n  \"bound_voxels_per_unit\": " + num(r.bound_voxels / 8) +
                   ",\n  \"bound_unit\": \"" + bound_unit_name(o) + "\", \"bound_unit_voxels\": " + num(unit) +
@@ -595,6 +643,7 @@ std::string format_bank_bound_json(const BankBoundResult& r) {
     const ViewBound& v = r.views[i];
     s += std::string(i ? "," : "") + "\n    {\"name\": \"" + v.view.name + "\", \"direction\": [" + num(v.view.dir.x) + ", " +
          num(v.view.dir.y) + ", " + num(v.view.dir.z) + "], \"fov_deg\": " + num(v.view.fov_deg) +
+         ", \"phase\": " + num(v.view.phase) + ", \"paper_phase\": " + (v.view.paper_phase ? "true" : "false") +
          ", \"work_units\": " + num(v.work_units) + ", \"largest_unit_subcubes\": " + num(v.largest_unit) +
          ", \"bank_subcubes\": " + num(v.min_slots) + ", \"bank_voxels\": " + num(v.min_slots * n3) +
          ", \"bank_in_units\": " + num(double(v.min_slots * n3) / unit) +
@@ -614,6 +663,8 @@ void register_bank_bound_command(CLI::App& app) {
   struct Options {
     BankBoundOptions bb;
     std::vector<double> fov{0};
+    std::vector<double> phases{0, 0.25, 0.5, 0.75};
+    bool no_paper_phase = false;
     std::string json;
     std::string criterion = "two-banks";
   };
@@ -631,6 +682,12 @@ void register_bank_bound_command(CLI::App& app) {
   sub->add_option("--perspective", opt->fov,
                   "fields of view in degrees to try (0 = orthographic), e.g. 0,30,60")
       ->delimiter(',')->capture_default_str();
+  sub->add_option("--phases", opt->phases,
+                  "slice phases to try per direction: the first slice this far (voxels, [0, 1)) beyond "
+                  "the volume's nearest corner; 0 is tracegen's FIT framing and the synthetic scene")
+      ->delimiter(',')->capture_default_str();
+  sub->add_flag("--no-paper-phase", opt->no_paper_phase,
+                "do not add each direction's PAPER-framing phase (slices centred on the volume centre)");
   sub->add_option("--eye-distance", opt->bb.eye_distance, "perspective eye distance from the centre, in volume edges")
       ->capture_default_str();
   sub->add_option("--banks", opt->bb.banks, "banks per unit (a work unit must fit in banks-1)")->capture_default_str();
@@ -648,6 +705,8 @@ void register_bank_bound_command(CLI::App& app) {
     BankBoundOptions whole = opt->bb;
     whole.criterion = parse_criterion(opt->criterion);
     whole.fov_deg = opt->fov;
+    whole.slice_phases = opt->phases;
+    whole.paper_phase = !opt->no_paper_phase;
     whole.segment_rows = 0;
     std::vector<BankBoundResult> results{find_bank_bound(whole)};
     if (opt->bb.segment_rows) {

@@ -9,7 +9,14 @@
 // paper's simulation 3n). At that size the two-bank assignment is simulated too, as a check.
 //
 // Geometry. A slice is the plane d.p = c (spacing 1 voxel along the unit view direction d) clipped
-// to the volume (sample positions p in [0, N-1]^3) and, with perspective, to the view frustum. A
+// to the volume (sample positions p in [0, N-1]^3) and, with perspective, to the view frustum. The
+// slices sit at c = c0 + phase + k (k = 0, 1, ... while c <= c1), c0 and c1 the depths of the
+// volume's nearest and farthest corners along d. The bound depends on that phase (a slice stack
+// half a voxel off meets other sub-cubes), so every view is tried at several phases: by default
+// 0, 0.25, 0.5 and 0.75 of a voxel — 0 is where tracegen's FIT framing and tests/reference's
+// synthetic scene put the first slice (on the nearest corner) — plus the phase of tracegen's PAPER
+// framing for that direction (its N slices are centred on the volume centre: phase
+// frac((N-1)/2 * (|d_x|+|d_y|+|d_z| - 1))). A
 // sample at p reads the 2x2x2 voxels floor(p)..floor(p)+1, so it touches sub-cube k along an axis
 // iff p lies in [k*n - 1, (k+1)*n): the sub-cube's box widened by the interpolation footprint.
 // A slice needs exactly the sub-cubes whose widened box the clipped plane intersects.
@@ -30,6 +37,9 @@ struct ViewCase {
   Vec3 dir;               // unit length, front-to-back
   double fov_deg = 0;     // full field of view of a square frustum; 0 = orthographic
   double eye_distance = 2;  // eye distance from the volume centre, in volume edges (perspective only)
+  double phase = 0;       // slice phase: the first slice lies this far (voxels, [0, 1)) beyond the
+                          // volume's nearest corner along dir
+  bool paper_phase = false;  // the phase is tracegen's PAPER-framing phase for dir (for reports)
 };
 
 // Which bank size is sought (DESIGN §2.4).
@@ -47,6 +57,10 @@ struct BankBoundOptions {
   uint32_t fibonacci_directions = 16;   // K quasi-random directions on the hemisphere
   std::vector<double> fov_deg = {0};    // perspective settings to try (0 = orthographic)
   double eye_distance = 2;      // in volume edges from the centre
+  std::vector<double> slice_phases = {0, 0.25, 0.5, 0.75};  // slice phases to try per direction
+                                // (voxels beyond the nearest corner, each in [0, 1))
+  bool paper_phase = true;      // also each direction's PAPER-framing phase (skipped when it
+                                // coincides with a listed one)
   uint32_t segment_rows = 0;    // S_z; 0 = whole slices
   uint32_t banks = 3;           // B; a work unit must fit in B-1 banks (two, with the paper's three)
   int lookahead = -1;           // >= 0: the renderer closes the open bank when it reaches it (MODEL §5)
@@ -58,8 +72,16 @@ struct BankBoundOptions {
 
 // The deterministic set of views: the 3 axes, the worst-case family of DESIGN §2.4 (the normal
 // (1,1,-1)/sqrt3 of z = x + y - N/2 and its symmetric variants), the 3 face diagonals and K
-// Fibonacci directions on the hemisphere, each for every perspective setting.
+// Fibonacci directions on the hemisphere, each for every perspective setting and every slice
+// phase (o.slice_phases, then the PAPER phase when o.paper_phase). Names: direction, "@fov<F>"
+// with perspective, "+<phase>" ("+<phase>(paper)" for the PAPER one).
 std::vector<ViewCase> bank_bound_views(const BankBoundOptions& o);
+
+// The phase of tracegen's PAPER framing (tracegen/geometry.cpp: N slices 1 voxel apart centred on the
+// centre's depth) for direction d on an N^3 volume, in [0, 1).
+double paper_framing_phase(uint32_t volume_edge, Vec3 d);
+// The slice depths c of a view (see Geometry above).
+std::vector<double> slice_depths(uint32_t volume_edge, Vec3 d, double phase);
 
 // Per work unit (slice, or segment of a slice in segment-major order) the sub-cube ids it needs, in
 // the prefetcher's order (by row, then column). id = (z*G + y)*G + x with G = N/n.

@@ -203,6 +203,24 @@ std::string sram_json(const SramOptions& o, const std::vector<SramRow>& rows) {
   return s + "\n  ]\n}\n";
 }
 
+std::string sram_gnuplot_script(const SramOptions& o, const std::vector<SramRow>& rows) {
+  size_t ma = sram_minimum(rows, false);
+  std::string gp = gnuplot_preamble("sram.png") +
+                   "set title 'SRAM cost against sub-cube edge n (N=" + std::to_string(o.volume_edge) +
+                   ", B=" + std::to_string(o.banks) + ")'\n"
+                   "set xlabel 'sub-cube edge n (object voxels)'\nset ylabel 'SRAM (KiB)'\n"
+                   "set logscale xy 2\nset xtics (2,4,8,16,32,64)\n"
+                   "set label 1 'minimum' at " + std::to_string(rows[ma].n) + "," +
+                   format_number(double(rows[ma].analytic.total_bits) / 8192) + " point pt 6 ps 3 offset 0,-2 center\n"
+                   "plot 'sram.csv' skip 1 using 1:($4/8192) with linespoints lw 2 title 'cache banks (analytic N^2·4n)', "
+                   "'' skip 1 using 1:($7/8192) with linespoints lw 2 title 'mapping table (analytic)', "
+                   "'' skip 1 using 1:($8/8192) with linespoints lw 3 title 'total (analytic)'";
+  if (o.simulate)
+    gp += ", '' skip 1 using 1:($13/8192) with linespoints lw 3 dt 2 title 'total (simulated bank-bound, two banks)'"
+          ", '' skip 1 using 1:($17/8192) with linespoints lw 3 dt 3 title 'total (one-bank bound)'";
+  return gp + "\n";
+}
+
 }  // namespace volmem::analysis
 
 void register_sram_command(CLI::App& app) {
@@ -224,37 +242,48 @@ void register_sram_command(CLI::App& app) {
   sub->add_option("--max-subcubes-per-axis", opt->sram.max_subcubes_per_axis,
                   "run bank-bound at edge min(N, this*n) and scale its ratio to N")->capture_default_str();
   sub->add_option("--directions", opt->sram.directions, "extra Fibonacci directions for bank-bound")->capture_default_str();
-  sub->add_option("--out", opt->out, "write sram.csv, sram.json and sram.png (gnuplot) here; without it only the table is printed");
+  sub->add_option("--out", opt->out,
+                  "write sram.txt (the table), sram.csv, sram.json, sram.gp and sram.png (gnuplot) here; the "
+                  "generated files name each other relative to this directory; without it only the table is printed");
   set_command_action(sub, [opt] {
     opt->sram.simulate = !opt->analytic_only;
     std::vector<SramRow> rows = sram_curve(opt->sram);
-    std::fputs(format_sram_text(opt->sram, rows).c_str(), stdout);
+    const std::string text = format_sram_text(opt->sram, rows);
+    std::fputs(text.c_str(), stdout);
     if (opt->out.empty()) {
       std::printf("(no --out: CSV, JSON and plot not written)\n");
       return 0;
     }
     namespace fs = std::filesystem;
     fs::create_directories(opt->out);
-    const std::string dir = fs::absolute(opt->out).string();
-    volmem::write_file_atomically(dir + "/sram.csv", sram_csv(rows));
-    volmem::write_file_atomically(dir + "/sram.json", sram_json(opt->sram, rows));
-    size_t ma = sram_minimum(rows, false);
-    std::string gp = gnuplot_preamble(dir + "/sram.png") +
-                     "set title 'SRAM cost against sub-cube edge n (N=" + std::to_string(opt->sram.volume_edge) +
-                     ", B=" + std::to_string(opt->sram.banks) + ")'\n"
-                     "set xlabel 'sub-cube edge n (object voxels)'\nset ylabel 'SRAM (KiB)'\n"
-                     "set logscale xy 2\nset xtics (2,4,8,16,32,64)\n"
-                     "set label 1 'minimum' at " + std::to_string(rows[ma].n) + "," +
-                     format_number(double(rows[ma].analytic.total_bits) / 8192) + " point pt 6 ps 3 offset 0,-2 center\n"
-                     "plot '" + dir + "/sram.csv' skip 1 using 1:($4/8192) with linespoints lw 2 title 'cache banks (analytic N^2·4n)', "
-                     "'' skip 1 using 1:($7/8192) with linespoints lw 2 title 'mapping table (analytic)', "
-                     "'' skip 1 using 1:($8/8192) with linespoints lw 3 title 'total (analytic)'";
-    if (opt->sram.simulate)
-      gp += ", '' skip 1 using 1:($13/8192) with linespoints lw 3 dt 2 title 'total (simulated bank-bound, two banks)'"
-            ", '' skip 1 using 1:($17/8192) with linespoints lw 3 dt 3 title 'total (one-bank bound)'";
-    gp += "\n";
-    bool plotted = run_gnuplot(dir + "/sram.gp", gp);
-    std::printf("wrote %s/sram.csv, sram.json%s\n", opt->out.c_str(), plotted ? ", sram.png" : " (plot skipped)");
+    // Files are named by the directory as the user gave it (messages) and, inside the generated
+    // files, relative to that directory: sram.gp names sram.csv and sram.png and gnuplot runs in
+    // the directory, so the output reads the same wherever it was made and can be moved.
+    const fs::path dir = opt->out;
+    volmem::write_file_atomically((dir / "sram.txt").string(), text);
+    volmem::write_file_atomically((dir / "sram.csv").string(), sram_csv(rows));
+    volmem::write_file_atomically((dir / "sram.json").string(), sram_json(opt->sram, rows));
+    const std::string gp = sram_gnuplot_script(opt->sram, rows);
+    volmem::write_file_atomically((dir / "sram.gp").string(), gp);
+    bool plotted = false;
+    if (!gnuplot_available()) {
+      std::fprintf(stderr, "warning: gnuplot not found on PATH: skipping plot %s (install gnuplot-nox)\n",
+                   (dir / "sram.gp").c_str());
+    } else {
+      std::string quoted = "'";
+      for (char ch : dir.string()) quoted += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+      quoted += "'";
+      const std::string cmd = "cd " + quoted + " && gnuplot sram.gp 2>&1";
+      FILE* pipe = popen(cmd.c_str(), "r");
+      std::string output;
+      if (pipe) {
+        char buf[512];
+        while (fgets(buf, sizeof buf, pipe)) output += buf;
+      }
+      plotted = pipe && pclose(pipe) == 0;
+      if (!plotted) std::fprintf(stderr, "warning: gnuplot failed on %s: %s\n", (dir / "sram.gp").c_str(), output.c_str());
+    }
+    std::printf("wrote %s: sram.txt, sram.csv, sram.json%s\n", opt->out.c_str(), plotted ? ", sram.png" : " (plot skipped)");
     return 0;
   });
 }

@@ -61,5 +61,7 @@ size_t sram_minimum_one_bank(const std::vector<SramRow>& rows);  // with the one
 std::string format_sram_text(const SramOptions& o, const std::vector<SramRow>& rows);
 std::string sram_csv(const std::vector<SramRow>& rows);
 std::string sram_json(const SramOptions& o, const std::vector<SramRow>& rows);
+// The gnuplot script of `sram --out DIR`, run in DIR: it names sram.csv and sram.png relative to it.
+std::string sram_gnuplot_script(const SramOptions& o, const std::vector<SramRow>& rows);
 
 }  // namespace volmem::analysis

@@ -1,18 +1,22 @@
 // analysis bank-bound against replay: a trace whose camera looks along the worst view direction that
 // bank-bound found (64^3, n = 4, parallel projection, the slice stack of tests/reference's synthetic
-// scene) replays hazard-free with banks of exactly the bound, under both criteria (two-banks and
-// one-bank), with replay's default bank-filling rule and the paper's preset otherwise; with half
-// the two-banks bound replay counts hazards (it does not refuse the size: any bank holding one
-// sub-cube is accepted, MODEL §4).
+// scene: first slice on the volume's nearest corner, i.e. slice phase 0) replays hazard-free with
+// banks of exactly the bound, under both criteria (two-banks and one-bank), with replay's default
+// bank-filling rule and the paper's preset otherwise; with half the two-banks bound replay counts
+// hazards on the body-diagonal view (it does not refuse the size: any bank holding one sub-cube is
+// accepted, MODEL §4). The trace's slices are bank-bound's phase-0 slices: replay's geometric
+// prefetcher computes the same Need sets, and the bound (worst over all phases) fits them.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
 
 #include "bank_bound.h"
+#include "models.h"
 #include "replay.h"
 #include "synthetic_scene.h"
 #include "trace_io.h"
@@ -106,13 +110,72 @@ TEST(BankBoundReplayTest, BoundsComeFromTheSimulationAndOrderAsExpected) {
               double(f.one.bound_voxels) / (kEdge * kEdge * kN), f.one.views[f.one.worst].view.name.c_str());
 }
 
+// replay's geometric prefetcher's Need sets for every slice of a trace (whole slices), in its order.
+WorkUnitSets replay_need_sets(const std::string& trace) {
+  TraceReader reader(trace);
+  const pb::SliceGeometry g = reader.read_frame_info(0).geometry();
+  replay::GridInfo grid;
+  for (int a = 0; a < 3; ++a) grid.dims[a] = kEdge, grid.grid[a] = kEdge / kN;
+  grid.n = kN;
+  WorkUnitSets sets;
+  for (uint32_t s = 0; s < g.slice_count(); ++s) {
+    std::vector<uint64_t> ids = replay::geometric_need(grid, g, s, 0, g.grid_height());
+    if (ids.empty()) continue;
+    for (uint64_t id : ids) sets.ids.push_back(uint32_t(id));
+    sets.offsets.push_back(sets.ids.size());
+  }
+  return sets;
+}
+
+// The synthetic scene places slices as tracegen's FIT framing does, from the nearest corner: bank-
+// bound's phase-0 view of that direction has replay's slices, and each slice's exact Need set lies
+// within the geometric prefetcher's (which does not clip the plane to the volume before widening
+// by the footprint, so it adds a few sub-cubes at the volume's faces; and it orders a slice by the
+// trace camera's image rows). Both criteria's bounds fit replay's own sets under bank-bound's
+// assignment.
+TEST(BankBoundReplayTest, PhaseZeroIsTheTracesSliceStack) {
+  const Fixture& f = fixture();
+  const uint64_t n3 = kN * kN * kN, count = uint64_t(kEdge / kN) * (kEdge / kN) * (kEdge / kN);
+  for (const auto& [trace, result] : {std::pair{f.two_trace, &f.two}, std::pair{f.one_trace, &f.one}}) {
+    const ViewCase& worst = result->views[result->worst].view;
+    ViewCase phase0 = worst;
+    phase0.phase = 0;
+    phase0.paper_phase = false;
+    bool listed = false;
+    for (const ViewBound& v : result->views)
+      listed |= v.view.dir.x == worst.dir.x && v.view.dir.y == worst.dir.y && v.view.dir.z == worst.dir.z &&
+                v.view.phase == 0;
+    EXPECT_TRUE(listed) << "phase 0 of " << worst.name << " was not searched";
+    WorkUnitSets mine = scan_convert(options(BankCriterion::kTwoBanks), phase0), theirs = replay_need_sets(trace);
+    ASSERT_EQ(mine.units(), theirs.units()) << trace;
+    size_t extra = 0;
+    for (size_t w = 0; w < mine.units(); ++w) {
+      std::vector<uint32_t> a(mine.ids.begin() + mine.offsets[w], mine.ids.begin() + mine.offsets[w + 1]);
+      std::vector<uint32_t> b(theirs.ids.begin() + theirs.offsets[w], theirs.ids.begin() + theirs.offsets[w + 1]);
+      std::sort(a.begin(), a.end());
+      std::sort(b.begin(), b.end());
+      ASSERT_TRUE(std::includes(b.begin(), b.end(), a.begin(), a.end())) << trace << " slice " << w;
+      extra += b.size() - a.size();
+    }
+    EXPECT_LT(extra, mine.ids.size() / 20) << trace;  // the prefetcher's superset is a few faces' worth
+    std::printf("%s (%s at phase 0): %zu slices, %zu sub-cube needs exact, %zu more in the prefetcher's sets\n",
+                trace.c_str(), worst.name.c_str(), mine.units(), mine.ids.size(), extra);
+    for (const BankBoundResult* r : {&f.two, &f.one})
+      EXPECT_TRUE(simulate_assignment(theirs, count, r->bound_voxels / n3, 3, -1).fits)
+          << criterion_name(r->options.criterion) << " bound " << r->bound_voxels / n3 << " sub-cubes on " << trace;
+  }
+}
+
+// on both worst views (the two-banks bound holds for every view bank-bound tried)
 TEST(BankBoundReplayTest, HazardFreeAtTheTwoBanksBound) {
   const Fixture& f = fixture();
-  pb::FrameStats t = replay_with_bank(f.two_trace, f.two.bound_voxels);
-  EXPECT_GT(t.samples(), 0u);
-  EXPECT_GT(t.bank_rotations(), 2u);  // the banks really rotate: the bound is exercised
-  EXPECT_EQ(t.hazards(), 0u) << "bank " << f.two.bound_voxels << " voxels (two-banks bound), worst view "
-                             << f.two.views[f.two.worst].view.name;
+  for (const std::string* trace : {&f.two_trace, &f.one_trace}) {
+    pb::FrameStats t = replay_with_bank(*trace, f.two.bound_voxels);
+    EXPECT_GT(t.samples(), 0u);
+    EXPECT_GT(t.bank_rotations(), 2u);  // the banks really rotate: the bound is exercised
+    EXPECT_EQ(t.hazards(), 0u) << "bank " << f.two.bound_voxels << " voxels (two-banks bound), worst view "
+                               << f.two.views[f.two.worst].view.name << ", " << *trace;
+  }
 }
 
 // on the one-bank worst view (and, being larger than the two-banks bound, on that one's too)
@@ -126,13 +189,18 @@ TEST(BankBoundReplayTest, HazardFreeAtTheOneBankBound) {
 }
 
 // Half the two-banks bound: a slice can no longer find its sub-cubes in the two readable banks, and
-// replay (which accepts any bank holding at least one sub-cube) reads overwritten slots.
+// replay (which accepts any bank holding at least one sub-cube) reads overwritten slots — on the
+// body diagonal, the one-bank worst view. (Along a face diagonal, the two-banks worst view at
+// N = 64, replay's timing at half the bound happens to refill before any read: many more fills,
+// no hazard; the count is therefore checked on the diagonal.)
 TEST(BankBoundReplayTest, HalfTheTwoBanksBoundHasHazards) {
   const Fixture& f = fixture();
   const uint64_t n3 = kN * kN * kN;
   const uint64_t half = f.two.bound_voxels / n3 / 2 * n3;
-  pb::FrameStats t = replay_with_bank(f.two_trace, half);
+  ASSERT_NE(f.one.views[f.one.worst].view.name.find("diagonal"), std::string::npos);
+  pb::FrameStats t = replay_with_bank(f.one_trace, half);
   EXPECT_GT(t.hazards(), 0u) << "bank " << half << " voxels";
+  EXPECT_GT(replay_with_bank(f.two_trace, half).subcube_fills(), replay_with_bank(f.two_trace, f.two.bound_voxels).subcube_fills());
 }
 
 }  // namespace

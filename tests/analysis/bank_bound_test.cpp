@@ -29,12 +29,61 @@ BankBoundOptions small(uint32_t N, uint32_t n) {
 TEST(BankBoundTest, ViewsIncludeAxesTheWorstCaseFamilyAndFibonacci) {
   BankBoundOptions o = small(16, 4);
   o.fov_deg = {0, 30};
+  o.slice_phases = {0.5};
+  o.paper_phase = false;
   std::vector<ViewCase> v = bank_bound_views(o);
   ASSERT_EQ(v.size(), 2u * (3 + 4 + 3 + 6));
-  EXPECT_EQ(v[3].name, "diagonal(1,1,-1)");
+  EXPECT_EQ(v[3].name, "diagonal(1,1,-1)+0.5");
   EXPECT_NEAR(v[3].dir.z, -1 / std::sqrt(3.0), 1e-12);
   for (const ViewCase& c : v) EXPECT_NEAR(c.dir.x * c.dir.x + c.dir.y * c.dir.y + c.dir.z * c.dir.z, 1, 1e-12);
   EXPECT_EQ(v.back().fov_deg, 30);
+}
+
+// Every direction is tried at every slice phase, plus tracegen's PAPER-framing phase where it is
+// not one of them: N slices centred on the centre's depth, so the first lies (N-1)/2 (|d|_1 - 1)
+// beyond the nearest corner — 0 on the axes; on the body diagonal of 16^3, 7.5 (sqrt3 - 1) =
+// 5.49038..., phase 0.49038.
+TEST(BankBoundTest, ViewsCoverEverySlicePhase) {
+  BankBoundOptions o = small(16, 4);
+  o.fibonacci_directions = 0;
+  std::vector<ViewCase> v = bank_bound_views(o);
+  ASSERT_EQ(v.size(), 3u * 4 + 7u * 5);  // axes: the PAPER phase is 0, already listed
+  EXPECT_EQ(v[0].name, "axis-x+0");
+  EXPECT_EQ(v[1].name, "axis-x+0.25");
+  EXPECT_EQ(v[12].name, "diagonal(1,1,-1)+0");
+  EXPECT_TRUE(v[16].paper_phase);
+  EXPECT_NEAR(v[16].phase, 7.5 * (std::sqrt(3.0) - 1) - 5, 1e-12);
+  EXPECT_EQ(v[16].name, "diagonal(1,1,-1)+0.4904(paper)");
+  EXPECT_EQ(paper_framing_phase(16, {0, 0, 1}), 0);
+  // slice depths: from the nearest corner + phase, 1 apart, up to the farthest corner inclusive
+  std::vector<double> c = slice_depths(16, {0, 0, -1}, 0.25);
+  ASSERT_EQ(c.size(), 15u);
+  EXPECT_EQ(c.front(), -15 + 0.25);
+  EXPECT_EQ(slice_depths(16, {0, 0, 1}, 0).size(), 16u);
+  o.slice_phases = {1.0};
+  EXPECT_THROW(validate_bank_bound_options(o), Error);
+}
+
+// The bound over all phases is the worst of the single-phase bounds (each phase's search on its own
+// finds a bound no larger), and it is attained at some phase's view.
+TEST(BankBoundTest, BoundIsTheWorstOverPhases) {
+  BankBoundOptions o = small(32, 4);
+  BankBoundResult all = find_bank_bound(o);
+  uint64_t worst = 0;
+  std::vector<double> phases = o.slice_phases;
+  phases.push_back(-1);  // the PAPER phases alone
+  for (double p : phases) {
+    BankBoundOptions one = o;
+    one.slice_phases = p < 0 ? std::vector<double>{} : std::vector<double>{p};
+    one.paper_phase = p < 0;
+    BankBoundResult r = find_bank_bound(one);
+    EXPECT_LE(r.bound_voxels, all.bound_voxels) << p;
+    worst = std::max(worst, r.bound_voxels);
+  }
+  EXPECT_EQ(all.bound_voxels, worst);
+  std::string json = format_bank_bound_json(all);
+  EXPECT_NE(json.find("\"slice_phases\": [0, 0.25, 0.5, 0.75], \"paper_phase\": true"), std::string::npos) << json.substr(0, 600);
+  EXPECT_NE(json.find("\"phase\": 0.25"), std::string::npos);
 }
 
 // The sub-cube sets of every slice equal those of the brute force, which enumerates every voxel cell
@@ -80,9 +129,18 @@ TEST(BankBoundTest, SearchMatchesExhaustiveBruteForce) {
 // boxes of two sub-cube layers, 2*G^2 = 128 sub-cubes, which two banks can only hold if a bank has
 // >= G^2 = 64 slots. With 64 slots each layer fills exactly one bank and the previous layer stays
 // readable, so the bound is exactly G^2 * n^3 = 4096 voxels = N^2*4n/4.
+// At phase 0.5 the slices are c = 0.5 .. 30.5 (31); at phase 0 (the renderer's) c = 0 .. 31 (32,
+// the first and last meeting one layer only).
 TEST(BankBoundTest, AxisAlignedBoundIsOneLayer) {
   BankBoundOptions o = small(32, 4);
   ViewCase axis{"axis-z", {0, 0, 1}};
+  EXPECT_EQ(axis.phase, 0);
+  WorkUnitSets at0 = scan_convert(o, axis);
+  EXPECT_EQ(at0.units(), 32u);
+  EXPECT_EQ(at0.offsets[1], 64u);  // c = 0: layer 0 only
+  EXPECT_EQ(at0.largest(), 128u);
+  EXPECT_EQ(bound_for_view(o, at0, axis).min_slots, 64u);
+  axis.phase = 0.5;
   WorkUnitSets sets = scan_convert(o, axis);
   EXPECT_EQ(sets.units(), 31u);  // c = 0.5 .. 30.5
   EXPECT_EQ(sets.largest(), 128u);

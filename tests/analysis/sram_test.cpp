@@ -1,7 +1,14 @@
 // analysis sram: the SRAM formulas against values worked out by hand, and the minimum of the curve.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
 #include "sram.h"
+#include "test_util.h"
 
 namespace volmem::analysis {
 namespace {
@@ -93,6 +100,33 @@ TEST(SramTest, ReportsBothBankBoundCriteria) {
   EXPECT_NE(json.find("\"one_bank\": {\"bank_voxels\": " + std::to_string(rows[1].one_bank.bank_voxels)), std::string::npos);
   EXPECT_NE(json.find("\"bank_in_N2n\""), std::string::npos);
   EXPECT_NE(json.find("\"min_n_one_bank\""), std::string::npos);
+}
+
+// `sram --out DIR` with a relative DIR: the files it generates name each other relative to DIR (the
+// .gp reads sram.csv and writes sram.png), never the absolute path of the run; sram.txt is the
+// printed table; the summary line names DIR as given.
+TEST(SramTest, OutputNamesPathsAsGiven) {
+  testing::TempDir dir;
+  auto slurp = [](const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  const std::string cmd = "cd '" + dir.path() + "' && " + ANALYSIS_BIN +
+                          " sram --volume-edge 32 --n 2,4 --analytic-only --out out/sram >stdout.txt 2>&1";
+  int status = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << slurp(dir.file("stdout.txt"));
+  const std::string out = slurp(dir.file("stdout.txt")), gp = slurp(dir.file("out/sram/sram.gp")),
+                    txt = slurp(dir.file("out/sram/sram.txt"));
+  ASSERT_FALSE(gp.empty());
+  ASSERT_FALSE(txt.empty());
+  EXPECT_NE(gp.find("set output 'sram.png'"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("plot 'sram.csv'"), std::string::npos) << gp;
+  for (const std::string* f : {&gp, &txt, &out}) EXPECT_EQ(f->find(dir.path()), std::string::npos) << *f;
+  EXPECT_EQ(out.find(txt), 0u);  // the file is the table printed
+  EXPECT_NE(out.find("wrote out/sram: sram.txt, sram.csv, sram.json"), std::string::npos) << out;
+  EXPECT_FALSE(slurp(dir.file("out/sram/sram.csv")).empty());
 }
 
 }  // namespace
