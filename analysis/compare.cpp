@@ -6,6 +6,7 @@
 #include "commands.h"
 #include "format_util.h"
 #include "json_io.h"
+#include "output_file.h"
 #include "status.h"
 
 namespace volmem::analysis {
@@ -296,7 +297,7 @@ void register_compare_command(CLI::App& app) {
   sub->add_option("new", opt->next, "new report to check against the baseline")->required();
   sub->add_option("--tolerance", opt->tolerances,
                   "METRIC=PCT allowed worsening in percent (repeatable; defaults below)");
-  sub->add_option("--markdown", opt->markdown, "also write the comparison as a Markdown file");
+  sub->add_option("--markdown", opt->markdown, "also write the comparison as a Markdown file (- = stdout; the text then goes to stderr)");
   sub->footer(volmem::analysis::tolerance_help());
   volmem::analysis::set_command_action(sub, [opt] {
     using namespace volmem::analysis;
@@ -304,7 +305,8 @@ void register_compare_command(CLI::App& app) {
     volmem::pb::ReplayReport base = load_report(opt->base);
     volmem::pb::ReplayReport next = load_report(opt->next);
     Comparison c = compare_reports(base, next, tol);
-    std::fputs(format_comparison_text(c, opt->base, opt->next).c_str(), stdout);
+    const bool md_stdout = !opt->markdown.empty() && volmem::output_is_stdout(opt->markdown);
+    std::fputs(format_comparison_text(c, opt->base, opt->next).c_str(), md_stdout ? stderr : stdout);
     if (!opt->markdown.empty())
       volmem::write_file_atomically(opt->markdown, format_comparison_markdown(c, opt->base, opt->next));
     return c.regressions().empty() ? 0 : 1;

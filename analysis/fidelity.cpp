@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "format_util.h"
 #include "json_io.h"
+#include "output_file.h"
 #include "status.h"
 
 namespace volmem::analysis {
@@ -173,8 +174,8 @@ void register_fidelity_command(CLI::App& app) {
   sub->add_option("--frames", opt->frames, "replay frames A:B only (default all)");
   sub->add_option("--levels", opt->levels, "comma-separated levels; the first is the reference (default data,timing,subcube,analytic)");
   sub->add_option("--threads", opt->threads, "frames replayed in parallel (0 = all cores)");
-  sub->add_option("--json", opt->json, "write the study as JSON");
-  sub->add_option("--markdown", opt->markdown, "write the tables as Markdown");
+  sub->add_option("--json", opt->json, "write the study as JSON (- = stdout; the table then goes to stderr)");
+  sub->add_option("--markdown", opt->markdown, "write the tables as Markdown (- = stdout; the table then goes to stderr)");
   sub->add_flag("--quiet", opt->quiet, "no table on stdout");
   volmem::analysis::set_command_action(sub, [opt] {
     using namespace volmem;
@@ -203,13 +204,17 @@ void register_fidelity_command(CLI::App& app) {
       }
       if (end <= first) throw Error("", "--frames " + opt->frames, "empty frame range");
     }
+    if (opt->json == "-" && opt->markdown == "-") throw Error("", "--json - --markdown -", "only one of them can go to stdout");
     TraceReader trace(opt->trace);
     auto results = analysis::run_fidelity_study(trace, config, first, end, opt->threads, levels);
     const std::string name = config.name().empty() ? opt->config : config.name();
+    const bool json_stdout = !opt->json.empty() && output_is_stdout(opt->json);
+    const bool md_stdout = !opt->markdown.empty() && output_is_stdout(opt->markdown);
     if (!opt->quiet) {
-      std::printf("fidelity study: %s, config %s, reference level %s\n", opt->trace.c_str(), name.c_str(),
-                  replay::fidelity_name(levels.front()));
-      std::fputs(analysis::fidelity_table_text(results, false).c_str(), stdout);
+      FILE* table = json_stdout || md_stdout ? stderr : stdout;
+      std::fprintf(table, "fidelity study: %s, config %s, reference level %s\n", opt->trace.c_str(), name.c_str(),
+                   replay::fidelity_name(levels.front()));
+      std::fputs(analysis::fidelity_table_text(results, false).c_str(), table);
     }
     if (!opt->json.empty()) write_file_atomically(opt->json, analysis::fidelity_json(results, opt->trace, name));
     if (!opt->markdown.empty()) write_file_atomically(opt->markdown, analysis::fidelity_table_text(results, true));

@@ -13,6 +13,7 @@
 #include "commands.h"
 #include "format_util.h"
 #include "json_io.h"
+#include "output_file.h"
 #include "plot.h"
 #include "status.h"
 
@@ -214,6 +215,7 @@ int run_profile(const ProfileOptions& o) {
   const bool seg = segmented_profile(f);
   const std::string stem = "profile_frame" + std::to_string(f.frame());
   fs::create_directories(o.out);
+  const DirectoryLock lock(o.out);
   const fs::path dir = fs::absolute(o.out);
   write_file_atomically((dir / (stem + ".dat")).string(), profile_dat(f, seg));
   write_file_atomically((dir / (stem + ".gp")).string(),
@@ -242,7 +244,7 @@ int run_profile(const ProfileOptions& o) {
     std::fprintf(stderr, "error: gnuplot failed on %s: %s\n", (dir / (stem + ".gp")).c_str(), output.c_str());
     return 1;
   }
-  fs::rename(tmp_path, png);
+  install_output_file(tmp_path.string(), png.string());  // output_file.h: a link's target, a FIFO...
   std::printf("wrote %s/%s.png, %s.dat, %s.gp\n", o.out.c_str(), stem.c_str(), stem.c_str(), stem.c_str());
   return 0;
 }

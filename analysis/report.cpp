@@ -13,6 +13,7 @@
 #include "compare.h"
 #include "format_util.h"
 #include "json_io.h"
+#include "output_file.h"
 #include "plot.h"
 #include "recorder.h"
 #include "replay.h"
@@ -287,6 +288,7 @@ int write_design_space_report(const ReportOptions& o) {
   const std::string paper = presets + "/paper.pbtxt";
   if (!fs::is_regular_file(paper)) throw Error(paper, "", "the full design (paper.pbtxt) is missing from the presets");
   fs::create_directories(o.out);
+  const DirectoryLock lock(o.out);  // one writer per report directory (output_file.h)
   const std::string dir = fs::absolute(o.out).string();
   TraceReader trace(o.trace);
   const uint32_t trace_n = trace.header().renderer().subcube_edge();

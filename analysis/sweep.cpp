@@ -15,6 +15,7 @@
 #include "compare.h"
 #include "format_util.h"
 #include "json_io.h"
+#include "output_file.h"
 #include "replay.h"
 #include "status.h"
 #include "trace_io.h"
@@ -266,6 +267,7 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned j
   std::vector<SweepPoint> points = expand_sweep(spec.axes);
   check_points(spec, points);
   fs::create_directories(points_dir(dir));
+  const DirectoryLock lock(dir);  // a second sweep into the same directory fails here (output_file.h)
   write_sweep_manifest(dir, spec);
   size_t stale = remove_stale_temp_files(dir);
   if (stale && !quiet) std::fprintf(stderr, "sweep: removed %zu leftover temporary file(s)\n", stale);
@@ -320,6 +322,7 @@ std::vector<std::string> emit_jobs(const SweepSpec& spec, const std::string& dir
   std::vector<SweepPoint> points = expand_sweep(spec.axes);
   check_points(spec, points);
   fs::create_directories(points_dir(dir));
+  const DirectoryLock lock(dir);
   write_sweep_manifest(dir, spec);
   std::vector<std::string> lines;
   for (const SweepPoint& p : points) {
@@ -396,6 +399,7 @@ void register_sweep_command(CLI::App& app) {
   col->add_option("dir", *dir, "sweep output directory")->required();
   set_command_action(col, [dir] {
     SweepSpec spec = read_sweep_manifest(*dir);
+    const volmem::DirectoryLock lock(*dir);
     CollectOutcome o = collect_sweep(*dir, spec);
     std::printf("collect: %zu point reports merged into %s/summary.csv and summary.json", o.present, dir->c_str());
     if (!o.missing.empty()) std::printf("; %zu not finished: %s%s", o.missing.size(), o.missing[0].c_str(), o.missing.size() > 1 ? ", ..." : "");

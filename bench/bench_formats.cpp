@@ -6,12 +6,15 @@
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 #include <filesystem>
 #include <string>
 
 #include "trace_io.h"
 #include "trace_model.h"
+#include "volume.h"
 
 namespace {
 
@@ -171,6 +174,36 @@ void BM_HashSubcube(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(hash_subcube_stream(frame));
   state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(frame.sample_count()));
 }
+
+// A file volume as open_volume holds it (quantised 16-bit voxels in memory), for volume_content_hash.
+class BenchVolume final : public VolumeSource {
+ public:
+  explicit BenchVolume(uint32_t n) : voxels_(size_t(n) * n * n) {
+    info_.dims[0] = info_.dims[1] = info_.dims[2] = n;
+    info_.spec = "bench";
+    for (size_t i = 0; i < voxels_.size(); ++i) voxels_[i] = uint16_t(i * 2654435761u >> 16);
+  }
+  const VolumeInfo& info() const override { return info_; }
+  void read_box(uint32_t x0, uint32_t y0, uint32_t z0, uint32_t sx, uint32_t sy, uint32_t sz,
+                uint16_t* out) const override {
+    const size_t n = info_.dims[0];
+    for (uint32_t z = 0; z < sz; ++z)
+      for (uint32_t y = 0; y < sy; ++y)
+        std::copy_n(&voxels_[((z0 + z) * n + y0 + y) * n + x0], sx, out + (size_t(z) * sy + y) * sx);
+  }
+
+ private:
+  VolumeInfo info_;
+  std::vector<uint16_t> voxels_;
+};
+
+// VolumeRef.content_hash of a 512^3 file volume: done once per recording and per data-mode replay
+void BM_VolumeContentHash(benchmark::State& state) {
+  const BenchVolume v(uint32_t(state.range(0)));
+  for (auto _ : state) benchmark::DoNotOptimize(volume_content_hash(v));
+  state.SetBytesProcessed(int64_t(state.iterations()) * int64_t(v.info().dims[0]) * v.info().dims[1] * v.info().dims[2] * 2);
+}
+BENCHMARK(BM_VolumeContentHash)->Arg(512)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // voxel stream only, the paper's full 512 x 512 x 512 frame
 BENCHMARK(BM_Encode)->Args({512, 0})->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -3,13 +3,13 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
 #include <cstring>
 
 #include <google/protobuf/util/json_util.h>
 
 #include "json_io.h"
+#include "output_file.h"
 #include "status.h"
 
 namespace volmem {
@@ -45,35 +45,7 @@ std::string read_file_bytes(const std::string& path) {
   return out;
 }
 
-void write_file_atomically(const std::string& path, const std::string& bytes) {
-  // pid + a per-process counter: two threads writing the same path never share a temporary.
-  static std::atomic<uint64_t> counter{0};
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw Error(path, "", std::string("cannot create ") + tmp + ": " + std::strerror(errno));
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) {
-      const int err = errno;
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      throw Error(path, "", std::string("write failed: ") + std::strerror(err));
-    }
-    done += static_cast<size_t>(w);
-  }
-  if (::close(fd) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    throw Error(path, "", std::string("write failed: ") + std::strerror(err));
-  }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    throw Error(path, "", std::string("cannot rename the temporary file into place: ") + std::strerror(err));
-  }
-}
+void write_file_atomically(const std::string& path, const std::string& bytes) { write_output_file(path, bytes); }
 
 std::string to_json(const google::protobuf::Message& msg) {
   google::protobuf::util::JsonPrintOptions options;

@@ -1,5 +1,5 @@
 // Protobuf messages as JSON files (reports). Written with the proto field names (snake_case), every
-// field printed, to a temporary name and renamed; read back with errors naming the file and problem.
+// field printed, by the output-path rules of output_file.h; read back with errors naming the file and problem.
 #pragma once
 #include <string>
 
@@ -12,7 +12,9 @@ void write_json_file(const std::string& path, const google::protobuf::Message& m
 // Throws volmem::Error("<file>: <problem>") on a missing file, a directory, bad JSON, unknown fields.
 void read_json_file(const std::string& path, google::protobuf::Message* msg);
 
-// Writes bytes to "<path>.tmp.<pid>.<n>" and renames it over path (never a half-written file under path).
+// Writes bytes to path by the output-path rules of output_file.h: a regular file or new path through a
+// temporary name renamed over it (never a half-written file under path), a symlink's target likewise,
+// a device, FIFO or socket directly, "-" to stdout; a second concurrent writer is refused.
 void write_file_atomically(const std::string& path, const std::string& bytes);
 
 // Reads a whole file. Throws volmem::Error("<file>: <problem>") on a missing file, a directory or a

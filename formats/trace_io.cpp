@@ -2,6 +2,7 @@
 // the columnar stream codecs (FrameTrace <-> SubcubeStream / VoxelStream); frame validation; and the
 // forward-scan recovery used when the index or footer is missing or damaged.
 #include "trace_io.h"
+#include "output_file.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -710,8 +711,8 @@ std::string sys_problem(const char* what) { return std::string(what) + ": " + st
 // Writer
 
 struct TraceWriter::Impl {
-  std::string path, tmp_path;
-  int fd = -1;
+  std::string path;
+  std::unique_ptr<OutputFile> out;  // output_file.h: temporary + rename, or a stream written directly
   pb::TraceHeader header;
   uint64_t offset = 0;
   uint32_t next_ordinal = 0;
@@ -721,15 +722,13 @@ struct TraceWriter::Impl {
   ZSTD_CCtx* cctx = nullptr;
   std::string raw;       // serialized payload, reused
   Buffer compressed;     // reused
-  bool created = false;  // the temporary file exists
   bool finished = false;
   bool broken = false;   // a write failed: the temporary file is inconsistent, refuse further work
 
   // Runs on destruction of the writer and when its constructor throws: an unfinished recording
   // never leaves its temporary file behind.
   ~Impl() {
-    if (fd >= 0) ::close(fd);
-    if (created && !finished) ::unlink(tmp_path.c_str());
+    // out's destructor removes an uncommitted temporary file
     ZSTD_freeCCtx(cctx);
   }
 
@@ -737,15 +736,11 @@ struct TraceWriter::Impl {
 
   void write_all(const void* data, size_t n) {
     const char* p = static_cast<const char*>(data);
-    while (n) {
-      const ssize_t w = ::write(fd, p, n);
-      if (w < 0 && errno == EINTR) continue;
-      if (w <= 0) {
-        broken = true;
-        fail("", sys_problem(("cannot write " + tmp_path).c_str()));
-      }
-      p += w;
-      n -= size_t(w);
+    try {
+      out->write(p, n);
+    } catch (const Error&) {
+      broken = true;
+      throw;
     }
   }
 
@@ -781,7 +776,6 @@ struct TraceWriter::Impl {
 TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl_(std::make_unique<Impl>()) {
   Impl& w = *impl_;
   w.path = std::move(path);
-  w.tmp_path = w.path + ".tmp." + std::to_string(::getpid());
   w.header = header;
   w.header.set_format_major(kFormatMajor);
   w.header.set_format_minor(kFormatMinor);
@@ -790,9 +784,7 @@ TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl
     w.fail("header", "volume dimensions missing (dim_x, dim_y, dim_z must each be >= 2)");
   w.cctx = ZSTD_createCCtx();
   if (!w.cctx) throw std::bad_alloc();
-  w.fd = ::open(w.tmp_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (w.fd < 0) w.fail("", sys_problem(("cannot create " + w.tmp_path).c_str()));
-  w.created = true;
+  w.out = std::make_unique<OutputFile>(w.path, /*durable=*/true);
   unsigned char fh[kFileHeaderBytes];
   std::memcpy(fh, kFileMagic, 8);
   put_le(fh + 8, kFormatMajor, 2);
@@ -808,7 +800,7 @@ TraceWriter::~TraceWriter() = default;  // Impl::~Impl removes an unfinished tem
 void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
   Impl& w = *impl_;
   const std::string place = "frame " + std::to_string(w.frames);
-  if (w.finished || w.fd < 0) w.fail(place, "add_frame after finish");
+  if (w.finished || !w.out) w.fail(place, "add_frame after finish");
   if (w.broken) w.fail(place, "an earlier write failed; the recording cannot continue");
   if (frame.info.frame() != w.frames)
     w.fail(place, "frame info says frame " + std::to_string(frame.info.frame()) + " (frames must be added in order)");
@@ -886,20 +878,8 @@ void TraceWriter::finish() {
   put_le(footer + 16, XXH3_64bits(footer, 16), 8);
   std::memcpy(footer + 24, kFooterMagic, 8);
   w.write_all(footer, sizeof footer);
-  if (::fsync(w.fd) != 0) w.fail("", sys_problem(("cannot sync " + w.tmp_path).c_str()));
-  const int fd = w.fd;
-  w.fd = -1;
-  if (::close(fd) != 0) w.fail("", sys_problem(("cannot close " + w.tmp_path).c_str()));
-  if (::rename(w.tmp_path.c_str(), w.path.c_str()) != 0) w.fail("", sys_problem("cannot rename the temporary file"));
+  w.out->commit();  // fsync, rename (a regular file), fsync of the directory; or close (a stream)
   w.finished = true;
-  // Make the rename itself durable.
-  std::string dir = w.path.substr(0, w.path.find_last_of('/') == std::string::npos ? 0 : w.path.find_last_of('/'));
-  if (dir.empty()) dir = w.path.find('/') == 0 ? "/" : ".";
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
 }
 
 // =============================================================================================

@@ -28,9 +28,10 @@ const char* chunk_kind_name(ChunkKind k);
 inline constexpr uint32_t kFormatMajor = 1;
 inline constexpr uint32_t kFormatMinor = 0;
 
-// Writes a trace to "<path>.tmp.<pid>" and renames it to path in finish(). Destroying a writer that was
-// not finished removes the temporary file, so a failed or interrupted recording never leaves a file that
-// looks complete under the final name.
+// Writes a trace by the output-path rules of output_file.h: a regular file (or a symlink's target) to
+// "<path>.tmp.<pid>", renamed to path in finish(); a FIFO, device or socket directly; "-" to stdout.
+// Destroying a writer that was not finished removes the temporary file, so a failed or interrupted
+// recording never leaves a file that looks complete under the final name.
 class TraceWriter {
  public:
   TraceWriter(std::string path, const pb::TraceHeader& header);

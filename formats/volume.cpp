@@ -5,6 +5,12 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <new>
+#include <bit>
+#include <cstdio>
+#include <vector>
+
+#include <xxhash.h>
 
 #include "status.h"
 #include "volume_internal.h"
@@ -272,6 +278,36 @@ std::vector<uint16_t> materialise(const VolumeSource& v, uint64_t max_voxels) {
   for (uint32_t z = 0; z < info.dims[2]; ++z)  // slice by slice keeps procedural boxes moderate
     v.read_box(0, 0, z, info.dims[0], info.dims[1], 1, out.data() + z * slice);
   return out;
+}
+
+uint64_t volume_content_hash(const VolumeSource& v) {
+  const VolumeInfo& info = v.info();
+  uint64_t h = 0;
+  if (info.procedural) {
+    char tail[160];
+    std::snprintf(tail, sizeof tail, "\ndims=%ux%ux%u\nlo=%.17g\nhi=%.17g\n", info.dims[0], info.dims[1], info.dims[2],
+                  info.value_lo, info.value_hi);
+    const std::string text = "procedural\n" + info.spec + tail;
+    h = XXH3_64bits(text.data(), text.size());
+  } else {
+    XXH3_state_t* st = XXH3_createState();
+    if (!st) throw std::bad_alloc();
+    XXH3_64bits_reset(st);
+    const uint64_t slice = uint64_t{info.dims[0]} * info.dims[1];
+    // slabs of about 8 MiB
+    const uint32_t step = uint32_t(std::max<uint64_t>(1, std::min<uint64_t>(info.dims[2], (uint64_t{4} << 20) / std::max<uint64_t>(slice, 1))));
+    std::vector<uint16_t> buf(slice * step);
+    for (uint32_t z = 0; z < info.dims[2]; z += step) {
+      const uint32_t sz = std::min(step, info.dims[2] - z);
+      v.read_box(0, 0, z, info.dims[0], info.dims[1], sz, buf.data());
+      if constexpr (std::endian::native == std::endian::big)
+        for (uint64_t i = 0; i < slice * sz; ++i) buf[i] = uint16_t((buf[i] >> 8) | (buf[i] << 8));
+      XXH3_64bits_update(st, buf.data(), slice * sz * sizeof(uint16_t));
+    }
+    h = XXH3_64bits_digest(st);
+    XXH3_freeState(st);
+  }
+  return h ? h : 1;
 }
 
 }  // namespace volmem

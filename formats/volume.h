@@ -46,6 +46,13 @@ std::string volume_spec_help();
 // Reads the whole volume into memory (x fastest). Refuses volumes above max_voxels with a clear error.
 std::vector<uint16_t> materialise(const VolumeSource& v, uint64_t max_voxels = uint64_t{1} << 31);
 
+// The content identity recorded in a trace (VolumeRef.content_hash) and checked when replay opens the
+// volume again. A file volume: XXH3-64 of its quantised 16-bit voxels as read_box returns them, little-
+// endian, x fastest, streamed a z-slab at a time (about 0.1-0.3 s for 512^3). A procedural volume: XXH3-64
+// of the canonical text "procedural\n<spec>\ndims=XxYxZ\nlo=<lo>\nhi=<hi>\n" (its samples are a function
+// of the spec; hashing them would cost an evaluation of every voxel). Never 0 (0 = not computed).
+uint64_t volume_content_hash(const VolumeSource& v);
+
 // The quantisation rule above: round((v - lo) / (hi - lo) * 65535), clamped to [0, 65535];
 // NaN maps to 0, +-Inf clamp to 65535 / 0. Needs hi > lo.
 uint16_t quantise_value(double v, double lo, double hi);

@@ -6,6 +6,7 @@
 
 #include "cli_main.h"
 #include "json_io.h"
+#include "output_file.h"
 #include "replay.h"
 #include "report_text.h"
 #include "status.h"
@@ -46,7 +47,7 @@ int main(int argc, char** argv) {
   std::string trace_path, config_path, frames, fidelity = "timing", image_dir, report_path;
   std::vector<std::string> sets;
   unsigned threads = 0;
-  bool quiet = false, profile = false;
+  bool quiet = false, profile = false, allow_volume_mismatch = false;
   CLI::App* run = app.add_subcommand("run", "replay a trace and report cycles, stalls, fps, SRAM");
   run->add_option("trace", trace_path, "trace file")->required();
   run->add_option("--config", config_path, "memory config (text format, configs/memory/*.pbtxt)")->required();
@@ -55,11 +56,16 @@ int main(int argc, char** argv) {
   run->add_option("--fidelity", fidelity, "data | timing | subcube | analytic (default timing)");
   run->add_option("--image-dir", image_dir, "data fidelity: write replayed frames (PNG + exact) here");
   run->add_option("--threads", threads, "frames replayed in parallel (0 = all cores)");
-  run->add_option("--report", report_path, "write the JSON report here");
+  run->add_option("--report", report_path,
+                  "write the JSON report here (- = stdout; the table then goes to stderr); a regular file is "
+                  "replaced atomically, a symlink's target written, a device or FIFO streamed");
   run->add_flag("--profile", profile,
                 "per-work-unit profile in the report: each frame's profile.units lists every slice or "
                 "(segment, slice) with its cycles, stall cycles by cause, fills and rotations (not analytic; "
                 "plot it with `analysis profile`)");
+  run->add_flag("--allow-volume-mismatch", allow_volume_mismatch,
+                "data fidelity: replay even if the volume's content hash differs from the one recorded in the "
+                "trace (the report's volume_identity says MISMATCH); default: refuse");
   run->add_flag("--quiet", quiet, "no table and no progress on stdout/stderr");
   std::string describe_path;
   std::vector<std::string> describe_sets;
@@ -80,6 +86,7 @@ int main(int argc, char** argv) {
     o.threads = threads;
     o.image_dir = image_dir;
     o.profile = profile;
+    o.allow_volume_mismatch = allow_volume_mismatch;
     if (!quiet && isatty(2)) {
       o.progress = [](const replay::Progress& p) {
         std::fprintf(stderr, "\rreplay: %u/%u frames, %.3g samples/s", p.frames_done, p.frames_total,
@@ -96,7 +103,7 @@ int main(int argc, char** argv) {
     if (o.progress) std::fprintf(stderr, "\n");
     replay::fill_defaults(report.mutable_config());
     if (!report_path.empty()) write_json_file(report_path, report);
-    if (!quiet) std::fputs(replay::report_table(report).c_str(), stdout);
+    if (!quiet) std::fputs(replay::report_table(report).c_str(), output_is_stdout(report_path) ? stderr : stdout);
     return 0;
   });
 }

@@ -16,6 +16,7 @@
 #include "engine.h"
 #include "rdram_channel.h"
 #include "render_core.h"
+#include "output_file.h"
 #include "status.h"
 #if __has_include("analytic.h") && defined(VOLMEM_HAVE_ANALYTIC)
 #include "analytic.h"
@@ -164,6 +165,9 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     throw Error(path, "header", "this replay needs the sub-cube stream, which this trace lacks");
 
   std::unique_ptr<VolumeSource> owned_volume;
+  std::unique_ptr<DirectoryLock> image_dir_lock;
+  std::string volume_identity = std::string("not checked: fidelity ") + fidelity_name(options.fidelity) +
+                                " does not read the volume";
   const VolumeSource* volume = options.volume;
   if (data) {
     if (!volume) {
@@ -177,9 +181,29 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
                                         std::to_string(vi.dims[1]) + "x" + std::to_string(vi.dims[2]) +
                                         " but the trace was recorded from " + std::to_string(grid.dims[0]) + "x" +
                                         std::to_string(grid.dims[1]) + "x" + std::to_string(grid.dims[2]));
+    // The volume must be the one recorded: same dimensions is not enough (a changed file would render and
+    // compare silently wrong data). Old traces carry no hash (0): accepted, and the report says so.
+    const uint64_t recorded = h.volume().content_hash();
+    char hex[80];
+    if (recorded == 0) {
+      volume_identity = "not checked: the trace records no volume content hash (recorded before volume hashing)";
+    } else {
+      const uint64_t now = volume_content_hash(*volume);
+      std::snprintf(hex, sizeof hex, "content hash %016llx, recorded %016llx", (unsigned long long)now,
+                    (unsigned long long)recorded);
+      if (now != recorded && !options.allow_volume_mismatch)
+        throw Error(path, "header volume", "the volume " + h.volume().spec() + " is not the one recorded (" + hex +
+                                               "): the file changed since the recording; re-record the trace, or "
+                                               "pass --allow-volume-mismatch to replay it anyway");
+      volume_identity = now == recorded ? std::string("checked: ") + hex
+                                        : std::string("MISMATCH allowed by --allow-volume-mismatch: ") + hex;
+    }
     if (h.renderer().shadows() && config.segment_rows() > 0)
       throw Error(path, "header", "data mode cannot re-render a shadowed trace in segment order (set segment_rows 0)");
-    if (!options.image_dir.empty()) std::filesystem::create_directories(options.image_dir);
+    if (!options.image_dir.empty()) {
+      std::filesystem::create_directories(options.image_dir);
+      image_dir_lock = std::make_unique<DirectoryLock>(options.image_dir);  // one writer of these frames
+    }
   }
 
   const uint32_t frame_count = trace.frame_count();
@@ -299,6 +323,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   pb::ReplayReport r;
   fill_common_report_fields(trace, config, &r);
   r.set_fidelity(fidelity_name(options.fidelity));
+  r.set_volume_identity(volume_identity);
   describe_level(options.fidelity, config, grid, &r);
   r.set_frame_first(first);
   r.set_frame_count(frames);

@@ -31,6 +31,8 @@ struct ReplayOptions {
   std::string image_dir;                 // data fidelity: write replayed frames (PNG + exact form) here
   const VolumeSource* volume = nullptr;  // data fidelity: voxel source; null = open the trace header's spec
   bool profile = false;                  // per-work-unit entries in each frame's FrameStats.profile (not analytic)
+  bool allow_volume_mismatch = false;    // data fidelity: replay a volume whose content hash differs from the
+                                         // recorded one (said in the report's volume_identity) instead of refusing
   std::function<void(const Progress&)> progress;  // called from the coordinating thread, may be empty
 };
 

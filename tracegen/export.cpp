@@ -334,23 +334,10 @@ AddressMap::AddressMap(const uint32_t dims[3], uint32_t n, VolumeLayout layout, 
   while ((uint64_t{1} << unit_shift_) < max_voxel_) ++unit_shift_;
 }
 
-OutputSink::OutputSink(const std::string& path) : path_(path), buf_(size_t{1} << 20) {
-  if (path == "-") {
-    to_stdout_ = true;
-    fd_ = STDOUT_FILENO;
-    return;
-  }
-  tmp_ = path + ".tmp." + std::to_string(::getpid());
-  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw Error(path, "", std::string("cannot create output: ") + std::strerror(errno));
-}
+OutputSink::OutputSink(const std::string& path)
+    : file_(std::make_unique<volmem::OutputFile>(path, /*durable=*/true)), buf_(size_t{1} << 20) {}
 
-OutputSink::~OutputSink() {
-  if (!to_stdout_ && !committed_) {
-    if (fd_ >= 0) ::close(fd_);
-    ::unlink(tmp_.c_str());
-  }
-}
+OutputSink::~OutputSink() = default;  // the OutputFile removes an uncommitted temporary
 
 void OutputSink::write(const char* data, size_t bytes) {
   while (bytes) {
@@ -363,29 +350,13 @@ void OutputSink::write(const char* data, size_t bytes) {
 }
 
 void OutputSink::flush() {
-  size_t done = 0;
-  while (done < fill_) {
-    const ssize_t n = ::write(fd_, buf_.data() + done, fill_ - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw Error(to_stdout_ ? "<stdout>" : path_, "", std::string("write failed: ") + std::strerror(errno));
-    }
-    done += size_t(n);
-  }
+  if (fill_) file_->write(buf_.data(), fill_);
   fill_ = 0;
 }
 
 void OutputSink::commit() {
   flush();
-  if (to_stdout_) return;
-  if (::fsync(fd_) != 0 || ::close(fd_) != 0) {
-    fd_ = -1;
-    throw Error(path_, "", std::string("cannot finish output: ") + std::strerror(errno));
-  }
-  fd_ = -1;
-  if (::rename(tmp_.c_str(), path_.c_str()) != 0)
-    throw Error(path_, "", std::string("cannot rename temporary output: ") + std::strerror(errno));
-  committed_ = true;
+  file_->commit();
 }
 
 ExportStats export_trace(const TraceReader& reader, const ExportOptions& o, OutputSink& out) {

@@ -22,9 +22,11 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "output_file.h"
 #include "trace_io.h"
 
 namespace volmem::interop {
@@ -70,7 +72,8 @@ class AddressMap {
   unsigned unit_shift_ = 0;
 };
 
-// Buffered output to a file (written to "<path>.tmp.<pid>", renamed by commit()) or to stdout ("-").
+// Buffered output by the output-path rules of output_file.h: a regular file (or a symlink's target)
+// written to "<path>.tmp.<pid>" and renamed by commit(); a device, FIFO or socket directly; "-" stdout.
 // Destroying an uncommitted file sink removes the temporary file, so a failed export never leaves a
 // file that looks complete.
 class OutputSink {
@@ -93,9 +96,7 @@ class OutputSink {
 
  private:
   void flush();
-  std::string path_, tmp_;
-  int fd_ = -1;
-  bool to_stdout_ = false, committed_ = false;
+  std::unique_ptr<volmem::OutputFile> file_;
   std::vector<char> buf_;
   size_t fill_ = 0;
   uint64_t written_ = 0;

@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "output_file.h"
 #include "commands.h"
 #include "recorder.h"
 #include "scene_options.h"
@@ -17,13 +18,13 @@ void register_record_command(CLI::App& app) {
   auto st = std::make_shared<State>();
   CLI::App* cmd = app.add_subcommand("record", "render a volume along a camera path and record its access trace");
   add_scene_options(cmd, &st->req, &st->text);
-  cmd->add_option("--out", st->req.out, "trace file to write")->required();
+  cmd->add_option("--out", st->req.out, "trace file to write (- = stdout; the summary then goes to stderr)")->required();
   cmd->add_option("--png-dir", st->req.png_dir, "also write the frames as PNG into this directory");
   cmd->callback([st] {
     finish_scene_options(st->text, &st->req);
     const RecordSummary s = run_recording(st->req);
     if (!st->req.quiet)
-      std::printf("recorded %u frames, %llu samples, %llu sub-cube touches to %s in %.2f s (%.1f M samples/s)\n",
+      std::fprintf(volmem::output_is_stdout(st->req.out) ? stderr : stdout, "recorded %u frames, %llu samples, %llu sub-cube touches to %s in %.2f s (%.1f M samples/s)\n",
                   s.frames, (unsigned long long)s.samples, (unsigned long long)s.touches, st->req.out.c_str(),
                   s.seconds, s.seconds > 0 ? s.samples / s.seconds / 1e6 : 0.0);
   });

@@ -14,6 +14,7 @@
 #include "render_core.h"
 #include "renderer.h"
 #include "scene.h"
+#include "output_file.h"
 #include "status.h"
 #include "trace_io.h"
 
@@ -167,14 +168,18 @@ RecordSummary run_recording(const RecordRequest& req) {
     throw Error("--image", std::to_string(req.width) + "x" + std::to_string(req.height), "image size must be 1..16384 per axis");
   if (req.threads == 0 || req.threads > 256) throw Error("--threads", std::to_string(req.threads), "must lie in 1..256");
   const std::unique_ptr<VolumeSource> source = open_volume(req.volume_spec);
-  const pb::TraceHeader header = make_header(req, source->info());
+  pb::TraceHeader header = make_header(req, source->info());
+  // The volume's identity, checked when replay opens it again (formats/volume.h)
+  header.mutable_volume()->set_content_hash(volume_content_hash(*source));
   const std::vector<pb::Camera> cameras = resolve_cameras(header.path(), req.path_spec);
   const BrickedVolume volume(*source, req.subcube_edge);
   const FrameRenderer renderer(volume, header);
+  std::unique_ptr<DirectoryLock> png_lock;
   if (!req.png_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(req.png_dir, ec);
     if (ec) throw Error(req.png_dir, "", "cannot create the PNG directory: " + ec.message());
+    png_lock = std::make_unique<DirectoryLock>(req.png_dir);  // one writer of these frames at a time
   }
 
   std::unique_ptr<TraceWriter> writer;

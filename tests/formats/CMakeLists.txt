@@ -5,3 +5,8 @@ volmem_gtest(formats_image_test LABEL formats SOURCES image_test.cpp LIBS volmem
 volmem_gtest(formats_config_test LABEL formats SOURCES config_test.cpp LIBS volmem_formats)
 # randomised mutation of every file kind read here; also runs under the extremes label (issue 7, bad input)
 volmem_gtest(formats_mutation_test LABEL formats EXTRA_LABELS extremes SOURCES mutation_test.cpp LIBS volmem_formats)
+# output paths by kind (regular, symlink, FIFO, device, socket, -, full disk, locks) and the volume hash
+volmem_gtest(formats_output_paths_test LABEL formats SOURCES output_paths_test.cpp LIBS volmem_formats)
+add_test(NAME formats_output_paths_cli
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/output_paths_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
+set_tests_properties(formats_output_paths_cli PROPERTIES LABELS formats TIMEOUT 600)
