@@ -14,6 +14,7 @@ packages=(
   gnuplot-nox                       # analysis plots
   jq                                # report inspection in scripts and acceptance checks
   python3 python3-protobuf python3-zstandard python3-numpy   # python/ trace reader and its tests
+  python3-venv python3-pip python3-setuptools                 # pip install ./python (interop_python_install)
 )
 missing=()
 for p in "${packages[@]}"; do

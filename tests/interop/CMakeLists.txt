@@ -13,4 +13,14 @@ add_test(NAME interop_python
          COMMAND /usr/bin/python3 -m unittest discover -s ${CMAKE_SOURCE_DIR}/python/tests -t ${CMAKE_SOURCE_DIR}/python -v)
 set_tests_properties(interop_python PROPERTIES
   LABELS interop TIMEOUT 600
-  ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/python;VOLMEM_PB_DIR=${CMAKE_BINARY_DIR}/formats/python;VOLMEM_TRACEGEN=$<TARGET_FILE:tracegen>;VOLMEM_REPLAY=$<TARGET_FILE:replay>;VOLMEM_WRITE_TRACE=$<TARGET_FILE:write_trace>;VOLMEM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+  ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/python;VOLMEM_TRACEGEN=$<TARGET_FILE:tracegen>;VOLMEM_REPLAY=$<TARGET_FILE:replay>;VOLMEM_WRITE_TRACE=$<TARGET_FILE:write_trace>;VOLMEM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+# The packaged protobuf modules (python/volmem_trace/_pb) are what formats/*.proto generate today.
+add_test(NAME interop_python_pb_fresh
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/python/generate_pb.py --protoc $<TARGET_FILE:protobuf::protoc> --check)
+set_tests_properties(interop_python_pb_fresh PROPERTIES LABELS interop TIMEOUT 60)
+# pip install ./python into a venv (offline), import without sys.path edits, the reader tests against it
+add_test(NAME interop_python_install
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/python_install_test.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(interop_python_install PROPERTIES
+  LABELS interop TIMEOUT 900
+  ENVIRONMENT "VOLMEM_TRACEGEN=$<TARGET_FILE:tracegen>;VOLMEM_REPLAY=$<TARGET_FILE:replay>;VOLMEM_WRITE_TRACE=$<TARGET_FILE:write_trace>;VOLMEM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
