@@ -47,8 +47,22 @@ run paper-no-prefetch-500ns configs/memory/paper-no-prefetch.pbtxt --set prefetc
 run paper-no-prefetch-1us configs/memory/paper-no-prefetch.pbtxt --set prefetch.miss_restart_ns=680
 run paper-fixed-lead configs/memory/paper.pbtxt --set prefetch.lead=FIXED_UNITS --set prefetch.lookahead_slices=2
 
+# ---- where each view loses time: per-work-unit profiles of the paper design (analysis profile) ----
+for s in views diagonal; do
+  [ -s "$work/profile.$s.json" ] && continue
+  log "replay paper --profile on $s"
+  "$bin/replay" run "$work/$s.trace" --config configs/memory/paper.pbtxt --threads 2 --quiet --profile \
+    --report "$work/profile.$s.json"
+done
+for view in 0:views:0 30:views:1 45:views:2 diagonal:diagonal:0; do
+  IFS=: read -r name s k <<< "$view"
+  mkdir -p "$out/profile/$name"
+  "$bin/analysis" profile "$work/profile.$s.json" --frame "$k" --out "$out/profile/$name" > "$out/profile-$name.txt.tmp"
+  mv "$out/profile-$name.txt.tmp" "$out/profile/$name/summary.txt"
+done
+
 # ---- bank bound (both criteria) and SRAM curve ----
-bb_edge=$(( N < 256 ? N : 256 ))  # the simulated bound in N^2 n units barely moves above 256
+bb_edge=$(( N < 128 ? N : 128 ))  # the bound in N^2 n units barely moves with N (docs/analysis/bank-bound.md); 256 takes ~12 min
 for c in two-banks one-bank; do
   [ -s "$out/bank-bound-$c.json" ] && continue
   log "bank-bound N=$bb_edge --criterion $c"
