@@ -131,4 +131,8 @@ grep -q "^error: v.trace: header volume: the volume file:.* is not the one recor
 grep -q '"volume_identity": "MISMATCH allowed by --allow-volume-mismatch' allowed.json || fail "override not reported"
 "$bin/replay" run v.trace --config "$cfg" --report timing.json --quiet || fail "timing replay of a changed volume"
 grep -q '"volume_identity": "not checked: fidelity timing does not read the volume"' timing.json || fail "timing identity"
+# a trace recorded before volume hashing (content_hash 0): accepted, the report says it was not checked
+"$bin/replay" run "$src/tests/data/ci/scene.trace" --config "$cfg" --fidelity data --frames 0 --report old.json --quiet ||
+  fail "data replay of a trace without a content hash"
+grep -q '"volume_identity": "not checked: the trace records no volume content hash' old.json || fail "old trace identity"
 echo "ok: output paths (-, /dev/stdout, FIFO, symlink, devices, directory), locks, volume identity"
