@@ -48,7 +48,7 @@ std::vector<uint16_t> materialise(const VolumeSource& v, uint64_t max_voxels = u
 
 // The content identity recorded in a trace (VolumeRef.content_hash) and checked when replay opens the
 // volume again. A file volume: XXH3-64 of its quantised 16-bit voxels as read_box returns them, little-
-// endian, x fastest, streamed a z-slab at a time (about 0.1-0.3 s for 512^3). A procedural volume: XXH3-64
+// endian, x fastest, streamed a z-slab at a time (about 0.1 s for 512^3). A procedural volume: XXH3-64
 // of the canonical text "procedural\n<spec>\ndims=XxYxZ\nlo=<lo>\nhi=<hi>\n" (its samples are a function
 // of the spec; hashing them would cost an evaluation of every voxel). Never 0 (0 = not computed).
 uint64_t volume_content_hash(const VolumeSource& v);
