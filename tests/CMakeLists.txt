@@ -28,3 +28,8 @@ endfunction()
 foreach(sub container formats tracegen replay reference fidelity analysis extremes interop paper)
   add_subdirectory(${sub})  # a missing or renamed directory fails the configure step
 endforeach()
+# libFuzzer targets: clang only, opt-in (tests/fuzz/CMakeLists.txt says how to build and run them)
+option(VOLMEM_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang and -fsanitize=fuzzer-no-link flags)" OFF)
+if(VOLMEM_FUZZ)
+  add_subdirectory(fuzz)
+endif()
