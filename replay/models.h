@@ -40,9 +40,6 @@ uint64_t ns_to_cycles(double ns, double clock_mhz);
 uint64_t ns_to_ticks(double ns, double clock_mhz);
 // Bytes one fill moves per unit: (n/2)^3 16-bit voxels rounded up to whole transfer granules.
 uint64_t fill_bytes_per_unit(const pb::MemoryConfig& c);
-// Transfer cycles of one fill per unit at the sustained bandwidth, rounded up (for estimates; the
-// channel itself runs in ticks).
-uint64_t fill_transfer_cycles(const pb::MemoryConfig& c);
 
 std::unique_ptr<IRdram> make_rdram_fixed(const pb::MemoryConfig& c);
 std::unique_ptr<IRdram> make_rdram_rowbuffer(const pb::MemoryConfig& c);

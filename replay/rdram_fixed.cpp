@@ -28,10 +28,6 @@ uint64_t fill_bytes_per_unit(const pb::MemoryConfig& c) {
   return (bytes + g - 1) / g * g;
 }
 
-uint64_t fill_transfer_cycles(const pb::MemoryConfig& c) {
-  return std::max<uint64_t>(1, ticks_to_cycles_ceil(channel_timing(c).xfer_ticks));
-}
-
 ChannelTiming channel_timing(const pb::MemoryConfig& c) {
   ChannelTiming t;
   const double cycles = double(fill_bytes_per_unit(c)) * c.clock_mhz() / c.rdram().sustained_bandwidth_mbs();
