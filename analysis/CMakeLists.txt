@@ -9,11 +9,8 @@ set(ANALYSIS_SOURCES
   plot.cpp
   report.cpp
   profile.cpp
+  fidelity.cpp
 )
-# The speed-versus-accuracy study (fidelity teammate) joins the library when its file exists.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fidelity.cpp)
-  list(APPEND ANALYSIS_SOURCES fidelity.cpp)
-endif()
 add_library(volmem_analysis STATIC ${ANALYSIS_SOURCES})
 target_include_directories(volmem_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(volmem_analysis PUBLIC volmem_formats volmem_replay CLI11::CLI11 Threads::Threads)

@@ -4,10 +4,7 @@
 
 #include "cli_main.h"
 #include "commands.h"
-#if __has_include("fidelity.h")
-#include "fidelity.h"  // the "fidelity" teammate's speed-versus-accuracy study
-#define VOLMEM_HAVE_FIDELITY_COMMAND 1
-#endif
+#include "fidelity.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"volmem analysis: compare reports for CI, sweeps, SRAM sizing, bank bounds, design-space reports"};
@@ -18,8 +15,6 @@ int main(int argc, char** argv) {
   register_sram_command(app);
   register_report_command(app);
   register_profile_command(app);
-#ifdef VOLMEM_HAVE_FIDELITY_COMMAND
   register_fidelity_command(app);
-#endif
   return volmem::run_cli(app, argc, argv, [&] { return volmem::analysis::run_selected_command(app); });
 }

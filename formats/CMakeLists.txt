@@ -38,12 +38,24 @@ find_path(NIFTI_INCLUDE_DIR nifti1_io.h PATH_SUFFIXES nifti REQUIRED)
 find_library(TEEM_LIBRARY teem REQUIRED)
 find_path(TEEM_INCLUDE_DIR teem/nrrd.h REQUIRED)
 
-# Sources of the formats library; each file is one piece (container, volumes, images, text configs).
-add_library(volmem_formats STATIC formats_placeholder.cpp)
-# Source lists, one per area, so that work on one area never touches another's list.
-include(${CMAKE_CURRENT_SOURCE_DIR}/container.cmake OPTIONAL)   # trace container, hashes, info
-include(${CMAKE_CURRENT_SOURCE_DIR}/io.cmake OPTIONAL)          # volumes, images, text configs, JSON
-include(${CMAKE_CURRENT_SOURCE_DIR}/interop.cmake OPTIONAL)     # writer helpers for other renderers
+# The formats library; a missing or renamed source fails the configure step.
+add_library(volmem_formats STATIC
+  # trace container (FORMAT.md): chunked zstd/XXH3 file format, stream codecs, hashes, `tracegen info`
+  trace_io.cpp
+  trace_model.cpp
+  trace_info.cpp
+  # writer helpers for foreign renderers (trace_builder.h, FORMAT.md §15)
+  trace_builder.cpp
+  # volumes, images, text configs, JSON, output files
+  volume.cpp
+  volume_files.cpp
+  volume_write.cpp
+  procedural.cpp
+  image.cpp
+  json_io.cpp
+  output_file.cpp
+  text_config.cpp
+)
 target_include_directories(volmem_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(volmem_formats PUBLIC volmem_proto PkgConfig::ZSTD PkgConfig::XXHASH PNG::PNG ZLIB::ZLIB
                       Threads::Threads

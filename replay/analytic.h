@@ -1,14 +1,7 @@
 // Analytic fidelity level (MODEL.md §8): a closed-form estimate of a replay from the trace's counts and
-// the memory config, without replaying samples. Owned by the "fidelity" teammate; the engine calls it.
-//
-// How the engine is meant to call it (replay::run_replay, Fidelity::kAnalytic):
-//
-//   if (options.fidelity == Fidelity::kAnalytic) {
-//     pb::ReplayReport report = estimate_analytic(trace, config, options);
-//     // then fill the fields common to every level, exactly as for the other levels:
-//     // tool_version, trace, config_name, config, sram (and hazard_log stays empty).
-//     return report;
-//   }
+// the memory config, without replaying samples. replay::run_replay calls it for Fidelity::kAnalytic and
+// then fills the fields common to every level (tool_version, trace, config_name, config, sram; the
+// hazard_log stays empty).
 //
 // estimate_analytic itself fills: fidelity ("analytic"), models, dropped, frame_first, frame_count,
 // frames (one FrameStats per replayed frame, frames [options.frame_first, options.frame_end) clamped),

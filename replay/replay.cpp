@@ -13,14 +13,12 @@
 #include <mutex>
 #include <thread>
 
+#include "analytic.h"
 #include "engine.h"
 #include "rdram_channel.h"
 #include "render_core.h"
 #include "output_file.h"
 #include "status.h"
-#if __has_include("analytic.h") && defined(VOLMEM_HAVE_ANALYTIC)
-#include "analytic.h"
-#endif
 
 namespace volmem::replay {
 
@@ -120,13 +118,9 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     if (options.profile)
       throw Error(path, "--profile", "not available at fidelity analytic (it estimates frame totals, not a "
                                      "timeline of work units); use timing, data or subcube");
-#if defined(VOLMEM_HAVE_ANALYTIC)
     pb::ReplayReport r = estimate_analytic(trace, config, options);
     fill_common_report_fields(trace, config, &r);
     return r;
-#else
-    throw Error(path, "--fidelity analytic", "analytic: not available");
-#endif
   }
   // A damaged or incomplete trace (its index had to be rebuilt, or frames are missing) is refused:
   // replaying part of a recording would silently report a different scene.

@@ -24,7 +24,6 @@ set(TRACEGEN_SOURCES
   renderer.cpp
   recorder.cpp
   export.cpp            # interop: trace export (export.h)
-  export.cpp
 )
 add_library(volmem_tracegen STATIC ${TRACEGEN_SOURCES})
 target_include_directories(volmem_tracegen PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
