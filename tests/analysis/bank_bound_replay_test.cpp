@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <string>
 
+#include "temp_dir.h"
 #include "bank_bound.h"
 #include "models.h"
 #include "replay.h"
@@ -58,8 +59,7 @@ std::string write_view_trace(const Vec3& d, const std::string& name) {
   cam.up[2] = z_like ? 0 : 1;
   cam.half_width = 0.9 * kEdge;  // the image covers the whole volume (its half diagonal is 0.87 N)
   cam.width = cam.height = 128;  // 0.9 voxel sample spacing: every sub-cube the plane crosses is read
-  fs::path dir_path = fs::temp_directory_path() / ("volmem-bb-replay-" + std::to_string(::getpid()));
-  fs::create_directories(dir_path);
+  const fs::path& dir_path = volmem::testing::process_temp_dir();
   const std::string path = (dir_path / (name + ".vtr")).string();
   const uint32_t dims[3] = {kEdge, kEdge, kEdge};
   testscene::write_synthetic_trace(path, "marschner-lobb:size=64", dims, kN, {cam});

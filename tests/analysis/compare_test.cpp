@@ -150,7 +150,7 @@ TEST(CompareCliTest, ExitStatuses) {
   EXPECT_EQ(run_compare(b + " " + d.file("trunc.json")), 2);
   EXPECT_EQ(run_compare(b + " " + d.file("schema.json")), 2);
   EXPECT_EQ(run_compare(b + " " + d.file("missing.json")), 2);
-  EXPECT_EQ(run_compare(d.path() + " " + b), 2);  // a directory
+  EXPECT_EQ(run_compare(d.str() + " " + b), 2);  // a directory
   EXPECT_EQ(run_compare(b + " " + b + " --tolerance cycles=lots"), 2);
   EXPECT_EQ(run_compare(b), 2);  // NEW missing
   // --markdown writes the table

@@ -51,10 +51,7 @@ Cli run(const std::vector<std::string>& argv) {
   return r;
 }
 
-std::string read_all(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(f), {});
-}
+using volmem::testing::read_all;
 
 std::string preset(const std::string& name) { return std::string(VOLMEM_SOURCE_DIR) + "/configs/memory/" + name + ".pbtxt"; }
 
@@ -261,7 +258,7 @@ TEST(AnalysisProfile, WritesPngDatAndRerunnableScript) {
   // relative paths only: rerun the script from its directory
   const std::string script = read_all(gp);
   EXPECT_EQ(script.find(dir), std::string::npos) << script;
-  EXPECT_EQ(script.find(out.path()), std::string::npos) << script;
+  EXPECT_EQ(script.find(out.str()), std::string::npos) << script;
   fs::remove(png);
   Cli re = run({"sh", "-c", "cd " + quote(dir) + " && gnuplot profile_frame1.gp"});
   EXPECT_EQ(re.exit_code, 0) << re.output;

@@ -113,7 +113,7 @@ TEST(SramTest, OutputNamesPathsAsGiven) {
     ss << in.rdbuf();
     return ss.str();
   };
-  const std::string cmd = "cd '" + dir.path() + "' && " + ANALYSIS_BIN +
+  const std::string cmd = "cd '" + dir.str() + "' && " + ANALYSIS_BIN +
                           " sram --volume-edge 32 --n 2,4 --analytic-only --out out/sram >stdout.txt 2>&1";
   int status = std::system(cmd.c_str());
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << slurp(dir.file("stdout.txt"));
@@ -123,7 +123,7 @@ TEST(SramTest, OutputNamesPathsAsGiven) {
   ASSERT_FALSE(txt.empty());
   EXPECT_NE(gp.find("set output 'sram.png'"), std::string::npos) << gp;
   EXPECT_NE(gp.find("plot 'sram.csv'"), std::string::npos) << gp;
-  for (const std::string* f : {&gp, &txt, &out}) EXPECT_EQ(f->find(dir.path()), std::string::npos) << *f;
+  for (const std::string* f : {&gp, &txt, &out}) EXPECT_EQ(f->find(dir.str()), std::string::npos) << *f;
   EXPECT_EQ(out.find(txt), 0u);  // the file is the table printed
   EXPECT_NE(out.find("wrote out/sram: sram.txt, sram.csv, sram.json"), std::string::npos) << out;
   EXPECT_FALSE(slurp(dir.file("out/sram/sram.csv")).empty());

@@ -1,4 +1,4 @@
-// Helpers for the analysis tests: temporary directories, hand-made reports.
+// Helpers for the analysis tests: hand-made reports (temporary directories: tests/common/temp_dir.h).
 #pragma once
 #include <unistd.h>
 
@@ -7,28 +7,12 @@
 #include <string>
 
 #include "report.pb.h"
+#include "temp_dir.h"
 
 namespace volmem::analysis::testing {
 
-// A fresh directory removed at the end of the test.
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "volmem-analysis-XXXXXX").string();
-    path_ = mkdtemp(tmpl.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (std::filesystem::path(path_) / name).string(); }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
-
-inline void write_text(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+using volmem::testing::TempDir;
+using volmem::testing::write_text;
 
 // A plausible report: 2 frames of 1e6 samples at 200 MHz, some stalls, an image comparison.
 inline pb::ReplayReport sample_report() {

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "status.h"
+#include "temp_dir.h"
 #include "trace_io.h"
 #include "trace_model.h"
 
@@ -115,28 +116,10 @@ inline Image make_test_image(uint32_t frame, uint32_t w = 8, uint32_t h = 6) {
   return img;
 }
 
-// A fresh temporary directory per test, removed afterwards.
-class TempDir {
- public:
-  // tmpfs when there is one: the corruption tests rewrite small files thousands of times, and ext4
-  // flushes a truncated-and-rewritten file on close (auto_da_alloc), which costs milliseconds each.
-  TempDir() {
-    std::string tmpl = std::filesystem::is_directory("/dev/shm") && ::access("/dev/shm", W_OK) == 0
-                           ? "/dev/shm/volmem-container-XXXXXX"
-                           : "/tmp/volmem-container-XXXXXX";
-    const char* d = mkdtemp(tmpl.data());
-    if (!d) throw std::runtime_error("mkdtemp failed");
-    dir_ = d;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
-  }
-  std::string file(const std::string& name) const { return dir_ + "/" + name; }
-  const std::string& path() const { return dir_; }
-
- private:
-  std::string dir_;
+// A fresh temporary directory per test, removed afterwards; on tmpfs when there is one: the corruption
+// tests rewrite small files thousands of times.
+struct TempDir : volmem::testing::TempDir {
+  TempDir() : volmem::testing::TempDir(kPreferRam) {}
 };
 
 inline std::string write_trace(const std::string& path, uint32_t frames, uint32_t seed = 1, bool images = true) {
@@ -150,10 +133,7 @@ inline std::string write_trace(const std::string& path, uint32_t frames, uint32_
   return path;
 }
 
-inline std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+inline std::string read_bytes(const std::string& path) { return volmem::testing::read_all(path); }
 inline void write_bytes(const std::string& path, const std::string& bytes) {
   std::filesystem::remove(path);  // a new file, not a truncated one (see TempDir)
   std::ofstream out(path, std::ios::binary | std::ios::trunc);

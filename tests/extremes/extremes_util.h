@@ -31,6 +31,7 @@
 #include "renderer.h"
 #include "scene.h"
 #include "status.h"
+#include "temp_dir.h"
 #include "trace_io.h"
 #include "trace_model.h"
 
@@ -44,33 +45,8 @@ namespace pb = volmem::pb;
 
 // ------------------------------------------------------------------------------------------- files
 
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (fs::temp_directory_path() / "volmem-extremes-XXXXXX").string();
-    if (!::mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-  std::string write(const std::string& name, const std::string& bytes) const {
-    std::ofstream f(file(name), std::ios::binary);
-    f.write(bytes.data(), std::streamsize(bytes.size()));
-    return file(name);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-inline std::string read_all(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(f), {});
-}
+using volmem::testing::TempDir;
+using volmem::testing::read_all;
 
 // Every file in dir whose name starts with prefix.
 inline std::vector<std::string> files_with_prefix(const fs::path& dir, const std::string& prefix) {

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "temp_dir.h"
 #include "replay.h"
 #include "synthetic_scene.h"
 #include "trace_io.h"
@@ -26,19 +27,7 @@ namespace fs = std::filesystem;
 
 const uint32_t kEdge = 48;
 
-struct Scene {
-  std::string name;
-  testscene::PathKind kind;
-  bool perspective;
-};
-
-const std::vector<Scene> kScenes = {
-    {"orbit-perspective", testscene::PathKind::kOrbit, true},
-    {"orbit-parallel", testscene::PathKind::kOrbit, false},
-    {"fly-through-perspective", testscene::PathKind::kFlyThrough, true},
-    {"fly-through-parallel", testscene::PathKind::kFlyThrough, false},
-    {"walk-through-perspective", testscene::PathKind::kWalkThrough, true},
-};
+using Scene = testscene::SceneCase;
 
 // Bounds, in percent of timing's total cycles (MODEL.md §8.1 lists the same numbers and how they were
 // measured). `cycles` bounds |level - timing| / timing of the total; `stall` bounds the same difference
@@ -89,8 +78,8 @@ Errors errors(const pb::FrameStats& level, const pb::FrameStats& timing) {
 const char* const kCause[5] = {"demand_miss", "bank_wait", "write_block", "bandwidth", "port_contention"};
 
 TEST(FidelityBounds, SubcubeAndAnalyticWithinDocumentedBoundsForEveryPresetAndScene) {
-  fs::path dir = fs::temp_directory_path() / ("volmem-fidelity-bounds-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  volmem::testing::TempDir tmp;
+  const fs::path& dir = tmp.path();
   const bool print = std::getenv("VOLMEM_FIDELITY_PRINT") != nullptr;
   std::vector<std::string> presets;
   for (const auto& e : fs::directory_iterator(fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory")) {
@@ -99,7 +88,7 @@ TEST(FidelityBounds, SubcubeAndAnalyticWithinDocumentedBoundsForEveryPresetAndSc
   std::sort(presets.begin(), presets.end());
   ASSERT_FALSE(presets.empty());
   std::map<std::string, double> worst;
-  for (const Scene& scene : kScenes) {
+  for (const Scene& scene : testscene::scene_cases()) {
     TraceReader reader(write_trace(scene, dir));
     for (const std::string& preset : presets) {
       pb::MemoryConfig config = replay::load_memory_config(preset, {});

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "temp_dir.h"
 #include "replay.h"
 #include "synthetic_scene.h"
 #include "trace_io.h"
@@ -22,8 +23,7 @@ namespace fs = std::filesystem;
 class FidelityLevels : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / ("volmem-fidelity-levels-" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
+    dir_ = volmem::testing::process_temp_dir();
     const uint32_t dims[3] = {32, 32, 32};
     orbit_ = (dir_ / "orbit.vtr").string();
     walk_ = (dir_ / "walk.vtr").string();
@@ -32,7 +32,6 @@ class FidelityLevels : public ::testing::Test {
     testscene::write_synthetic_trace(walk_, "marschner-lobb:size=32", dims, 4,
                                      testscene::make_path(testscene::PathKind::kWalkThrough, true, 32, 2, 24));
   }
-  static void TearDownTestSuite() { fs::remove_all(dir_); }
 
   static std::vector<std::string> presets() {
     std::vector<std::string> out;

@@ -9,9 +9,11 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "temp_dir.h"
 #include "replay.h"
 #include "synthetic_scene.h"
 #include "trace_io.h"
@@ -52,8 +54,8 @@ uint64_t own_rss_bytes() {
 class SparseWalkThrough : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / ("volmem-fidelity-sparse-" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
+    tmp_ = std::make_unique<volmem::testing::TempDir>();
+    dir_ = tmp_->path();
     trace_ = (dir_ / "walk2048.vtr").string();
     // Inside the volume near one corner, looking along a corridor, seeing 40 voxels deep.
     std::vector<testscene::SyntheticCamera> cams;
@@ -70,7 +72,7 @@ class SparseWalkThrough : public ::testing::Test {
     const uint32_t dims[3] = {kEdge, kEdge, kEdge};
     samples_ = testscene::write_synthetic_trace(trace_, "marschner-lobb:size=2048", dims, 4, cams);
   }
-  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static void TearDownTestSuite() { tmp_.reset(); }
 
   static pb::MemoryConfig config(const char* mapper) {
     return replay::load_memory_config((fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string(),
@@ -104,6 +106,7 @@ class SparseWalkThrough : public ::testing::Test {
     return rss;
   }
 
+  static inline std::unique_ptr<volmem::testing::TempDir> tmp_;
   static inline fs::path dir_;
   static inline std::string trace_;
   static inline uint64_t samples_ = 0;

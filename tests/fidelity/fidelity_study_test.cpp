@@ -7,6 +7,7 @@
 
 #include <filesystem>
 
+#include "temp_dir.h"
 #include "fidelity.h"
 #include "synthetic_scene.h"
 
@@ -16,8 +17,8 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(FidelityStudy, RunsAllLevelsAndReportsErrorsAgainstData) {
-  fs::path dir = fs::temp_directory_path() / ("volmem-fidelity-study-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  volmem::testing::TempDir tmp;
+  const fs::path& dir = tmp.path();
   const std::string trace_path = (dir / "orbit.vtr").string();
   const uint32_t dims[3] = {32, 32, 32};
   testscene::write_synthetic_trace(trace_path, "marschner-lobb:size=32", dims, 4,

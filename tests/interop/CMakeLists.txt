@@ -1,11 +1,7 @@
 # Interop: the writer API for other renderers, the exporter, the Python reader and the round trips
 # through them (tracegen -> export -> write_trace -> replay).
-volmem_gtest(test_trace_builder LABEL interop SOURCES test_trace_builder.cpp LIBS volmem_formats)
-# the exporter is part of volmem_tracegen (tracegen/export.cpp) once that library lists it
-get_target_property(VOLMEM_TRACEGEN_SOURCES volmem_tracegen SOURCES)
-if("export.cpp" IN_LIST VOLMEM_TRACEGEN_SOURCES)
-  volmem_gtest(test_export LABEL interop SOURCES test_export.cpp LIBS volmem_tracegen PkgConfig::XXHASH)
-endif()
+volmem_gtest(interop_trace_builder_test LABEL interop SOURCES trace_builder_test.cpp LIBS volmem_formats)
+volmem_gtest(interop_export_test LABEL interop SOURCES export_test.cpp LIBS volmem_tracegen PkgConfig::XXHASH)
 
 # Python reader tests and the end-to-end round trips: run by Debian's python3 (the reader needs its
 # python3-protobuf, python3-zstandard and python3-numpy), against the binaries of this build.

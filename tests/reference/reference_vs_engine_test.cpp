@@ -10,9 +10,11 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "temp_dir.h"
 #include "reference_sim.h"
 #include "models.h"
 #include "replay.h"
@@ -26,20 +28,12 @@ namespace fs = std::filesystem;
 
 const uint32_t kEdge = 32;
 
-struct Scene {
-  std::string name;
-  testscene::PathKind kind;
-  bool perspective;
-};
-
-const std::vector<Scene>& scenes() {
-  static const std::vector<Scene> s = {
-      {"orbit-perspective", testscene::PathKind::kOrbit, true},
-      {"orbit-parallel", testscene::PathKind::kOrbit, false},
-      {"fly-through", testscene::PathKind::kFlyThrough, true},
-      {"walk-through", testscene::PathKind::kWalkThrough, true},
-  };
-  return s;
+using Scene = testscene::SceneCase;
+const std::vector<Scene>& scenes() { return testscene::scene_cases(); }
+const Scene& scene_of(testscene::PathKind kind) {
+  for (const Scene& s : scenes())
+    if (s.kind == kind) return s;
+  throw std::logic_error("no scene of this kind");
 }
 
 // One trace per scene and sub-cube edge, written once per test binary run.
@@ -48,8 +42,7 @@ const std::string& trace_path(const Scene& scene, uint32_t subcube_edge = 4) {
   const std::string key = scene.name + "-n" + std::to_string(subcube_edge);
   auto it = paths.find(key);
   if (it != paths.end()) return it->second;
-  fs::path dir = fs::temp_directory_path() / ("volmem-ref-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fs::path& dir = volmem::testing::process_temp_dir();
   std::string path = (dir / (key + ".vtr")).string();
   const uint32_t dims[3] = {kEdge, kEdge, kEdge};
   testscene::write_synthetic_trace(path, "marschner-lobb:size=32", dims, subcube_edge,
@@ -193,8 +186,8 @@ TEST(ReferenceVsEngine, PostCacheSizesAndReplacement) {
   for (const char* entries : {"post_cache.entries=0", "post_cache.entries=1", "post_cache.entries=4"}) {
     for (const char* repl : {"post_cache.replacement=LRU", "post_cache.replacement=FIFO"}) {
       pb::MemoryConfig config = load(paper, {kScaledBank, entries, repl, "pipelines=2"});
-      expect_equal(std::string(entries) + " " + repl, scenes()[0], config);
-      expect_equal(std::string(entries) + " " + repl, scenes()[3], config);
+      expect_equal(std::string(entries) + " " + repl, scene_of(testscene::PathKind::kOrbit), config);
+      expect_equal(std::string(entries) + " " + repl, scene_of(testscene::PathKind::kWalkThrough), config);
     }
   }
 }

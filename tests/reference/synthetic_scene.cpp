@@ -185,4 +185,15 @@ uint64_t write_synthetic_trace(const std::string& path, const std::string& volum
   return samples;
 }
 
+const std::vector<SceneCase>& scene_cases() {
+  static const std::vector<SceneCase> cases = {
+      {"orbit-perspective", PathKind::kOrbit, true},
+      {"orbit-parallel", PathKind::kOrbit, false},
+      {"fly-through-perspective", PathKind::kFlyThrough, true},
+      {"fly-through-parallel", PathKind::kFlyThrough, false},
+      {"walk-through-perspective", PathKind::kWalkThrough, true},
+  };
+  return cases;
+}
+
 }  // namespace volmem::testscene

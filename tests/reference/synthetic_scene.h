@@ -32,6 +32,16 @@ enum class PathKind { kOrbit, kFlyThrough, kWalkThrough };
 std::vector<SyntheticCamera> make_path(PathKind kind, bool perspective, uint32_t dim, uint32_t frames,
                                        uint32_t image);
 
+// The scenes the engine is checked on (against the reference simulator, and the fidelity levels'
+// error bounds): every path kind, perspective and parallel; the walk-through is inside the volume,
+// perspective only.
+struct SceneCase {
+  std::string name;
+  PathKind kind;
+  bool perspective;
+};
+const std::vector<SceneCase>& scene_cases();
+
 FrameTrace synthetic_frame(uint32_t frame, const uint32_t dims[3], uint32_t subcube_edge,
                            const SyntheticCamera& camera);
 

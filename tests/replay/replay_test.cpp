@@ -14,6 +14,7 @@
 
 #include <google/protobuf/util/message_differencer.h>
 
+#include "temp_dir.h"
 #include "models.h"
 #include "recorder.h"
 #include "replay.h"
@@ -28,14 +29,7 @@ namespace {
 namespace fs = std::filesystem;
 using replay::Fidelity;
 
-fs::path temp_dir() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("volmem-replay-test-" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
-  return dir;
-}
+const fs::path& temp_dir() { return volmem::testing::process_temp_dir(); }
 
 std::string preset(const std::string& name) {
   return (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / (name + ".pbtxt")).string();

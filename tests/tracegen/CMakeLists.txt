@@ -1,10 +1,10 @@
 # tracegen tests (label "tracegen"): renderer against an independent ray caster, Marschner-Lobb quality,
 # streams against brute force, determinism across threads, options, camera paths and transfer functions.
-volmem_gtest(tracegen_scene_test LABEL tracegen SOURCES test_scene.cpp LIBS volmem_tracegen)
-volmem_gtest(tracegen_reference_test LABEL tracegen SOURCES test_reference.cpp LIBS volmem_tracegen)
-volmem_gtest(tracegen_marschner_lobb_test LABEL tracegen SOURCES test_marschner_lobb.cpp LIBS volmem_tracegen)
-volmem_gtest(tracegen_streams_test LABEL tracegen SOURCES test_streams.cpp LIBS volmem_tracegen)
+volmem_gtest(tracegen_scene_test LABEL tracegen SOURCES scene_test.cpp LIBS volmem_tracegen)
+volmem_gtest(tracegen_reference_test LABEL tracegen SOURCES reference_test.cpp LIBS volmem_tracegen)
+volmem_gtest(tracegen_marschner_lobb_test LABEL tracegen SOURCES marschner_lobb_test.cpp LIBS volmem_tracegen)
+volmem_gtest(tracegen_streams_test LABEL tracegen SOURCES streams_test.cpp LIBS volmem_tracegen)
 # Framings (PAPER vs FIT): geometry and counts in process, the header field and the CLI (--framing, info).
-volmem_gtest(tracegen_framing_test LABEL tracegen SOURCES test_framing.cpp LIBS volmem_tracegen)
+volmem_gtest(tracegen_framing_test LABEL tracegen SOURCES framing_test.cpp LIBS volmem_tracegen)
 target_compile_definitions(tracegen_framing_test PRIVATE VOLMEM_TRACEGEN_BIN="$<TARGET_FILE:tracegen>")
 add_dependencies(tracegen_framing_test tracegen)

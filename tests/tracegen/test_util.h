@@ -13,6 +13,7 @@
 #include "recorder.h"
 #include "renderer.h"
 #include "scene.h"
+#include "temp_dir.h"
 
 namespace tgtest {
 
@@ -50,22 +51,14 @@ inline vt::RecordRequest request(const std::string& volume, const std::string& p
   return r;
 }
 
+// A directory `tag` inside the test process's temporary directory (removed at exit).
 inline std::filesystem::path temp_dir(const std::string& tag) {
-  auto d = std::filesystem::temp_directory_path() / ("volmem_tracegen_" + tag + "_" + std::to_string(getpid()));
+  auto d = volmem::testing::process_temp_dir() / tag;
   std::filesystem::create_directories(d);
   return d;
 }
 
-inline std::string read_bytes(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-inline void write_text(const std::filesystem::path& p, const std::string& text) {
-  std::ofstream out(p);
-  out << text;
-}
+inline std::string read_bytes(const std::filesystem::path& p) { return volmem::testing::read_all(p.string()); }
+using volmem::testing::write_text;
 
 }  // namespace tgtest

@@ -528,12 +528,12 @@ TEST(Corruption, CliPrintsOneErrorLineAndExits2) {
   write_bytes(path, bytes);
   CLI::App app("test");
   const char* argv[] = {"test"};
-  testing::internal::CaptureStderr();
+  ::testing::internal::CaptureStderr();
   const int rc = run_cli(app, 1, const_cast<char**>(argv), [&] {
     read_everything(path);
     return 0;
   });
-  const std::string err = testing::internal::GetCapturedStderr();
+  const std::string err = ::testing::internal::GetCapturedStderr();
   EXPECT_EQ(rc, 2);
   EXPECT_EQ(err, "error: " + path + ": chunk 7 (frame 1): payload checksum mismatch\n");
   const std::string prefix = "error: " + path + ": ";
