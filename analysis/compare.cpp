@@ -7,6 +7,7 @@
 #include "format_util.h"
 #include "json_io.h"
 #include "output_file.h"
+#include "stall_causes.h"
 #include "status.h"
 
 namespace volmem::analysis {
@@ -34,11 +35,8 @@ std::vector<MetricValue> report_metrics(const pb::ReplayReport& r) {
   add(m, "ideal_cycles", "cycles", d(t.ideal_cycles()), Worse::kNeither);
   add(m, "fps", "frames/s", t.fps(), Worse::kLower);
   const pb::StallCycles& s = t.stall_cycles();
-  add(m, "stall.demand_miss", "cycles", d(s.demand_miss()), Worse::kHigher, ChangeBase::kBaseCycles);
-  add(m, "stall.bank_wait", "cycles", d(s.bank_wait()), Worse::kHigher, ChangeBase::kBaseCycles);
-  add(m, "stall.write_block", "cycles", d(s.write_block()), Worse::kHigher, ChangeBase::kBaseCycles);
-  add(m, "stall.bandwidth", "cycles", d(s.bandwidth()), Worse::kHigher, ChangeBase::kBaseCycles);
-  add(m, "stall.port_contention", "cycles", d(s.port_contention()), Worse::kHigher, ChangeBase::kBaseCycles);
+  for (const replay::StallCause& c : replay::kStallCauses)
+    add(m, std::string("stall.") + c.name, "cycles", d(c.of(s)), Worse::kHigher, ChangeBase::kBaseCycles);
   add(m, "hazards", "reads", d(t.hazards()), Worse::kHigher);
   add(m, "main_cache_reads", "reads", d(t.main_cache_reads()), Worse::kHigher);
   add(m, "max_unit_reads", "reads", d(t.max_unit_reads()), Worse::kHigher);

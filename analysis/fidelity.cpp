@@ -11,22 +11,14 @@
 #include "format_util.h"
 #include "json_io.h"
 #include "output_file.h"
+#include "stall_causes.h"
 #include "status.h"
 
 namespace volmem::analysis {
 namespace {
 
-struct StallField {
-  const char* name;
-  uint64_t (*get)(const pb::StallCycles&);
-};
-const StallField kStalls[] = {
-    {"demand_miss", [](const pb::StallCycles& s) { return s.demand_miss(); }},
-    {"bank_wait", [](const pb::StallCycles& s) { return s.bank_wait(); }},
-    {"write_block", [](const pb::StallCycles& s) { return s.write_block(); }},
-    {"bandwidth", [](const pb::StallCycles& s) { return s.bandwidth(); }},
-    {"port_contention", [](const pb::StallCycles& s) { return s.port_contention(); }},
-};
+using replay::kStallCauses;
+using StallField = replay::StallCause;
 
 // Relative error in percent; a zero reference with a zero value is exact, otherwise infinite.
 double relative_error_pct(double value, double reference) {
@@ -78,7 +70,7 @@ std::string fidelity_table_text(const std::vector<FidelityLevelResult>& results,
   speed.header = {"level", "wall s", "cpu s", "samples/s", "speed-up", "cpu speed-up", "cycles", "cycles err", "fps", "fps err"};
   TextTable stalls;
   stalls.header = {"level"};
-  for (const StallField& f : kStalls) stalls.header.push_back(std::string(f.name) + " (err)");
+  for (const StallField& f : kStallCauses) stalls.header.push_back(std::string(f.name) + " (err)");
   for (const FidelityLevelResult& r : results) {
     const pb::FrameStats& t = r.report.totals();
     speed.rows.push_back({replay::fidelity_name(r.level), format_number(r.report.replay_speed().wall_seconds(), 4),
@@ -88,8 +80,8 @@ std::string fidelity_table_text(const std::vector<FidelityLevelResult>& results,
                           format_percent(relative_error_pct(double(t.cycles()), double(rt.cycles()))),
                           format_number(t.fps(), 5), format_percent(relative_error_pct(t.fps(), rt.fps()))});
     std::vector<std::string> row = {replay::fidelity_name(r.level)};
-    for (const StallField& f : kStalls) {
-      uint64_t v = f.get(t.stall_cycles()), rv = f.get(rt.stall_cycles());
+    for (const StallField& f : kStallCauses) {
+      uint64_t v = f.of(t.stall_cycles()), rv = f.of(rt.stall_cycles());
       row.push_back(format_number(double(v)) + " (" + format_percent(stall_error_pct(v, rv, rt.cycles())) + ")");
     }
     stalls.rows.push_back(row);
@@ -139,8 +131,8 @@ std::string fidelity_json(const std::vector<FidelityLevelResult>& results, const
     num(&f["main_cache_reads"], double(t.main_cache_reads()));
     num(&f["subcube_fills"], double(t.subcube_fills()));
     Struct stall, stall_err;
-    for (const StallField& sf : kStalls) {
-      uint64_t v = sf.get(t.stall_cycles()), rv = sf.get(rt.stall_cycles());
+    for (const StallField& sf : kStallCauses) {
+      uint64_t v = sf.of(t.stall_cycles()), rv = sf.of(rt.stall_cycles());
       num(&(*stall.mutable_fields())[sf.name], double(v));
       num(&(*stall_err.mutable_fields())[sf.name], stall_error_pct(v, rv, rt.cycles()));
     }

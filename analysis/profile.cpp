@@ -15,6 +15,7 @@
 #include "json_io.h"
 #include "output_file.h"
 #include "plot.h"
+#include "stall_causes.h"
 #include "status.h"
 
 namespace volmem::analysis {
@@ -23,21 +24,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int kCauses = 5;
-const char* const kCauseNames[kCauses] = {"demand_miss", "bank_wait", "write_block", "bandwidth", "port_contention"};
-const char* const kCauseTitles[kCauses] = {"demand miss", "bank wait", "write block", "RDRAM bandwidth",
-                                           "port contention"};
+using replay::kStallCauses;
+constexpr int kCauses = int(kStallCauses.size());
 const char* const kCauseColours[kCauses] = {"#d62728", "#ff7f0e", "#9467bd", "#1f77b4", "#8c564b"};
 
-uint64_t cause(const pb::StallCycles& s, int k) {
-  switch (k) {
-    case 0: return s.demand_miss();
-    case 1: return s.bank_wait();
-    case 2: return s.write_block();
-    case 3: return s.bandwidth();
-    default: return s.port_contention();
-  }
-}
+uint64_t cause(const pb::StallCycles& s, int k) { return kStallCauses[size_t(k)].of(s); }
 
 uint64_t stalls(const pb::StallCycles& s) {
   uint64_t t = 0;
@@ -102,13 +93,13 @@ const pb::FrameStats& profile_frame(const pb::ReplayReport& r, const std::string
   check("subcube_fills", fills, f->subcube_fills());
   check("bank_rotations", rotations, f->bank_rotations());
   for (int k = 0; k < kCauses; ++k)
-    check((std::string("stall_cycles.") + kCauseNames[k]).c_str(), by_cause[k], cause(f->stall_cycles(), k));
+    check((std::string("stall_cycles.") + kStallCauses[size_t(k)].name).c_str(), by_cause[k], cause(f->stall_cycles(), k));
   return *f;
 }
 
 std::string profile_dat(const pb::FrameStats& f, bool segmented) {
   std::string s = "# x,unit,slice,segment,samples,cycles,busy";
-  for (const char* n : kCauseNames) s += std::string(",") + n;
+  for (const replay::StallCause& c : kStallCauses) s += std::string(",") + c.name;
   s += ",subcube_fills,bank_rotations\n";
   s += std::string("# x = ") + (segmented ? "work-unit index" : "slice") +
        "; busy = cycles - stalls (the critical pipeline's samples); segment -1 = none\n";
@@ -148,7 +139,7 @@ std::string profile_gnuplot(const pb::ReplayReport& r, const pb::FrameStats& f, 
                    "set xlabel '" + (segmented ? "work unit (segment-major (segment, slice) order)" : "slice") +
                    "'\nset ylabel 'cycles'\nset yrange [0:*]\n"
                    "set style fill solid 1.0 noborder\nset boxwidth 0.9 relative\n";
-  // Columns: 7 busy, 8.. the causes in kCauseNames order. Drawn from the top of the stack down so each
+  // Columns: 7 busy, 8.. the causes in kStallCauses order. Drawn from the top of the stack down so each
   // layer covers the lower part of the one before it.
   std::vector<std::string> layers;
   std::string sum = "$7";
@@ -156,7 +147,7 @@ std::string profile_gnuplot(const pb::ReplayReport& r, const pb::FrameStats& f, 
   for (int k = 0; k < kCauses; ++k) sums.push_back(sum += "+$" + std::to_string(8 + k));
   gp += "plot ";
   for (int k = kCauses; k >= 0; --k) {
-    const std::string title = k == 0 ? "busy (samples / P, P = " + std::to_string(P) + ")" : kCauseTitles[k - 1];
+    const std::string title = k == 0 ? "busy (samples / P, P = " + std::to_string(P) + ")" : kStallCauses[size_t(k - 1)].title;
     const std::string colour = k == 0 ? "#2ca02c" : kCauseColours[k - 1];
     gp += std::string(k == kCauses ? "'" + stem + ".dat'" : "''") + " using 1:(" + sums[size_t(k)] +
           ") with boxes lc rgb '" + colour + "' title '" + title + "'" + (k > 0 ? ", \\\n     " : "\n");
@@ -172,7 +163,7 @@ std::string profile_summary(const pb::ReplayReport& r, const pb::FrameStats& f, 
                   ", " + std::to_string(f.cycles()) + " cycles, " + std::to_string(st) + " stall cycles (" +
                   pct(st, f.cycles()) + ")\n  stalls:";
   for (int k = 0; k < kCauses; ++k)
-    s += std::string(k ? "," : "") + " " + kCauseNames[k] + " " + std::to_string(cause(f.stall_cycles(), k));
+    s += std::string(k ? "," : "") + " " + kStallCauses[size_t(k)].name + " " + std::to_string(cause(f.stall_cycles(), k));
   s += "\n  fills " + std::to_string(f.subcube_fills()) + ", rotations " + std::to_string(f.bank_rotations()) + "\n";
   std::vector<int> order(size_t(f.profile().units_size()));
   std::iota(order.begin(), order.end(), 0);
@@ -189,7 +180,7 @@ std::string profile_summary(const pb::ReplayReport& r, const pb::FrameStats& f, 
       if (cause(u.stall_cycles(), k) > cause(u.stall_cycles(), main)) main = k;
     t.rows.push_back({std::to_string(u.unit()), std::to_string(u.slice()),
                       u.has_segment() ? std::to_string(u.segment()) : "-", std::to_string(u.cycles()),
-                      std::to_string(us), pct(us, u.cycles()), kCauseNames[main], std::to_string(u.subcube_fills()),
+                      std::to_string(us), pct(us, u.cycles()), kStallCauses[size_t(main)].name, std::to_string(u.subcube_fills()),
                       std::to_string(u.bank_rotations())});
   }
   if (t.rows.empty()) return s + "  no work unit stalled\n";

@@ -17,6 +17,7 @@
 #include "plot.h"
 #include "recorder.h"
 #include "replay.h"
+#include "stall_causes.h"
 #include "status.h"
 #include "text_config.h"
 #include "trace_io.h"
@@ -40,18 +41,10 @@ struct Run {
   pb::ReplayReport report;
 };
 
-const char* kStallNames[] = {"demand_miss", "bank_wait", "write_block", "bandwidth", "port_contention"};
+using replay::kStallCauses;
+constexpr int kCauses = int(kStallCauses.size());
 
-uint64_t stall(const pb::ReplayReport& r, int cause) {
-  const pb::StallCycles& s = r.totals().stall_cycles();
-  switch (cause) {
-    case 0: return s.demand_miss();
-    case 1: return s.bank_wait();
-    case 2: return s.write_block();
-    case 3: return s.bandwidth();
-    default: return s.port_contention();
-  }
-}
+uint64_t stall(const pb::ReplayReport& r, int cause) { return kStallCauses[size_t(cause)].of(r.totals().stall_cycles()); }
 
 uint32_t frames_of(const pb::ReplayReport& r) { return std::max<uint32_t>(1, r.frames_size()); }
 
@@ -68,10 +61,10 @@ std::string kib_bits(uint64_t bits) { return format_number(double(bits) / 8192, 
 // Why a run is slower: its largest stall cause and its share of the cycles.
 std::string dominant_stall(const pb::ReplayReport& r) {
   int best = 0;
-  for (int c = 1; c < 5; ++c)
+  for (int c = 1; c < kCauses; ++c)
     if (stall(r, c) > stall(r, best)) best = c;
   if (stall(r, best) == 0) return "no stalls";
-  return std::string(kStallNames[best]) + " " + pct(double(stall(r, best)), double(r.totals().cycles()));
+  return std::string(kStallCauses[size_t(best)].name) + " " + pct(double(stall(r, best)), double(r.totals().cycles()));
 }
 
 void run_all(std::vector<Run>& runs, const std::string& dir, unsigned jobs, bool quiet, const std::string& fidelity) {
@@ -160,14 +153,14 @@ std::string trace_with_edge(const TraceReader& trace, uint32_t n, const std::str
 
 std::vector<std::string> stall_ms_cells(const pb::ReplayReport& r) {
   std::vector<std::string> c;
-  for (int k = 0; k < 5; ++k) c.push_back(format_number(ms_per_frame(r, double(stall(r, k))), 4));
+  for (int k = 0; k < kCauses; ++k) c.push_back(format_number(ms_per_frame(r, double(stall(r, k))), 4));
   return c;
 }
 
 TextTable runs_table(const std::vector<const Run*>& runs, const Run* full) {
   TextTable t;
   t.header = {"config", "fps", "vs full", "frame ms", "compute ms"};
-  for (const char* s : kStallNames) t.header.push_back(std::string(s) + " ms");
+  for (const replay::StallCause& s : kStallCauses) t.header.push_back(std::string(s.name) + " ms");
   for (const char* h : {"dominant stall", "hazards", "RDRAM MiB", "fills", "main-cache reads", "post-cache hits",
                         "SRAM KiB"})
     t.header.push_back(h);
@@ -179,7 +172,7 @@ TextTable runs_table(const std::vector<const Run*>& runs, const Run* full) {
     const pb::ReplayReport& p = r->report;
     const pb::FrameStats& s = p.totals();
     double stalls = 0;
-    for (int k = 0; k < 5; ++k) stalls += double(stall(p, k));
+    for (int k = 0; k < kCauses; ++k) stalls += double(stall(p, k));
     std::vector<std::string> row = {r->label, format_number(s.fps(), 4),
                                     full && full->ok ? ratio(s.fps(), full->report.totals().fps()) : "-",
                                     format_number(ms_per_frame(p, double(s.cycles())), 4),
@@ -204,9 +197,9 @@ TextTable effects_table(const std::vector<const Run*>& runs, const Run& full) {
     if (!r->ok || r == &full) continue;
     const pb::ReplayReport& p = r->report;
     std::string added;
-    for (int k = 0; k < 5; ++k) {
+    for (int k = 0; k < kCauses; ++k) {
       double d = double(stall(p, k)) - double(stall(f, k));
-      if (d != 0) added += (added.empty() ? "" : ", ") + std::string(kStallNames[k]) + " " + (d > 0 ? "+" : "") +
+      if (d != 0) added += (added.empty() ? "" : ", ") + std::string(kStallCauses[size_t(k)].name) + " " + (d > 0 ? "+" : "") +
                            pct(d, double(f.totals().cycles())) + "";
     }
     if (added.empty()) added = "none";
@@ -236,12 +229,12 @@ std::string runs_json(const std::vector<Run>& runs) {
 void plot_breakdown(const std::string& dir, const std::vector<const Run*>& runs) {
   TextTable csv;
   csv.header = {"config", "compute_ms"};
-  for (const char* s : kStallNames) csv.header.push_back(std::string(s) + "_ms");
+  for (const replay::StallCause& s : kStallCauses) csv.header.push_back(std::string(s.name) + "_ms");
   for (const Run* r : runs) {
     if (!r->ok) continue;
     const pb::ReplayReport& p = r->report;
     double stalls = 0;
-    for (int k = 0; k < 5; ++k) stalls += double(stall(p, k));
+    for (int k = 0; k < kCauses; ++k) stalls += double(stall(p, k));
     std::vector<std::string> row = {r->label, format_number(ms_per_frame(p, double(p.totals().cycles()) - stalls), 6)};
     for (const std::string& c : stall_ms_cells(p)) row.push_back(c);
     csv.rows.push_back(row);
@@ -254,7 +247,7 @@ void plot_breakdown(const std::string& dir, const std::vector<const Run*>& runs)
                    "set boxwidth 0.7\nset xtics rotate by -35 left\nset yrange [0:*]\nset bmargin 9\n"
                    "plot '" + dir + "/breakdown.csv' skip 1 using 2:xtic(1) title 'compute (1 sample/cycle/pipeline)'";
   const char* titles[] = {"demand miss", "bank wait", "write block", "RDRAM bandwidth", "port contention"};
-  for (int k = 0; k < 5; ++k) gp += ", '' skip 1 using " + std::to_string(3 + k) + " title '" + titles[k] + "'";
+  for (int k = 0; k < kCauses; ++k) gp += ", '' skip 1 using " + std::to_string(3 + k) + " title '" + titles[k] + "'";
   run_gnuplot(dir + "/breakdown.gp", gp + "\n");
 }
 

@@ -53,6 +53,7 @@
 
 #include "models.h"
 #include "rdram_channel.h"
+#include "stall_causes.h"
 #include "status.h"
 
 namespace volmem::replay {
@@ -466,13 +467,7 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
     tot->set_samples(tot->samples() + st.samples());
     tot->set_cycles(tot->cycles() + st.cycles());
     tot->set_ideal_cycles(tot->ideal_cycles() + st.ideal_cycles());
-    pb::StallCycles* s = tot->mutable_stall_cycles();
-    const pb::StallCycles& fs = st.stall_cycles();
-    s->set_demand_miss(s->demand_miss() + fs.demand_miss());
-    s->set_bank_wait(s->bank_wait() + fs.bank_wait());
-    s->set_write_block(s->write_block() + fs.write_block());
-    s->set_bandwidth(s->bandwidth() + fs.bandwidth());
-    s->set_port_contention(s->port_contention() + fs.port_contention());
+    add_stalls(tot->mutable_stall_cycles(), st.stall_cycles());
     tot->set_main_cache_reads(tot->main_cache_reads() + st.main_cache_reads());
     tot->set_post_cache_hits(tot->post_cache_hits() + st.post_cache_hits());
     tot->set_rdram_bytes(tot->rdram_bytes() + st.rdram_bytes());

@@ -18,6 +18,7 @@
 #include "rdram_channel.h"
 #include "render_core.h"
 #include "output_file.h"
+#include "stall_causes.h"
 #include "status.h"
 
 namespace volmem::replay {
@@ -66,13 +67,7 @@ std::string frame_file(const std::string& dir, uint32_t frame, const char* ext) 
 void add_stats(pb::FrameStats* total, const pb::FrameStats& f) {
   total->set_samples(total->samples() + f.samples());
   total->set_cycles(total->cycles() + f.cycles());
-  pb::StallCycles* t = total->mutable_stall_cycles();
-  const pb::StallCycles& s = f.stall_cycles();
-  t->set_demand_miss(t->demand_miss() + s.demand_miss());
-  t->set_bank_wait(t->bank_wait() + s.bank_wait());
-  t->set_write_block(t->write_block() + s.write_block());
-  t->set_bandwidth(t->bandwidth() + s.bandwidth());
-  t->set_port_contention(t->port_contention() + s.port_contention());
+  add_stalls(total->mutable_stall_cycles(), f.stall_cycles());
   total->set_frame_seconds(total->frame_seconds() + f.frame_seconds());
   total->set_hazards(total->hazards() + f.hazards());
   total->set_main_cache_reads(total->main_cache_reads() + f.main_cache_reads());

@@ -5,6 +5,8 @@
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/message.h>
 
+#include "stall_causes.h"
+
 namespace volmem::replay {
 
 namespace {
@@ -16,11 +18,11 @@ std::string fmt(const char* f, auto... args) {
 unsigned long long u(uint64_t v) { return static_cast<unsigned long long>(v); }
 
 std::string row(const char* label, const pb::FrameStats& s) {
-  const pb::StallCycles& c = s.stall_cycles();
-  return fmt("%-6s %12llu %12llu %12llu %9.3f %10llu %10llu %10llu %10llu %10llu %8llu %9llu %12llu %10llu\n", label,
-             u(s.samples()), u(s.cycles()), u(s.ideal_cycles()), s.fps(), u(c.demand_miss()), u(c.bank_wait()),
-             u(c.write_block()), u(c.bandwidth()), u(c.port_contention()), u(s.hazards()), u(s.subcube_fills()),
-             u(s.main_cache_reads()), u(s.post_cache_hits()));
+  std::string out = fmt("%-6s %12llu %12llu %12llu %9.3f", label, u(s.samples()), u(s.cycles()),
+                        u(s.ideal_cycles()), s.fps());
+  for (const StallCause& c : kStallCauses) out += fmt(" %10llu", u(c.of(s.stall_cycles())));
+  return out + fmt(" %8llu %9llu %12llu %10llu\n", u(s.hazards()), u(s.subcube_fills()), u(s.main_cache_reads()),
+                   u(s.post_cache_hits()));
 }
 }  // namespace
 
@@ -28,19 +30,19 @@ std::string report_table(const pb::ReplayReport& r) {
   std::string out;
   out += fmt("replay: %s  config %s  fidelity %s  frames %u..%u\n", r.trace().c_str(), r.config_name().c_str(),
              r.fidelity().c_str(), r.frame_first(), r.frame_first() + r.frame_count());
-  out += fmt("%-6s %12s %12s %12s %9s %10s %10s %10s %10s %10s %8s %9s %12s %10s\n", "frame", "samples", "cycles",
-             "ideal", "fps", "demand", "bank_wait", "write_blk", "bandwidth", "ports", "hazards", "fills",
-             "cache_reads", "pc_hits");
+  out += fmt("%-6s %12s %12s %12s %9s", "frame", "samples", "cycles", "ideal", "fps");
+  for (const StallCause& c : kStallCauses) out += fmt(" %10s", c.column);
+  out += fmt(" %8s %9s %12s %10s\n", "hazards", "fills", "cache_reads", "pc_hits");
   for (const pb::FrameStats& f : r.frames()) out += row(std::to_string(f.frame()).c_str(), f);
   out += row("total", r.totals());
   const pb::FrameStats& t = r.totals();
   if (t.cycles() > 0) {
     const pb::StallCycles& c = t.stall_cycles();
     const double k = 100.0 / double(t.cycles());
-    out += fmt("stalls: demand_miss %.1f%%  bank_wait %.1f%%  write_block %.1f%%  bandwidth %.1f%%  "
-               "port_contention %.1f%% of cycles; rdram %.1f MB; %.2f fps\n",
-               c.demand_miss() * k, c.bank_wait() * k, c.write_block() * k, c.bandwidth() * k,
-               c.port_contention() * k, double(t.rdram_bytes()) / 1e6, t.fps());
+    out += "stalls:";
+    for (const StallCause& sc : kStallCauses)
+      out += fmt("%s%s %.1f%%", &sc == &kStallCauses[0] ? " " : "  ", sc.name, double(sc.of(c)) * k);
+    out += fmt(" of cycles; rdram %.1f MB; %.2f fps\n", double(t.rdram_bytes()) / 1e6, t.fps());
   }
   const pb::SramCost& s = r.sram();
   out += fmt("sram: cache %.1f Kbit (bank %llu voxels total, %llu per unit) + mapper %.1f Kbit (%llu entries x %u "

@@ -14,6 +14,7 @@
 
 #include <google/protobuf/util/message_differencer.h>
 
+#include "stall_causes.h"
 #include "temp_dir.h"
 #include "models.h"
 #include "recorder.h"
@@ -431,6 +432,31 @@ TEST(ReplayGeometric, RestrictedScanEqualsTheWholeGridScan) {
   EXPECT_GT(compared, 1000u);
   EXPECT_GT(restricted_total, 10000u) << "the cameras must actually see the volume";
   EXPECT_GT(cut, 0u) << "some work units lie outside the volume";
+}
+
+}  // namespace
+}  // namespace volmem
+
+namespace volmem {
+namespace {
+
+// replay/stall_causes.h lists every StallCycles field once, in field-number order, with its own accessor.
+TEST(StallCauses, TableMatchesTheProtoFieldByField) {
+  const google::protobuf::Descriptor* d = pb::StallCycles::descriptor();
+  ASSERT_EQ(size_t(d->field_count()), replay::kStallCauses.size());
+  pb::StallCycles s;
+  for (size_t i = 0; i < replay::kStallCauses.size(); ++i) {
+    const replay::StallCause& c = replay::kStallCauses[i];
+    EXPECT_EQ(d->field(int(i))->name(), c.name);
+    EXPECT_EQ(d->field(int(i))->number(), int(i + 1));
+    (s.*c.set)(100 + i);
+    EXPECT_EQ(s.GetReflection()->GetUInt64(s, d->field(int(i))), 100 + i) << c.name;
+  }
+  for (size_t i = 0; i < replay::kStallCauses.size(); ++i) EXPECT_EQ(replay::kStallCauses[i].of(s), 100 + i);
+  pb::StallCycles sum = s;
+  replay::add_stalls(&sum, s);
+  for (const replay::StallCause& c : replay::kStallCauses) EXPECT_EQ(c.of(sum), 2 * c.of(s)) << c.name;
+  EXPECT_EQ(replay::total_stalls(s), 100u + 101 + 102 + 103 + 104);
 }
 
 }  // namespace
