@@ -13,6 +13,7 @@
 
 #include "bricked_volume.h"
 #include "recorder.h"
+#include "render_core.h"
 #include "renderer.h"
 #include "scene.h"
 #include "trace_info.h"
@@ -89,6 +90,56 @@ void BM_Render(benchmark::State& state) {
   state.counters["samples/frame"] = double(samples) / double(state.iterations());
 }
 
+// Access streams only (RenderOptions::shade = false, what `record --no-image` does): no voxel read, no
+// shading; the streams are those of BM_Render.
+void BM_RenderStreamsOnly(benchmark::State& state) {
+  const uint32_t size = uint32_t(state.range(0)), threads = uint32_t(state.range(1));
+  Fixture& f = fixture(size);
+  vt::FrameRenderer renderer(*f.volume, f.header);
+  vt::RenderOptions opt;
+  opt.threads = threads;
+  renderer.render(0, f.cameras[0], opt);
+  opt.shade = false;
+  uint64_t samples = 0;
+  const double cpu0 = cpu_seconds();
+  for (auto _ : state) {
+    vt::RenderedFrame rf = renderer.render(0, f.cameras[0], opt);
+    samples += rf.trace.info.sample_count();
+    benchmark::DoNotOptimize(rf.trace.rows.data());
+  }
+  state.counters["samples/s"] = benchmark::Counter(double(samples), benchmark::Counter::kIsRate);
+  state.counters["samples/cpu-s"] = double(samples) / (cpu_seconds() - cpu0);
+}
+
+// Render with the batch shader forced to one SIMD path (0 baseline, 1 AVX2, 2 AVX-512; skipped when the
+// CPU lacks it). The images are bit-identical (tests/tracegen/test_simd.cpp); only the speed differs.
+void BM_RenderSimdPath(benchmark::State& state) {
+  const uint32_t size = uint32_t(state.range(0));
+  const auto path = volmem::render::SimdPath(state.range(1));
+  if (!volmem::render::simd_path_supported(path)) {
+    state.SkipWithError("CPU lacks this SIMD path");
+    return;
+  }
+  const volmem::render::SimdPath saved = volmem::render::simd_path();
+  volmem::render::set_simd_path(path);
+  Fixture& f = fixture(size);
+  vt::FrameRenderer renderer(*f.volume, f.header);
+  vt::RenderOptions opt;
+  opt.threads = 1;
+  renderer.render(0, f.cameras[0], opt);
+  uint64_t samples = 0;
+  const double cpu0 = cpu_seconds();
+  for (auto _ : state) {
+    vt::RenderedFrame rf = renderer.render(0, f.cameras[0], opt);
+    samples += rf.trace.info.sample_count();
+    benchmark::DoNotOptimize(rf.image.rgba.data());
+  }
+  state.counters["samples/s"] = benchmark::Counter(double(samples), benchmark::Counter::kIsRate);
+  state.counters["samples/cpu-s"] = double(samples) / (cpu_seconds() - cpu0);
+  state.SetLabel(volmem::render::simd_path_name(path));
+  volmem::render::set_simd_path(saved);
+}
+
 // Full record: render, hash the streams, encode and compress through TraceWriter, finish the file.
 void BM_Record(benchmark::State& state) {
   const uint32_t size = uint32_t(state.range(0)), threads = uint32_t(state.range(1));
@@ -154,6 +205,8 @@ void BM_Decode(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_Render)->ArgsProduct({{256, 512}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_RenderStreamsOnly)->ArgsProduct({{256, 512}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_RenderSimdPath)->ArgsProduct({{256}, {0, 1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 BENCHMARK(BM_Record)->ArgsProduct({{256, 512}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 // second argument: 0 = decode the stream only, 1 = decode and walk every sample position
 BENCHMARK(BM_Decode)->ArgsProduct({{256, 512}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);

@@ -20,6 +20,9 @@ void register_record_command(CLI::App& app) {
   add_scene_options(cmd, &st->req, &st->text);
   cmd->add_option("--out", st->req.out, "trace file to write (- = stdout; the summary then goes to stderr)")->required();
   cmd->add_option("--png-dir", st->req.png_dir, "also write the frames as PNG into this directory");
+  cmd->add_flag("--no-image", [st](int64_t) { st->req.reference_image = false; },
+                "store no reference image (data-mode replay then has nothing to compare with); without "
+                "--early-termination or --png-dir nothing is shaded, only the access streams are recorded");
   cmd->callback([st] {
     finish_scene_options(st->text, &st->req);
     const RecordSummary s = run_recording(st->req);

@@ -59,7 +59,10 @@ uint32_t default_threads() { return std::clamp(std::thread::hardware_concurrency
 
 RecordRequest default_scene() {
   RecordRequest r;
-  r.volume_spec = "shepp-logan:size=128";
+  // Marschner-Lobb: a smooth analytic signal, so the image shows the renderer, not the volume's
+  // voxelisation. The binary Shepp-Logan phantom (the former default) has staircase iso-surfaces that
+  // gradient shading turns into ring/moire patterns at any slice spacing (docs/tracegen.md).
+  r.volume_spec = "marschner-lobb:size=128";
   r.path_spec = "orbit:frames=8,elevation=20";
   // 320x320 keeps the rear-slice spacing of the default orbit below one voxel without supersampling
   // (256x256 would need a 512x512 grid): about 4.5 M samples per frame.
@@ -195,6 +198,7 @@ RecordSummary run_recording(const RecordRequest& req) {
     opt.threads = req.threads;
     opt.record_subcubes = req.record_subcubes;
     opt.record_voxels = req.record_voxels;
+    opt.shade = req.reference_image || !req.png_dir.empty();
     const uint64_t before = sum.samples;
     opt.progress = [&](uint32_t slice, uint32_t slices, uint64_t samples) {
       progress.update(f, slice, slices, before + samples);
@@ -204,13 +208,14 @@ RecordSummary run_recording(const RecordRequest& req) {
     sum.touches += rf.trace.info.subcube_touch_count();
     if (writer) {
       fill_hashes(&rf.trace);
-      writer->add_frame(rf.trace, &rf.image);
+      writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr);
     }
     if (!req.png_dir.empty()) {
       char name[32];
       std::snprintf(name, sizeof name, "frame_%04u.png", f);
       write_png((std::filesystem::path(req.png_dir) / name).string(), render::flatten_over(rf.image, background));
     }
+    renderer.recycle(std::move(rf));
     ++sum.frames;
   }
   if (writer) writer->finish();

@@ -28,6 +28,9 @@ struct RecordRequest {
   uint32_t subcube_edge = 4;
   uint32_t threads = default_threads();
   bool record_subcubes = true, record_voxels = true;
+  // Store each frame's reference image in the trace. false (--no-image): frames carry no image and,
+  // unless early termination needs opacities (or --png-dir the frames), nothing is shaded at all.
+  bool reference_image = true;
   bool early_termination = false;
   double termination_alpha = 0.98;
   bool space_leaping = false;
@@ -37,7 +40,7 @@ struct RecordRequest {
   bool quiet = false;
 };
 
-// The embedded default scene (scripts/demo.sh): a 128^3 Shepp-Logan phantom, an 8-frame orbit, 320x320.
+// The embedded default scene (scripts/demo.sh): a 128^3 Marschner-Lobb volume, an 8-frame orbit, 320x320.
 RecordRequest default_scene();
 
 struct RecordSummary {

@@ -1,7 +1,10 @@
 #include "render_core.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 
 #include "status.h"
 
@@ -122,6 +125,14 @@ RenderSetup RenderSetup::from_parts(const pb::TransferFunction& tf, const pb::Sh
     s.row_tan2[v] = float(y * y);
   }
 
+  if (!s.perspective) {
+    s.alpha_fixed.resize(kLutSize);
+    for (uint32_t i = 0; i < kLutSize; ++i) {
+      const float sigma = s.lut.sigma[i];
+      s.alpha_fixed[i] = sigma == 0.f ? 0.f : 1.f - std::exp(-sigma * s.slice_spacing);
+    }
+  }
+
   // Light: a direction towards the light in normalised coordinates (whose axes are the world axes);
   // none given means a headlight along the main viewing direction.
   double l[3] = {shading.light_dir().x(), shading.light_dir().y(), shading.light_dir().z()};
@@ -143,7 +154,83 @@ RenderSetup RenderSetup::from_parts(const pb::TransferFunction& tf, const pb::Sh
   return s;
 }
 
+namespace {
+
+bool cpu_has(SimdPath p) {
+#if defined(__x86_64__) || defined(__i386__)
+  switch (p) {
+    case SimdPath::kBaseline: return true;
+    case SimdPath::kAvx2: return __builtin_cpu_supports("avx2");
+    case SimdPath::kAvx512: return __builtin_cpu_supports("avx512f");
+  }
+  return false;
+#else
+  return p == SimdPath::kBaseline;
+#endif
+}
+
+SimdPath initial_path() {
+  const char* env = std::getenv("VOLMEM_SIMD");
+  if (env && *env) {
+    SimdPath p;
+    if (!std::strcmp(env, "baseline")) p = SimdPath::kBaseline;
+    else if (!std::strcmp(env, "avx2")) p = SimdPath::kAvx2;
+    else if (!std::strcmp(env, "avx512")) p = SimdPath::kAvx512;
+    else throw Error("VOLMEM_SIMD", env, "unknown path (valid: baseline, avx2, avx512)");
+    if (!cpu_has(p)) throw Error("VOLMEM_SIMD", env, "this CPU does not support that path");
+    return p;
+  }
+  return cpu_has(SimdPath::kAvx512) ? SimdPath::kAvx512 : cpu_has(SimdPath::kAvx2) ? SimdPath::kAvx2 : SimdPath::kBaseline;
+}
+
+std::atomic<int> g_path{-1};
+
+}  // namespace
+
+bool simd_path_supported(SimdPath path) { return cpu_has(path); }
+
+SimdPath simd_path() {
+  int p = g_path.load(std::memory_order_acquire);
+  if (p < 0) {
+    p = int(initial_path());
+    g_path.store(p, std::memory_order_release);
+  }
+  return SimdPath(p);
+}
+
+void set_simd_path(SimdPath path) {
+  if (!cpu_has(path)) throw Error("SIMD path", simd_path_name(path), "this CPU does not support that path");
+  g_path.store(int(path), std::memory_order_release);
+}
+
+const char* simd_path_name(SimdPath path) {
+  switch (path) {
+    case SimdPath::kBaseline: return "baseline";
+    case SimdPath::kAvx2: return "avx2";
+    case SimdPath::kAvx512: return "avx512";
+  }
+  return "?";
+}
+
 Compositor::Compositor(const RenderSetup& setup) : setup_(&setup) {
+  params_.sigma = setup.lut.sigma.data();
+  params_.entries = setup.lut.entries.data();
+  params_.alpha_fixed = setup.alpha_fixed.empty() ? nullptr : setup.alpha_fixed.data();
+  params_.ambient = setup.ambient;
+  params_.diffuse = setup.diffuse;
+  params_.specular = setup.specular;
+  params_.shininess = setup.shininess;
+  for (int i = 0; i < 3; ++i) {
+    params_.light[i] = setup.light[i];
+    params_.half[i] = setup.half[i];
+    params_.grad_scale[i] = setup.grad_scale[i];
+  }
+  params_.threshold2 = setup.gradient_threshold * setup.gradient_threshold;
+  switch (simd_path()) {
+    case SimdPath::kAvx512: shade_ = &kernel_avx512::shade; break;
+    case SimdPath::kAvx2: shade_ = &kernel_avx2::shade; break;
+    default: shade_ = &kernel_baseline::shade; break;
+  }
   const size_t pixels = size_t(setup.grid_width) * setup.grid_height;
   accum_.assign(pixels * 4, 0.f);
   if (setup.shadows) {
@@ -151,6 +238,21 @@ Compositor::Compositor(const RenderSetup& setup) : setup_(&setup) {
     light_next_.assign(pixels, 1.f);
     slice_alpha_.assign(pixels, 0.f);
   }
+}
+
+void Compositor::add_batch(SampleBatch& in, BatchOut& o, uint32_t v) {
+  const RenderSetup& s = *setup_;
+  const uint32_t n = in.n;
+  if (n == 0) return;
+  const size_t row = size_t(v) * s.grid_width;
+  if (s.perspective)
+    for (uint32_t i = 0; i < n; ++i) in.len[i] = s.path_length(in.col[i], v);
+  if (s.shadows)
+    for (uint32_t i = 0; i < n; ++i) in.incident[i] = light_[row + in.col[i]];
+  else
+    for (uint32_t i = 0; i < n; ++i) in.incident[i] = 1.f;
+  shade_(params_, in, o);
+  for (uint32_t i = 0; i < n; ++i) composite(row + in.col[i], Rgba{o.r[i], o.g[i], o.b[i], o.a[i]});
 }
 
 void Compositor::advance_light_to(uint32_t slice) {

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "image.h"
+#include "render_kernel.h"
 #include "scene.pb.h"
 #include "trace.pb.h"
 #include "trace_model.h"
@@ -79,6 +80,9 @@ struct RenderSetup {
   // the squared tangents so that length = slice_spacing * sqrt(1 + col_tan2[c] + row_tan2[v]).
   std::vector<float> col_tan2, row_tan2;
   bool perspective = false;
+  // Parallel projection (one path length for every sample): alpha per LUT entry, 1 - exp(-sigma * L),
+  // the same float expression shade_sample would evaluate; empty in perspective.
+  std::vector<float> alpha_fixed;
   // Shadows: light buffer carried slice to slice (see Compositor).
   bool shadows = false;
   double eye[3] = {0, 0, 0}, view_dir[3] = {0, 0, 1}, u_axis[3] = {1, 0, 0}, v_axis[3] = {0, 1, 0};
@@ -118,7 +122,7 @@ inline Rgba shade_sample(const RenderSetup& s, const uint16_t vox[8], int64_t x,
   const float sigma = s.lut.sigma[index];
   if (sigma == 0.f) return Rgba{};
   const float* e = &s.lut.entries[size_t(index) * 4];
-  const float alpha = 1.f - std::exp(-sigma * s.path_length(c, v));
+  const float alpha = s.alpha_fixed.empty() ? 1.f - std::exp(-sigma * s.path_length(c, v)) : s.alpha_fixed[index];
   // Analytic gradient of the trilinear interpolant (same 8 voxels), in world units.
   const float dx0 = (v1 - v0) + fy * ((v3 - v2) - (v1 - v0));
   const float dx1 = (v5 - v4) + fy * ((v7 - v6) - (v5 - v4));
@@ -175,6 +179,10 @@ class Compositor {
     const Rgba s = shade_sample(*setup_, vox, x, y, z, c, v, incident);
     composite(pix, s);
   }
+  // Shades a batch of samples of row v (columns in.col[], each at most once per row) through the
+  // vectorised kernel and composites them: the same result, bit for bit, as add_sample_at on each.
+  // Fills in.len and in.incident itself; out is the caller's scratch (one per thread).
+  void add_batch(SampleBatch& in, BatchOut& out, uint32_t v);
   void composite(size_t pix, const Rgba& s) {
     float* acc = &accum_[pix * 4];
     const float t = 1.f - acc[3];
@@ -198,11 +206,21 @@ class Compositor {
   void light_step(uint32_t next_slice);
 
   const RenderSetup* setup_;
+  KernelParams params_;
+  void (*shade_)(const KernelParams&, const SampleBatch&, BatchOut&);
   std::vector<float> accum_;        // grid_width * grid_height * 4
   std::vector<float> light_, light_next_, slice_alpha_;
   uint32_t light_slice_ = 0;
   uint32_t row_ = 0;
 };
+
+// The batch shader's instruction-set path: the best the CPU supports, unless VOLMEM_SIMD=baseline|avx2|
+// avx512 forces one (a forced path the CPU lacks is an error). Compositors built after set_simd_path use
+// the new path (tests compare them).
+SimdPath simd_path();
+void set_simd_path(SimdPath path);  // throws volmem::Error if the CPU lacks it
+bool simd_path_supported(SimdPath path);
+const char* simd_path_name(SimdPath path);
 
 // Flattens a premultiplied image over an opaque background colour (for PNG output); alpha becomes 1.
 Image flatten_over(const Image& premultiplied, const float background[3]);

@@ -69,12 +69,16 @@ struct ThreadState {
   std::vector<ColumnRun> runs;
   std::vector<size_t> slice_rows_end;    // rows.size() at the end of each slice
   uint64_t sample_total = 0;
+  // The row's samples waiting for the batch shader, and its output.
+  std::unique_ptr<render::SampleBatch> batch = std::make_unique<render::SampleBatch>();
+  std::unique_ptr<render::BatchOut> shaded = std::make_unique<render::BatchOut>();
 };
 
 }  // namespace
 
 struct RenderScratch {
   std::vector<ThreadState> states;
+  FrameTrace spare;  // a recycled frame's vectors (capacity only)
 };
 
 namespace {
@@ -108,7 +112,14 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
                                                                     header_.volume(), g.slice);
   render::Compositor comp(setup);
 
+  if (!scratch_) scratch_ = std::make_unique<RenderScratch>();
   FrameTrace& ft = out.trace;
+  ft.rows = std::move(scratch_->spare.rows);
+  ft.touches = std::move(scratch_->spare.touches);
+  ft.runs = std::move(scratch_->spare.runs);
+  ft.rows.clear();
+  ft.touches.clear();
+  ft.runs.clear();
   ft.subcube_edge = volume_.subcube_edge();
   ft.has_subcubes = opt.record_subcubes;
   ft.has_voxels = opt.record_voxels;
@@ -131,6 +142,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   const bool early = rs.early_termination();
   const float term_alpha = float(rs.termination_alpha());
   const bool leap = rs.space_leaping();
+  const bool shade = opt.shade || early;  // early termination needs the opacities
   const bool want_footprint = leap || opt.record_subcubes;
   const uint32_t gx = subcube_grid_[0], gy = subcube_grid_[1];
   const uint32_t* scx = subcube_of_[0].data();
@@ -175,7 +187,8 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     uint32_t ordinal = 0;
     ColumnRun run{0, 0};  // the run being extended; pushed when the next one starts or the row ends
     int64_t x = p0[0] + int64_t(lo) * step[0], y = p0[1] + int64_t(lo) * step[1], z = p0[2] + int64_t(lo) * step[2];
-    uint16_t vox[8];
+    render::SampleBatch& batch = *st.batch;
+    batch.n = 0;
     for (uint32_t c = lo; c < hi; ++c, x += step[0], y += step[1], z += step[2]) {
       if (early && comp.opacity(c, v) >= term_alpha) {
         in_run = false;
@@ -219,9 +232,27 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
         in_run = true;
       }
       ++run.length;
-      volume_.neighbourhood(bx, by, bz, vox);
-      comp.add_sample_at(vox, x, y, z, c, v);
+      if (shade) {
+        // The sample joins the row's batch; the batch shader gives what comp.add_sample_at would.
+        constexpr float kInvOne = 1.f / float(kFixedOne);
+        uint16_t vox[8];
+        volume_.neighbourhood(bx, by, bz, vox);
+        const uint32_t k = batch.n;
+        for (int j = 0; j < 8; ++j) batch.vox[j][k] = vox[j];
+        batch.fx[k] = float(x & (kFixedOne - 1)) * kInvOne;
+        batch.fy[k] = float(y & (kFixedOne - 1)) * kInvOne;
+        batch.fz[k] = float(z & (kFixedOne - 1)) * kInvOne;
+        batch.col[k] = c;
+        if (++batch.n == render::kBatch) {
+          comp.add_batch(batch, *st.shaded, v);
+          batch.n = 0;
+        }
+      }
       ++ordinal;
+    }
+    if (batch.n) {
+      comp.add_batch(batch, *st.shaded, v);
+      batch.n = 0;
     }
     if (run.length) st.runs.push_back(run);
     if (ordinal == 0) {  // every column terminated or leapt: the row takes no samples and is not recorded
@@ -316,8 +347,15 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   ft.info.set_sample_count(frame_samples);
   ft.info.set_row_count(uint32_t(ft.rows.size()));
   ft.info.set_subcube_touch_count(ft.touches.size());
-  out.image = comp.finish();
+  if (shade) out.image = comp.finish();
   return out;
+}
+
+void FrameRenderer::recycle(RenderedFrame&& frame) const {
+  if (!scratch_) scratch_ = std::make_unique<RenderScratch>();
+  scratch_->spare.rows = std::move(frame.trace.rows);
+  scratch_->spare.touches = std::move(frame.trace.touches);
+  scratch_->spare.runs = std::move(frame.trace.runs);
 }
 
 void fill_hashes(FrameTrace* t) {

@@ -30,6 +30,9 @@ struct RenderOptions {
   uint32_t threads = 1;
   bool record_subcubes = true;  // build the sub-cube stream (rows, first touches)
   bool record_voxels = true;    // mark the frame as carrying the voxel stream
+  // Shade and composite (the image). false: no voxel is read and nothing is shaded unless early ray
+  // termination needs the opacities; the streams are the same, the image is left empty.
+  bool shade = true;
   // Called from one thread after each slice with (slices done, slice count, samples so far in the frame).
   std::function<void(uint32_t, uint32_t, uint64_t)> progress;
 };
@@ -37,7 +40,7 @@ struct RenderOptions {
 struct RenderedFrame {
   FrameGeometry geometry;
   FrameTrace trace;   // info (frame, camera, geometry, counts; hashes filled by the caller), rows, touches, runs
-  Image image;        // premultiplied RGBA, no background
+  Image image;        // premultiplied RGBA, no background (empty when nothing was shaded)
 };
 
 struct RenderScratch;  // per-thread row buffers, kept between frames (renderer.cpp)
@@ -49,6 +52,10 @@ class FrameRenderer {
   FrameRenderer(const BrickedVolume& volume, const pb::TraceHeader& header);
   ~FrameRenderer();
   RenderedFrame render(uint32_t frame, const pb::Camera& camera, const RenderOptions& options) const;
+  // Gives a frame's buffers back once the caller is done with it: the next render() reuses their
+  // capacity instead of fresh pages (a 512^3 frame's streams are ~1 GB; fresh memory costs a page fault
+  // per 4 KiB).
+  void recycle(RenderedFrame&& frame) const;
 
  private:
   const BrickedVolume& volume_;
