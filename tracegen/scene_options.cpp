@@ -29,7 +29,7 @@ void add_scene_options(CLI::App* cmd, RecordRequest* req, SceneOptionText* text)
   cmd->add_option("--termination-alpha", req->termination_alpha, "early termination threshold (default 0.98)");
   cmd->add_flag("--space-leaping", req->space_leaping, "skip samples whose sub-cubes are all transparent");
   cmd->add_flag("--shadows", req->shadows, "absorb incident light (light buffer carried slice to slice)");
-  cmd->add_flag("--default-scene", text->default_scene, "the embedded default scene (128^3 Shepp-Logan, 8-frame orbit, 320x320)");
+  cmd->add_flag("--default-scene", text->default_scene, "the embedded default scene (128^3 Marschner-Lobb, 8-frame orbit, 320x320)");
   cmd->add_flag("--quiet", req->quiet, "no progress line and no summary");
 }
 
