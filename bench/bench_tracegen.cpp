@@ -112,7 +112,7 @@ void BM_RenderStreamsOnly(benchmark::State& state) {
 }
 
 // Render with the batch shader forced to one SIMD path (0 baseline, 1 AVX2, 2 AVX-512; skipped when the
-// CPU lacks it). The images are bit-identical (tests/tracegen/test_simd.cpp); only the speed differs.
+// CPU lacks it). The images are bit-identical (tests/tracegen/simd_test.cpp); only the speed differs.
 void BM_RenderSimdPath(benchmark::State& state) {
   const uint32_t size = uint32_t(state.range(0));
   const auto path = volmem::render::SimdPath(state.range(1));

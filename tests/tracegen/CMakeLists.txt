@@ -9,4 +9,4 @@ volmem_gtest(tracegen_framing_test LABEL tracegen SOURCES framing_test.cpp LIBS 
 target_compile_definitions(tracegen_framing_test PRIVATE VOLMEM_TRACEGEN_BIN="$<TARGET_FILE:tracegen>")
 add_dependencies(tracegen_framing_test tracegen)
 # The batch shader's SIMD paths (each forced in turn) against shade_sample and each other; no-shading mode.
-volmem_gtest(tracegen_simd_test LABEL tracegen SOURCES test_simd.cpp LIBS volmem_tracegen)
+volmem_gtest(tracegen_simd_test LABEL tracegen SOURCES simd_test.cpp LIBS volmem_tracegen)
