@@ -215,10 +215,7 @@ void check_points(const SweepSpec& spec, const std::vector<SweepPoint>& points) 
 // The trace, once, before any point: a bad trace is one error, not one per point. Done by the command,
 // not by run_sweep/emit_jobs, whose runners decide how (and whether) they read the trace.
 void check_sweep_trace(const SweepSpec& spec) {
-  const TraceReader trace(spec.trace);
-  if (trace.index_recovered())
-    throw Error(spec.trace, "index", "the trace is damaged or incomplete (" + trace.recovery_note() +
-                                         "); re-record it or repair it with tracegen");
+  TraceReader(spec.trace).require_intact();
 }
 
 }  // namespace

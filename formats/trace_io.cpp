@@ -1222,6 +1222,13 @@ const pb::TraceHeader& TraceReader::header() const { return impl_->header; }
 uint32_t TraceReader::frame_count() const { return uint32_t(impl_->frames.size()); }
 bool TraceReader::index_recovered() const { return impl_->recovered; }
 const std::string& TraceReader::recovery_note() const { return impl_->note; }
+void TraceReader::require_intact() const {
+  if (impl_->recovered)
+    throw Error(impl_->path, "index", "the trace is damaged or incomplete (" + impl_->note + "); re-record it");
+  if (impl_->header.frame_count() > frame_count())
+    throw Error(impl_->path, "index", "the header announces " + std::to_string(impl_->header.frame_count()) +
+                                          " frames but only " + std::to_string(frame_count()) + " are present");
+}
 const std::vector<ChunkLocation>& TraceReader::chunks() const { return impl_->chunks; }
 const ReadCounters& TraceReader::counters() const { return impl_->counters; }
 

@@ -93,6 +93,10 @@ class TraceReader {
   uint32_t frame_count() const;
   bool index_recovered() const;
   const std::string& recovery_note() const;  // empty unless recovered
+  // The check every tool runs before using a trace's frames: a damaged or incomplete trace (its index
+  // had to be rebuilt, or the header announces more frames than are present) throws volmem::Error
+  // (place "index"), so no report or export silently stands for a different, partial recording.
+  void require_intact() const;
   const std::vector<ChunkLocation>& chunks() const;
 
   pb::FrameInfo read_frame_info(uint32_t frame) const;

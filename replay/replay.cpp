@@ -109,6 +109,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   validate_memory_config(config, config.name().empty() ? "memory config" : "memory config " + config.name());
   const pb::TraceHeader& h = trace.header();
   const std::string& path = trace.path();
+  trace.require_intact();  // replaying part of a recording would silently report a different scene
   if (options.fidelity == Fidelity::kAnalytic) {
     if (options.profile)
       throw Error(path, "--profile", "not available at fidelity analytic (it estimates frame totals, not a "
@@ -117,14 +118,6 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     fill_common_report_fields(trace, config, &r);
     return r;
   }
-  // A damaged or incomplete trace (its index had to be rebuilt, or frames are missing) is refused:
-  // replaying part of a recording would silently report a different scene.
-  if (trace.index_recovered())
-    throw Error(path, "index", "the trace is damaged or incomplete (" + trace.recovery_note() +
-                                   "); re-record it or repair it with tracegen");
-  if (h.frame_count() > trace.frame_count())
-    throw Error(path, "index", "the header announces " + std::to_string(h.frame_count()) + " frames but only " +
-                                   std::to_string(trace.frame_count()) + " are present");
   // The trace must match the machine the config describes.
   const uint32_t trace_n = h.renderer().subcube_edge();
   if (trace_n != config.subcube_edge())

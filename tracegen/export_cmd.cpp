@@ -49,11 +49,7 @@ void register_export_command(CLI::App& app) {
     o.unit = st->unit;
     if (!st->frames.empty()) parse_frame_range(st->frames, &o.frame_first, &o.frame_end);
     volmem::TraceReader reader(st->trace);
-    // Like replay: a damaged or incomplete trace (index rebuilt by the recovery scan) is refused, so an
-    // export never silently stands for a different (partial) recording.
-    if (reader.index_recovered())
-      throw volmem::Error(st->trace, "index", "the trace is damaged or incomplete (" + reader.recovery_note() +
-                                                  "); re-record it");
+    reader.require_intact();
     // progress on a terminal only (DESIGN §5): samples done of the selected frames, rate and ETA
     const bool show = !st->quiet && ::isatty(STDERR_FILENO);
     uint64_t total = 0;

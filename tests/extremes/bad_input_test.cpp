@@ -165,6 +165,11 @@ TEST_P(BadTrace, EveryToolRefusesIt) {
                          path, mention);
   }
   {
+    SCOPED_TRACE("replay run --fidelity analytic");  // reads only the sub-cube stream, refuses a damaged index too
+    expect_clean_refusal({kReplay, "run", path, "--config", memory_config("paper"), "--fidelity", "analytic", "--quiet"},
+                         path, mention);
+  }
+  {
     SCOPED_TRACE("tracegen export");
     expect_clean_refusal({kTracegen, "export", path, "--out", d.file("x.din")}, path, mention, d.file("x.din"));
   }
