@@ -14,11 +14,13 @@
 #include <type_traits>
 #include <vector>
 
+#include "ahead_generator.h"
 #include "image.h"
 #include "memory_system.h"
 #include "models.h"
 #include "render_core.h"
 #include "report.pb.h"
+#include "sample_generator.h"
 #include "volume.h"
 
 namespace volmem::replay {
@@ -41,6 +43,9 @@ struct FrameSetup {
   const VolumeSource* volume = nullptr;
   const render::RenderSetup* render = nullptr;
   bool profile = false;        // one stats.profile entry per work unit (replay run --profile)
+  // Timing level: a second thread generates the pipelines' samples ahead of the cycle loop
+  // (MODEL.md §10.2); same report either way.
+  bool generate_ahead = false;
 };
 
 struct FrameResult {
@@ -71,59 +76,46 @@ struct SingleEntryPostCache {
 template <Mapper MapperT, class PostCacheT, bool kData>
 class FrameEngine {
   static constexpr bool kSingle = std::is_same_v<PostCacheT, SingleEntryPostCache>;
-  // Timing level generates each pipeline's samples ahead (DESIGN §6): which units miss their
-  // post-cache and whether any missing unit's sub-cube changed depend only on the pipeline's own
-  // sample sequence, never on time, so the cycle loop sees a precomputed mask per sample and runs
-  // the sub-cube resolution only when a unit crossed into another sub-cube. Data mode takes the
-  // plain per-sample path (post-cache values depend on time through hazards); tests hold the two
-  // to the same cycles and stalls.
+  // Timing level: each pipeline's samples come generated ahead (sample_generator.h, MODEL.md §10):
+  // which units miss their post-cache and whether any missing unit's sub-cube changed depend only on
+  // the pipeline's own sample sequence, never on time, so the cycle loop sees a precomputed mask per
+  // sample and runs the sub-cube resolution only when a unit crossed into another sub-cube. Data mode
+  // takes the plain per-sample path (post-cache values depend on time through hazards); tests hold
+  // the two to the same cycles and stalls.
   static constexpr bool kFast = !kData;
-  static constexpr uint32_t kBlock = 256;
-  enum Action : uint8_t { kNothing = 0, kResolve = 1, kMerge = 2 };
-  struct Generated {       // the base voxel is in Pipe::gen_b at the same index
-    uint8_t miss;         // units that miss their post-cache
-    uint8_t action;       // kResolve: the missing units `units` may not hit the sub-cube cached for
-                          // them (the other missing ones do); kMerge: the units `units` moved into
-                          // the sub-cube their sibling (unit ^ merge_xor) holds; nothing else changed
-    uint8_t units, merge_xor;
-  };
+  using Inline = InlineStream<PostCacheT, kSingle>;
+  using Ahead = AheadStreams<PostCacheT, kSingle>;
 
  public:
   explicit FrameEngine(const FrameSetup& s)
-      : s_(s), mem_(s.mem, s.grid.subcube_count(), s.rdram) {
-    const uint32_t n = s.grid.n;
-    for (int a = 0; a < 3; ++a) {
-      const uint32_t d = s.grid.dims[a];
-      sc_[a].resize(d + 1);
-      off_[a].resize(d + 1);
-      key_[a].resize(d + 1);
-      uint64_t sc_mul = a == 0 ? 1 : a == 1 ? s.grid.grid[0] : uint64_t(s.grid.grid[0]) * s.grid.grid[1];
-      uint64_t key_mul = a == 0 ? 1 : a == 1 ? s.grid.dims[0] : uint64_t(s.grid.dims[0]) * s.grid.dims[1];
-      uint32_t off_mul = a == 0 ? 1 : a == 1 ? n : n * n;
-      for (uint32_t x = 0; x <= d; ++x) {
-        const uint32_t xc = std::min(x, d - 1);  // voxel b+1 never exceeds dim-1 (renderer clip)
-        sc_[a][x] = (xc / n) * sc_mul;
-        off_[a][x] = (xc % n) * off_mul;
-        key_[a][x] = xc * key_mul;
-      }
-    }
-    n3_ = n * n * n;
-    subcube_shift_ = std::has_single_bit(n) ? uint32_t(std::countr_zero(n)) : 0;  // n >= 2: 0 = not a power of 2
-    uint32_t max_dim = std::max({s.grid.dims[0], s.grid.dims[1], s.grid.dims[2]});
-    subcube_of_.resize(size_t(max_dim) + 2);
-    for (uint32_t b = 0; b < subcube_of_.size(); ++b) subcube_of_[b] = b / n;
-    narrow_ = (uint64_t(max_dim) + 1) << kFracBits < (uint64_t{1} << 31);
+      : s_(s), mem_(s.mem, s.grid.subcube_count(), s.rdram), t_(s.grid) {
     pipes_.resize(s.pipelines);
-    for (Pipe& p : pipes_)
-      for (auto& pc : p.pc) pc = PostCacheT(std::max<uint32_t>(1, s.post_entries));
+    for (uint32_t k = 0; k < s.pipelines; ++k) {
+      pipes_[k].index = k;
+      if constexpr (kData)
+        for (auto& pc : pipes_[k].pc) pc = PostCacheT(std::max<uint32_t>(1, s.post_entries));
+    }
   }
 
   FrameResult run_voxel() {
     if constexpr (kData) comp_.emplace(*s_.render);
+    if constexpr (kFast) {
+      const bool prefetch = s_.prefetcher != nullptr;
+      if (s_.generate_ahead) {
+        ahead_ = std::make_unique<Ahead>(*s_.frame, t_, s_.units, s_.pipelines, prefetch, s_.post_entries);
+      } else {
+        inline_.reserve(s_.pipelines);
+        for (uint32_t k = 0; k < s_.pipelines; ++k) inline_.emplace_back(*s_.frame, t_, prefetch, s_.post_entries);
+      }
+    }
     uint64_t t = 0;
     for (uint32_t w = 0; w < s_.units.size(); ++w) {
       prefetch_at_unit_start(w, t);
       t = run_voxel_unit(w, t);
+    }
+    if constexpr (kFast) {
+      if (ahead_) ahead_->add_reads(&reads_);
+      for (const Inline& g : inline_) g.add_reads(&reads_);
     }
     finish_stats(t);
     if constexpr (kData) result_.image = comp_->finish();
@@ -144,42 +136,37 @@ class FrameEngine {
   }
 
  private:
+  // One pipeline's state in the cycle loop.
   struct Pipe {
-    // cursor over the chunk's samples
-    uint32_t row = 0, run = 0, col = 0, run_end = 0;
-    int64_t x = 0, y = 0, z = 0;
-    uint64_t left = 0;  // samples the cursor has not yet passed
+    uint32_t index = 0;
     uint64_t todo = 0;  // samples of the chunk not yet completed
-    // sample in progress
+    // sample in progress: its post-cache misses and the reads not yet granted a port
     bool in_progress = false;
     uint8_t miss = 0, rem = 0;
-    uint32_t bx = 0, by = 0, bz = 0;
-    bool have_last = false;
-    uint64_t key[8] = {};
-    uint64_t read_id[8] = {};
-    uint32_t read_slot[8] = {};
-    uint32_t read_off[8] = {};
-    uint16_t uval[8] = {};                  // data mode: the value each unit delivered
-    // single-entry post-caches: each unit's last voxel (~0: none yet) and, fast path, its sub-cube
-    uint32_t cx[2] = {~0u, ~0u}, cy[2] = {~0u, ~0u}, cz[2] = {~0u, ~0u};
-    uint32_t gen_base[3] = {};  // fast path: the base of the last generated sample
-    bool gen_started = false;
-    uint64_t verified_timed[8] = {}, verified_until[8] = {};
+    uint32_t bx = 0, by = 0, bz = 0;  // its base voxel
     // resolved sub-cube per unit (valid for one work unit: epoch)
+    uint64_t read_id[8] = {};
     uint64_t cached_id[8] = {};
     uint32_t cached_slot[8] = {}, cached_gen[8] = {}, cached_epoch[8] = {};
-    PostCacheT pc[8];
-    uint64_t contention = 0, last_done = 0, samples = 0;
-    // Summary of verified_*: every unit in ok_mask was verified at timed count ok_timed and stays
+    // slot checks: unit u's check holds while no fill is timed (verified_timed) and before
+    // verified_until. Summary: every unit in ok_mask was verified at timed count ok_timed and stays
     // verified before cycle ok_until, so a sample missing only those units needs no slot check.
+    uint64_t verified_timed[8] = {}, verified_until[8] = {};
     uint8_t ok_mask = 0;
     uint64_t ok_timed = 0, ok_until = 0;
-    // Timing fast path: samples generated ahead of the cycle loop (see generate()).
-    uint64_t gen_id[8] = {};
-    uint8_t gen_valid = 0;
+    // per work unit
+    uint64_t contention = 0, last_done = 0, samples = 0;
+    // timing level: the generated block being consumed (sample_generator.h)
+    const GeneratedBlock* blk = nullptr;
     uint32_t blk_pos = 0, blk_len = 0;
-    Generated block[kBlock];
-    uint32_t gen_b[3][kBlock];  // base voxel of each generated sample, per axis
+    // data level (plain path): the cursor, the post-caches and the values the units delivered
+    SampleCursor cur;
+    bool have_last = false;
+    uint32_t cand[3][2] = {{~0u, ~0u}, {~0u, ~0u}, {~0u, ~0u}};  // single-entry post-caches
+    uint64_t key[8] = {};
+    uint32_t read_off[8] = {};
+    uint16_t uval[8] = {};
+    PostCacheT pc[8];
   };
   struct Frozen {
     uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0;
@@ -284,9 +271,9 @@ class FrameEngine {
   uint16_t read_value(uint32_t slot, uint32_t off) {
     SlotState& st = mem_.slots[slot];
     if (st.current == kNoSubcube) return 0;
-    if (slot_data_.size() < (size_t(slot) + 1) * n3_)  // grows with the slots actually used
-      slot_data_.resize(std::max(slot_data_.size() * 2, (size_t(slot) + 1) * n3_));
-    uint16_t* buf = &slot_data_[size_t(slot) * n3_];
+    if (slot_data_.size() < (size_t(slot) + 1) * t_.n3)  // grows with the slots actually used
+      slot_data_.resize(std::max(slot_data_.size() * 2, (size_t(slot) + 1) * t_.n3));
+    uint16_t* buf = &slot_data_[size_t(slot) * t_.n3];
     if (st.loaded != st.current) load_subcube(st.current, buf), st.loaded = st.current;
     return buf[off];
   }
@@ -300,115 +287,65 @@ class FrameEngine {
     const uint32_t sx = std::min(n, g.dims[0] - x0), sy = std::min(n, g.dims[1] - y0), sz = std::min(n, g.dims[2] - z0);
     box_.resize(size_t(sx) * sy * sz);
     s_.volume->read_box(x0, y0, z0, sx, sy, sz, box_.data());
-    std::fill(buf, buf + n3_, uint16_t(0));
+    std::fill(buf, buf + t_.n3, uint16_t(0));
     for (uint32_t z = 0; z < sz; ++z)
       for (uint32_t y = 0; y < sy; ++y)
         for (uint32_t x = 0; x < sx; ++x) buf[x + n * (y + n * z)] = box_[x + sx * (y + size_t(sy) * z)];
   }
 
   // ---- voxel level ----
-  void seek(Pipe& p, const WorkUnit& u, uint64_t ordinal) {
-    const FrameTrace& f = *s_.frame;
-    uint32_t r = u.row_begin;
-    while (ordinal >= f.rows[r].sample_count) ordinal -= f.rows[r++].sample_count;
-    const RowRecord& row = f.rows[r];
-    uint32_t k = 0;
-    while (ordinal >= f.runs[row.run_begin + k].length) ordinal -= f.runs[row.run_begin + k++].length;
-    set_run(p, r, k, uint32_t(ordinal));
-  }
-  void set_run(Pipe& p, uint32_t r, uint32_t k, uint32_t within) {
-    const RowRecord& row = s_.frame->rows[r];
-    const ColumnRun& run = s_.frame->runs[row.run_begin + k];
-    p.row = r;
-    p.run = k;
-    p.col = run.begin + within;
-    p.run_end = run.begin + run.length;
-    p.x = row.p0[0] + int64_t(p.col) * row.step[0];
-    p.y = row.p0[1] + int64_t(p.col) * row.step[1];
-    p.z = row.p0[2] + int64_t(p.col) * row.step[2];
-  }
-  void advance(Pipe& p) {
-    if (--p.left == 0) return;
-    const RowRecord& row = s_.frame->rows[p.row];
-    if (++p.col < p.run_end) {
-      p.x += row.step[0];
-      p.y += row.step[1];
-      p.z += row.step[2];
-      return;
-    }
-    uint32_t r = p.row, k = p.run + 1;
-    while (k >= s_.frame->rows[r].run_count) {
-      ++r;
-      k = 0;
-    }
-    set_run(p, r, k, 0);
-  }
-
-  // Which of the 8 units miss their post-cache for the sample with base (bx, by, bz) (MODEL.md §2,
-  // §9.1), advancing the post-caches: per axis, unit u's voxel is the even (u bit 0) or odd (u bit 1)
-  // one of {b, b+1}, so the 8 units' coordinates come from 2 candidates per axis. Plain path: the
-  // misses are inserted when the sample completes; fast path: at once (same order per pipeline).
+  // Data level (plain path): which of the 8 units miss their post-cache for the sample with base
+  // (bx, by, bz) (MODEL.md §2, §9.1), with the values of those that hit; the misses are inserted when
+  // the sample completes. The timing level's generator does the same ahead (sample_generator.h).
   uint8_t post_cache_misses(Pipe& p, uint32_t bx, uint32_t by, uint32_t bz) {
     if (p.have_last && bx == p.bx && by == p.by && bz == p.bz && s_.post_entries > 0)
       return 0;  // same base: every unit's voxel is its post-cache's newest entry
     p.bx = bx;
     p.by = by;
     p.bz = bz;
-    const uint32_t cx[2] = {(bx + 1) & ~1u, bx | 1u}, cy[2] = {(by + 1) & ~1u, by | 1u},
-                   cz[2] = {(bz + 1) & ~1u, bz | 1u};
+    const uint32_t cand[3][2] = {{(bx + 1) & ~1u, bx | 1u}, {(by + 1) & ~1u, by | 1u}, {(bz + 1) & ~1u, bz | 1u}};
     uint8_t miss = 0;
     if constexpr (kSingle) {
-      // One entry per unit: a unit misses exactly when its voxel coordinate changed on some axis.
-      miss = p.have_last ? uint8_t((cx[0] != p.cx[0] ? 0x55 : 0) | (cx[1] != p.cx[1] ? 0xAA : 0) |
-                                   (cy[0] != p.cy[0] ? 0x33 : 0) | (cy[1] != p.cy[1] ? 0xCC : 0) |
-                                   (cz[0] != p.cz[0] ? 0x0F : 0) | (cz[1] != p.cz[1] ? 0xF0 : 0))
-                         : uint8_t(0xFF);
-      for (int i = 0; i < 2; ++i) p.cx[i] = cx[i], p.cy[i] = cy[i], p.cz[i] = cz[i];
+      miss = p.have_last ? single_entry_misses(cand, p.cand) : uint8_t(0xFF);
+      for (int a = 0; a < 3; ++a) p.cand[a][0] = cand[a][0], p.cand[a][1] = cand[a][1];
     } else {
-      const uint64_t kx[2] = {cx[0], cx[1]}, ky[2] = {key_[1][cy[0]], key_[1][cy[1]]},
-                     kz[2] = {key_[2][cz[0]], key_[2][cz[1]]};
+      const uint64_t kx[2] = {cand[0][0], cand[0][1]}, ky[2] = {t_.key[1][cand[1][0]], t_.key[1][cand[1][1]]},
+                     kz[2] = {t_.key[2][cand[2][0]], t_.key[2][cand[2][1]]};
       for (uint32_t u = 0; u < 8; ++u) {
         const uint64_t key = kx[u & 1] + ky[(u >> 1) & 1] + kz[u >> 2];
         p.key[u] = key;
         uint16_t v;
         if (s_.post_entries > 0 && p.pc[u].lookup(key, &v)) {
-          if constexpr (kData) p.uval[u] = v;
+          p.uval[u] = v;
           continue;
         }
         miss |= uint8_t(1u << u);
-        if constexpr (kFast)
-          if (s_.post_entries > 0) p.pc[u].insert(key, 0);
       }
     }
     p.have_last = true;
     return miss;
   }
 
-  // The sub-cubes of the 8 units' voxels for base (bx, by, bz): id of unit u =
-  // ix[u & 1] + iy[(u >> 1) & 1] + iz[u >> 2].
-  struct UnitSubcubes {
-    uint64_t ix[2], iy[2], iz[2];
-    uint64_t id(uint32_t u) const { return ix[u & 1] + iy[(u >> 1) & 1] + iz[u >> 2]; }
-  };
-  UnitSubcubes unit_subcubes(uint32_t bx, uint32_t by, uint32_t bz) const {
-    return {{sc_[0][(bx + 1) & ~1u], sc_[0][bx | 1u]},
-            {sc_[1][(by + 1) & ~1u], sc_[1][by | 1u]},
-            {sc_[2][(bz + 1) & ~1u], sc_[2][bz | 1u]}};
-  }
-
   // Plain path: a sample is about to be processed: find its post-cache misses and resolve them.
   void take(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
     p.in_progress = true;
-    p.miss = p.rem =
-        post_cache_misses(p, uint32_t(p.x >> kFracBits), uint32_t(p.y >> kFracBits), uint32_t(p.z >> kFracBits));
+    p.miss = p.rem = post_cache_misses(p, uint32_t(p.cur.x >> kFracBits), uint32_t(p.cur.y >> kFracBits),
+                                       uint32_t(p.cur.z >> kFracBits));
     if (p.miss) resolve_reads(p, p.miss, w, c, fz);
+  }
+
+  // Fast path: the pipeline's next generated block (the previous one is fully consumed).
+  void refill(Pipe& p) {
+    p.blk = ahead_ ? ahead_->next(p.index) : inline_[p.index].next();
+    p.blk_pos = 0;
+    p.blk_len = p.blk->len;
   }
 
   // Fast path: the next generated sample; resolution only if a missing unit changed sub-cube.
   void take_generated(Pipe& p, uint32_t w, uint64_t& c, Frozen& fz) {
-    if (p.blk_pos == p.blk_len) generate(p);
+    if (p.blk_pos == p.blk_len) refill(p);
     const uint32_t at = p.blk_pos++;
-    const Generated& g = p.block[at];
+    const Generated& g = p.blk->g[at];
     p.in_progress = true;
     p.miss = p.rem = g.miss;
     if (g.action == kResolve) {
@@ -421,9 +358,9 @@ class FrameEngine {
 
   // The base voxel of generated sample `at`, where resolve_reads() / known_reads() look for it.
   void load_base(Pipe& p, uint32_t at) {
-    p.bx = p.gen_b[0][at];
-    p.by = p.gen_b[1][at];
-    p.bz = p.gen_b[2][at];
+    p.bx = p.blk->base[0][at];
+    p.by = p.blk->base[1][at];
+    p.bz = p.blk->base[2][at];
   }
 
   // The units in `units` moved into the sub-cube their sibling (u ^ x) holds, resolved in this work
@@ -443,204 +380,6 @@ class FrameEngine {
     const bool odd_side = (std::countr_zero(units) & x) != 0;
     const uint8_t from = odd_side ? uint8_t(p.ok_mask << x) : uint8_t(p.ok_mask >> x);
     p.ok_mask = uint8_t((p.ok_mask & ~units) | (from & units));
-  }
-
-  // Generates the pipeline's next samples (at most kBlock) from its cursor, a run at a time. The
-  // action replays the cache test of known_reads() (cached_id / cached_epoch) on the generator's own
-  // copy, which sees the same reads in the same order; without a prefetcher that test also depends
-  // on time (the valid flag), so every sample with a miss is resolved.
-  void generate(Pipe& p) {
-    uint32_t k = 0;
-    while (k < kBlock && p.left > 0) {
-      const RowRecord& row = s_.frame->rows[p.row];
-      const uint32_t count = uint32_t(std::min<uint64_t>({uint64_t(p.run_end - p.col), p.left, uint64_t(kBlock - k)}));
-      if (kSingle && narrow_) {
-        if (subcube_shift_) generate_single<true>(p, row, count, k);
-        else generate_single<false>(p, row, count, k);
-      } else {
-        generate_general(p, row, count, k);
-      }
-      k += count;
-      skip(p, row, count);
-    }
-    p.blk_pos = 0;
-    p.blk_len = k;
-  }
-
-  // Moves the cursor `count` samples on within its run (to the next run if it ends there).
-  void skip(Pipe& p, const RowRecord& row, uint32_t count) {
-    p.left -= count;
-    p.col += count;
-    p.x += int64_t(count) * row.step[0];
-    p.y += int64_t(count) * row.step[1];
-    p.z += int64_t(count) * row.step[2];
-    if (p.left == 0 || p.col < p.run_end) return;
-    uint32_t r = p.row, k = p.run + 1;
-    while (k >= s_.frame->rows[r].run_count) {
-      ++r;
-      k = 0;
-    }
-    set_run(p, r, k, 0);
-  }
-
-  // Single-entry post-caches, per axis from the base b and the previous base pb: the even
-  // candidate (b+1)&~1 changes iff (b+1)^(pb+1) > 1, the odd one b|1 iff b^pb > 1 (so a unit misses
-  // iff one of its coordinates changed); for even n the even candidate lies in sub-cube (b+1)/n and
-  // the odd one in b/n, so a unit's sub-cube changed iff one of those changed. kPow2: n = 1 << shift.
-  // Each axis is one pass over the run in 32-bit arithmetic (positions < 2^31: narrow_), which the
-  // compiler vectorises; a last scalar pass turns the bits into masks and actions.
-  // kPow2: `sub` is log2 n; else it is unused and q maps b -> b / n.
-  template <bool kPow2, int A>
-  static uint32_t axis_bits(uint32_t b, uint32_t pb, uint32_t sub, const uint32_t* q) {
-    const uint32_t e = (b + 1) ^ (pb + 1), o = b ^ pb;
-    uint32_t v = uint32_t(e > 1) << (2 * A) | uint32_t(o > 1) << (2 * A + 1);  // bits 0-5: candidate changed
-    if constexpr (kPow2) {  // bits 6-11: candidate's sub-cube changed; 12-14: candidates in two sub-cubes
-      v |= uint32_t((e >> sub) != 0) << (6 + 2 * A) | uint32_t((o >> sub) != 0) << (7 + 2 * A) |
-           uint32_t(((b + 1) & ((1u << sub) - 1)) == 0) << (12 + A);
-    } else {
-      v |= uint32_t(q[b + 1] != q[pb + 1]) << (6 + 2 * A) | uint32_t(q[b] != q[pb]) << (7 + 2 * A) |
-           uint32_t(q[b + 1] != q[b]) << (12 + A);
-    }
-    return v;
-  }
-
-  template <bool kPow2, int A>
-  void axis_pass(Pipe& p, int64_t pos, int64_t step, uint32_t count, uint32_t at) {
-    uint32_t* __restrict base = p.gen_b[A] + at;
-    uint16_t* __restrict bits = scratch_bits_;
-    const uint32_t sub = subcube_shift_;
-    const uint32_t* q = subcube_of_.data();
-    const uint32_t x0 = uint32_t(pos), dx = uint32_t(step);  // mod 2^32: exact while positions < 2^31
-    // The run's first sample follows the pipeline's previous sample (a position x0 - dx may not exist).
-    base[0] = x0 >> kFracBits;
-    const uint16_t v0 = uint16_t(axis_bits<kPow2, A>(base[0], p.gen_base[A], sub, q));
-    bits[0] = A == 0 ? v0 : uint16_t(bits[0] | v0);
-    uint32_t px = x0, x = x0 + dx;
-    for (uint32_t i = 1; i < count; ++i, px = x, x += dx) {
-      const uint32_t b = x >> kFracBits, pb = px >> kFracBits;
-      base[i] = b;
-      const uint16_t v = uint16_t(axis_bits<kPow2, A>(b, pb, sub, q));
-      bits[i] = A == 0 ? v : uint16_t(bits[i] | v);
-    }
-  }
-
-  template <bool kPow2>
-  void generate_single(Pipe& p, const RowRecord& row, uint32_t count, uint32_t at) {
-    static_assert(kBlock < 65536);
-    if (count == 0) return;
-    axis_pass<kPow2, 0>(p, p.x, row.step[0], count, at);
-    axis_pass<kPow2, 1>(p, p.y, row.step[1], count, at);
-    axis_pass<kPow2, 2>(p, p.z, row.step[2], count, at);
-    Generated* out = p.block + at;
-    uint8_t first = p.gen_started ? 0 : 0xFF;  // the frame's first sample misses everywhere
-    uint8_t valid = p.gen_valid;
-    const bool prefetch = s_.prefetcher != nullptr;
-    uint64_t reads_lo = 0, reads_hi = 0;  // count <= kBlock fits the 16-bit lanes
-    uint32_t i = 0;
-    for (; i < count && (valid != 0xFF || !prefetch); ++i) {
-      const uint32_t bits = scratch_bits_[i];
-      const uint8_t miss = kMovedUnits[bits & 63] | first;
-      first = 0;
-      const MoveAction& m = kMoveActions[bits >> 6];
-      Generated& g = out[i];
-      g.miss = miss;
-      g.units = (prefetch ? (m.units | uint8_t(~valid)) : 0xFF) & miss;
-      g.action = g.units ? kResolve : kNothing;
-      reads_lo += kSpread[0][miss];
-      reads_hi += kSpread[1][miss];
-      if (prefetch && m.action == kMerge) {
-        // A merge only if the siblings were resolved in this work unit and every other missing
-        // unit is cached.
-        const bool odd_side = (std::countr_zero(m.units) & m.merge_xor) != 0;
-        const uint8_t siblings = odd_side ? uint8_t(m.units >> m.merge_xor) : uint8_t(m.units << m.merge_xor);
-        if ((valid & siblings) == siblings && (uint8_t(~valid) & miss & uint8_t(~m.units)) == 0) {
-          g.action = kMerge;
-          g.units = m.units;
-          g.merge_xor = m.merge_xor;
-        }
-      }
-      valid |= miss;
-    }
-    // Prefetch on and every unit cached in this work unit (the usual case after its first
-    // samples): the loop above reduces to kMoveActions' entry, without the per-sample tests of
-    // validity (a separate loop because this is the hottest one of the timing level).
-    for (; i < count; ++i) {
-      const uint32_t bits = scratch_bits_[i];
-      const uint8_t miss = kMovedUnits[bits & 63] | first;
-      first = 0;
-      const MoveAction& m = kMoveActions[bits >> 6];
-      Generated& g = out[i];
-      g.miss = miss;
-      g.action = m.action;
-      g.units = m.units;
-      g.merge_xor = m.merge_xor;
-      reads_lo += kSpread[0][miss];
-      reads_hi += kSpread[1][miss];
-    }
-    for (int a = 0; a < 3; ++a) p.gen_base[a] = p.gen_b[a][at + count - 1];
-    add_unit_reads(reads_lo, reads_hi);
-    p.gen_started = true;
-    p.gen_valid = valid;
-  }
-
-  // Units whose sub-cube changed, from the moved-candidate bits of generate_single().
-  static constexpr auto kMovedUnits = [] {
-    std::array<uint8_t, 64> t{};
-    constexpr uint8_t units[6] = {0x55, 0xAA, 0x33, 0xCC, 0x0F, 0xF0};
-    for (uint32_t m = 0; m < 64; ++m)
-      for (int j = 0; j < 6; ++j)
-        if (m >> j & 1) t[m] |= units[j];
-    return t;
-  }();
-
-  // The action of a sample from its moved-candidate bits (low 6) and split axes (high 3), i.e. bits >> 6
-  // of generate_single(), when every unit is cached: resolve the units whose sub-cube changed (they
-  // always miss), or, when a single candidate moved into the sub-cube its axis's other candidate
-  // holds (that axis not split), merge them from their siblings.
-  struct MoveAction {
-    uint8_t action, units, merge_xor;
-  };
-  static constexpr auto kMoveActions = [] {
-    std::array<MoveAction, 512> t{};
-    for (uint32_t k = 0; k < 512; ++k) {
-      const uint32_t mc = k & 63, split = k >> 6;
-      const uint8_t moved = kMovedUnits[mc];
-      t[k] = {moved ? uint8_t(kResolve) : uint8_t(kNothing), moved, 0};
-      if (mc && (mc & (mc - 1)) == 0) {
-        const int j = std::countr_zero(mc), axis = j >> 1;
-        if (!(split >> axis & 1)) t[k] = {uint8_t(kMerge), moved, uint8_t(1u << axis)};
-      }
-    }
-    return t;
-  }();
-
-  void generate_general(Pipe& p, const RowRecord& row, uint32_t count, uint32_t at) {
-    int64_t x = p.x, y = p.y, z = p.z;
-    for (uint32_t i = 0; i < count; ++i, x += row.step[0], y += row.step[1], z += row.step[2]) {
-      Generated& g = p.block[at + i];
-      const uint32_t bx = p.gen_b[0][at + i] = uint32_t(x >> kFracBits);
-      const uint32_t by = p.gen_b[1][at + i] = uint32_t(y >> kFracBits);
-      const uint32_t bz = p.gen_b[2][at + i] = uint32_t(z >> kFracBits);
-      g.miss = post_cache_misses(p, bx, by, bz);
-      g.action = kNothing;
-      add_unit_reads(kSpread[0][g.miss], kSpread[1][g.miss]);
-      if (!g.miss) continue;
-      if (!s_.prefetcher) {
-        g.action = kResolve;
-        g.units = g.miss;
-        continue;
-      }
-      const UnitSubcubes sc = unit_subcubes(bx, by, bz);
-      g.units = 0;
-      for (uint32_t m = g.miss; m; m &= m - 1) {
-        const uint32_t u = uint32_t(std::countr_zero(m));
-        const uint64_t id = sc.id(u);
-        if (!(p.gen_valid >> u & 1) || p.gen_id[u] != id) g.units |= uint8_t(1u << u);
-        p.gen_id[u] = id;
-      }
-      if (g.units) g.action = kResolve;
-      p.gen_valid |= g.miss;
-    }
   }
 
   // Resolves the sub-cubes of the sample's post-cache misses (p.miss at base p.bx/by/bz) that are not
@@ -674,7 +413,7 @@ class FrameEngine {
   // pending[] and returns how many; idempotent, so it may run again on the same sample.
   // `units`: the missing units to look at (the others are known to hit their cached sub-cube).
   int known_reads(Pipe& p, uint8_t units, uint64_t* pending) {
-    const UnitSubcubes sc = unit_subcubes(p.bx, p.by, p.bz);
+    const UnitSubcubes sc = unit_subcubes(t_, p.bx, p.by, p.bz);
     int npending = 0;
     for (uint32_t m = units; m; m &= m - 1) {
       const uint32_t u = uint32_t(std::countr_zero(m));
@@ -683,7 +422,7 @@ class FrameEngine {
       if constexpr (kData) {
         const uint32_t cx[2] = {(p.bx + 1) & ~1u, p.bx | 1u}, cy[2] = {(p.by + 1) & ~1u, p.by | 1u},
                        cz[2] = {(p.bz + 1) & ~1u, p.bz | 1u};
-        p.read_off[u] = off_[0][cx[u & 1]] + off_[1][cy[(u >> 1) & 1]] + off_[2][cz[u >> 2]];
+        p.read_off[u] = t_.off[0][cx[u & 1]] + t_.off[1][cy[(u >> 1) & 1]] + t_.off[2][cz[u >> 2]];
       }
       if (p.cached_id[u] == id && p.cached_epoch[u] == epoch_ &&
           (s_.prefetcher || mem_.valid(Assignment{p.cached_gen[u], 0, 0})))
@@ -730,19 +469,19 @@ class FrameEngine {
       }
     }
     if constexpr (kData) {
-      add_unit_reads(kSpread[0][miss], kSpread[1][miss]);  // the fast path counts when it generates
-      const RowRecord& row = s_.frame->rows[p.row];
+      reads_.add(UnitReadCounter::kSpread[0][miss], UnitReadCounter::kSpread[1][miss]);  // the fast path counts when it generates
+      const RowRecord& row = s_.frame->rows[p.cur.row];
       const uint32_t bp = (p.bx & 1) | (p.by & 1) << 1 | (p.bz & 1) << 2;
       uint16_t vox[8];
       for (uint32_t u = 0; u < 8; ++u) vox[u ^ bp] = p.uval[u];
       comp_->begin_row(row.slice, row.v);
-      comp_->add_sample(vox, p.x, p.y, p.z, p.col);
+      comp_->add_sample(vox, p.cur.x, p.cur.y, p.cur.z, p.cur.col);
     }
     p.in_progress = false;
     p.last_done = c;
     ++p.samples;
     --p.todo;
-    if constexpr (!kFast) advance(p);
+    if constexpr (!kFast) p.cur.skip(*s_.frame, 1);
   }
 
   // Slot checks of the sample's reads. A unit's check is cached until a new fill is timed or the
@@ -782,17 +521,19 @@ class FrameEngine {
     for (uint32_t k = 0; k < P; ++k) {
       Pipe& p = pipes_[k];
       const uint64_t first = k * L;
-      p.left = p.todo = first < u.samples ? std::min(L, u.samples - first) : 0;
+      p.todo = first < u.samples ? std::min(L, u.samples - first) : 0;
       p.contention = 0;
       p.samples = 0;
       p.last_done = start;
       p.in_progress = false;
-      p.gen_valid = 0;  // the generator's copy of the cache test starts afresh (epoch_)
-      p.blk_pos = p.blk_len = 0;
-      if (p.left) {
-        seek(p, u, first);
-        ++active;
+      assert(p.blk_pos == p.blk_len);  // the previous chunk was consumed to its end
+      if constexpr (kFast) {
+        if (!ahead_) inline_[k].start_unit(u, first, p.todo);
+      } else if (p.todo) {
+        p.cur.left = p.todo;
+        p.cur.seek(*s_.frame, u, first);
       }
+      active += p.todo > 0;
     }
     Frozen fz;
     uint64_t c = start;
@@ -857,7 +598,7 @@ class FrameEngine {
     for (uint32_t k = 0; k < NP; ++k) {
       Pipe& p = pipes_[k];
       if (p.in_progress || p.todo == 0) return 0;
-      if (p.blk_pos == p.blk_len) generate(p);
+      if (p.blk_pos == p.blk_len) refill(p);
       n = std::min<uint64_t>(n, p.blk_len - p.blk_pos);
       pp[k] = &p;
     }
@@ -875,10 +616,10 @@ class FrameEngine {
       // The common stretch first, a branch per cycle: no action, no check, no clash.
       const uint64_t end = std::min(n, limit);
       if constexpr (NP == 1) {
-        const Generated* g0 = pp[0]->block + pp[0]->blk_pos;
+        const Generated* g0 = pp[0]->blk->g + pp[0]->blk_pos;
         while (i < end && !(g0[i].action | (g0[i].miss & ~ok[0]))) ++i;
       } else {
-        const Generated *g0 = pp[0]->block + pp[0]->blk_pos, *g1 = pp[1]->block + pp[1]->blk_pos;
+        const Generated *g0 = pp[0]->blk->g + pp[0]->blk_pos, *g1 = pp[1]->blk->g + pp[1]->blk_pos;
         const uint8_t ok0 = ok[0], ok1 = ok[1];
         while (i < end && !(g0[i].action | g1[i].action | (g0[i].miss & ~ok0) | (g1[i].miss & ~ok1) |
                             (g0[i].miss & g1[i].miss & clash)))
@@ -887,7 +628,7 @@ class FrameEngine {
       if (i == end) break;
       uint8_t any = 0;
       for (uint32_t k = 0; k < NP; ++k) {
-        const Generated& g = pp[k]->block[pp[k]->blk_pos + i];
+        const Generated& g = pp[k]->blk->g[pp[k]->blk_pos + i];
         if (g.action) {
           if (!known_action(*pp[k], g)) goto stop;
           refresh(k, i);
@@ -914,7 +655,7 @@ class FrameEngine {
       merge_from_siblings(p, g.units, g.merge_xor);
       return true;
     }
-    load_base(p, uint32_t(&g - p.block));
+    load_base(p, uint32_t(&g - p.blk->g));
     p.miss = g.miss;
     uint64_t pending[8];
     return known_reads(p, g.units, pending) == 0;
@@ -1076,10 +817,10 @@ class FrameEngine {
     s.set_ideal_cycles(ideal_);
     s.set_subcubes_touched(touched_);
     uint64_t reads = 0;
-    for (uint64_t r : unit_reads_) reads += r;
+    for (uint64_t r : reads_.reads) reads += r;
     s.set_main_cache_reads(reads);
     s.set_post_cache_hits(8 * samples_ - reads);
-    s.set_max_unit_reads(*std::max_element(unit_reads_, unit_reads_ + 8));
+    s.set_max_unit_reads(*std::max_element(reads_.reads, reads_.reads + 8));
     result_.mapper_bytes = mem_.mapper.memory_bytes();
   }
 
@@ -1097,14 +838,7 @@ class FrameEngine {
 
   const FrameSetup& s_;
   MemorySystem<MapperT> mem_;
-  std::vector<uint64_t> sc_[3];
-  std::vector<uint32_t> off_[3];
-  std::vector<uint64_t> key_[3];
-  uint32_t n3_ = 0;
-  uint32_t subcube_shift_ = 0;         // log2 n if n is a power of two, else 0
-  std::vector<uint32_t> subcube_of_;   // b -> b / n (n not a power of two)
-  bool narrow_ = false;                // every fixed-point position fits 31 bits (generate_single)
-  uint16_t scratch_bits_[kBlock];      // generate_single's per-axis passes
+  const GridTables t_;
   std::vector<Pipe> pipes_;
   std::vector<uint64_t> need_;
   uint32_t prefetched_ = 0;  // bank-space lead: work units [0, prefetched_) processed
@@ -1117,24 +851,10 @@ class FrameEngine {
     uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0, port_contention = 0;
   } st_;
   uint64_t cycles_ = 0, ideal_ = 0, samples_ = 0, hazards_ = 0, touched_ = 0;
-  uint64_t unit_reads_[8] = {};  // main-cache reads per memory unit
+  UnitReadCounter reads_;  // main-cache reads per memory unit (fast path: the generators' too)
+  std::vector<Inline> inline_;    // timing level, one thread: each pipeline's generator
+  std::unique_ptr<Ahead> ahead_;  // timing level, generate_ahead: the generator thread
   uint64_t profile_fills_ = 0, profile_rotations_ = 0;  // --profile: counts at the previous unit's end
-
-  // Per-unit read counting without a memory increment per sample: a miss mask spread to one
-  // 16-bit lane per unit (units 0-3 and 4-7), summed in registers and flushed per generated block.
-  static constexpr auto kSpread = [] {
-    std::array<std::array<uint64_t, 256>, 2> t{};
-    for (uint32_t m = 0; m < 256; ++m)
-      for (uint32_t u = 0; u < 8; ++u)
-        if (m >> u & 1) t[u >> 2][m] |= uint64_t{1} << (16 * (u & 3));
-    return t;
-  }();
-  void add_unit_reads(uint64_t lo, uint64_t hi) {
-    for (uint32_t u = 0; u < 4; ++u) {
-      unit_reads_[u] += (lo >> (16 * u)) & 0xFFFF;
-      unit_reads_[4 + u] += (hi >> (16 * u)) & 0xFFFF;
-    }
-  }
 };
 
 }  // namespace volmem::replay
