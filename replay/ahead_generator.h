@@ -6,6 +6,7 @@
 #pragma once
 #include <atomic>
 #include <cstdint>
+#include <exception>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -54,7 +55,8 @@ class InlineStream {
   GeneratedBlock block_;
 };
 
-// All pipelines' generators of one frame on a thread of their own. Pipeline k's stream is its
+// All pipelines' generators of one frame on a thread of their own, which also computes the
+// prefetcher's Need lists (a pure function of the frame and the work unit) while the rings are full. Pipeline k's stream is its
 // chunks of work units 0, 1, ... in order (chunk k of unit w: samples [k L, min((k+1) L, samples)),
 // L = ceil(samples / P), as the cycle loop splits them), cut into blocks that never span a chunk.
 // The producer fills whichever rings have room, so no pipeline's ring can block another's.
@@ -65,8 +67,11 @@ class AheadStreams {
   static constexpr uint32_t kRing = 64;  // blocks per pipeline: 64 x 4 KiB, within L2
 
   AheadStreams(const FrameTrace& f, const GridTables& t, const std::vector<WorkUnit>& units, uint32_t pipelines,
-               bool prefetch, uint32_t post_entries)
-      : units_(units), P_(pipelines) {
+               IPrefetcher* prefetcher, uint32_t post_entries)
+      : frame_(f), units_(units), P_(pipelines), prefetcher_(prefetcher),
+        need_lists_(prefetcher ? units.size() : 0), need_state_(prefetcher ? units.size() : 0),
+        need_errors_(prefetcher ? units.size() : 0) {
+    const bool prefetch = prefetcher != nullptr;
     lanes_.reserve(P_);
     for (uint32_t k = 0; k < P_; ++k) lanes_.push_back(std::make_unique<Lane>(f, t, prefetch, post_entries));
     thread_ = std::thread([this] { produce(); });
@@ -86,6 +91,18 @@ class AheadStreams {
     wait_until([&] { return l.head.load(std::memory_order_acquire) > l.consumed; });
     return &l.ring[l.consumed % kRing];
   }
+  // Work unit u's Need list into *out (appended): computed by whichever thread claims it first.
+  void need(uint32_t u, std::vector<uint64_t>* out) {
+    uint8_t free_state = kNeedFree;
+    if (need_state_[u].compare_exchange_strong(free_state, kNeedClaimed, std::memory_order_acquire)) {
+      prefetcher_->need(frame_, units_[u], out);  // nobody else touches unit u's list now
+      return;
+    }
+    wait_until([&] { return need_state_[u].load(std::memory_order_acquire) == kNeedDone; });
+    if (need_errors_[u]) std::rethrow_exception(need_errors_[u]);  // e.g. an oracle without sub-cube stream
+    out->insert(out->end(), need_lists_[u].begin(), need_lists_[u].end());
+  }
+
   // After the frame: the generators' read counts (the producer has finished every chunk).
   void add_reads(UnitReadCounter* r) {
     wait_until([&] { return done_.load(std::memory_order_acquire); });
@@ -93,6 +110,25 @@ class AheadStreams {
   }
 
  private:
+  static constexpr uint8_t kNeedFree = 0, kNeedClaimed = 1, kNeedDone = 2;
+
+  // Producer, with nothing to generate: the next Need list nobody has claimed; false if none is left.
+  bool compute_a_need() {
+    while (next_need_ < need_state_.size()) {
+      const uint32_t u = next_need_++;
+      uint8_t free_state = kNeedFree;
+      if (!need_state_[u].compare_exchange_strong(free_state, kNeedClaimed, std::memory_order_acquire)) continue;
+      try {
+        prefetcher_->need(frame_, units_[u], &need_lists_[u]);
+      } catch (...) {
+        need_errors_[u] = std::current_exception();  // thrown on the consumer's thread when it asks
+      }
+      need_state_[u].store(kNeedDone, std::memory_order_release);
+      return true;
+    }
+    return false;
+  }
+
   struct Lane {
     Lane(const FrameTrace& f, const GridTables& t, bool prefetch, uint32_t post_entries)
         : gen(f, t, prefetch, post_entries), ring(kRing) {}
@@ -141,7 +177,7 @@ class AheadStreams {
         l.head.store(h + 1, std::memory_order_release);
         progress = true;
       }
-      if (!progress && remaining > 0) {
+      if (!progress && remaining > 0 && !compute_a_need()) {
         // Every ring is full: wait until the consumer frees a block (or the frame is abandoned).
         wait_until([&] {
           if (stop_.load(std::memory_order_relaxed)) return true;
@@ -154,11 +190,19 @@ class AheadStreams {
         });
       }
     }
+    while (!stop_.load(std::memory_order_relaxed) && compute_a_need()) {
+    }
     done_.store(true, std::memory_order_release);
   }
 
+  const FrameTrace& frame_;
   const std::vector<WorkUnit>& units_;
   const uint32_t P_;
+  IPrefetcher* const prefetcher_;  // null: demand fetch, no Need lists
+  std::vector<std::vector<uint64_t>> need_lists_;
+  std::vector<std::atomic<uint8_t>> need_state_;
+  std::vector<std::exception_ptr> need_errors_;
+  uint32_t next_need_ = 0;         // producer: the next Need list it may compute
   std::vector<std::unique_ptr<Lane>> lanes_;
   std::atomic<bool> stop_{false}, done_{false};
   std::thread thread_;

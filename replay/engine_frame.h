@@ -102,7 +102,7 @@ class FrameEngine {
     if constexpr (kFast) {
       const bool prefetch = s_.prefetcher != nullptr;
       if (s_.generate_ahead) {
-        ahead_ = std::make_unique<Ahead>(*s_.frame, t_, s_.units, s_.pipelines, prefetch, s_.post_entries);
+        ahead_ = std::make_unique<Ahead>(*s_.frame, t_, s_.units, s_.pipelines, s_.prefetcher, s_.post_entries);
       } else {
         inline_.reserve(s_.pipelines);
         for (uint32_t k = 0; k < s_.pipelines; ++k) inline_.emplace_back(*s_.frame, t_, prefetch, s_.post_entries);
@@ -178,7 +178,8 @@ class FrameEngine {
     const uint32_t U = uint32_t(s_.units.size());
     auto process = [&](uint32_t u) {
       need_.clear();
-      s_.prefetcher->need(*s_.frame, s_.units[u], &need_);
+      if (ahead_) ahead_->need(u, &need_);  // possibly computed ahead on the generator thread
+      else s_.prefetcher->need(*s_.frame, s_.units[u], &need_);
       mem_.process(u, need_, t);
     };
     if (!s_.fixed_lead) {

@@ -95,7 +95,9 @@ struct WorkUnit {
 class IPrefetcher {
  public:
   virtual ~IPrefetcher() = default;
-  // Appends the sub-cubes work unit `unit` needs, in this prefetcher's order, without repeats.
+  // Appends the sub-cubes work unit `unit` needs, in this prefetcher's order, without repeats. A pure
+  // function of (frame, unit), called once per work unit, possibly from two threads at once for
+  // different units (the timing level's generator thread computes lists ahead): no shared scratch.
   virtual void need(const FrameTrace& frame, const WorkUnit& unit, std::vector<uint64_t>* out) = 0;
 };
 

@@ -21,15 +21,15 @@ class OraclePrefetcher final : public IPrefetcher {
     // never to the volume).
     size_t cap = 16;
     while (cap < 2 * touches) cap *= 2;
-    set_.assign(cap, kEmpty);
+    std::vector<uint64_t> seen(cap, kEmpty);  // per call: need() may run on two threads at once
     for (uint32_t r = u.row_begin; r < u.row_end; ++r) {
       const RowRecord& row = f.rows[r];
       for (uint32_t t = row.touch_begin; t < row.touch_begin + row.touch_count; ++t) {
         const uint64_t id = f.touches[t].id;
         size_t i = size_t((id * 0x9E3779B97F4A7C15ull) >> 20) & (cap - 1);
-        while (set_[i] != kEmpty && set_[i] != id) i = (i + 1) & (cap - 1);
-        if (set_[i] == id) continue;
-        set_[i] = id;
+        while (seen[i] != kEmpty && seen[i] != id) i = (i + 1) & (cap - 1);
+        if (seen[i] == id) continue;
+        seen[i] = id;
         out->push_back(id);
       }
     }
@@ -37,7 +37,6 @@ class OraclePrefetcher final : public IPrefetcher {
 
  private:
   static constexpr uint64_t kEmpty = ~uint64_t{0};
-  std::vector<uint64_t> set_;
 };
 }  // namespace
 

@@ -80,6 +80,24 @@ void add_stats(pb::FrameStats* total, const pb::FrameStats& f) {
   total->set_max_unit_reads(std::max(total->max_unit_reads(), f.max_unit_reads()));
 }
 
+// How `cores` threads share the frames (MODEL.md §10.2). At the timing level a frame can use two
+// threads (the cycle loop and its sample generator); whole frames in parallel need no hand-over
+// but finish unevenly when there are few of them, so frames pair with a generator thread unless
+// there are enough frames to keep every core busy on its own.
+struct ThreadPlan {
+  unsigned frame_workers = 1;   // frames replayed at once
+  bool generate_ahead = false;  // each with a generator thread
+};
+ThreadPlan plan_threads(unsigned cores, uint32_t frames, EngineLevel level, ReplayOptions::Ahead ahead) {
+  ThreadPlan p;
+  frames = std::max(frames, 1u);
+  const bool timing = level == EngineLevel::kTiming;
+  p.generate_ahead = timing && (ahead == ReplayOptions::Ahead::kOn ||
+                                (ahead == ReplayOptions::Ahead::kAuto && cores >= 2 && frames < 2 * cores));
+  p.frame_workers = std::max(1u, std::min<unsigned>(p.generate_ahead ? cores / 2 : cores, frames));
+  return p;
+}
+
 }  // namespace
 
 void fill_common_report_fields(const TraceReader& trace, const pb::MemoryConfig& config, pb::ReplayReport* r) {
@@ -214,8 +232,9 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
          : config.post_cache().replacement() == pb::PostCacheConfig::FIFO ? PostCacheKind::kFifo : PostCacheKind::kLru;
   const EngineLevel level = data ? EngineLevel::kData : subcube_level ? EngineLevel::kSubcube : EngineLevel::kTiming;
 
-  unsigned threads = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
-  threads = std::max(1u, std::min<unsigned>(threads, std::max(frames, 1u)));
+  const unsigned cores = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  const ThreadPlan plan = plan_threads(cores, frames, level, options.generate_ahead);
+  const unsigned threads = plan.frame_workers;
 
   std::vector<FrameJob> jobs(frames);
   std::atomic<uint32_t> next{0};
@@ -255,6 +274,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
           s.render = &*rs;
         }
         s.profile = options.profile;
+        s.generate_ahead = plan.generate_ahead;
         job.result = run_frame(s, level, sparse, pc);
         if (options.profile && config.segment_rows() == 0)  // work units are whole slices: no segment
           for (pb::WorkUnitProfile& e : *job.result.stats.mutable_profile()->mutable_units()) e.clear_segment();
@@ -351,7 +371,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   r.mutable_replay_speed()->set_wall_seconds(wall);
   r.mutable_replay_speed()->set_samples_per_second(wall > 0 ? double(tot->samples()) / wall : 0);
-  r.mutable_replay_speed()->set_threads(threads);
+  r.mutable_replay_speed()->set_threads(plan.frame_workers * (plan.generate_ahead ? 2 : 1));
   return r;
 }
 

@@ -27,7 +27,11 @@ struct ReplayOptions {
   Fidelity fidelity = Fidelity::kTiming;
   uint32_t frame_first = 0;              // --frames A:B replays frames [A, B)
   uint32_t frame_end = UINT32_MAX;       // clamped to the trace's frame count
-  unsigned threads = 0;                  // frames replayed in parallel; 0 = all cores
+  unsigned threads = 0;                  // threads in all (frames in parallel, and at the timing level a
+                                         // sample-generator thread per frame: MODEL.md §10.2); 0 = all cores
+  enum class Ahead { kAuto, kOff, kOn };
+  Ahead generate_ahead = Ahead::kAuto;   // timing level: the generator thread as the thread plan decides, or
+                                         // forced off / on (tests hold the report equal either way)
   std::string image_dir;                 // data fidelity: write replayed frames (PNG + exact form) here
   const VolumeSource* volume = nullptr;  // data fidelity: voxel source; null = open the trace header's spec
   bool profile = false;                  // per-work-unit entries in each frame's FrameStats.profile (not analytic)

@@ -81,8 +81,15 @@ void expect_equal(const std::string& label, const Scene& scene, const pb::Memory
   replay::ReplayOptions options;
   options.fidelity = replay::Fidelity::kTiming;
   options.threads = 1;
+  options.generate_ahead = replay::ReplayOptions::Ahead::kOff;
   pb::ReplayReport report = replay::run_replay(reader, config, options);
   ASSERT_EQ(uint32_t(report.frames_size()), reader.frame_count());
+  // The samples generated on a second thread (MODEL.md §10.2) give the same frames.
+  options.generate_ahead = replay::ReplayOptions::Ahead::kOn;
+  const pb::ReplayReport ahead = replay::run_replay(reader, config, options);
+  ASSERT_EQ(ahead.frames_size(), report.frames_size());
+  for (int f = 0; f < report.frames_size(); ++f)
+    EXPECT_EQ(ahead.frames(f).SerializeAsString(), report.frames(f).SerializeAsString()) << "generator thread, frame " << f;
   reference::SimSetup setup;
   setup.dims[0] = setup.dims[1] = setup.dims[2] = kEdge;
   setup.bank_size_voxels = replay::effective_bank_size_voxels(config, setup.dims);
