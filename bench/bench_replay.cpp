@@ -1,4 +1,5 @@
-// Replay speed (timing level, post-caches on) on a 512^3 volume, 512x512 image, 1 and 2 threads, and
+// Replay speed (timing level, post-caches on) on a 512^3 volume, 512x512 image, 1 and 2 threads (all
+// frames, and one frame alone: its samples generated on the second thread, MODEL.md §10.2), and
 // the frame rate each memory preset yields on that scene with its stall breakdown (as counters).
 // The scene is recorded once (4-frame orbit of a 512^3 Shepp-Logan phantom, 1.6e9 samples) and cached
 // at $VOLMEM_BENCH_TRACE (default /tmp/volmem-bench-512-4f.trace); set VOLMEM_BENCH_EDGE to bench a
@@ -44,12 +45,13 @@ std::string preset(const std::string& name) {
   return std::string(VOLMEM_SOURCE_DIR) + "/configs/memory/" + name + ".pbtxt";
 }
 
-void replay_speed(benchmark::State& state, volmem::replay::Fidelity fidelity) {
+void replay_speed(benchmark::State& state, volmem::replay::Fidelity fidelity, uint32_t frames = UINT32_MAX) {
   volmem::TraceReader trace(scene_trace());
   const volmem::pb::MemoryConfig config = volmem::replay::load_memory_config(preset("paper"), {});
   volmem::replay::ReplayOptions o;
   o.fidelity = fidelity;
   o.threads = unsigned(state.range(0));
+  o.frame_end = frames;
   uint64_t samples = 0;
   for (auto _ : state) {
     const volmem::pb::ReplayReport r = volmem::replay::run_replay(trace, config, o);
@@ -61,7 +63,10 @@ void replay_speed(benchmark::State& state, volmem::replay::Fidelity fidelity) {
 
 void BM_ReplayTiming(benchmark::State& state) { replay_speed(state, volmem::replay::Fidelity::kTiming); }
 void BM_ReplaySubcube(benchmark::State& state) { replay_speed(state, volmem::replay::Fidelity::kSubcube); }
+// One frame: with 2 threads the frame's samples are generated on the second one (MODEL.md §10.2).
+void BM_ReplayTimingOneFrame(benchmark::State& state) { replay_speed(state, volmem::replay::Fidelity::kTiming, 1); }
 BENCHMARK(BM_ReplayTiming)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.1);
+BENCHMARK(BM_ReplayTimingOneFrame)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.1);
 BENCHMARK(BM_ReplaySubcube)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.1);
 
 // One run per preset: fps and the share of cycles of each stall cause.
@@ -73,6 +78,7 @@ void BM_Preset(benchmark::State& state, const std::string& name) {
   volmem::pb::ReplayReport r;
   for (auto _ : state) r = volmem::replay::run_replay(trace, config, o);
   const volmem::pb::FrameStats& t = r.totals();
+  state.SetItemsProcessed(int64_t(t.samples()) * int64_t(state.iterations()));  // samples/s from wall time
   const double cyc = double(t.cycles());
   state.counters["fps"] = t.fps();
   state.counters["ideal_fps"] = t.ideal_cycles() ? config.clock_mhz() * 1e6 * r.frame_count() / double(t.ideal_cycles()) : 0;

@@ -81,9 +81,11 @@ void add_stats(pb::FrameStats* total, const pb::FrameStats& f) {
 }
 
 // How `cores` threads share the frames (MODEL.md §10.2). At the timing level a frame can use two
-// threads (the cycle loop and its sample generator); whole frames in parallel need no hand-over
-// but finish unevenly when there are few of them, so frames pair with a generator thread unless
-// there are enough frames to keep every core busy on its own.
+// threads (the cycle loop and its sample generator), but the generator carries only a quarter to a
+// third of the work, so whole frames in parallel are faster whenever there are enough of them to
+// occupy every core (measured: paper scene, 2 frames, 2 threads: 1.06e9 instructions on the busier
+// frame thread against 1.34e9 on the cycle-loop thread of a pair); a generator thread is added
+// only for cores that frames alone would leave idle.
 struct ThreadPlan {
   unsigned frame_workers = 1;   // frames replayed at once
   bool generate_ahead = false;  // each with a generator thread
@@ -93,7 +95,7 @@ ThreadPlan plan_threads(unsigned cores, uint32_t frames, EngineLevel level, Repl
   frames = std::max(frames, 1u);
   const bool timing = level == EngineLevel::kTiming;
   p.generate_ahead = timing && (ahead == ReplayOptions::Ahead::kOn ||
-                                (ahead == ReplayOptions::Ahead::kAuto && cores >= 2 && frames < 2 * cores));
+                                (ahead == ReplayOptions::Ahead::kAuto && cores >= 2 * frames));
   p.frame_workers = std::max(1u, std::min<unsigned>(p.generate_ahead ? cores / 2 : cores, frames));
   return p;
 }

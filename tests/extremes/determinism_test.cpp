@@ -70,6 +70,10 @@ TEST_P(ReportDeterminism, IdenticalAcrossRunsAndThreads) {
   EXPECT_EQ(a, report_without_wall_clock(run("c", "2", {}))) << "--threads 1 and 2 differ";
   EXPECT_EQ(a, report_without_wall_clock(run("d", "3", {}))) << "--threads 1 and 3 differ";
   EXPECT_NE(a.find("\"cycles\""), std::string::npos);
+  // One frame on two threads: the timing level adds a sample-generator thread (MODEL.md §10.2).
+  EXPECT_EQ(report_without_wall_clock(run("one1", "1", {"--frames", "1:2"})),
+            report_without_wall_clock(run("one2", "2", {"--frames", "1:2"})))
+      << "one frame, --threads 1 and 2 differ";
   // Frames are independent (MODEL.md §1): replaying frames 1..2 alone gives the same per-frame figures.
   volmem::pb::ReplayReport full, part;
   volmem::read_json_file(run("full", "2", {}), &full);
