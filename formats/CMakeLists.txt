@@ -54,6 +54,7 @@ add_library(volmem_formats STATIC
   image.cpp
   json_io.cpp
   output_file.cpp
+  frame_range.cpp
   text_config.cpp
 )
 target_include_directories(volmem_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
