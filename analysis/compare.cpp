@@ -227,7 +227,7 @@ pb::ReplayReport load_report(const std::string& path) {
       problem += c;
     }
     while (!problem.empty() && problem.back() == ' ') problem.pop_back();
-    throw Error(e.file(), e.place(), problem);
+    throw Error(e.file(), e.place(), problem, e.kind());
   }
   if (!r.has_totals()) throw Error(path, "totals", "not a replay report: it has no \"totals\" object");
   if (r.totals().samples() == 0 || r.totals().cycles() == 0)

@@ -200,7 +200,7 @@ int run_profile(const ProfileOptions& o) {
   try {
     read_json_file(o.report, &r);
   } catch (const Error& e) {
-    throw Error(o.report, e.place().empty() ? "report" : e.place(), e.problem());
+    throw Error(o.report, e.place().empty() ? "report" : e.place(), e.problem(), e.kind());
   }
   const pb::FrameStats& f = profile_frame(r, o.report, o.frame);
   const bool seg = segmented_profile(f);

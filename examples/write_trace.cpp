@@ -200,7 +200,7 @@ std::vector<volmem::FrameTrace> read_frames(const Options& o, std::istream& in, 
     try {
       builder.add_sample(uint32_t(slice), uint32_t(row), column, x, y, z);
     } catch (const Error& e) {
-      throw Error(file, "line " + std::to_string(line_no), e.problem());
+      throw Error(file, "line " + std::to_string(line_no), e.problem(), e.kind());
     }
     frame_has_samples = true;
   }

@@ -1,6 +1,8 @@
 // Shared main() wrapper for the volmem CLIs: the library throws volmem::Error, the CLI prints one
-// line "error: <file>: <place>: <problem>" and exits with status 2 (bad input). CLI11 parse errors also
-// exit 2. Anything else unexpected exits 3 with "internal error:" so it is never mistaken for success.
+// line "error: <file>: <place>: <problem>" and exits with its category's status (status.h, README
+// "Exit status"): 2 bad input, 4 I/O failure, 3 internal (printed "internal error: ..."). CLI11 parse
+// errors exit 2. Out of memory exits 3 ("error: out of memory"), as does anything else unexpected
+// ("internal error: ..."), so it is never mistaken for success or for bad input.
 #pragma once
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -28,14 +30,14 @@ int run_cli(CLI::App& app, int argc, char** argv, Body&& body) {
     }
     return body();
   } catch (const Error& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return kExitBadInput;
+    std::fprintf(stderr, "%s: %s\n", e.kind() == ErrorKind::kInternal ? "internal error" : "error", e.what());
+    return exit_status(e.kind());
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "error: out of memory\n");
-    return kExitBadInput;
+    return kExitInternal;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "internal error: %s\n", e.what());
-    return 3;
+    return kExitInternal;
   }
 }
 

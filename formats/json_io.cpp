@@ -16,12 +16,12 @@ namespace volmem {
 
 std::string read_file_bytes(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw Error(path, "", std::string("cannot open: ") + std::strerror(errno));
+  if (fd < 0) throw sys_error(path, "", "cannot open", errno);
   struct stat st;
   if (::fstat(fd, &st) != 0) {
     const int err = errno;
     ::close(fd);
-    throw Error(path, "", std::string("cannot stat: ") + std::strerror(err));
+    throw sys_error(path, "", "cannot stat", err);
   }
   if (S_ISDIR(st.st_mode)) {
     ::close(fd);
@@ -36,7 +36,7 @@ std::string read_file_bytes(const std::string& path) {
     if (r < 0) {
       const int err = errno;
       ::close(fd);
-      throw Error(path, "byte " + std::to_string(out.size()), std::string("read failed: ") + std::strerror(err));
+      throw sys_error(path, "byte " + std::to_string(out.size()), "read failed", err);
     }
     if (r == 0) break;
     out.append(buf, static_cast<size_t>(r));

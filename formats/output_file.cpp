@@ -23,7 +23,8 @@ namespace volmem {
 
 namespace {
 
-std::string sys(const std::string& what) { return what + ": " + std::strerror(errno); }
+// A failed system call on `file`: "<what>: <strerror(errno)>", categorised by errno (status.h).
+Error sys_err(const std::string& file, const std::string& what) { return sys_error(file, "", what, errno); }
 
 std::string dir_of(const std::string& p) {
   const size_t slash = p.find_last_of('/');
@@ -70,13 +71,13 @@ std::string follow_dangling(const std::string& path) {
   for (int hops = 0; hops < 40; ++hops) {
     char buf[PATH_MAX];
     const ssize_t n = ::readlink(cur.c_str(), buf, sizeof buf - 1);
-    if (n < 0) throw Error(path, "", sys("cannot read the symbolic link " + cur));
+    if (n < 0) throw sys_err(path, "cannot read the symbolic link " + cur);
     std::string t(buf, size_t(n));
     std::string next = !t.empty() && t[0] == '/' ? t : dir_of(cur) + "/" + t;
     struct stat ls;
     if (::lstat(next.c_str(), &ls) != 0) {
       if (errno == ENOENT) return next;
-      throw Error(path, "", sys("cannot examine the link target " + next));
+      throw sys_err(path, "cannot examine the link target " + next);
     }
     if (!S_ISLNK(ls.st_mode)) return next;
     cur = next;
@@ -102,11 +103,11 @@ Resolved resolve(const std::string& path) {
   struct stat st;
   if (::lstat(path.c_str(), &st) != 0) {
     if (errno == ENOENT) return r;  // a new regular file
-    throw Error(path, "", sys("cannot examine the output path"));
+    throw sys_err(path, "cannot examine the output path");
   }
   if (S_ISLNK(st.st_mode)) {
     if (::stat(path.c_str(), &st) != 0) {
-      if (errno != ENOENT) throw Error(path, "", sys("cannot follow the symbolic link"));
+      if (errno != ENOENT) throw sys_err(path, "cannot follow the symbolic link");
       r.target = follow_dangling(path);  // dangling: create its final target
       return r;
     }
@@ -118,7 +119,7 @@ Resolved resolve(const std::string& path) {
       }
     if (S_ISREG(st.st_mode)) {
       char* real = ::realpath(path.c_str(), nullptr);
-      if (!real) throw Error(path, "", sys("cannot resolve the symbolic link"));
+      if (!real) throw sys_err(path, "cannot resolve the symbolic link");
       r.target = real;
       std::free(real);
     }
@@ -137,7 +138,7 @@ Resolved resolve(const std::string& path) {
 int open_stream(const std::string& path) {
   int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC | O_NOCTTY);
   if (fd >= 0 || errno != ENXIO) {
-    if (fd < 0) throw Error(path, "", sys("cannot open for writing"));
+    if (fd < 0) throw sys_err(path, "cannot open for writing");
     return fd;
   }
   // A UNIX socket cannot be open()ed: connect to it.
@@ -147,12 +148,12 @@ int open_stream(const std::string& path) {
   if (path.size() >= sizeof addr.sun_path) throw Error(path, "", "socket path too long to connect to");
   std::memcpy(addr.sun_path, path.c_str(), path.size());
   fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) throw Error(path, "", sys("cannot create a socket"));
+  if (fd < 0) throw sys_err(path, "cannot create a socket");
   if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
     const int err = errno;
     ::close(fd);
     errno = err;
-    throw Error(path, "", sys("cannot connect to the socket"));
+    throw sys_err(path, "cannot connect to the socket");
   }
   return fd;
 }
@@ -164,7 +165,7 @@ int lock_output(const std::string& path, const std::string& lock_path) {
   int fd = -1;
   for (int attempt = 0;; ++attempt) {
     fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0) throw Error(path, "", sys("cannot create the lock file " + lock_path));
+    if (fd < 0) throw sys_err(path, "cannot create the lock file " + lock_path);
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int err = errno;
       struct stat st;
@@ -174,10 +175,11 @@ int lock_output(const std::string& path, const std::string& lock_path) {
       fd = -1;
       if (err != EWOULDBLOCK) {
         errno = err;
-        throw Error(path, "", sys("cannot lock " + lock_path));
+        throw sys_err(path, "cannot lock " + lock_path);
       }
       throw Error(path, "", "another process" + (who.empty() ? "" : " (" + who + ")") +
-                                 " is writing this file; nothing was written (lock " + lock_path + ")");
+                                 " is writing this file; nothing was written (lock " + lock_path + ")",
+                  ErrorKind::kIo);
     }
     struct stat a, b;
     if (::fstat(fd, &a) == 0 && ::stat(lock_path.c_str(), &b) == 0 && a.st_dev == b.st_dev &&
@@ -185,7 +187,7 @@ int lock_output(const std::string& path, const std::string& lock_path) {
       break;
     ::close(fd);
     fd = -1;
-    if (attempt > 100) throw Error(path, "", "cannot lock " + lock_path + " (it keeps being replaced)");
+    if (attempt > 100) throw Error(path, "", "cannot lock " + lock_path + " (it keeps being replaced)", ErrorKind::kIo);
   }
   const std::string me = std::to_string(::getpid()) + " " + self_name() + "\n";
   if (::ftruncate(fd, 0) == 0 && ::write(fd, me.data(), me.size()) < 0) {
@@ -220,7 +222,8 @@ OutputFile::OutputFile(const std::string& path, bool durable) : path_(path), dur
       ::close(fd_);
       fd_ = -1;
       throw Error(path_, "", "another process" + (who.empty() ? "" : " (" + who + ")") +
-                                 " is writing into this FIFO; nothing was written");
+                                 " is writing into this FIFO; nothing was written",
+                  ErrorKind::kIo);
     }
     return;
   }
@@ -232,7 +235,7 @@ OutputFile::OutputFile(const std::string& path, bool durable) : path_(path), dur
     const int err = errno;
     release_lock();
     errno = err;
-    throw Error(path_, "", sys("cannot create " + tmp_));
+    throw sys_err(path_, "cannot create " + tmp_);
   }
   created_ = true;
   struct stat old;
@@ -258,7 +261,7 @@ void OutputFile::write(const void* data, size_t bytes) {
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
       if (n == 0) errno = EIO;
-      throw Error(kind_ == OutputKind::kStdout && path_ == "-" ? "<stdout>" : path_, "", sys("write failed"));
+      throw sys_err(kind_ == OutputKind::kStdout && path_ == "-" ? "<stdout>" : path_, "write failed");
     }
     p += n;
     bytes -= size_t(n);
@@ -275,16 +278,16 @@ void OutputFile::commit() {
   fd_ = -1;
   if (kind_ == OutputKind::kStream) {
     committed_ = true;
-    if (::close(fd) != 0) throw Error(path_, "", sys("write failed"));
+    if (::close(fd) != 0) throw sys_err(path_, "write failed");
     return;
   }
   if (durable_ && ::fsync(fd) != 0) {
     ::close(fd);
-    throw Error(path_, "", sys("cannot sync " + tmp_));
+    throw sys_err(path_, "cannot sync " + tmp_);
   }
-  if (::close(fd) != 0) throw Error(path_, "", sys("write failed"));
+  if (::close(fd) != 0) throw sys_err(path_, "write failed");
   if (::rename(tmp_.c_str(), target_.c_str()) != 0)
-    throw Error(path_, "", sys("cannot rename the temporary file into place"));
+    throw sys_err(path_, "cannot rename the temporary file into place");
   committed_ = true;
   if (durable_) {
     const int dfd = ::open(dir_of(target_).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -321,11 +324,11 @@ void install_output_file(const std::string& tmp_path, const std::string& path) {
     const int err = errno;
     unlock_output(lock, lock_path);
     errno = err;
-    if (rc != 0) throw Error(path, "", sys("cannot rename the temporary file into place"));
+    if (rc != 0) throw sys_err(path, "cannot rename the temporary file into place");
     return;
   }
   std::ifstream in(tmp_path, std::ios::binary);
-  if (!in) throw Error(path, "", sys("cannot read " + tmp_path));
+  if (!in) throw sys_err(path, "cannot read " + tmp_path);
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   write_output_file(path, bytes);
 }
@@ -333,7 +336,7 @@ void install_output_file(const std::string& tmp_path, const std::string& path) {
 DirectoryLock::DirectoryLock(const std::string& dir) {
   ::mkdir(dir.c_str(), 0755);  // parents are the caller's business (create_directories)
   fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd_ < 0) throw Error(dir, "", sys("cannot open the output directory"));
+  if (fd_ < 0) throw sys_err(dir, "cannot open the output directory");
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     const int err = errno;
     struct stat st;
@@ -343,10 +346,11 @@ DirectoryLock::DirectoryLock(const std::string& dir) {
     fd_ = -1;
     if (err != EWOULDBLOCK) {
       errno = err;
-      throw Error(dir, "", sys("cannot lock the output directory"));
+      throw sys_err(dir, "cannot lock the output directory");
     }
     throw Error(dir, "", "another process" + (who.empty() ? "" : " (" + who + ")") +
-                             " is writing into this directory; wait for it to finish or choose another --out");
+                             " is writing into this directory; wait for it to finish or choose another --out",
+                 ErrorKind::kIo);
   }
 }
 

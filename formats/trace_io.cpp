@@ -703,8 +703,6 @@ bool header_lists(const pb::TraceHeader& h, const char* level) {
   return false;
 }
 
-std::string sys_problem(const char* what) { return std::string(what) + ": " + std::strerror(errno); }
-
 }  // namespace
 
 // =============================================================================================
@@ -912,7 +910,7 @@ struct TraceReader::Impl {
     while (done < n) {
       const ssize_t r = ::pread(fd, p + done, n - done, off_t(off + done));
       if (r < 0 && errno == EINTR) continue;
-      if (r < 0) throw Error(path, "", sys_problem("read failed"));
+      if (r < 0) throw sys_error(path, "", "read failed", errno);
       if (r == 0) break;
       done += size_t(r);
     }
@@ -983,9 +981,9 @@ struct TraceReader::Impl {
 
 void TraceReader::Impl::open_file() {
   fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw Error(path, "", sys_problem("cannot open"));
+  if (fd < 0) throw sys_error(path, "", "cannot open", errno);
   struct stat st;
-  if (::fstat(fd, &st) != 0) throw Error(path, "", sys_problem("cannot stat"));
+  if (::fstat(fd, &st) != 0) throw sys_error(path, "", "cannot stat", errno);
   if (S_ISDIR(st.st_mode)) throw Error(path, "", "is a directory, not a trace file");
   file_size = uint64_t(st.st_size);
 }

@@ -2,7 +2,7 @@
 # Output paths through the tools (DESIGN §5, formats/output_file.h): replay --report and tracegen export
 # --out into "-" (piped into a JSON parser), /dev/stdout, a FIFO with a reader, a symlink, a device node
 # (a private null/full device, and /dev/null itself only under a private bind mount); a second writer of
-# a file or a sweep directory refused (exit 2, naming the holder); the volume identity check.
+# a file or a sweep directory refused (exit 4, naming the holder); the volume identity check.
 # Usage: output_paths_cli_test.sh BIN_DIR SOURCE_DIR
 set -u
 bin=$1
@@ -57,7 +57,7 @@ if mknod null c 1 3 2>/dev/null && mknod full c 1 7 2>/dev/null; then
   "$bin/replay" run t.trace --config "$cfg" --report null --quiet || fail "--report (null device)"
   [ -c null ] || fail "the null device node was replaced"
   "$bin/tracegen" export t.trace --format din --out full --quiet 2>full.err; rc=$?
-  [ $rc = 2 ] || fail "export into a full device exited $rc, want 2"
+  [ $rc = 4 ] || fail "export into a full device exited $rc, want 4 (I/O failure)"
   grep -q "^error: full: write failed: No space left on device$" full.err || fail "full device message: $(cat full.err)"
   [ -c full ] || fail "the full device node was replaced"
   # /dev/null itself, under a private bind mount (never the system's node)
@@ -77,12 +77,12 @@ mkdir adir
 [ $rc = 2 ] || fail "--report DIR exited $rc, want 2"
 grep -q "^error: adir: is a directory, not a file$" dir.err || fail "directory message: $(cat dir.err)"
 
-# a second writer: refused at once, exit 2, naming the holder
+# a second writer: refused at once, exit 4 (I/O failure: README "Exit status"), naming the holder
 flock -o r.json.lock sh -c 'touch held; sleep 30' >/dev/null 2>&1 &
 holder=$!
 while [ ! -e held ]; do sleep 0.1; done
 "$bin/replay" run t.trace --config "$cfg" --report r.json --quiet 2>lock.err; rc=$?
-[ $rc = 2 ] || fail "second writer of r.json exited $rc, want 2"
+[ $rc = 4 ] || fail "second writer of r.json exited $rc, want 4 (I/O: the output is busy)"
 grep -q "^error: r.json: another process (pid [0-9]*, flock) is writing this file; nothing was written" lock.err ||
   fail "file lock message: $(cat lock.err)"
 [ -e r.json ] && fail "the refused writer wrote r.json"
@@ -94,7 +94,7 @@ flock -o sweep sh -c 'touch held; sleep 30' >/dev/null 2>&1 &
 holder=$!
 while [ ! -e held ]; do sleep 0.1; done
 "$bin/analysis" sweep --trace t.trace --config "$cfg" --vary cache.banks=2,3 --out sweep --quiet 2>sweep.err; rc=$?
-[ $rc = 2 ] || fail "second sweep into the directory exited $rc, want 2"
+[ $rc = 4 ] || fail "second sweep into the directory exited $rc, want 4 (I/O: the directory is busy)"
 grep -q "^error: sweep: another process (pid [0-9]*, flock) is writing into this directory" sweep.err ||
   fail "directory lock message: $(cat sweep.err)"
 kill $holder

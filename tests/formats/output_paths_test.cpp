@@ -52,6 +52,16 @@ std::string error_of(const std::function<void()>& f) {
 
 bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
+// The category of the volmem::Error f throws (kInternal when it throws none: never expected).
+ErrorKind kind_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.kind();
+  }
+  return ErrorKind::kInternal;
+}
+
 // Names in dir other than the expected ones (temporaries, lock files).
 std::vector<std::string> leftovers(const fs::path& dir, const std::set<std::string>& expected) {
   std::vector<std::string> out;
@@ -179,6 +189,7 @@ TEST(OutputPaths, CharacterDevicesAreWrittenDirectly) {
   write_output_file(d.file("null-link"), "also discarded");
   std::string e = error_of([&] { write_output_file(full, std::string(1 << 16, 'x')); });
   EXPECT_TRUE(has(e, "full: write failed: No space left on device")) << e;
+  EXPECT_EQ(kind_of([&] { write_output_file(full, std::string(1 << 16, 'x')); }), ErrorKind::kIo) << "exit 4, not 2";
   struct stat st;
   ASSERT_EQ(::lstat(null.c_str(), &st), 0);
   EXPECT_TRUE(S_ISCHR(st.st_mode));
@@ -257,12 +268,15 @@ TEST(OutputPaths, FullDiskIsReportedAndLeavesNothing) {
       ::_exit(77);
     const std::string p = d.file("big.bin");
     std::string e;
+    ErrorKind kind = ErrorKind::kBadInput;
     try {
       write_output_file(p, std::string(1 << 20, 'x'));
     } catch (const Error& err) {
       e = err.what();
+      kind = err.kind();
     }
     if (e != p + ": write failed: No space left on device") ::_exit(5);
+    if (kind != ErrorKind::kIo) ::_exit(7);
     if (!leftovers(d.path(), {}).empty()) ::_exit(6);
     ::_exit(0);
   }
@@ -270,7 +284,7 @@ TEST(OutputPaths, FullDiskIsReportedAndLeavesNothing) {
   ::waitpid(pid, &status, 0);
   ASSERT_TRUE(WIFEXITED(status));
   if (WEXITSTATUS(status) == 77) GTEST_SKIP() << "cannot mount a private tmpfs here (needs root / CAP_SYS_ADMIN)";
-  EXPECT_EQ(WEXITSTATUS(status), 0) << "5: wrong message, 6: something left behind";
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "5: wrong message, 6: something left behind, 7: not an I/O error";
 }
 
 TEST(OutputPaths, SecondWriterOfAFileIsRefused) {
@@ -281,10 +295,33 @@ TEST(OutputPaths, SecondWriterOfAFileIsRefused) {
   const std::string e = error_of([&] { OutputFile second(p); });
   EXPECT_TRUE(has(e, "r.json: another process (pid " + std::to_string(::getpid()))) << e;
   EXPECT_TRUE(has(e, "is writing this file; nothing was written")) << e;
+  EXPECT_EQ(kind_of([&] { OutputFile second(p); }), ErrorKind::kIo) << "a busy output is an I/O condition (exit 4)";
   first.commit();
   EXPECT_EQ(read_all(p), "a");
   EXPECT_NO_THROW(write_output_file(p, "b"));  // free again
   EXPECT_TRUE(leftovers(d.path(), {"r.json"}).empty());
+}
+
+// status.h's categories: a path the user got wrong is bad input (exit 2), a system that fails a valid
+// request is an I/O failure (exit 4).
+TEST(OutputPaths, ErrorsAreCategorisedBadInputOrIo) {
+  TempDir d;
+  fs::create_directory(d.path() / "adir");
+  EXPECT_EQ(kind_of([&] { write_output_file(d.file("adir"), "x"); }), ErrorKind::kBadInput);
+  EXPECT_EQ(kind_of([&] { write_output_file(d.file("no/such/dir/r.json"), "x"); }), ErrorKind::kBadInput);
+  EXPECT_EQ(kind_of([&] { (void)open_volume("file:" + d.file("missing.nii")); }), ErrorKind::kBadInput);
+  EXPECT_EQ(kind_of([&] { (void)open_volume("file:" + d.file("adir") + ",format=nifti"); }), ErrorKind::kBadInput);
+  EXPECT_EQ(kind_of([&] { (void)open_volume("marschner-lobb:size=0"); }), ErrorKind::kBadInput);
+  EXPECT_EQ(errno_kind(ENOENT), ErrorKind::kBadInput);
+  EXPECT_EQ(errno_kind(EACCES), ErrorKind::kBadInput);
+  for (int err : {EIO, ENOSPC, EDQUOT, EFBIG, EROFS, EWOULDBLOCK})
+    EXPECT_EQ(errno_kind(err), ErrorKind::kIo) << std::strerror(err);
+  EXPECT_EQ(exit_status(ErrorKind::kBadInput), 2);
+  EXPECT_EQ(exit_status(ErrorKind::kIo), 4);
+  EXPECT_EQ(exit_status(ErrorKind::kInternal), 3);
+  const Error e = sys_error("f", "byte 3", "read failed", EIO);
+  EXPECT_EQ(std::string(e.what()), "f: byte 3: read failed: Input/output error");
+  EXPECT_EQ(e.kind(), ErrorKind::kIo);
 }
 
 TEST(OutputPaths, LeftoverLockFileOfAKilledWriterIsReused) {
@@ -301,6 +338,7 @@ TEST(OutputPaths, SecondWriterIntoADirectoryIsRefused) {
   DirectoryLock first(dir);
   const std::string e = error_of([&] { DirectoryLock second(dir); });
   EXPECT_TRUE(has(e, "sweep: another process (pid " + std::to_string(::getpid()))) << e;
+  EXPECT_EQ(kind_of([&] { DirectoryLock second(dir); }), ErrorKind::kIo);
   EXPECT_TRUE(leftovers(dir, {}).empty()) << "the lock creates nothing in the directory";
 }
 
