@@ -216,17 +216,27 @@ Quantised quantise_samples(const void* data, size_t n, SampleKind k, bool swap, 
 
 namespace {
 
-// Splits "kind:k=v,k=v" (or "file:PATH,k=v"); the path is everything up to the first comma.
+// Splits "kind:k=v,k=v" (or "file:PATH,k=v") at the commas that are not escaped. A backslash escapes
+// the next comma or backslash ("\," is a comma, "\\" a backslash, inside the path or a value), so a
+// path with commas is expressible: file:scan\,v2.nii,format=nifti opens "scan,v2.nii". A backslash
+// before any other character is kept as it is (paths with backslashes keep working).
 void split_spec(const std::string& spec, std::string& kind, std::string& head, detail::SpecKeys& keys) {
   const size_t colon = spec.find(':');
   kind = spec.substr(0, colon);
-  std::string rest = colon == std::string::npos ? std::string() : spec.substr(colon + 1);
-  size_t start = 0;
+  const std::string rest = colon == std::string::npos ? std::string() : spec.substr(colon + 1);
+  std::vector<std::string> items(1);
+  for (size_t i = 0; i < rest.size(); ++i) {
+    const char c = rest[i];
+    if (c == '\\' && i + 1 < rest.size() && (rest[i + 1] == ',' || rest[i + 1] == '\\')) {
+      items.back() += rest[++i];
+    } else if (c == ',') {
+      items.emplace_back();
+    } else {
+      items.back() += c;
+    }
+  }
   bool first = true;
-  while (start <= rest.size()) {
-    size_t comma = rest.find(',', start);
-    std::string item = rest.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    start = comma == std::string::npos ? rest.size() + 1 : comma + 1;
+  for (const std::string& item : items) {
     if (first && kind == "file") {
       head = item;
       first = false;
@@ -235,11 +245,11 @@ void split_spec(const std::string& spec, std::string& kind, std::string& head, d
     first = false;
     if (item.empty()) {
       if (rest.empty()) break;
-      throw Error(spec, "", "empty item in the key list (stray comma?)");
+      throw Error(spec, "", "empty item in the key list (stray comma? a comma in a path is written \\,)");
     }
     const size_t eq = item.find('=');
     if (eq == std::string::npos || eq == 0)
-      throw Error(spec, "'" + item + "'", "expected key=value");
+      throw Error(spec, "'" + item + "'", "expected key=value (a comma in a path is written \\,)");
     keys.emplace_back(item.substr(0, eq), item.substr(eq + 1));
   }
 }

@@ -20,6 +20,10 @@ struct VolumeInfo {
   double spacing[3] = {1, 1, 1};
   std::string spec;                    // the spec string it was opened from
   bool procedural = false;
+  // What the file says about its orientation in space and what volmem does with it (volmem renders
+  // the voxel index axes as x, y, z, spacing as above): e.g. "NIfTI qform_code 1 (scanner anatomical),
+  // sform_code 0 (unknown): ignored, ...". Empty when the format has none (raw, .den, procedural).
+  std::string orientation;
 };
 
 class VolumeSource {
@@ -35,6 +39,7 @@ class VolumeSource {
 // Opens a volume from a spec:
 //   file:PATH[,key=value...]      by extension: .nii .nii.gz .nrrd .nhdr .den .raw
 //                                 raw needs dims=XxYxZ,type=uint8|uint16|float32[,endian=little|big]
+//                                 a comma in PATH (or a value) is written \, (a backslash before a comma: \\)
 //   marschner-lobb:size=N[,fm=6,alpha=0.25]   shepp-logan:size=N   spheres:size=N[,shells=K]
 //   (procedural sizes also as dims=XxYxZ)
 // Unknown kinds or keys throw volmem::Error listing the valid ones.

@@ -37,7 +37,7 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 // Size of a regular, non-empty file; throws for a missing file, a directory or an empty file.
 uint64_t checked_file_size(const std::string& path) {
   struct stat st;
-  if (::stat(path.c_str(), &st) != 0) throw Error(path, "", std::string("cannot open: ") + std::strerror(errno));
+  if (::stat(path.c_str(), &st) != 0) throw sys_error(path, "", "cannot open", errno);
   if (S_ISDIR(st.st_mode)) throw Error(path, "", "is a directory, not a volume file");
   if (!S_ISREG(st.st_mode)) throw Error(path, "", "is not a regular file");
   if (st.st_size == 0) throw Error(path, "byte 0", "file is empty");
@@ -47,7 +47,7 @@ uint64_t checked_file_size(const std::string& path) {
 // Reads bytes [offset, offset + n) of a file; throws if the file holds fewer.
 std::string read_range(const std::string& path, uint64_t offset, uint64_t n) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw Error(path, "", std::string("cannot open: ") + std::strerror(errno));
+  if (fd < 0) throw sys_error(path, "", "cannot open", errno);
   std::string buf(n, '\0');
   uint64_t got = 0;
   while (got < n) {
@@ -56,8 +56,8 @@ std::string read_range(const std::string& path, uint64_t offset, uint64_t n) {
     if (r <= 0) {
       const int err = errno;
       ::close(fd);
-      throw Error(path, "byte " + std::to_string(offset + got),
-                  r < 0 ? std::string("read failed: ") + std::strerror(err) : "unexpected end of file");
+      if (r < 0) throw sys_error(path, "byte " + std::to_string(offset + got), "read failed", err);
+      throw Error(path, "byte " + std::to_string(offset + got), "unexpected end of file");
     }
     got += static_cast<uint64_t>(r);
   }
@@ -68,8 +68,9 @@ std::string read_range(const std::string& path, uint64_t offset, uint64_t n) {
 uint64_t voxel_count(const uint32_t dims[3]) { return uint64_t{dims[0]} * dims[1] * dims[2]; }
 
 std::unique_ptr<VolumeSource> make_volume(const std::string& spec, const uint32_t dims[3], SampleKind kind,
-                                          Quantised q, const double spacing[3]) {
+                                          Quantised q, const double spacing[3], std::string orientation = "") {
   VolumeInfo info;
+  info.orientation = std::move(orientation);
   for (int a = 0; a < 3; ++a) {
     info.dims[a] = dims[a];
     info.spacing[a] = spacing[a];
@@ -270,6 +271,24 @@ std::string inflate_stream(const std::string& path, int fd, uint64_t start, uint
   return out;
 }
 
+// The orientation note for NRRD: the space and the space directions, which volmem does not apply
+// beyond their lengths (the spacing).
+std::string nrrd_orientation(const Nrrd* nrrd) {
+  if (nrrd->spaceDim == 0) return "";
+  std::string s = "NRRD space " + std::string(nrrd->space ? airEnumStr(nrrdSpace, nrrd->space) : "(unnamed)") + " (" +
+                  std::to_string(nrrd->spaceDim) + "-D), space directions";
+  for (unsigned a = 0; a < nrrd->dim; ++a) {
+    s += " (";
+    for (unsigned j = 0; j < nrrd->spaceDim; ++j) {
+      char v[32];
+      std::snprintf(v, sizeof v, "%s%g", j ? "," : "", nrrd->axis[a].spaceDirection[j]);
+      s += v;
+    }
+    s += ")";
+  }
+  return s + ": ignored beyond their lengths (the spacing); volmem renders the voxel axes as x, y, z";
+}
+
 void nrrd_spacing(const Nrrd* nrrd, double spacing[3]) {
   for (unsigned a = 0; a < nrrd->dim; ++a) {
     const NrrdAxisInfo& ax = nrrd->axis[a];
@@ -359,7 +378,8 @@ std::unique_ptr<VolumeSource> open_nrrd(const std::string& spec, const std::stri
       const bool swap = sample_bytes(kind) > 1 && h.nio->endian != airMyEndian();
       double spacing[3] = {1, 1, 1};
       nrrd_spacing(h.nrrd, spacing);
-      return make_volume(spec, dims, kind, quantise_samples(data.data() + skip, voxel_count(dims), kind, swap), spacing);
+      return make_volume(spec, dims, kind, quantise_samples(data.data() + skip, voxel_count(dims), kind, swap), spacing,
+                         nrrd_orientation(h.nrrd));
     } else if (bytes / 1100 > source_size) {
       // No encoding teem reads packs data denser than ~1:1032 (deflate's limit); refuse before teem
       // allocates what a garbled "sizes" line asks for.
@@ -373,7 +393,8 @@ std::unique_ptr<VolumeSource> open_nrrd(const std::string& spec, const std::stri
   if (nrrdLoad(h.nrrd, path.c_str(), h.nio)) throw teem_error(path, "data");
   double spacing[3] = {1, 1, 1};
   nrrd_spacing(h.nrrd, spacing);
-  return make_volume(spec, dims, kind, quantise_samples(h.nrrd->data, voxel_count(dims), kind, false), spacing);
+  return make_volume(spec, dims, kind, quantise_samples(h.nrrd->data, voxel_count(dims), kind, false), spacing,
+                     nrrd_orientation(h.nrrd));
 }
 
 // ---------------------------------------------------------------------------------------------- NIfTI
@@ -411,7 +432,7 @@ NiftiHeaderFacts check_nifti_header(const std::string& path, bool gz) {
       throw Error(path, "byte 0", "not gzip-compressed data (no gzip magic 1f 8b), although the name ends in .gz");
   }
   gzFile f = gzopen(path.c_str(), "rb");
-  if (!f) throw Error(path, "", std::string("cannot open: ") + std::strerror(errno));
+  if (!f) throw sys_error(path, "", "cannot open", errno ? errno : EIO);
   const int got = gzread(f, h, kNiftiHeaderBytes);
   int zerr = Z_OK;
   const char* zmsg = got < 0 ? gzerror(f, &zerr) : nullptr;
@@ -480,7 +501,7 @@ NiftiHeaderFacts check_nifti_header(const std::string& path, bool gz) {
 // Decompresses until `need` bytes have come out; throws if the stream ends or breaks first.
 void check_gzip_length(const std::string& path, uint64_t need) {
   gzFile f = gzopen(path.c_str(), "rb");
-  if (!f) throw Error(path, "", std::string("cannot open: ") + std::strerror(errno));
+  if (!f) throw sys_error(path, "", "cannot open", errno ? errno : EIO);
   std::vector<char> buf(1 << 16);
   uint64_t got = 0;
   std::string problem;
@@ -499,6 +520,23 @@ void check_gzip_length(const std::string& path, uint64_t need) {
     throw Error(path, "data at uncompressed byte " + std::to_string(got),
                 (problem.empty() ? std::string("truncated") : problem) + ": header says the data ends at uncompressed byte " +
                     std::to_string(need) + ", the stream holds " + std::to_string(got));
+}
+
+// The orientation note (VolumeInfo.orientation): the qform/sform codes and, for the transform NIfTI
+// says to use (sform when its code is set, else qform), the direction of each voxel axis. volmem does not
+// apply it: voxel axes i, j, k are rendered as x, y, z with the pixdim spacing.
+std::string nifti_orientation(const nifti_image* nim) {
+  std::string s = "NIfTI qform_code " + std::to_string(nim->qform_code) + " (" + nifti_xform_string(nim->qform_code) +
+                  "), sform_code " + std::to_string(nim->sform_code) + " (" + nifti_xform_string(nim->sform_code) + ")";
+  if (nim->qform_code > 0 || nim->sform_code > 0) {
+    int ijk[3] = {0, 0, 0};
+    nifti_mat44_to_orientation(nim->sform_code > 0 ? nim->sto_xyz : nim->qto_xyz, &ijk[0], &ijk[1], &ijk[2]);
+    s += std::string("; voxel axes by the ") + (nim->sform_code > 0 ? "sform" : "qform") + ": i " +
+         nifti_orientation_string(ijk[0]) + ", j " + nifti_orientation_string(ijk[1]) + ", k " +
+         nifti_orientation_string(ijk[2]);
+    return s + "; ignored: volmem renders voxel axes i, j, k as x, y, z (spacing from pixdim, no rotation or flip)";
+  }
+  return s + ": no orientation given; voxel axes i, j, k are rendered as x, y, z";
 }
 
 std::unique_ptr<VolumeSource> open_nifti(const std::string& spec, const std::string& path, bool gz) {
@@ -546,7 +584,7 @@ std::unique_ptr<VolumeSource> open_nifti(const std::string& spec, const std::str
   for (int a = 0; a < 3; ++a) spacing[a] = std::isfinite(pix[a]) && std::fabs(pix[a]) > 0 ? std::fabs(pix[a]) : 1;
   const bool scaled = slope != 1 || inter != 0;
   return make_volume(spec, dims, scaled ? SampleKind::kF32 : kind, quantise_samples(nim->data, n, kind, false, slope, inter),
-                     spacing);
+                     spacing, nifti_orientation(nim));
 }
 
 enum class FileFormat { kRaw, kNrrd, kNifti, kNiftiGz, kDen, kUnknown };
@@ -567,7 +605,8 @@ std::string file_spec_help() {
   return "  file:PATH                 by extension: .nii .nii.gz (NIfTI-1), .nrrd .nhdr (NRRD), .den (VolPack)\n"
          "  file:PATH,dims=XxYxZ,type=uint8|uint16|float32[,endian=little|big][,header=BYTES][,spacing=XxYxZ]\n"
          "                            raw voxels, x fastest (any extension)\n"
-         "  file:PATH,format=raw|nrrd|nifti|den   overrides the extension\n";
+         "  file:PATH,format=raw|nrrd|nifti|den   overrides the extension\n"
+         "  (a comma in PATH is written \\, as in file:scan\\,v2.nii; \\\\ is a backslash before a comma)\n";
 }
 
 std::unique_ptr<VolumeSource> open_file_volume(const std::string& spec, const std::string& path,

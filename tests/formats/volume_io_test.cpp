@@ -257,6 +257,57 @@ TEST(NiftiVolume, SclSlopeIsApplied) {
   EXPECT_DOUBLE_EQ(v->info().value_hi, hi * 2 - 10);
 }
 
+// A NIfTI file's qform/sform orientation is reported in VolumeInfo.orientation (tracegen info --volume)
+// and not applied: the voxels come back in file order.
+TEST(NiftiVolume, OrientationIsReportedAsIgnored) {
+  TempDir dir;
+  const auto u8 = u8_data();
+  write_nifti_volume(dir.file("o.nii"), kDims, VoxelType::kUint8, u8.data());
+  EXPECT_NE(open_volume("file:" + dir.file("o.nii"))->info().orientation.find("qform_code 0"), std::string::npos);
+  EXPECT_NE(open_volume("file:" + dir.file("o.nii"))->info().orientation.find("no orientation given"), std::string::npos);
+  std::string bytes = testing::read_all(dir.file("o.nii"));
+  const int16_t qform = 1, sform = 2;
+  std::memcpy(&bytes[252], &qform, 2);
+  std::memcpy(&bytes[254], &sform, 2);
+  const float srow[3][4] = {{-2, 0, 0, 10}, {0, 0, 1, 0}, {0, 1, 0, 0}};  // i: R->L, j: I->S, k: P->A
+  std::memcpy(&bytes[280], srow, sizeof srow);
+  std::vector<uint16_t> want(kN);
+  for (size_t i = 0; i < kN; ++i) want[i] = static_cast<uint16_t>(u8[i] * 257);
+  expect_volume("file:" + dir.write("o2.nii", bytes), want, 0, 255, VoxelType::kUint8);  // not reoriented
+  const std::string o = open_volume("file:" + dir.file("o2.nii"))->info().orientation;
+  for (const char* part : {"qform_code 1 (Scanner Anat)", "sform_code 2 (Aligned Anat)", "by the sform",
+                           "i Right-to-Left", "j Inferior-to-Superior", "k Posterior-to-Anterior", "ignored"})
+    EXPECT_NE(o.find(part), std::string::npos) << part << " in: " << o;
+  write_den_volume(dir.file("o.den"), kDims, u8.data());
+  EXPECT_EQ(open_volume("file:" + dir.file("o.den"))->info().orientation, "");
+}
+
+// Commas separate the spec's keys; "\," is a comma inside the path, "\\" a backslash before a comma, a
+// backslash before anything else is literal.
+TEST(VolumeSpec, CommaInAPathIsEscaped) {
+  TempDir dir;
+  const auto u8 = u8_data();
+  std::vector<uint16_t> want(kN);
+  for (size_t i = 0; i < kN; ++i) want[i] = static_cast<uint16_t>(u8[i] * 257);
+  write_raw_volume(dir.file("a,b.raw"), kDims, VoxelType::kUint8, u8.data());
+  expect_volume("file:" + dir.file("a\\,b.raw") + ",dims=5x4x3,type=uint8", want, 0, 255, VoxelType::kUint8);
+  write_nifti_volume(dir.file("scan,v2,final.nii"), kDims, VoxelType::kUint8, u8.data());
+  expect_volume("file:" + dir.file("scan\\,v2\\,final.nii"), want, 0, 255, VoxelType::kUint8);
+  write_den_volume(dir.file("back\\slash.den"), kDims, u8.data());  // a backslash not before a comma
+  expect_volume("file:" + dir.file("back\\slash.den"), want, 0, 255, VoxelType::kUint8);
+  write_raw_volume(dir.file("end\\"), kDims, VoxelType::kUint8, u8.data());  // a name ending in a backslash
+  expect_volume("file:" + dir.file("end\\\\") + ",dims=5x4x3,type=uint8", want, 0, 255, VoxelType::kUint8);
+  // unescaped, the comma ends the path and the rest is no key=value: the message says how to escape it
+  try {
+    (void)open_volume("file:" + dir.file("scan,v2,final.nii"));
+    ADD_FAILURE() << "an unescaped comma was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'v2': expected key=value (a comma in a path is written \\,)"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_NE(volume_spec_help().find("\\,"), std::string::npos) << "the help text documents the escape";
+}
+
 TEST(DenVolume, BothByteOrdersRoundTrip) {
   TempDir dir;
   const auto u8 = u8_data();
