@@ -26,7 +26,18 @@ bool gnuplot_available() {
   return false;
 }
 
-bool run_gnuplot(const std::string& script_path, const std::string& script) {
+namespace {
+
+std::string shell_quoted(const std::string& s) {
+  std::string q = "'";
+  for (char ch : s) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return q + "'";
+}
+
+}  // namespace
+
+bool run_gnuplot(const std::string& script_path, const std::string& script, const std::string& workdir) {
+  namespace fs = std::filesystem;
   write_file_atomically(script_path, script);
   if (!gnuplot_available()) {
     std::fprintf(stderr, "warning: gnuplot not found on PATH: skipping plot %s (install gnuplot-nox)\n",
@@ -35,7 +46,8 @@ bool run_gnuplot(const std::string& script_path, const std::string& script) {
   }
   // The script names its PNG in "set output '...'" (gnuplot_preamble): gnuplot runs on a copy that renders
   // to a temporary name beside it, which is then installed by the output-path rules (output_file.h), so a
-  // half-written PNG never appears under the final name and a symlink or FIFO there is respected.
+  // half-written PNG never appears under the final name and a symlink or FIFO there is respected. With a
+  // workdir, gnuplot runs there and the script's relative names (the PNG, its data) are relative to it.
   std::string png, tmp, run_script = script_path;
   const std::string marker = "set output '";
   const size_t at = script.find(marker);
@@ -48,7 +60,11 @@ bool run_gnuplot(const std::string& script_path, const std::string& script) {
     copy.replace(begin, end - begin, tmp);
     write_file_atomically(run_script, copy);
   }
-  std::string cmd = "gnuplot '" + run_script + "' 2>&1";
+  const auto in_workdir = [&](const std::string& p) {
+    return workdir.empty() || fs::path(p).is_absolute() ? p : (fs::path(workdir) / p).string();
+  };
+  std::string cmd = "gnuplot " + shell_quoted(workdir.empty() ? run_script : fs::absolute(run_script).string()) + " 2>&1";
+  if (!workdir.empty()) cmd = "cd " + shell_quoted(workdir) + " && " + cmd;
   FILE* pipe = popen(cmd.c_str(), "r");
   std::string output;
   if (pipe) {
@@ -58,11 +74,11 @@ bool run_gnuplot(const std::string& script_path, const std::string& script) {
   int status = pipe ? pclose(pipe) : -1;
   if (run_script != script_path) ::unlink(run_script.c_str());
   if (status != 0) {
-    if (!tmp.empty()) ::unlink(tmp.c_str());
+    if (!tmp.empty()) ::unlink(in_workdir(tmp).c_str());
     std::fprintf(stderr, "warning: gnuplot failed on %s: %s\n", script_path.c_str(), output.c_str());
     return false;
   }
-  if (!tmp.empty()) install_output_file(tmp, png);
+  if (!tmp.empty()) install_output_file(in_workdir(tmp), in_workdir(png));
   return true;
 }
 

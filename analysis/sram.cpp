@@ -263,26 +263,9 @@ void register_sram_command(CLI::App& app) {
     volmem::write_file_atomically((dir / "sram.txt").string(), text);
     volmem::write_file_atomically((dir / "sram.csv").string(), sram_csv(rows));
     volmem::write_file_atomically((dir / "sram.json").string(), sram_json(opt->sram, rows));
-    const std::string gp = sram_gnuplot_script(opt->sram, rows);
-    volmem::write_file_atomically((dir / "sram.gp").string(), gp);
-    bool plotted = false;
-    if (!gnuplot_available()) {
-      std::fprintf(stderr, "warning: gnuplot not found on PATH: skipping plot %s (install gnuplot-nox)\n",
-                   (dir / "sram.gp").c_str());
-    } else {
-      std::string quoted = "'";
-      for (char ch : dir.string()) quoted += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
-      quoted += "'";
-      const std::string cmd = "cd " + quoted + " && gnuplot sram.gp 2>&1";
-      FILE* pipe = popen(cmd.c_str(), "r");
-      std::string output;
-      if (pipe) {
-        char buf[512];
-        while (fgets(buf, sizeof buf, pipe)) output += buf;
-      }
-      plotted = pipe && pclose(pipe) == 0;
-      if (!plotted) std::fprintf(stderr, "warning: gnuplot failed on %s: %s\n", (dir / "sram.gp").c_str(), output.c_str());
-    }
+    // sram.gp names sram.csv and sram.png relative to the directory; gnuplot runs there and the PNG is
+    // installed through output_file.h like every other output
+    const bool plotted = run_gnuplot((dir / "sram.gp").string(), sram_gnuplot_script(opt->sram, rows), dir.string());
     std::printf("wrote %s: sram.txt, sram.csv, sram.json%s\n", opt->out.c_str(), plotted ? ", sram.png" : " (plot skipped)");
     return 0;
   });
