@@ -3,6 +3,8 @@
 # missing), then configure and build into build/ (binaries in build/bin/).
 #   VOLMEM_BUILD_DIR   build directory (default: build)
 #   VOLMEM_CMAKE_ARGS  extra arguments for cmake's configure step
+#   VOLMEM_SETUP_FUZZ=1      also install clang and the libFuzzer runtime (scripts/fuzz.sh, .ci/run)
+#   VOLMEM_SETUP_NO_BUILD=1  install the packages only (no configure, no build)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,6 +18,9 @@ packages=(
   python3 python3-protobuf python3-zstandard python3-numpy   # python/ trace reader and its tests
   python3-venv python3-pip python3-setuptools                 # pip install ./python (interop_python_install)
 )
+if [ "${VOLMEM_SETUP_FUZZ:-0}" = 1 ]; then
+  packages+=(clang libclang-rt-dev)  # Debian 12: clang 14 and its compiler-rt (libFuzzer, ASan, UBSan)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -27,6 +32,7 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
+[ "${VOLMEM_SETUP_NO_BUILD:-0}" = 1 ] && exit 0
 build=${VOLMEM_BUILD_DIR:-build}
 # shellcheck disable=SC2086
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release ${VOLMEM_CMAKE_ARGS:-}

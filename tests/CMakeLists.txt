@@ -29,8 +29,7 @@ endfunction()
 foreach(sub container formats tracegen replay reference fidelity analysis extremes interop paper)
   add_subdirectory(${sub})  # a missing or renamed directory fails the configure step
 endforeach()
-# libFuzzer targets: clang only, opt-in (tests/fuzz/CMakeLists.txt says how to build and run them)
+# Fuzz targets: always built as the plain regression driver fuzz_regress; as libFuzzer targets only
+# with -DVOLMEM_FUZZ=ON and clang (tests/fuzz/CMakeLists.txt says how; scripts/fuzz.sh runs them)
 option(VOLMEM_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang and -fsanitize=fuzzer-no-link flags)" OFF)
-if(VOLMEM_FUZZ)
-  add_subdirectory(fuzz)
-endif()
+add_subdirectory(fuzz)
