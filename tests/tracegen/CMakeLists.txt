@@ -11,7 +11,7 @@ add_dependencies(tracegen_framing_test tracegen)
 # The batch shader's SIMD paths (each forced in turn) against shade_sample and each other; no-shading mode.
 volmem_gtest(tracegen_simd_test LABEL tracegen SOURCES simd_test.cpp LIBS volmem_tracegen)
 # tracegen info --volume (orientation reported as not applied), a comma in a path, exit statuses 2 and 4.
-volmem_gtest(tracegen_info_volume_test LABEL tracegen SOURCES test_info_volume.cpp LIBS volmem_formats)
+volmem_gtest(tracegen_info_volume_test LABEL tracegen SOURCES info_volume_test.cpp LIBS volmem_formats)
 target_compile_definitions(tracegen_info_volume_test PRIVATE VOLMEM_TRACEGEN_BIN="$<TARGET_FILE:tracegen>"
                            VOLMEM_REPLAY_BIN="$<TARGET_FILE:replay>")
 add_dependencies(tracegen_info_volume_test tracegen replay)
