@@ -146,7 +146,7 @@ void read_text_config(const std::string& path, gp::Message* msg) {
 namespace {
 
 [[noreturn]] void override_error(const std::string& assignment, const std::string& problem) {
-  throw Error("--set " + assignment, "", problem);
+  throw Error("", "--set " + assignment, problem);
 }
 
 template <class T>

@@ -79,7 +79,7 @@ void parse_levels(const std::string& levels, RecordRequest* req) {
     const std::string level = levels.substr(pos, comma - pos);
     if (level == "subcube") req->record_subcubes = true;
     else if (level == "voxel") req->record_voxels = true;
-    else throw Error("--levels " + levels, "'" + level + "'", "unknown level (valid: subcube, voxel)");
+    else throw Error("", "--levels " + levels, "unknown level '" + level + "' (valid: subcube, voxel)");
     pos = comma + 1;
   }
 }
@@ -117,7 +117,7 @@ pb::TraceHeader make_header(const RecordRequest& req, const VolumeInfo& vol) {
 
   pb::RendererSettings* r = h.mutable_renderer();
   if (req.subcube_edge < 2 || req.subcube_edge % 2 != 0)
-    throw Error("--subcube-edge", std::to_string(req.subcube_edge), "the sub-cube edge must be even and >= 2");
+    throw Error("", "--subcube-edge " + std::to_string(req.subcube_edge), "the sub-cube edge must be even and >= 2");
   r->set_subcube_edge(req.subcube_edge);
   r->set_image_width(req.width);
   r->set_image_height(req.height);
@@ -125,7 +125,7 @@ pb::TraceHeader make_header(const RecordRequest& req, const VolumeInfo& vol) {
   r->set_max_rear_spacing(req.max_rear_spacing);
   r->set_early_termination(req.early_termination);
   if (!(req.termination_alpha > 0 && req.termination_alpha <= 1))
-    throw Error("--termination-alpha", "", "must lie in (0, 1]");
+    throw Error("", "--termination-alpha", "must lie in (0, 1]");
   r->set_termination_alpha(req.termination_alpha);
   r->set_space_leaping(req.space_leaping);
   r->set_shadows(req.shadows);
@@ -147,17 +147,17 @@ pb::TraceHeader make_header(const RecordRequest& req, const VolumeInfo& vol) {
       r->set_image_width(n);
       r->set_image_height(n);
     } else if (req.width != n || req.height != n) {
-      throw Error("--image " + std::to_string(req.width) + "x" + std::to_string(req.height), "",
+      throw Error("", "--image " + std::to_string(req.width) + "x" + std::to_string(req.height),
                   "the paper framing's image is the image data set's cross-section, " + std::to_string(n) + "x" +
                       std::to_string(n) + " for this volume (one sample per voxel of its longest edge, N = " +
                       std::to_string(n) + "); pass --image " + std::to_string(n) + "x" + std::to_string(n) +
                       ", omit --image, or use --framing fit");
     }
     if (req.slice_spacing != 1)
-      throw Error("--slice-spacing", "", "the paper framing samples at the volume's resolution (slice spacing 1); "
+      throw Error("", "--slice-spacing", "the paper framing samples at the volume's resolution (slice spacing 1); "
                                          "omit it or use --framing fit");
     if (req.max_rear_spacing != 1)
-      throw Error("--max-rear-spacing", "", "the paper framing puts the rear slice at one voxel (limit 1); "
+      throw Error("", "--max-rear-spacing", "the paper framing puts the rear slice at one voxel (limit 1); "
                                             "omit it or use --framing fit");
   }
   if (req.record_subcubes) h.add_levels("subcube");
@@ -168,8 +168,8 @@ pb::TraceHeader make_header(const RecordRequest& req, const VolumeInfo& vol) {
 RecordSummary run_recording(const RecordRequest& req) {
   if (req.out.empty() && req.png_dir.empty()) throw Error("", "", "nothing to write: give --out and/or --png-dir");
   if (req.width == 0 || req.height == 0 || req.width > 16384 || req.height > 16384)
-    throw Error("--image", std::to_string(req.width) + "x" + std::to_string(req.height), "image size must be 1..16384 per axis");
-  if (req.threads == 0 || req.threads > 256) throw Error("--threads", std::to_string(req.threads), "must lie in 1..256");
+    throw Error("", "--image " + std::to_string(req.width) + "x" + std::to_string(req.height), "image size must be 1..16384 per axis");
+  if (req.threads == 0 || req.threads > 256) throw Error("", "--threads " + std::to_string(req.threads), "must lie in 1..256");
   const std::unique_ptr<VolumeSource> source = open_volume(req.volume_spec);
   pb::TraceHeader header = make_header(req, source->info());
   // The volume's identity, checked when replay opens it again (formats/volume.h)

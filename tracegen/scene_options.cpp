@@ -52,14 +52,14 @@ void finish_scene_options(const SceneOptionText& text, RecordRequest* req) {
       auto r2 = std::from_chars(s + x + 1, e, h);
       ok = r1.ec == std::errc() && r1.ptr == s + x && r2.ec == std::errc() && r2.ptr == e && w > 0 && h > 0;
     }
-    if (!ok) throw Error("--image " + text.image, "", "expected WxH with positive integers, e.g. 512x512");
+    if (!ok) throw Error("", "--image " + text.image, "expected WxH with positive integers, e.g. 512x512");
     req->width = w;
     req->height = h;
     req->image_from_framing = !text.image_given;
   }
   if (!text.framing.empty()) req->framing = parse_framing("--framing", text.framing);
-  if (req->volume_spec.empty()) throw Error("--volume", "", "missing (or use --default-scene)");
-  if (req->path_spec.empty()) throw Error("--path", "", "missing (or use --default-scene)");
+  if (req->volume_spec.empty()) throw Error("", "--volume", "missing (or use --default-scene)");
+  if (req->path_spec.empty()) throw Error("", "--path", "missing (or use --default-scene)");
   parse_levels(text.levels, req);
 }
 
