@@ -30,6 +30,7 @@ targets=("$@")
 [ ${#targets[@]} -gt 0 ] || mapfile -t targets < <(cut -d' ' -f1 "$list")
 [ ${#targets[@]} -gt 0 ] || { echo "fuzz: no fuzz targets listed in $list" >&2; exit 1; }
 export ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+export LSAN_OPTIONS=suppressions=$PWD/tests/fuzz/lsan.supp  # teem's own leak on a bad header field
 failed=0
 printf '%-14s %8s %12s %8s %s\n' target seconds executions corpus result
 for t in "${targets[@]}"; do

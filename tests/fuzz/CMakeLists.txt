@@ -69,7 +69,9 @@ foreach(t ${VOLMEM_FUZZ_TARGETS})
 endforeach()
 add_dependencies(fuzz_regress fuzz_seeds)
 add_test(NAME fuzz_regress COMMAND fuzz_regress ${regress_args})
-set_tests_properties(fuzz_regress PROPERTIES LABELS formats TIMEOUT 300)
+# teem's own leak on a malformed header field (lsan.supp says which) is not a volmem finding
+set(VOLMEM_FUZZ_LSAN "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+set_tests_properties(fuzz_regress PROPERTIES LABELS formats TIMEOUT 300 ENVIRONMENT "${VOLMEM_FUZZ_LSAN}")
 
 if(VOLMEM_FUZZ)
   # scripts/fuzz.sh reads the targets and their seed directories from here (one line each)
@@ -96,6 +98,6 @@ if(VOLMEM_FUZZ)
     file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/corpus_${t})
     add_test(NAME fuzz_${t}_smoke COMMAND fuzz_${t} -runs=3000 -max_len=262144 -timeout=20
              ${CMAKE_CURRENT_BINARY_DIR}/corpus_${t} ${seeds})
-    set_tests_properties(fuzz_${t}_smoke PROPERTIES LABELS fuzz TIMEOUT 600)
+    set_tests_properties(fuzz_${t}_smoke PROPERTIES LABELS fuzz TIMEOUT 600 ENVIRONMENT "${VOLMEM_FUZZ_LSAN}")
   endforeach()
 endif()
