@@ -230,6 +230,9 @@ int run(const Options& o) {
   if (o.volume.empty() && o.dims.empty() && o.like.empty())
     throw Error("", "options", "give --volume SPEC, --dims XxYxZ or --like TRACE");
   if (o.units != "fixed" && o.units != "voxel") throw Error("", "--units", "'" + o.units + "' (valid: fixed, voxel)");
+  if (!o.like.empty() && (!o.volume.empty() || !o.dims.empty()))  // --like copies the volume: say so, don't ignore
+    throw Error("", o.volume.empty() ? "--dims " + o.dims : "--volume " + o.volume,
+                "--like " + o.like + " copies that trace's volume; give --like or --volume/--dims, not both");
   std::unique_ptr<volmem::TraceReader> like;
   if (!o.like.empty()) like = std::make_unique<volmem::TraceReader>(o.like);
   uint32_t dims[3];

@@ -85,6 +85,10 @@ int main(int argc, char** argv) {
     if (!frames.empty()) parse_frames(frames, &o);
     o.threads = threads;
     o.image_dir = image_dir;
+    if (!image_dir.empty() && o.fidelity != replay::Fidelity::kData)  // a flag either takes effect or is refused
+      throw Error("", "--image-dir " + image_dir,
+                  std::string("only data fidelity renders images; --fidelity ") + replay::fidelity_name(o.fidelity) +
+                      " writes none (add --fidelity data, or drop --image-dir)");
     o.profile = profile;
     o.allow_volume_mismatch = allow_volume_mismatch;
     if (!quiet && isatty(2)) {

@@ -33,28 +33,42 @@ void add_scene_options(CLI::App* cmd, RecordRequest* req, SceneOptionText* text)
   cmd->add_flag("--quiet", req->quiet, "no progress line and no summary");
 }
 
+namespace {
+
+// "WxH" with positive integers.
+void parse_image_size(const std::string& image, uint32_t* width, uint32_t* height) {
+  const size_t x = image.find('x');
+  uint32_t w = 0, h = 0;
+  const char* s = image.data();
+  const char* e = s + image.size();
+  bool ok = x != std::string::npos;
+  if (ok) {
+    auto r1 = std::from_chars(s, s + x, w);
+    auto r2 = std::from_chars(s + x + 1, e, h);
+    ok = r1.ec == std::errc() && r1.ptr == s + x && r2.ec == std::errc() && r2.ptr == e && w > 0 && h > 0;
+  }
+  if (!ok) throw Error("", "--image " + image, "expected WxH with positive integers, e.g. 512x512");
+  *width = w;
+  *height = h;
+}
+
+}  // namespace
+
 void finish_scene_options(const SceneOptionText& text, RecordRequest* req) {
   if (text.default_scene) {
+    // The default scene fills in what was not given; every flag given still takes effect.
     const RecordRequest d = default_scene();
     if (req->volume_spec.empty()) req->volume_spec = d.volume_spec;
     if (req->path_spec.empty()) req->path_spec = d.path_spec;
     req->width = d.width;
     req->height = d.height;
     req->image_from_framing = true;
-  } else {
-    const size_t x = text.image.find('x');
-    uint32_t w = 0, h = 0;
-    const char* s = text.image.data();
-    const char* e = s + text.image.size();
-    bool ok = x != std::string::npos;
-    if (ok) {
-      auto r1 = std::from_chars(s, s + x, w);
-      auto r2 = std::from_chars(s + x + 1, e, h);
-      ok = r1.ec == std::errc() && r1.ptr == s + x && r2.ec == std::errc() && r2.ptr == e && w > 0 && h > 0;
+    if (text.image_given) {
+      parse_image_size(text.image, &req->width, &req->height);
+      req->image_from_framing = false;
     }
-    if (!ok) throw Error("", "--image " + text.image, "expected WxH with positive integers, e.g. 512x512");
-    req->width = w;
-    req->height = h;
+  } else {
+    parse_image_size(text.image, &req->width, &req->height);
     req->image_from_framing = !text.image_given;
   }
   if (!text.framing.empty()) req->framing = parse_framing("--framing", text.framing);

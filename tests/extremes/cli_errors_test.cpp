@@ -45,6 +45,24 @@ TEST(CliErrors, EachMistakeIsNamedWithTheClosestValidWord) {
   EXPECT_EQ(bare.output.rfind("error: analysis: a subcommand is required (valid: compare, sweep", 0), 0u) << bare.output;
 }
 
+// Every flag takes effect or is refused (issue 18 item 2).
+TEST(CliErrors, FlagsTakeEffectOrAreRefused) {
+  const CliResult images = run_cli({kReplay, "run", ci_trace(), "--config", paper(), "--image-dir", "never-written"});
+  EXPECT_EQ(images.exit_code, 2) << images.output;
+  EXPECT_EQ(images.output,
+            "error: --image-dir never-written: only data fidelity renders images; --fidelity timing writes none (add "
+            "--fidelity data, or drop --image-dir)\n");
+  EXPECT_FALSE(fs::exists("never-written"));
+
+  TempDir dir;
+  const std::string trace = dir.file("small-default.trace");
+  const CliResult rec = run_cli({kTracegen, "record", "--default-scene", "--path", "orbit:frames=1", "--image", "24x16",
+                                 "--out", trace, "--quiet"});
+  ASSERT_EQ(rec.exit_code, 0) << rec.output;
+  const CliResult info = run_cli({kTracegen, "info", trace});
+  EXPECT_NE(info.output.find("image 24x16"), std::string::npos) << info.output;  // not the default 320x320
+}
+
 TEST(CliErrors, EveryToolAnswersVersion) {
   for (const std::string& tool : {kTracegen, kReplay, kAnalysis}) {
     const CliResult r = run_cli({tool, "--version"});
