@@ -41,7 +41,12 @@ find_path(TEEM_INCLUDE_DIR teem/nrrd.h REQUIRED)
 # The formats library; a missing or renamed source fails the configure step.
 add_library(volmem_formats STATIC
   # trace container (FORMAT.md): chunked zstd/XXH3 file format, stream codecs, hashes, `tracegen info`
-  trace_io.cpp
+  chunk_format.cpp     # §3, §4, §6 byte layout, §11 chunk places
+  trace_codec.cpp      # §5 sub-cube and voxel stream codecs (on trace_wire.h)
+  trace_validate.cpp   # §10 frame validation
+  trace_writer.cpp     # §12 TraceWriter
+  trace_reader.cpp     # §8 TraceReader, §5 INDEX, §6 footer
+  trace_recovery.cpp   # §9 forward scan of a trace without a usable index
   trace_model.cpp
   trace_info.cpp
   # writer helpers for foreign renderers (trace_builder.h, FORMAT.md §15)

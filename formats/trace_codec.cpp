@@ -1,0 +1,276 @@
+// FORMAT.md §5 SUBCUBE and VOXEL: the stream codecs, column by column between the FrameTrace arrays
+// and the chunk bytes, on the wire primitives of trace_wire.h. Apart from the container code because
+// they are the only code that knows how each column is predicted and delta-coded, and the only code
+// that must track trace.proto's field numbers.
+#include "trace_codec.h"
+
+#include <limits>
+
+#include "trace_wire.h"
+
+namespace volmem::trace_detail {
+
+namespace {
+
+// Arithmetic on deltas wraps in uint64 so that arbitrary (damaged or hostile) values never hit
+// signed-overflow UB.
+inline int64_t wrap_sub(int64_t a, int64_t b) { return static_cast<int64_t>(uint64_t(a) - uint64_t(b)); }
+inline int64_t wrap_add(int64_t a, int64_t b) { return static_cast<int64_t>(uint64_t(a) + uint64_t(b)); }
+inline uint32_t zigzag32(int64_t d) {  // d fits int32 for v (v < 2^31 is checked before)
+  const int32_t x = static_cast<int32_t>(d);
+  return (uint32_t(x) << 1) ^ uint32_t(x >> 31);
+}
+inline int64_t unzigzag32(uint32_t z) { return int64_t(z >> 1) ^ -int64_t(z & 1); }
+
+// Field numbers of trace.proto.
+namespace sf {  // SubcubeStream
+constexpr int kFrame = 1, kEdge = 2, kRowSlice = 3, kRowV = 4, kRowSamples = 5, kRowTouches = 6, kTouchId = 7,
+              kTouchOrdinal = 8;
+}
+namespace vf {  // VoxelStream
+constexpr int kFrame = 1, kFracBits = 2, kP0 = 3, kStep = 6, kRowRuns = 9, kRunSkip = 10, kRunLength = 11,
+              kRowSlice = 12, kRowV = 13;
+}
+
+// Row slice/v columns shared by both streams.
+void encode_row_order(const FrameTrace& t, wire::Encoder& e, int slice_field, int v_field, ChunkKind kind) {
+  std::string& slices = e.begin_column();
+  uint32_t prev_slice = 0;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const RowRecord& r = t.rows[i];
+    if (r.slice < prev_slice) problem(kind, "row " + num(i) + ": slice decreases (rows must be in render order)");
+    wire::put_varint(slices, r.slice - prev_slice);
+    prev_slice = r.slice;
+  }
+  e.end_column(slice_field);
+  std::string& vs = e.begin_column();
+  prev_slice = 0;
+  int64_t prev_v = 0;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const RowRecord& r = t.rows[i];
+    if (r.v > uint32_t(std::numeric_limits<int32_t>::max())) problem(kind, "row " + num(i) + ": v out of range");
+    if (r.slice != prev_slice) prev_v = 0;
+    wire::put_varint(vs, zigzag32(int64_t(r.v) - prev_v));
+    prev_slice = r.slice;
+    prev_v = r.v;
+  }
+  e.end_column(v_field);
+}
+
+void decode_row_order(const wire::Column& slice_col, const wire::Column& v_col, std::vector<RowRecord>& rows,
+                      bool compare, ChunkKind kind) {
+  wire::ColumnReader slices(slice_col), vs(v_col);
+  uint64_t slice = 0;
+  int64_t v = 0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const uint64_t next_slice = slice + uint32_t(slices.next());
+    if (next_slice > std::numeric_limits<uint32_t>::max()) problem(kind, "row " + num(i) + ": slice out of range");
+    if (next_slice != slice) v = 0;
+    slice = next_slice;
+    v += unzigzag32(uint32_t(vs.next()));
+    if (v < 0 || v > int64_t(std::numeric_limits<uint32_t>::max())) problem(kind, "row " + num(i) + ": v out of range");
+    if (compare) {
+      if (rows[i].slice != slice || rows[i].v != uint32_t(v))
+        problem(kind, "row " + num(i) + ": slice/scanline disagree with the sub-cube stream");
+    } else {
+      rows[i].slice = uint32_t(slice);
+      rows[i].v = uint32_t(v);
+    }
+  }
+}
+
+// p0 prediction: linear from the two previous rows of the same slice (FORMAT.md §Voxel stream).
+inline int64_t predict_p0(const std::vector<RowRecord>& rows, size_t i, int axis) {
+  if (i == 0) return 0;
+  const RowRecord& a = rows[i - 1];
+  if (a.slice != rows[i].slice || i < 2 || rows[i - 2].slice != rows[i].slice) return a.p0[axis];
+  return wrap_sub(wrap_add(a.p0[axis], a.p0[axis]), rows[i - 2].p0[axis]);
+}
+
+}  // namespace
+
+void encode_subcubes(const FrameTrace& t, std::string& out) {
+  wire::Encoder e(out);
+  e.scalar(sf::kFrame, t.info.frame());
+  e.scalar(sf::kEdge, t.subcube_edge);
+  encode_row_order(t, e, sf::kRowSlice, sf::kRowV, ChunkKind::kSubcube);
+  std::string* c = &e.begin_column();
+  for (const RowRecord& r : t.rows) wire::put_varint(*c, r.sample_count);
+  e.end_column(sf::kRowSamples);
+  c = &e.begin_column();
+  for (const RowRecord& r : t.rows) wire::put_varint(*c, r.touch_count);
+  e.end_column(sf::kRowTouches);
+  c = &e.begin_column();
+  uint64_t prev_id = 0;
+  for (const RowRecord& r : t.rows)
+    for (uint32_t k = 0; k < r.touch_count; ++k) {
+      const uint64_t id = t.touches[r.touch_begin + k].id;
+      wire::put_varint(*c, wire::zigzag64(int64_t(id - prev_id)));
+      prev_id = id;
+    }
+  e.end_column(sf::kTouchId);
+  c = &e.begin_column();
+  for (const RowRecord& r : t.rows) {
+    uint32_t prev = 0;
+    for (uint32_t k = 0; k < r.touch_count; ++k) {
+      const uint32_t ordinal = t.touches[r.touch_begin + k].ordinal;
+      wire::put_varint(*c, ordinal - prev);  // validated non-decreasing before encoding
+      prev = ordinal;
+    }
+  }
+  e.end_column(sf::kTouchOrdinal);
+}
+
+// Decodes the stream's frame number into *frame and the rows/touches into t.
+void decode_subcubes(Bytes bytes, FrameTrace& t, uint32_t* frame) {
+  constexpr ChunkKind K = ChunkKind::kSubcube;
+  wire::Message m;
+  const uint8_t* p = reinterpret_cast<const uint8_t*>(bytes.data);
+  if (const char* why = m.parse(p, p + bytes.size)) problem(K, std::string("payload is not a valid sub-cube stream: ") + why);
+  *frame = uint32_t(m.scalar[sf::kFrame]);
+  const uint64_t rows = m.column[sf::kRowSlice].count;
+  if (m.column[sf::kRowV].count != rows || m.column[sf::kRowSamples].count != rows ||
+      m.column[sf::kRowTouches].count != rows)
+    problem(K, "row columns have different lengths");
+  const uint64_t touches = m.column[sf::kTouchId].count;
+  if (m.column[sf::kTouchOrdinal].count != touches) problem(K, "touch columns have different lengths");
+  if (rows > std::numeric_limits<uint32_t>::max() || touches > std::numeric_limits<uint32_t>::max())
+    problem(K, "too many rows or touches");
+  t.subcube_edge = uint32_t(m.scalar[sf::kEdge]);
+  t.rows.assign(size_t(rows), RowRecord{});
+  decode_row_order(m.column[sf::kRowSlice], m.column[sf::kRowV], t.rows, false, K);
+  wire::ColumnReader samples(m.column[sf::kRowSamples]), counts(m.column[sf::kRowTouches]);
+  uint64_t touch_total = 0;
+  for (RowRecord& r : t.rows) {
+    r.sample_count = uint32_t(samples.next());
+    r.touch_begin = uint32_t(touch_total);
+    r.touch_count = uint32_t(counts.next());
+    touch_total += r.touch_count;
+  }
+  if (touch_total != touches)
+    problem(K, "row touch counts sum to " + num(touch_total) + " but " + num(touches) + " touches are stored");
+  t.touches.resize(size_t(touches));
+  wire::ColumnReader ids(m.column[sf::kTouchId]), ordinals(m.column[sf::kTouchOrdinal]);
+  uint64_t id = 0;
+  SubcubeTouch* out = t.touches.data();
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    uint64_t ordinal = 0;
+    for (uint32_t k = 0; k < t.rows[i].touch_count; ++k, ++out) {
+      id += uint64_t(wire::unzigzag64(ids.next()));
+      ordinal += uint32_t(ordinals.next());
+      if (ordinal > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": touch ordinal out of range");
+      *out = SubcubeTouch{id, uint32_t(ordinal)};
+    }
+  }
+  t.has_subcubes = true;
+}
+
+void encode_voxels(const FrameTrace& t, std::string& out) {
+  wire::Encoder e(out);
+  e.scalar(vf::kFrame, t.info.frame());
+  e.scalar(vf::kFracBits, kFracBits);
+  for (int a = 0; a < 3; ++a) {
+    std::string& c = e.begin_column();
+    for (size_t i = 0; i < t.rows.size(); ++i)
+      wire::put_varint(c, wire::zigzag64(wrap_sub(t.rows[i].p0[a], predict_p0(t.rows, i, a))));
+    e.end_column(vf::kP0 + a);
+  }
+  for (int a = 0; a < 3; ++a) {
+    std::string& c = e.begin_column();
+    for (size_t i = 0; i < t.rows.size(); ++i)
+      wire::put_varint(c, wire::zigzag64(wrap_sub(t.rows[i].step[a], i ? t.rows[i - 1].step[a] : 0)));
+    e.end_column(vf::kStep + a);
+  }
+  std::string* c = &e.begin_column();
+  for (const RowRecord& r : t.rows) wire::put_varint(*c, r.run_count);
+  e.end_column(vf::kRowRuns);
+  c = &e.begin_column();
+  for (const RowRecord& r : t.rows) {
+    uint32_t prev_end = 0;
+    for (uint32_t k = 0; k < r.run_count; ++k) {
+      const ColumnRun& run = t.runs[r.run_begin + k];
+      wire::put_varint(*c, run.begin - prev_end);  // validated sorted before encoding
+      prev_end = run.begin + run.length;
+    }
+  }
+  e.end_column(vf::kRunSkip);
+  c = &e.begin_column();
+  for (const RowRecord& r : t.rows)
+    for (uint32_t k = 0; k < r.run_count; ++k) wire::put_varint(*c, t.runs[r.run_begin + k].length);
+  e.end_column(vf::kRunLength);
+  encode_row_order(t, e, vf::kRowSlice, vf::kRowV, ChunkKind::kVoxel);
+}
+
+// Decodes into t. If t already holds rows (from the sub-cube stream), row order and sample counts
+// must agree with them.
+void decode_voxels(Bytes bytes, FrameTrace& t, bool rows_known, uint32_t* frame) {
+  constexpr ChunkKind K = ChunkKind::kVoxel;
+  wire::Message m;
+  const uint8_t* p = reinterpret_cast<const uint8_t*>(bytes.data);
+  if (const char* why = m.parse(p, p + bytes.size)) problem(K, std::string("payload is not a valid voxel stream: ") + why);
+  *frame = uint32_t(m.scalar[vf::kFrame]);
+  if (m.scalar[vf::kFracBits] != uint64_t(kFracBits))
+    problem(K, "unsupported fixed-point fraction bits " + num(m.scalar[vf::kFracBits]) + " (reader supports " +
+                   num(kFracBits) + ")");
+  const uint64_t rows = m.column[vf::kRowRuns].count;
+  for (int f : {vf::kP0, vf::kP0 + 1, vf::kP0 + 2, vf::kStep, vf::kStep + 1, vf::kStep + 2, vf::kRowSlice, vf::kRowV})
+    if (m.column[f].count != rows) problem(K, "row columns have different lengths");
+  const uint64_t runs = m.column[vf::kRunSkip].count;
+  if (m.column[vf::kRunLength].count != runs) problem(K, "run columns have different lengths");
+  if (rows > std::numeric_limits<uint32_t>::max() || runs > std::numeric_limits<uint32_t>::max())
+    problem(K, "too many rows or runs");
+  if (rows_known) {
+    if (t.rows.size() != rows) problem(K, num(rows) + " rows, but the sub-cube stream has " + num(t.rows.size()));
+  } else {
+    t.rows.assign(size_t(rows), RowRecord{});
+  }
+  decode_row_order(m.column[vf::kRowSlice], m.column[vf::kRowV], t.rows, rows_known, K);
+  wire::ColumnReader run_counts(m.column[vf::kRowRuns]);
+  uint64_t run_total = 0;
+  for (RowRecord& r : t.rows) {
+    r.run_begin = uint32_t(run_total);
+    r.run_count = uint32_t(run_counts.next());
+    run_total += r.run_count;
+  }
+  if (run_total != runs) problem(K, "row run counts sum to " + num(run_total) + " but " + num(runs) + " runs are stored");
+  for (int a = 0; a < 3; ++a) {
+    wire::ColumnReader p0(m.column[vf::kP0 + a]), step(m.column[vf::kStep + a]);
+    for (size_t i = 0; i < t.rows.size(); ++i) {
+      RowRecord& r = t.rows[i];
+      r.p0[a] = wrap_add(wire::unzigzag64(p0.next()), predict_p0(t.rows, i, a));
+      r.step[a] = wrap_add(wire::unzigzag64(step.next()), i ? t.rows[i - 1].step[a] : 0);
+    }
+  }
+  t.runs.resize(size_t(runs));
+  wire::ColumnReader skips(m.column[vf::kRunSkip]), lengths(m.column[vf::kRunLength]);
+  ColumnRun* out = t.runs.data();
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    RowRecord& r = t.rows[i];
+    uint64_t end = 0, samples = 0;
+    for (uint32_t k = 0; k < r.run_count; ++k, ++out) {
+      const uint64_t begin = end + uint32_t(skips.next());
+      const uint32_t length = uint32_t(lengths.next());
+      end = begin + length;
+      if (end > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": run column out of range");
+      *out = ColumnRun{uint32_t(begin), length};
+      samples += length;
+    }
+    if (samples > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": too many samples");
+    if (rows_known && r.sample_count != samples)
+      problem(K, "row " + num(i) + ": runs hold " + num(samples) + " samples, the sub-cube stream says " +
+                     num(r.sample_count));
+    r.sample_count = uint32_t(samples);
+  }
+  t.has_voxels = true;
+}
+
+// Row ordinals of first samples (sample_begin) and touch/run contiguity are derived, not stored.
+void assign_sample_begins(FrameTrace& t) {
+  uint64_t begin = 0;
+  for (RowRecord& r : t.rows) {
+    r.sample_begin = begin;
+    begin += r.sample_count;
+  }
+}
+
+}  // namespace volmem::trace_detail

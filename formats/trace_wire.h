@@ -1,0 +1,170 @@
+// Private to the formats library. FORMAT.md §5 (payloads are ordinary protobuf wire format): the
+// hand-written protobuf wire primitives that trace_codec.cpp builds the two stream codecs on. Apart
+// from the codecs because it knows nothing of traces (varints, tags, packed columns), and header-only
+// because its loops run per value on the hot path and must inline into the codecs.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace volmem::trace_detail {
+
+// The two stream messages are the bulk of a trace (tens of millions of values per frame), so they are
+// encoded and decoded directly in protobuf wire format, column by column, straight between the
+// FrameTrace arrays and the chunk bytes: no intermediate RepeatedField (which would double the memory
+// touched and regrow while parsing). The bytes are ordinary protobuf: SubcubeStream / VoxelStream of
+// trace.proto, packed fields in field-number order, readable by any protobuf library. The decoder
+// also accepts unpacked repeated fields and skips unknown fields, as protobuf requires.
+namespace wire {
+
+constexpr int kVarint = 0, kFixed64 = 1, kLengthDelimited = 2, kFixed32 = 5;
+
+inline void put_varint(std::string& out, uint64_t v) {
+  char buf[10];
+  int n = 0;
+  while (v >= 0x80) {
+    buf[n++] = char(uint8_t(v) | 0x80);
+    v >>= 7;
+  }
+  buf[n++] = char(uint8_t(v));
+  out.append(buf, size_t(n));
+}
+inline uint64_t zigzag64(int64_t v) { return (uint64_t(v) << 1) ^ uint64_t(v >> 63); }
+inline int64_t unzigzag64(uint64_t z) { return int64_t(z >> 1) ^ -int64_t(z & 1); }
+
+// Builds one message: scalar fields and packed columns, each column assembled in `scratch` first so
+// its length prefix can be written.
+class Encoder {
+ public:
+  explicit Encoder(std::string& out) : out_(out) { out_.clear(); }
+  void scalar(int field, uint64_t v) {
+    put_varint(out_, uint64_t(field) << 3 | kVarint);
+    put_varint(out_, v);
+  }
+  // Starts a packed column; values go to scratch() until end_column().
+  std::string& begin_column() {
+    scratch_.clear();
+    return scratch_;
+  }
+  void end_column(int field) {
+    if (scratch_.empty()) return;  // an empty repeated field is absent on the wire
+    put_varint(out_, uint64_t(field) << 3 | kLengthDelimited);
+    put_varint(out_, scratch_.size());
+    out_ += scratch_;
+  }
+
+ private:
+  std::string& out_;
+  std::string scratch_;
+};
+
+// Byte ranges holding a column's varints (one per packed occurrence or unpacked value, in order).
+struct Column {
+  std::vector<std::pair<const uint8_t*, const uint8_t*>> parts;
+  uint64_t count = 0;  // number of varints
+};
+
+// Iterates the varints of a column; the column was checked well-formed by Message::parse.
+class ColumnReader {
+ public:
+  explicit ColumnReader(const Column& c) : c_(c) { next_part(); }
+  uint64_t next() {
+    while (p_ == end_) {
+      ++part_;
+      next_part();
+    }
+    uint64_t v = 0;
+    int shift = 0;
+    uint8_t b;
+    do {
+      b = *p_++;
+      if (shift < 64) v |= uint64_t(b & 0x7f) << shift;
+      shift += 7;
+    } while (b & 0x80);
+    return v;
+  }
+
+ private:
+  void next_part() {
+    if (part_ < c_.parts.size()) {
+      p_ = c_.parts[part_].first;
+      end_ = c_.parts[part_].second;
+    } else {
+      p_ = end_ = nullptr;
+    }
+  }
+  const Column& c_;
+  size_t part_ = 0;
+  const uint8_t* p_ = nullptr;
+  const uint8_t* end_ = nullptr;
+};
+
+// One parsed message: scalar fields 1..2 and repeated varint columns 3..kMaxField.
+struct Message {
+  static constexpr int kMaxField = 13;
+  uint64_t scalar[3] = {0, 0, 0};
+  Column column[kMaxField + 1];
+
+  // Problems are reported as StreamProblem(kind, ...) by the caller's wrapper.
+  const char* parse(const uint8_t* p, const uint8_t* end) {
+    while (p < end) {
+      uint64_t tag;
+      if (!read_varint(p, end, &tag)) return "malformed field tag";
+      const uint64_t field = tag >> 3;
+      const int type = int(tag & 7);
+      if (field == 0) return "malformed field tag";
+      if (type == kVarint) {
+        const uint8_t* start = p;
+        uint64_t v;
+        if (!read_varint(p, end, &v)) return "malformed varint";
+        if (field <= 2) scalar[field] = v;
+        else if (field <= kMaxField) add(field, start, p, 1);
+      } else if (type == kLengthDelimited) {
+        uint64_t len;
+        if (!read_varint(p, end, &len) || len > uint64_t(end - p)) return "malformed length";
+        if (field >= 3 && field <= kMaxField) {
+          // a packed run of varints: count them, and make sure the last one ends inside
+          uint64_t n = 0;
+          for (const uint8_t* q = p; q < p + len; ++q) n += (*q & 0x80) == 0;
+          if (len && (p[len - 1] & 0x80)) return "malformed packed field";
+          add(field, p, p + len, n);
+        }
+        p += len;
+      } else if (type == kFixed64) {
+        if (end - p < 8) return "truncated fixed64 field";
+        p += 8;
+      } else if (type == kFixed32) {
+        if (end - p < 4) return "truncated fixed32 field";
+        p += 4;
+      } else {
+        return "unsupported wire type";
+      }
+    }
+    return nullptr;
+  }
+
+ private:
+  static bool read_varint(const uint8_t*& p, const uint8_t* end, uint64_t* v) {
+    uint64_t r = 0;
+    for (int shift = 0; shift < 70 && p < end; shift += 7) {
+      const uint8_t b = *p++;
+      if (shift < 64) r |= uint64_t(b & 0x7f) << shift;
+      if (!(b & 0x80)) {
+        *v = r;
+        return true;
+      }
+    }
+    return false;
+  }
+  void add(uint64_t field, const uint8_t* b, const uint8_t* e, uint64_t n) {
+    if (n == 0) return;
+    column[field].parts.emplace_back(b, e);
+    column[field].count += n;
+  }
+};
+
+}  // namespace wire
+
+}  // namespace volmem::trace_detail

@@ -1,0 +1,193 @@
+// FORMAT.md §12 (writing) and §13 (writer API): TraceWriter, which lays out the file of §2 from the
+// byte layout of chunk_format.h, the stream encoders and the validation. Apart from the reader
+// because the two share only the layout and the checks, never state.
+#include <xxhash.h>
+#include <zstd.h>
+
+#include <bit>
+#include <cstring>
+
+#include "chunk_format.h"
+#include "output_file.h"
+#include "status.h"
+#include "trace_codec.h"
+#include "trace_io.h"
+#include "trace_validate.h"
+
+namespace volmem {
+
+using namespace trace_detail;
+
+struct TraceWriter::Impl {
+  std::string path;
+  std::unique_ptr<OutputFile> out;  // output_file.h: temporary + rename, or a stream written directly
+  pb::TraceHeader header;
+  uint64_t offset = 0;
+  uint32_t next_ordinal = 0;
+  uint32_t frames = 0;
+  uint64_t total_samples = 0;
+  std::vector<ChunkLocation> chunks;
+  ZSTD_CCtx* cctx = nullptr;
+  std::string raw;       // serialized payload, reused
+  Buffer compressed;     // reused
+  bool finished = false;
+  bool broken = false;   // a write failed: the temporary file is inconsistent, refuse further work
+
+  // Runs on destruction of the writer and when its constructor throws: an unfinished recording
+  // never leaves its temporary file behind.
+  ~Impl() {
+    // out's destructor removes an uncommitted temporary file
+    ZSTD_freeCCtx(cctx);
+  }
+
+  [[noreturn]] void fail(const std::string& place, const std::string& what) const { throw Error(path, place, what); }
+
+  void write_all(const void* data, size_t n) {
+    const char* p = static_cast<const char*>(data);
+    try {
+      out->write(p, n);
+    } catch (const Error&) {
+      broken = true;
+      throw;
+    }
+  }
+
+  void write_chunk(ChunkKind kind, uint32_t frame, const google::protobuf::MessageLite& msg) {
+    if (!msg.SerializeToString(&raw)) fail(chunk_place(next_ordinal, frame), "cannot serialise chunk");
+    write_raw_chunk(kind, frame);
+  }
+  // Writes `raw` as the next chunk.
+  void write_raw_chunk(ChunkKind kind, uint32_t frame) {
+    if (raw.size() > kMaxRawBytes) fail(chunk_place(next_ordinal, frame), "chunk larger than 2 GiB");
+    const size_t bound = ZSTD_compressBound(raw.size());
+    char* out = compressed.get(bound);
+    const size_t n = ZSTD_compressCCtx(cctx, out, bound, raw.data(), raw.size(), kZstdLevel);
+    if (ZSTD_isError(n)) fail(chunk_place(next_ordinal, frame), std::string("zstd: ") + ZSTD_getErrorName(n));
+    ChunkHeader h;
+    h.kind = uint8_t(kind);
+    h.codec = kCodecZstd;
+    h.ordinal = next_ordinal;
+    h.frame = frame;
+    h.stored = n;
+    h.raw = raw.size();
+    h.payload_hash = XXH3_64bits(out, n);
+    unsigned char head[kChunkHeaderBytes];
+    encode_chunk_header(h, head);
+    write_all(head, sizeof head);
+    write_all(out, n);
+    chunks.push_back(ChunkLocation{kind, frame, offset, n, raw.size(), next_ordinal});
+    offset += sizeof head + n;
+    ++next_ordinal;
+  }
+};
+
+TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl_(std::make_unique<Impl>()) {
+  Impl& w = *impl_;
+  w.path = std::move(path);
+  w.header = header;
+  w.header.set_format_major(kFormatMajor);
+  w.header.set_format_minor(kFormatMinor);
+  const pb::VolumeRef& v = header.volume();
+  if (v.dim_x() < 2 || v.dim_y() < 2 || v.dim_z() < 2)
+    w.fail("header", "volume dimensions missing (dim_x, dim_y, dim_z must each be >= 2)");
+  w.cctx = ZSTD_createCCtx();
+  if (!w.cctx) throw std::bad_alloc();
+  w.out = std::make_unique<OutputFile>(w.path, /*durable=*/true);
+  unsigned char fh[kFileHeaderBytes];
+  std::memcpy(fh, kFileMagic, 8);
+  put_le(fh + 8, kFormatMajor, 2);
+  put_le(fh + 10, kFormatMinor, 2);
+  put_le(fh + 12, 0, 4);  // flags
+  w.write_all(fh, sizeof fh);
+  w.offset = sizeof fh;
+  w.write_chunk(ChunkKind::kHeader, kNoFrame, w.header);
+}
+
+TraceWriter::~TraceWriter() = default;  // Impl::~Impl removes an unfinished temporary file
+
+void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
+  Impl& w = *impl_;
+  const std::string place = "frame " + std::to_string(w.frames);
+  if (w.finished || !w.out) w.fail(place, "add_frame after finish");
+  if (w.broken) w.fail(place, "an earlier write failed; the recording cannot continue");
+  if (frame.info.frame() != w.frames)
+    w.fail(place, "frame info says frame " + std::to_string(frame.info.frame()) + " (frames must be added in order)");
+  if (header_lists(w.header, "subcube") && !frame.has_subcubes) w.fail(place, "header lists the sub-cube stream but the frame has none");
+  if (header_lists(w.header, "voxel") && !frame.has_voxels) w.fail(place, "header lists the voxel stream but the frame has none");
+  // Fill what the caller left unset (counts, hashes) from the frame itself, then validate everything:
+  // a trace the reader would refuse is never written.
+  pb::FrameInfo info = frame.info;
+  uint64_t samples = 0;
+  for (const RowRecord& r : frame.rows) samples += r.sample_count;
+  if (!info.has_sample_count()) info.set_sample_count(samples);
+  if (!info.has_row_count() && (frame.has_subcubes || frame.has_voxels)) info.set_row_count(uint32_t(frame.rows.size()));
+  if (frame.has_subcubes && !info.has_subcube_touch_count()) info.set_subcube_touch_count(frame.touches.size());
+  try {
+    if (frame.has_subcubes && !info.has_subcube_hash()) info.set_subcube_hash(hash_subcube_stream(frame));
+    if (frame.has_voxels && !info.has_voxel_hash()) info.set_voxel_hash(hash_voxel_stream(frame));
+    validate_frame_against(frame, info, w.header, false);
+    w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
+    if (frame.has_subcubes) {
+      encode_subcubes(frame, w.raw);
+      w.write_raw_chunk(ChunkKind::kSubcube, w.frames);
+    }
+    if (frame.has_voxels) {
+      encode_voxels(frame, w.raw);
+      w.write_raw_chunk(ChunkKind::kVoxel, w.frames);
+    }
+    w.total_samples += info.sample_count();
+  } catch (const StreamProblem& p) {
+    w.fail(place + " (" + chunk_kind_name(p.where) + " stream)", p.what);
+  } catch (const Error& e) {
+    if (!e.file().empty()) throw;
+    w.fail(place + (e.place().empty() ? "" : ", " + e.place()), e.problem());
+  }
+  if (reference) {
+    const uint64_t values = uint64_t(reference->width) * reference->height * 4;
+    if (reference->rgba.size() != values) w.fail(place, "reference image has the wrong number of values");
+    pb::ImageData img;
+    img.set_frame(w.frames);
+    img.set_width(reference->width);
+    img.set_height(reference->height);
+    img.set_channels(4);
+    std::string* bytes = img.mutable_rgba_f32();
+    bytes->resize(values * 4);
+    static_assert(std::endian::native == std::endian::little, "image bytes are stored little-endian");
+    std::memcpy(bytes->data(), reference->rgba.data(), bytes->size());
+    w.write_chunk(ChunkKind::kImage, w.frames, img);
+  }
+  ++w.frames;
+}
+
+void TraceWriter::finish() {
+  Impl& w = *impl_;
+  if (w.finished) return;
+  if (w.broken) w.fail("", "an earlier write failed; the recording cannot be finished");
+  if (w.header.has_frame_count() && w.header.frame_count() != w.frames)
+    w.fail("", "header announces " + std::to_string(w.header.frame_count()) + " frames but " +
+                   std::to_string(w.frames) + " were added");
+  w.broken = true;  // until the rename succeeds: a failed finish() cannot be retried on a half-written tail
+  pb::TraceIndex index;
+  for (const ChunkLocation& c : w.chunks) {
+    pb::TraceIndex::ChunkEntry* e = index.add_chunks();
+    e->set_kind(uint32_t(c.kind));
+    e->set_frame(c.frame);
+    e->set_offset(c.offset);
+    e->set_stored_bytes(c.stored_bytes);
+    e->set_raw_bytes(c.raw_bytes);
+  }
+  index.set_frame_count(w.frames);
+  index.set_total_samples(w.total_samples);
+  const uint64_t index_offset = w.offset;
+  w.write_chunk(ChunkKind::kIndex, kNoFrame, index);
+  unsigned char footer[kFooterBytes];
+  put_le(footer, index_offset, 8);
+  put_le(footer + 8, w.offset - index_offset, 8);
+  put_le(footer + 16, XXH3_64bits(footer, 16), 8);
+  std::memcpy(footer + 24, kFooterMagic, 8);
+  w.write_all(footer, sizeof footer);
+  w.out->commit();  // fsync, rename (a regular file), fsync of the directory; or close (a stream)
+  w.finished = true;
+}
+
+}  // namespace volmem
