@@ -1,11 +1,13 @@
 // FORMAT.md §5 SUBCUBE and VOXEL: the stream codecs, column by column between the FrameTrace arrays
 // and the chunk bytes, on the wire primitives of trace_wire.h. Apart from the container code because
 // they are the only code that knows how each column is predicted and delta-coded, and the only code
-// that must track trace.proto's field numbers.
+// that must track trace.proto's field numbers (checked at compile time below).
 #include "trace_codec.h"
 
+#include <initializer_list>
 #include <limits>
 
+#include "trace.pb.h"
 #include "trace_wire.h"
 
 namespace volmem::trace_detail {
@@ -22,7 +24,9 @@ inline uint32_t zigzag32(int64_t d) {  // d fits int32 for v (v < 2^31 is checke
 }
 inline int64_t unzigzag32(uint32_t z) { return int64_t(z >> 1) ^ -int64_t(z & 1); }
 
-// Field numbers of trace.proto.
+// Field numbers of trace.proto, restated because the codec writes tags itself. FORMAT.md fixes them
+// for major 1: a renumbered field in trace.proto must fail the build here rather than write traces
+// that other protobuf readers decode differently.
 namespace sf {  // SubcubeStream
 constexpr int kFrame = 1, kEdge = 2, kRowSlice = 3, kRowV = 4, kRowSamples = 5, kRowTouches = 6, kTouchId = 7,
               kTouchOrdinal = 8;
@@ -31,6 +35,38 @@ namespace vf {  // VoxelStream
 constexpr int kFrame = 1, kFracBits = 2, kP0 = 3, kStep = 6, kRowRuns = 9, kRunSkip = 10, kRunLength = 11,
               kRowSlice = 12, kRowV = 13;
 }
+static_assert(sf::kFrame == pb::SubcubeStream::kFrameFieldNumber);
+static_assert(sf::kEdge == pb::SubcubeStream::kSubcubeEdgeFieldNumber);
+static_assert(sf::kRowSlice == pb::SubcubeStream::kRowSliceFieldNumber);
+static_assert(sf::kRowV == pb::SubcubeStream::kRowVFieldNumber);
+static_assert(sf::kRowSamples == pb::SubcubeStream::kRowSamplesFieldNumber);
+static_assert(sf::kRowTouches == pb::SubcubeStream::kRowTouchesFieldNumber);
+static_assert(sf::kTouchId == pb::SubcubeStream::kTouchIdFieldNumber);
+static_assert(sf::kTouchOrdinal == pb::SubcubeStream::kTouchOrdinalFieldNumber);
+static_assert(vf::kFrame == pb::VoxelStream::kFrameFieldNumber);
+static_assert(vf::kFracBits == pb::VoxelStream::kFracBitsFieldNumber);
+// the codec addresses the x, y, z columns as kP0 + axis and kStep + axis
+static_assert(vf::kP0 == pb::VoxelStream::kP0XFieldNumber && vf::kP0 + 1 == pb::VoxelStream::kP0YFieldNumber &&
+              vf::kP0 + 2 == pb::VoxelStream::kP0ZFieldNumber);
+static_assert(vf::kStep == pb::VoxelStream::kStepXFieldNumber &&
+              vf::kStep + 1 == pb::VoxelStream::kStepYFieldNumber &&
+              vf::kStep + 2 == pb::VoxelStream::kStepZFieldNumber);
+static_assert(vf::kRowRuns == pb::VoxelStream::kRowRunsFieldNumber);
+static_assert(vf::kRunSkip == pb::VoxelStream::kRunSkipFieldNumber);
+static_assert(vf::kRunLength == pb::VoxelStream::kRunLengthFieldNumber);
+static_assert(vf::kRowSlice == pb::VoxelStream::kRowSliceFieldNumber);
+static_assert(vf::kRowV == pb::VoxelStream::kRowVFieldNumber);
+// wire::Message keeps scalar fields 1..2 and varint columns 3..kMaxField and skips any other field.
+constexpr bool all_in(std::initializer_list<int> fields, int lo, int hi) {
+  for (int f : fields)
+    if (f < lo || f > hi) return false;
+  return true;
+}
+static_assert(all_in({sf::kFrame, sf::kEdge, vf::kFrame, vf::kFracBits}, 1, 2));
+static_assert(all_in({sf::kRowSlice, sf::kRowV, sf::kRowSamples, sf::kRowTouches, sf::kTouchId, sf::kTouchOrdinal,
+                      vf::kP0, vf::kP0 + 2, vf::kStep, vf::kStep + 2, vf::kRowRuns, vf::kRunSkip, vf::kRunLength,
+                      vf::kRowSlice, vf::kRowV},
+                     3, wire::Message::kMaxField));
 
 // Row slice/v columns shared by both streams.
 void encode_row_order(const FrameTrace& t, wire::Encoder& e, int slice_field, int v_field, ChunkKind kind) {
