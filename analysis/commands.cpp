@@ -1,5 +1,6 @@
 #include "commands.h"
 
+#include <cstdio>
 #include <map>
 
 namespace volmem::analysis {

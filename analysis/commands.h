@@ -1,6 +1,7 @@
-// The analysis CLI is a small table of subcommands. Each lives in its own file and registers itself
-// with a function `void register_<name>_command(CLI::App&)` called from main.cpp. A subcommand's
-// action runs after parsing (inside run_cli, so volmem::Error becomes "error: ..." and exit 2).
+// The analysis CLI, in tracegen's pattern: a table of subcommands in main.cpp, each registered from
+// its own *_cmd.cpp, which parses the flags into the library's option structs (volmem_analysis knows
+// nothing of CLI11). A subcommand's action runs after parsing (inside run_cli, so volmem::Error becomes
+// "error: ..." and exit 2) and returns the exit status, which a CLI11 callback cannot.
 #pragma once
 #include <functional>
 
@@ -15,12 +16,12 @@ using CommandAction = std::function<int()>;
 void set_command_action(CLI::App* sub, CommandAction action);
 int run_selected_command(const CLI::App& app);
 
-}  // namespace volmem::analysis
+void register_compare_command(CLI::App& app);     // compare_cmd.cpp
+void register_sweep_command(CLI::App& app);       // sweep_cmd.cpp, also registers "collect"
+void register_bank_bound_command(CLI::App& app);  // bank_bound_cmd.cpp
+void register_sram_command(CLI::App& app);        // sram_cmd.cpp
+void register_report_command(CLI::App& app);      // report_cmd.cpp
+void register_profile_command(CLI::App& app);     // profile_cmd.cpp
+void register_fidelity_command(CLI::App& app);    // fidelity_cmd.cpp
 
-// One line per subcommand (definitions in the file of the same name).
-void register_compare_command(CLI::App& app);
-void register_sweep_command(CLI::App& app);    // also registers "collect"
-void register_bank_bound_command(CLI::App& app);
-void register_sram_command(CLI::App& app);
-void register_report_command(CLI::App& app);
-void register_profile_command(CLI::App& app);
+}  // namespace volmem::analysis

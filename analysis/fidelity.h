@@ -7,8 +7,6 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
 #include "memory.pb.h"
 #include "replay.h"
 #include "report.pb.h"
@@ -33,5 +31,3 @@ std::string fidelity_json(const std::vector<FidelityLevelResult>& results, const
                           const std::string& config_name);
 
 }  // namespace volmem::analysis
-
-void register_fidelity_command(CLI::App& app);

@@ -9,7 +9,6 @@
 #include <mutex>
 #include <thread>
 
-#include "commands.h"
 #include "compare.h"
 #include "format_util.h"
 #include "json_io.h"
@@ -396,23 +395,3 @@ int write_design_space_report(const ReportOptions& o) {
 }
 
 }  // namespace volmem::analysis
-
-void register_report_command(CLI::App& app) {
-  using namespace volmem::analysis;
-  auto opt = std::make_shared<ReportOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "report", "Design-space report for one scene: presets, one-mechanism-off variants as ratios to the full "
-                "design, sweeps of banks, RDRAM latency and n; report.md + CSV + JSON + PNG plots");
-  sub->add_option("--trace", opt->trace, "trace of the scene")->required();
-  sub->add_option("--out", opt->out, "output directory")->required();
-  sub->add_option("--jobs", opt->jobs, "replays at once (default: all cores)");
-  sub->add_option("--fidelity", opt->fidelity, "data | timing | subcube | analytic")->capture_default_str();
-  sub->add_option("--presets", opt->presets_dir, "directory of memory presets (default: the source tree's configs/memory)");
-  sub->add_option("--segment-rows", opt->segment_rows, "S_z of the segments variant")->capture_default_str();
-  sub->add_option("--banks", opt->bank_counts, "bank counts to sweep")->delimiter(',');
-  sub->add_option("--latencies", opt->latencies_ns, "RDRAM request latencies (ns) to sweep")->delimiter(',');
-  sub->add_option("--n", opt->subcube_edges, "sub-cube edges to sweep (re-records the scene)")->delimiter(',');
-  sub->add_flag("--no-sweeps", [opt](int64_t) { opt->sweeps = false; }, "only presets and variants");
-  sub->add_flag("--quiet", opt->quiet, "no progress lines");
-  set_command_action(sub, [opt] { return write_design_space_report(*opt); });
-}

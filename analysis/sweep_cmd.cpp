@@ -1,0 +1,94 @@
+// `analysis sweep` and `analysis collect`: flags and progress lines (the sweep itself: sweep.h).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "output_file.h"
+#include "status.h"
+#include "sweep.h"
+#include "trace_io.h"
+
+namespace fs = std::filesystem;
+
+namespace volmem::analysis {
+
+namespace {
+
+// The replay executable next to this one (same build), else "replay" from PATH.
+std::string default_replay_bin() {
+  std::error_code ec;
+  fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    fs::path sibling = self.parent_path() / "replay";
+    if (fs::exists(sibling)) return sibling.string();
+  }
+  return "replay";
+}
+
+// The trace, once, before any point: a bad trace is one error, not one per point. Done by the command,
+// not by run_sweep/emit_jobs, whose runners decide how (and whether) they read the trace.
+void check_sweep_trace(const SweepSpec& spec) {
+  TraceReader(spec.trace).require_intact();
+}
+
+}  // namespace
+
+void register_sweep_command(CLI::App& app) {
+  struct Options {
+    SweepSpec spec;
+    std::vector<std::string> vary;
+    std::string out, replay_bin = default_replay_bin();
+    unsigned jobs = 0;
+    bool emit = false, quiet = false;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand(
+      "sweep", "Replay the cross product of --vary values in parallel, one report per point in "
+               "DIR/points/, summary in DIR/summary.csv and summary.json; resumes an interrupted sweep");
+  sub->add_option("--trace", opt->spec.trace, "trace file (tracegen record)")->required();
+  sub->add_option("--config", opt->spec.config, "memory config (text format, configs/memory/)")->required();
+  sub->add_option("--vary", opt->vary, "FIELD=V1,V2,... a config field (dotted path) and its values; repeatable")
+      ->required();
+  sub->add_option("--set", opt->spec.fixed_overrides, "FIELD=VALUE fixed override for every point; repeatable");
+  sub->add_option("--fidelity", opt->spec.fidelity, "data | timing | subcube | analytic")->capture_default_str();
+  sub->add_option("--jobs", opt->jobs, "points replayed at once (default: all cores)");
+  sub->add_option("--out", opt->out, "output directory")->required();
+  sub->add_flag("--emit-jobs", opt->emit,
+                "print one 'replay run' command per unfinished point (GNU parallel, Slurm array) and run "
+                "nothing; merge afterwards with 'analysis collect DIR'");
+  sub->add_option("--replay-bin", opt->replay_bin, "replay executable named by --emit-jobs")->capture_default_str();
+  sub->add_flag("--quiet", opt->quiet, "no progress lines");
+  set_command_action(sub, [opt] {
+    for (const std::string& v : opt->vary) opt->spec.axes.push_back(parse_vary(v));
+    check_sweep_trace(opt->spec);
+    if (opt->emit) {
+      for (const std::string& line : emit_jobs(opt->spec, opt->out, opt->replay_bin)) std::printf("%s\n", line.c_str());
+      return 0;
+    }
+    SweepOutcome o = run_sweep(opt->spec, opt->out, opt->jobs, in_process_runner(), opt->quiet);
+    std::printf("sweep: %zu points: %zu ran, %zu already finished, %zu failed; summary in %s/summary.csv\n", o.points,
+                o.ran, o.skipped, o.failures.size(), opt->out.c_str());
+    for (const std::string& f : o.failures) std::fprintf(stderr, "error: %s\n", f.c_str());
+    return o.failures.empty() ? 0 : volmem::kExitBadInput;
+  });
+
+  auto dir = std::make_shared<std::string>();
+  CLI::App* col = app.add_subcommand(
+      "collect", "Merge the point reports of a sweep directory (e.g. after --emit-jobs) into summary.csv/json");
+  col->add_option("dir", *dir, "sweep output directory")->required();
+  set_command_action(col, [dir] {
+    SweepSpec spec = read_sweep_manifest(*dir);
+    const volmem::DirectoryLock lock(*dir);
+    CollectOutcome o = collect_sweep(*dir, spec);
+    std::printf("collect: %zu point reports merged into %s/summary.csv and summary.json", o.present, dir->c_str());
+    if (!o.missing.empty()) std::printf("; %zu not finished: %s%s", o.missing.size(), o.missing[0].c_str(), o.missing.size() > 1 ? ", ..." : "");
+    std::printf("\n");
+    if (o.present == 0) throw volmem::Error(*dir, "points/", "no finished point report to collect");
+    return 0;
+  });
+}
+
+}  // namespace volmem::analysis
