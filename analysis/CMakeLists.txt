@@ -4,6 +4,7 @@ set(ANALYSIS_SOURCES
   compare.cpp
   format_util.cpp
   bank_bound.cpp
+  bank_bound_format.cpp
   sweep.cpp
   sram.cpp
   plot.cpp

@@ -145,6 +145,7 @@ BankBoundResult find_bank_bound(const BankBoundOptions& o);
 
 uint64_t analytic_bank_voxels(uint32_t volume_edge, uint32_t subcube_edge, uint32_t segment_rows);
 
+// The result as the command's table and as JSON (bank_bound_format.cpp).
 std::string format_bank_bound_text(const BankBoundResult& r);
 std::string format_bank_bound_json(const BankBoundResult& r);
 
