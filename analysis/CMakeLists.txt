@@ -3,6 +3,7 @@
 set(ANALYSIS_SOURCES
   compare.cpp
   format_util.cpp
+  json_writer.cpp
   bank_bound.cpp
   bank_bound_format.cpp
   sweep.cpp

@@ -4,6 +4,7 @@
 
 #include "bank_bound.h"
 #include "format_util.h"
+#include "json_writer.h"
 
 namespace volmem::analysis {
 
@@ -95,37 +96,48 @@ std::string format_bank_bound_text(const BankBoundResult& r) {
 std::string format_bank_bound_json(const BankBoundResult& r) {
   const BankBoundOptions& o = r.options;
   const uint64_t n3 = uint64_t(o.subcube_edge) * o.subcube_edge * o.subcube_edge;
-  auto num = [](double v) { return format_number(v, 9); };
   const double unit = double(bound_unit_voxels(o));
-  std::string s = "{\n  \"criterion\": \"" + std::string(criterion_name(o.criterion)) + "\"" +
-                  ",\n  \"volume_edge\": " + num(o.volume_edge) + ",\n  \"subcube_edge\": " + num(o.subcube_edge) +
-                  ",\n  \"convention\": \"sub-cube edge n in object voxels; bank sizes in voxels over all 8 units\"" +
-                  ",\n  \"banks\": " + num(o.banks) + ",\n  \"segment_rows\": " + num(o.segment_rows) +
-                  ",\n  \"slice_phases\": [" + [&] {
-                    std::string p;
-                    for (size_t i = 0; i < o.slice_phases.size(); ++i) p += (i ? ", " : "") + num(o.slice_phases[i]);
-                    return p;
-                  }() + "], \"paper_phase\": " + (o.paper_phase ? "true" : "false") +
-                  ",\n  \"lookahead\": " + std::to_string(o.lookahead) + ",\n  \"fill_rule\": \"" + fill_rule_name(o) + "\"" +
-                  ",\n  \"bound_voxels\": " + num(r.bound_voxels) + ",\n  \"bound_voxels_per_unit\": " + num(r.bound_voxels / 8) +
-                  ",\n  \"bound_unit\": \"" + bound_unit_name(o) + "\", \"bound_unit_voxels\": " + num(unit) +
-                  ",\n  \"bound_in_units\": " + num(r.bound_voxels / unit) + ",\n  \"analytic_in_units\": " + num(r.analytic_voxels / unit) +
-                  ",\n  \"largest_unit_subcubes\": " + num(r.largest_unit) +
-                  ",\n  \"analytic_voxels\": " + num(r.analytic_voxels) + ",\n  \"ratio\": " + num(r.ratio) +
-                  ",\n  \"verified_all_views\": true,\n  \"raised_for_all_views\": " + std::string(r.raised_for_all_views ? "true" : "false") +
-                  ",\n  \"worst_view\": \"" + (r.views.empty() ? "" : r.views[r.worst].view.name) + "\",\n  \"views\": [";
-  for (size_t i = 0; i < r.views.size(); ++i) {
-    const ViewBound& v = r.views[i];
-    s += std::string(i ? "," : "") + "\n    {\"name\": \"" + v.view.name + "\", \"direction\": [" + num(v.view.dir.x) + ", " +
-         num(v.view.dir.y) + ", " + num(v.view.dir.z) + "], \"fov_deg\": " + num(v.view.fov_deg) +
-         ", \"phase\": " + num(v.view.phase) + ", \"paper_phase\": " + (v.view.paper_phase ? "true" : "false") +
-         ", \"work_units\": " + num(v.work_units) + ", \"largest_unit_subcubes\": " + num(v.largest_unit) +
-         ", \"bank_subcubes\": " + num(v.min_slots) + ", \"bank_voxels\": " + num(v.min_slots * n3) +
-         ", \"bank_in_units\": " + num(double(v.min_slots * n3) / unit) +
-         ", \"fills_at_bound\": " + num(v.fills_at_bound) +
-         ", \"monotone_near_bound\": " + (v.monotone_near_bound ? "true" : "false") + "}";
+  JsonWriter j;
+  // a top-level member on a line of its own
+  auto member = [&j](const char* name) -> JsonWriter& { return j.line(2).key(name); };
+  auto num = [&](const char* name, double v) { member(name).number(v, 9); };
+  j.begin_object();
+  member("criterion").string(criterion_name(o.criterion));
+  num("volume_edge", o.volume_edge);
+  num("subcube_edge", o.subcube_edge);
+  member("convention").string("sub-cube edge n in object voxels; bank sizes in voxels over all 8 units");
+  num("banks", o.banks);
+  num("segment_rows", o.segment_rows);
+  member("slice_phases").begin_array();
+  for (double p : o.slice_phases) j.number(p, 9);
+  j.end_array().key("paper_phase").boolean(o.paper_phase);
+  member("lookahead").integer(o.lookahead);
+  member("fill_rule").string(fill_rule_name(o));
+  num("bound_voxels", r.bound_voxels);
+  num("bound_voxels_per_unit", r.bound_voxels / 8);
+  member("bound_unit").string(bound_unit_name(o)).key("bound_unit_voxels").number(unit, 9);
+  num("bound_in_units", r.bound_voxels / unit);
+  num("analytic_in_units", r.analytic_voxels / unit);
+  num("largest_unit_subcubes", r.largest_unit);
+  num("analytic_voxels", r.analytic_voxels);
+  num("ratio", r.ratio);
+  member("verified_all_views").boolean(true);
+  member("raised_for_all_views").boolean(r.raised_for_all_views);
+  member("worst_view").string(r.views.empty() ? "" : r.views[r.worst].view.name);
+  member("views").begin_array();
+  for (const ViewBound& v : r.views) {
+    j.line(4).begin_object().key("name").string(v.view.name);
+    j.key("direction").begin_array().number(v.view.dir.x, 9).number(v.view.dir.y, 9).number(v.view.dir.z, 9).end_array();
+    j.key("fov_deg").number(v.view.fov_deg, 9).key("phase").number(v.view.phase, 9);
+    j.key("paper_phase").boolean(v.view.paper_phase);
+    j.key("work_units").number(v.work_units, 9).key("largest_unit_subcubes").number(v.largest_unit, 9);
+    j.key("bank_subcubes").number(v.min_slots, 9).key("bank_voxels").number(v.min_slots * n3, 9);
+    j.key("bank_in_units").number(double(v.min_slots * n3) / unit, 9);
+    j.key("fills_at_bound").number(v.fills_at_bound, 9);
+    j.key("monotone_near_bound").boolean(v.monotone_near_bound).end_object();
   }
-  return s + "\n  ]\n}\n";
+  j.line(2).end_array().line(0).end_object();
+  return j.text() + "\n";
 }
 
 }  // namespace volmem::analysis

@@ -12,6 +12,7 @@
 #include "compare.h"
 #include "format_util.h"
 #include "json_io.h"
+#include "json_writer.h"
 #include "output_file.h"
 #include "plot.h"
 #include "recorder.h"
@@ -213,16 +214,18 @@ TextTable effects_table(const std::vector<const Run*>& runs, const Run& full) {
 }
 
 std::string runs_json(const std::vector<Run>& runs) {
-  std::string s = "[";
-  for (size_t i = 0; i < runs.size(); ++i) {
-    const Run& r = runs[i];
-    s += std::string(i ? "," : "") + "\n  {\"group\": \"" + r.group + "\", \"name\": \"" + r.name + "\", \"label\": \"" +
-         r.label + "\", \"x\": " + format_number(r.x, 9) + ", \"ok\": " + (r.ok ? "true" : "false");
-    if (r.ok) s += ", \"report\": \"reports/" + r.name + ".json\", \"fps\": " + format_number(r.report.totals().fps(), 9) +
-                   ", \"cycles\": " + std::to_string(r.report.totals().cycles());
-    s += "}";
+  JsonWriter j;
+  j.begin_array();
+  for (const Run& r : runs) {
+    j.line(2).begin_object().key("group").string(r.group).key("name").string(r.name).key("label").string(r.label);
+    j.key("x").number(r.x, 9).key("ok").boolean(r.ok);
+    if (r.ok)
+      j.key("report").string("reports/" + r.name + ".json").key("fps").number(r.report.totals().fps(), 9)
+          .key("cycles").integer(r.report.totals().cycles());
+    j.end_object();
   }
-  return s + "\n]\n";
+  j.line(0).end_array();
+  return j.text() + "\n";
 }
 
 void plot_breakdown(const std::string& dir, const std::vector<const Run*>& runs) {

@@ -7,6 +7,7 @@
 #include "bank_bound.h"
 #include "format_util.h"
 #include "json_io.h"
+#include "json_writer.h"
 #include "plot.h"
 #include "status.h"
 
@@ -172,34 +173,41 @@ std::string sram_csv(const std::vector<SramRow>& rows) {
 }
 
 std::string sram_json(const SramOptions& o, const std::vector<SramRow>& rows) {
-  auto part = [](const SramBreakdown& b) {
-    return "{\"bank_voxels\": " + std::to_string(b.bank_voxels) + ", \"bank_voxels_per_unit\": " + std::to_string(b.bank_voxels / 8) +
-           ", \"slots\": " + std::to_string(b.slots) + ", \"cache_bits\": " + std::to_string(b.cache_bits) +
-           ", \"mapper_entries\": " + std::to_string(b.mapper_entries) + ", \"mapper_entry_bits\": " +
-           std::to_string(b.mapper_entry_bits) + ", \"mapper_bits\": " + std::to_string(b.mapper_bits) +
-           ", \"total_bits\": " + std::to_string(b.total_bits) + "}";
+  JsonWriter j;
+  auto part = [&j](const char* name, const SramBreakdown& b) {
+    j.key(name).begin_object().key("bank_voxels").integer(b.bank_voxels);
+    j.key("bank_voxels_per_unit").integer(b.bank_voxels / 8).key("slots").integer(b.slots);
+    j.key("cache_bits").integer(b.cache_bits).key("mapper_entries").integer(b.mapper_entries);
+    j.key("mapper_entry_bits").integer(b.mapper_entry_bits).key("mapper_bits").integer(b.mapper_bits);
+    j.key("total_bits").integer(b.total_bits).end_object();
   };
-  std::string s = "{\n  \"volume_edge\": " + std::to_string(o.volume_edge) + ",\n  \"banks\": " + std::to_string(o.banks) +
-                  ",\n  \"convention\": \"n in object voxels; bank sizes in voxels over all 8 units; 16-bit voxels\"" +
-                  ",\n  \"min_n_analytic\": " + std::to_string(rows[sram_minimum(rows, false)].n);
-  if (o.simulate)
-    s += ",\n  \"min_n_simulated\": " + std::to_string(rows[sram_minimum(rows, true)].n) +
-         ",\n  \"min_n_one_bank\": " + std::to_string(rows[sram_minimum_one_bank(rows)].n) +
-         ",\n  \"simulated_criterion\": \"two-banks\", \"fill_rule\": \"BANK_SPACE\"";
-  s += ",\n  \"rows\": [";
-  for (size_t i = 0; i < rows.size(); ++i) {
-    s += std::string(i ? "," : "") + "\n    {\"n\": " + std::to_string(rows[i].n) + ", \"analytic\": " + part(rows[i].analytic);
-    if (rows[i].simulated_valid)
-      s += ", \"simulated\": " + part(rows[i].simulated) + ", \"simulated_edge\": " + std::to_string(rows[i].simulated_edge) +
-           ", \"simulated_ratio\": " + format_number(rows[i].simulated_ratio, 6) +
-           ", \"one_bank\": " + part(rows[i].one_bank) + ", \"one_bank_ratio\": " + format_number(rows[i].one_bank_ratio, 6) +
-           ", \"bank_in_N2n\": {\"analytic\": " +
-           format_number(bank_in_n2n(o.volume_edge, rows[i].n, rows[i].analytic.bank_voxels), 6) + ", \"two_banks\": " +
-           format_number(bank_in_n2n(o.volume_edge, rows[i].n, rows[i].simulated.bank_voxels), 6) + ", \"one_bank\": " +
-           format_number(bank_in_n2n(o.volume_edge, rows[i].n, rows[i].one_bank.bank_voxels), 6) + "}";
-    s += "}";
+  j.begin_object();
+  j.line(2).key("volume_edge").integer(o.volume_edge);
+  j.line(2).key("banks").integer(o.banks);
+  j.line(2).key("convention").string("n in object voxels; bank sizes in voxels over all 8 units; 16-bit voxels");
+  j.line(2).key("min_n_analytic").integer(rows[sram_minimum(rows, false)].n);
+  if (o.simulate) {
+    j.line(2).key("min_n_simulated").integer(rows[sram_minimum(rows, true)].n);
+    j.line(2).key("min_n_one_bank").integer(rows[sram_minimum_one_bank(rows)].n);
+    j.line(2).key("simulated_criterion").string("two-banks").key("fill_rule").string("BANK_SPACE");
   }
-  return s + "\n  ]\n}\n";
+  j.line(2).key("rows").begin_array();
+  for (const SramRow& r : rows) {
+    j.line(4).begin_object().key("n").integer(r.n);
+    part("analytic", r.analytic);
+    if (r.simulated_valid) {
+      part("simulated", r.simulated);
+      j.key("simulated_edge").integer(r.simulated_edge).key("simulated_ratio").number(r.simulated_ratio, 6);
+      part("one_bank", r.one_bank);
+      j.key("one_bank_ratio").number(r.one_bank_ratio, 6).key("bank_in_N2n").begin_object();
+      j.key("analytic").number(bank_in_n2n(o.volume_edge, r.n, r.analytic.bank_voxels), 6);
+      j.key("two_banks").number(bank_in_n2n(o.volume_edge, r.n, r.simulated.bank_voxels), 6);
+      j.key("one_bank").number(bank_in_n2n(o.volume_edge, r.n, r.one_bank.bank_voxels), 6).end_object();
+    }
+    j.end_object();
+  }
+  j.line(2).end_array().line(0).end_object();
+  return j.text() + "\n";
 }
 
 std::string sram_gnuplot_script(const SramOptions& o, const std::vector<SramRow>& rows) {

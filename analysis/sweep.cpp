@@ -14,6 +14,7 @@
 #include "compare.h"
 #include "format_util.h"
 #include "json_io.h"
+#include "json_writer.h"
 #include "output_file.h"
 #include "replay.h"
 #include "status.h"
@@ -219,7 +220,8 @@ CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec) {
   t.header = {"point"};
   for (const SweepAxis& a : spec.axes) t.header.push_back(a.field);
   for (const std::string& c : summary_metric_columns()) t.header.push_back(c);
-  std::string json = "[";
+  JsonWriter json;
+  json.begin_array();
   for (const SweepPoint& p : expand_sweep(spec.axes)) {
     if (!point_finished(dir, p)) {
       out.missing.push_back(p.name);
@@ -229,26 +231,25 @@ CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec) {
     std::vector<std::string> row = {p.name};
     for (const auto& [f, v] : p.assignments) row.push_back(v);
     for (const std::string& v : summary_metric_values(r)) row.push_back(v);
-    std::string obj = "\n  {\"point\": \"" + p.name + "\", \"report\": \"points/" + p.name + ".json\", \"set\": {";
-    for (size_t i = 0; i < p.assignments.size(); ++i)
-      obj += std::string(i ? ", " : "") + "\"" + p.assignments[i].first + "\": \"" + p.assignments[i].second + "\"";
-    obj += "}, \"metrics\": {";
+    json.line(2).begin_object().key("point").string(p.name).key("report").string("points/" + p.name + ".json");
+    json.key("set").begin_object();
+    for (const auto& [field, value] : p.assignments) json.key(field).string(value);
+    json.end_object().key("metrics").begin_object();
     std::vector<std::string> cols = summary_metric_columns();
     std::vector<std::string> vals = summary_metric_values(r);
-    bool first = true;
     for (size_t i = 0; i < cols.size(); ++i) {
       if (vals[i].empty()) continue;
-      bool numeric = cols[i] != "fidelity";
-      obj += std::string(first ? "" : ", ") + "\"" + cols[i] + "\": " + (numeric ? vals[i] : "\"" + vals[i] + "\"");
-      first = false;
+      json.key(cols[i]);
+      if (cols[i] == "fidelity") json.string(vals[i]);
+      else json.number_text(vals[i]);
     }
-    json += std::string(out.present ? "," : "") + obj + "}}";
+    json.end_object().end_object();
     t.rows.push_back(row);
     ++out.present;
   }
-  json += "\n]\n";
+  json.line(0).end_array();
   write_file_atomically((fs::path(dir) / "summary.csv").string(), t.to_csv());
-  write_file_atomically((fs::path(dir) / "summary.json").string(), json);
+  write_file_atomically((fs::path(dir) / "summary.json").string(), json.text() + "\n");
   return out;
 }
 

@@ -1,7 +1,7 @@
 # analysis: compare exit statuses and tolerances, sweep resume / emit-jobs / collect, bank-bound
 # against a brute force, SRAM formula values and minimum.
 volmem_gtest(analysis_test LABEL analysis
-  SOURCES compare_test.cpp sweep_test.cpp bank_bound_test.cpp sram_test.cpp
+  SOURCES compare_test.cpp sweep_test.cpp bank_bound_test.cpp sram_test.cpp json_writer_test.cpp
   LIBS volmem_analysis)
 target_compile_definitions(analysis_test PRIVATE ANALYSIS_BIN="$<TARGET_FILE:analysis>")
 add_dependencies(analysis_test analysis)
