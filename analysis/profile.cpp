@@ -29,11 +29,7 @@ const char* const kCauseColours[kCauses] = {"#d62728", "#ff7f0e", "#9467bd", "#1
 
 uint64_t cause(const pb::StallCycles& s, int k) { return kStallCauses[size_t(k)].of(s); }
 
-uint64_t stalls(const pb::StallCycles& s) {
-  uint64_t t = 0;
-  for (int k = 0; k < kCauses; ++k) t += cause(s, k);
-  return t;
-}
+using replay::total_stalls;
 
 std::string pct(uint64_t part, uint64_t whole) {
   return whole ? format_number(100.0 * double(part) / double(whole), 3) + "%" : "0%";
@@ -77,9 +73,9 @@ const pb::FrameStats& profile_frame(const pb::ReplayReport& r, const std::string
     fills += u.subcube_fills();
     rotations += u.bank_rotations();
     for (int k = 0; k < kCauses; ++k) by_cause[k] += cause(u.stall_cycles(), k);
-    if (stalls(u.stall_cycles()) > u.cycles())
+    if (total_stalls(u.stall_cycles()) > u.cycles())
       throw Error(path, place + ", profile unit " + std::to_string(u.unit()),
-                  "stall cycles " + std::to_string(stalls(u.stall_cycles())) + " exceed its cycles " +
+                  "stall cycles " + std::to_string(total_stalls(u.stall_cycles())) + " exceed its cycles " +
                       std::to_string(u.cycles()));
   }
   auto check = [&](const char* what, uint64_t sum, uint64_t total) {
@@ -103,7 +99,7 @@ std::string profile_dat(const pb::FrameStats& f, bool segmented) {
   s += std::string("# x = ") + (segmented ? "work-unit index" : "slice") +
        "; busy = cycles - stalls (the critical pipeline's samples); segment -1 = none\n";
   for (const pb::WorkUnitProfile& u : f.profile().units()) {
-    const uint64_t st = stalls(u.stall_cycles());
+    const uint64_t st = total_stalls(u.stall_cycles());
     std::vector<uint64_t> cells = {segmented ? u.unit() : u.slice(), u.unit(), u.slice(), 0, u.samples(), u.cycles(),
                                    u.cycles() - st};
     for (int k = 0; k < kCauses; ++k) cells.push_back(cause(u.stall_cycles(), k));
@@ -155,7 +151,7 @@ std::string profile_gnuplot(const pb::ReplayReport& r, const pb::FrameStats& f, 
 }
 
 std::string profile_summary(const pb::ReplayReport& r, const pb::FrameStats& f, uint32_t top) {
-  const uint64_t st = stalls(f.stall_cycles());
+  const uint64_t st = total_stalls(f.stall_cycles());
   const bool seg = segmented_profile(f);
   std::string s = "frame " + std::to_string(f.frame()) + " (" + r.config_name() + ", " + r.fidelity() + "): " +
                   std::to_string(f.profile().units_size()) + (seg ? " work units (segment, slice)" : " work units (slices)") +
@@ -166,7 +162,7 @@ std::string profile_summary(const pb::ReplayReport& r, const pb::FrameStats& f, 
   s += "\n  fills " + std::to_string(f.subcube_fills()) + ", rotations " + std::to_string(f.bank_rotations()) + "\n";
   std::vector<int> order(size_t(f.profile().units_size()));
   std::iota(order.begin(), order.end(), 0);
-  auto unit_stall = [&](int i) { return stalls(f.profile().units(i).stall_cycles()); };
+  auto unit_stall = [&](int i) { return total_stalls(f.profile().units(i).stall_cycles()); };
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return unit_stall(a) > unit_stall(b); });
   TextTable t;
   t.header = {"unit", "slice", "segment", "cycles", "stall", "stall %", "main cause", "fills", "rotations"};

@@ -171,8 +171,7 @@ TextTable runs_table(const std::vector<const Run*>& runs, const Run* full) {
     }
     const pb::ReplayReport& p = r->report;
     const pb::FrameStats& s = p.totals();
-    double stalls = 0;
-    for (int k = 0; k < kCauses; ++k) stalls += double(stall(p, k));
+    const double stalls = double(replay::total_stalls(p.totals().stall_cycles()));
     std::vector<std::string> row = {r->label, format_number(s.fps(), 4),
                                     full && full->ok ? ratio(s.fps(), full->report.totals().fps()) : "-",
                                     format_number(ms_per_frame(p, double(s.cycles())), 4),
@@ -235,8 +234,7 @@ void plot_breakdown(const std::string& dir, const std::vector<const Run*>& runs)
   for (const Run* r : runs) {
     if (!r->ok) continue;
     const pb::ReplayReport& p = r->report;
-    double stalls = 0;
-    for (int k = 0; k < kCauses; ++k) stalls += double(stall(p, k));
+    const double stalls = double(replay::total_stalls(p.totals().stall_cycles()));
     std::vector<std::string> row = {r->label, format_number(ms_per_frame(p, double(p.totals().cycles()) - stalls), 6)};
     for (const std::string& c : stall_ms_cells(p)) row.push_back(c);
     csv.rows.push_back(row);
@@ -248,8 +246,8 @@ void plot_breakdown(const std::string& dir, const std::vector<const Run*>& runs)
                    "set style data histograms\nset style histogram rowstacked\nset style fill solid 0.85 border -1\n"
                    "set boxwidth 0.7\nset xtics rotate by -35 left\nset yrange [0:*]\nset bmargin 9\n"
                    "plot '" + dir + "/breakdown.csv' skip 1 using 2:xtic(1) title 'compute (1 sample/cycle/pipeline)'";
-  const char* titles[] = {"demand miss", "bank wait", "write block", "RDRAM bandwidth", "port contention"};
-  for (int k = 0; k < kCauses; ++k) gp += ", '' skip 1 using " + std::to_string(3 + k) + " title '" + titles[k] + "'";
+  for (int k = 0; k < kCauses; ++k)
+    gp += ", '' skip 1 using " + std::to_string(3 + k) + " title '" + kStallCauses[size_t(k)].title + "'";
   run_gnuplot(dir + "/breakdown.gp", gp + "\n");
 }
 
