@@ -1,5 +1,5 @@
 // Small text helpers shared by the analysis commands: number formatting, aligned text tables,
-// Markdown tables and CSV cells.
+// Markdown tables, CSV cells and shell words.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -21,5 +21,6 @@ struct TextTable {
 };
 
 std::string csv_cell(const std::string& s);  // quotes when needed
+std::string shell_quote(const std::string& s);  // for sh, quoted when needed
 
 }  // namespace volmem::analysis

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "format_util.h"
 #include "json_io.h"
 #include "output_file.h"
 
@@ -26,22 +27,33 @@ bool gnuplot_available() {
   return false;
 }
 
-namespace {
-
-std::string shell_quoted(const std::string& s) {
-  std::string q = "'";
-  for (char ch : s) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
-  return q + "'";
+GnuplotRun run_gnuplot_in(const std::string& dir, const std::string& script, const std::string& define) {
+  std::string cmd = dir.empty() ? "" : "cd " + shell_quote(dir) + " && ";
+  cmd += "gnuplot " + (define.empty() ? "" : "-e " + shell_quote(define) + " ") + shell_quote(script) + " 2>&1";
+  GnuplotRun run;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (pipe) {
+    char buf[512];
+    while (fgets(buf, sizeof buf, pipe)) run.output += buf;
+  }
+  run.status = pipe ? pclose(pipe) : -1;
+  return run;
 }
 
-}  // namespace
+void warn_gnuplot_missing(const std::string& script_path) {
+  std::fprintf(stderr, "warning: gnuplot not found on PATH: skipping plot %s (install gnuplot-nox)\n",
+               script_path.c_str());
+}
+
+void warn_gnuplot_failed(const std::string& script_path, const std::string& output) {
+  std::fprintf(stderr, "warning: gnuplot failed on %s: %s\n", script_path.c_str(), output.c_str());
+}
 
 bool run_gnuplot(const std::string& script_path, const std::string& script, const std::string& workdir) {
   namespace fs = std::filesystem;
   write_file_atomically(script_path, script);
   if (!gnuplot_available()) {
-    std::fprintf(stderr, "warning: gnuplot not found on PATH: skipping plot %s (install gnuplot-nox)\n",
-                 script_path.c_str());
+    warn_gnuplot_missing(script_path);
     return false;
   }
   // The script names its PNG in "set output '...'" (gnuplot_preamble): gnuplot runs on a copy that renders
@@ -63,19 +75,11 @@ bool run_gnuplot(const std::string& script_path, const std::string& script, cons
   const auto in_workdir = [&](const std::string& p) {
     return workdir.empty() || fs::path(p).is_absolute() ? p : (fs::path(workdir) / p).string();
   };
-  std::string cmd = "gnuplot " + shell_quoted(workdir.empty() ? run_script : fs::absolute(run_script).string()) + " 2>&1";
-  if (!workdir.empty()) cmd = "cd " + shell_quoted(workdir) + " && " + cmd;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string output;
-  if (pipe) {
-    char buf[512];
-    while (fgets(buf, sizeof buf, pipe)) output += buf;
-  }
-  int status = pipe ? pclose(pipe) : -1;
+  const GnuplotRun run = run_gnuplot_in(workdir, workdir.empty() ? run_script : fs::absolute(run_script).string());
   if (run_script != script_path) ::unlink(run_script.c_str());
-  if (status != 0) {
+  if (run.status != 0) {
     if (!tmp.empty()) ::unlink(in_workdir(tmp).c_str());
-    std::fprintf(stderr, "warning: gnuplot failed on %s: %s\n", script_path.c_str(), output.c_str());
+    warn_gnuplot_failed(script_path, run.output);
     return false;
   }
   if (!tmp.empty()) install_output_file(in_workdir(tmp), in_workdir(png));

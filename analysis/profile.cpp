@@ -1,7 +1,6 @@
 // `analysis profile`: a frame's per-work-unit profile as a stacked plot and a short summary (profile.h).
 #include "profile.h"
 
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -33,13 +32,6 @@ using replay::total_stalls;
 
 std::string pct(uint64_t part, uint64_t whole) {
   return whole ? format_number(100.0 * double(part) / double(whole), 3) + "%" : "0%";
-}
-
-// Single-quoted for sh.
-std::string shell_quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
 }
 
 bool segmented_profile(const pb::FrameStats& f) {
@@ -214,20 +206,12 @@ int run_profile(const ProfileOptions& o) {
   }
   // gnuplot runs in DIR on the saved script; the PNG goes to a temporary name and is renamed into place.
   const std::string tmp = stem + ".png.tmp." + std::to_string(::getpid());
-  const std::string cmd = "cd " + shell_quote(dir.string()) + " && gnuplot -e " + shell_quote("outfile='" + tmp + "'") +
-                          " " + shell_quote(stem + ".gp") + " 2>&1";
-  std::string output;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (pipe) {
-    char buf[512];
-    while (fgets(buf, sizeof buf, pipe)) output += buf;
-  }
-  const int status = pipe ? pclose(pipe) : -1;
+  const GnuplotRun run = run_gnuplot_in(dir.string(), stem + ".gp", "outfile='" + tmp + "'");
   std::error_code ec;
   const fs::path tmp_path = dir / tmp, png = dir / (stem + ".png");
-  if (status != 0 || !fs::is_regular_file(tmp_path) || fs::file_size(tmp_path, ec) == 0) {
+  if (run.status != 0 || !fs::is_regular_file(tmp_path) || fs::file_size(tmp_path, ec) == 0) {
     fs::remove(tmp_path, ec);
-    std::fprintf(stderr, "error: gnuplot failed on %s: %s\n", (dir / (stem + ".gp")).c_str(), output.c_str());
+    std::fprintf(stderr, "error: gnuplot failed on %s: %s\n", (dir / (stem + ".gp")).c_str(), run.output.c_str());
     return 1;
   }
   install_output_file(tmp_path.string(), png.string());  // output_file.h: a link's target, a FIFO...

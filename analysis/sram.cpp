@@ -228,4 +228,19 @@ std::string sram_gnuplot_script(const SramOptions& o, const std::vector<SramRow>
   return gp + "\n";
 }
 
+bool write_sram_files(const std::string& out, const SramOptions& o, const std::vector<SramRow>& rows,
+                      const std::string& text) {
+  namespace fs = std::filesystem;
+  fs::create_directories(out);
+  // Files are named by the directory as the user gave it (messages) and, inside the generated
+  // files, relative to that directory: sram.gp names sram.csv and sram.png and gnuplot runs in
+  // the directory, so the output reads the same wherever it was made and can be moved.
+  const fs::path dir = out;
+  write_file_atomically((dir / "sram.txt").string(), text);
+  write_file_atomically((dir / "sram.csv").string(), sram_csv(rows));
+  write_file_atomically((dir / "sram.json").string(), sram_json(o, rows));
+  // gnuplot runs in the directory and its PNG is installed through output_file.h like every other output
+  return run_gnuplot((dir / "sram.gp").string(), sram_gnuplot_script(o, rows), dir.string());
+}
+
 }  // namespace volmem::analysis

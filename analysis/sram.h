@@ -63,5 +63,9 @@ std::string sram_csv(const std::vector<SramRow>& rows);
 std::string sram_json(const SramOptions& o, const std::vector<SramRow>& rows);
 // The gnuplot script of `sram --out DIR`, run in DIR: it names sram.csv and sram.png relative to it.
 std::string sram_gnuplot_script(const SramOptions& o, const std::vector<SramRow>& rows);
+// `sram --out DIR`: writes DIR/sram.txt (`text`, the printed table), sram.csv, sram.json and sram.gp, and
+// runs gnuplot there for sram.png. Returns whether the plot was made (gnuplot missing or failing: a warning).
+bool write_sram_files(const std::string& dir, const SramOptions& o, const std::vector<SramRow>& rows,
+                      const std::string& text);
 
 }  // namespace volmem::analysis

@@ -1,13 +1,10 @@
 // `analysis sram`: flags, the printed table and the files of --out (the cost model: sram.h).
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "commands.h"
-#include "json_io.h"
-#include "plot.h"
 #include "sram.h"
 
 namespace volmem::analysis {
@@ -42,18 +39,7 @@ void register_sram_command(CLI::App& app) {
       std::printf("(no --out: CSV, JSON and plot not written)\n");
       return 0;
     }
-    namespace fs = std::filesystem;
-    fs::create_directories(opt->out);
-    // Files are named by the directory as the user gave it (messages) and, inside the generated
-    // files, relative to that directory: sram.gp names sram.csv and sram.png and gnuplot runs in
-    // the directory, so the output reads the same wherever it was made and can be moved.
-    const fs::path dir = opt->out;
-    volmem::write_file_atomically((dir / "sram.txt").string(), text);
-    volmem::write_file_atomically((dir / "sram.csv").string(), sram_csv(rows));
-    volmem::write_file_atomically((dir / "sram.json").string(), sram_json(opt->sram, rows));
-    // sram.gp names sram.csv and sram.png relative to the directory; gnuplot runs there and the PNG is
-    // installed through output_file.h like every other output
-    const bool plotted = run_gnuplot((dir / "sram.gp").string(), sram_gnuplot_script(opt->sram, rows), dir.string());
+    const bool plotted = write_sram_files(opt->out, opt->sram, rows, text);
     std::printf("wrote %s: sram.txt, sram.csv, sram.json%s\n", opt->out.c_str(), plotted ? ", sram.png" : " (plot skipped)");
     return 0;
   });

@@ -300,15 +300,6 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned j
   return out;
 }
 
-std::string shell_quote(const std::string& s) {
-  if (!s.empty() && s.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-./=,:+") ==
-                        std::string::npos)
-    return s;
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
 std::vector<std::string> emit_jobs(const SweepSpec& spec, const std::string& dir, const std::string& replay_bin) {
   std::vector<SweepPoint> points = expand_sweep(spec.axes);
   check_points(spec, points);

@@ -73,6 +73,4 @@ CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec);
 std::vector<std::string> summary_metric_columns();
 std::vector<std::string> summary_metric_values(const pb::ReplayReport& r);
 
-std::string shell_quote(const std::string& s);
-
 }  // namespace volmem::analysis

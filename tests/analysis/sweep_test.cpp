@@ -8,6 +8,7 @@
 #include <mutex>
 #include <set>
 
+#include "format_util.h"
 #include "json_io.h"
 #include "status.h"
 #include "sweep.h"
