@@ -1,34 +1,8 @@
 #include "json_writer.h"
 
-#include <cstdio>
-
 #include "format_util.h"
 
 namespace volmem::analysis {
-
-std::string json_quote(std::string_view s) {
-  std::string q = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"': q += "\\\""; break;
-      case '\\': q += "\\\\"; break;
-      case '\b': q += "\\b"; break;
-      case '\f': q += "\\f"; break;
-      case '\n': q += "\\n"; break;
-      case '\r': q += "\\r"; break;
-      case '\t': q += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned char>(c));
-          q += buf;
-        } else {
-          q += c;
-        }
-    }
-  }
-  return q + "\"";
-}
 
 void JsonWriter::element() {
   if (after_key_) {
@@ -43,6 +17,12 @@ void JsonWriter::element() {
   break_ = -1;
 }
 
+void JsonWriter::open(char bracket) {
+  element();
+  out_ += bracket;
+  first_.push_back(true);
+}
+
 void JsonWriter::close(char bracket) {
   if (break_ >= 0) out_ += "\n" + std::string(size_t(break_), ' ');
   break_ = -1;
@@ -51,9 +31,7 @@ void JsonWriter::close(char bracket) {
 }
 
 JsonWriter& JsonWriter::begin_object() {
-  element();
-  out_ += '{';
-  first_.push_back(true);
+  open('{');
   return *this;
 }
 
@@ -63,9 +41,7 @@ JsonWriter& JsonWriter::end_object() {
 }
 
 JsonWriter& JsonWriter::begin_array() {
-  element();
-  out_ += '[';
-  first_.push_back(true);
+  open('[');
   return *this;
 }
 

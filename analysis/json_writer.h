@@ -1,6 +1,6 @@
 // JSON text written value by value, for the analysis outputs whose layout is fixed (members one per
 // line at the top, small objects on one line): the caller chooses where a line breaks, the writer
-// puts in the commas and escapes every string (RFC 8259 §7), so a name or a value from the command
+// puts in the commas and escapes every string (json_text.h), so a name or a value from the command
 // line or a file name cannot break the document.
 #pragma once
 #include <cstdint>
@@ -8,10 +8,9 @@
 #include <string_view>
 #include <vector>
 
-namespace volmem::analysis {
+#include "json_text.h"
 
-// `s` as a JSON string literal: quoted, with '"', '\\' and the control characters escaped.
-std::string json_quote(std::string_view s);
+namespace volmem::analysis {
 
 class JsonWriter {
  public:
@@ -41,6 +40,7 @@ class JsonWriter {
 
  private:
   void element();  // the separator before a value or key
+  void open(char bracket);
   void close(char bracket);
 
   std::string out_;

@@ -8,32 +8,11 @@
 #include <filesystem>
 #include <sstream>
 
+#include "json_text.h"
 #include "status.h"
 
 namespace volmem {
 namespace {
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (unsigned char c : s) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      case '\r': out += "\\r"; break;
-      default:
-        if (c < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          out += buf;
-        } else {
-          out += char(c);
-        }
-    }
-  }
-  return out + "\"";
-}
 
 std::string fixed(double v, int digits) {
   char buf[64];
@@ -134,23 +113,23 @@ std::string format_trace_summary_text(const TraceSummary& s, const pb::TraceHead
 std::string format_trace_summary_json(const TraceSummary& s, const pb::TraceHeader& h) {
   std::ostringstream o;
   o << "{\n";
-  o << "  \"path\": " << json_string(s.path) << ",\n";
+  o << "  \"path\": " << json_quote(s.path) << ",\n";
   o << "  \"file_bytes\": " << s.file_bytes << ",\n";
   o << "  \"format_major\": " << s.format_major << ",\n";
   o << "  \"format_minor\": " << s.format_minor << ",\n";
   o << "  \"reader_format_major\": " << kFormatMajor << ",\n";
   o << "  \"reader_format_minor\": " << kFormatMinor << ",\n";
-  o << "  \"tool_version\": " << json_string(h.tool_version()) << ",\n";
+  o << "  \"tool_version\": " << json_quote(h.tool_version()) << ",\n";
   o << "  \"frame_count\": " << s.frame_count << ",\n";
   o << "  \"total_samples\": " << s.total_samples << ",\n";
   o << "  \"total_rows\": " << s.total_rows << ",\n";
   o << "  \"total_touches\": " << s.total_touches << ",\n";
   o << "  \"index_recovered\": " << (s.index_recovered ? "true" : "false") << ",\n";
-  o << "  \"recovery_note\": " << json_string(s.recovery_note) << ",\n";
+  o << "  \"recovery_note\": " << json_quote(s.recovery_note) << ",\n";
   o << "  \"chunks\": [";
   for (size_t i = 0; i < s.kinds.size(); ++i) {
     const ChunkKindSummary& k = s.kinds[i];
-    o << (i ? "," : "") << "\n    {\"kind\": " << json_string(chunk_kind_name(k.kind)) << ", \"chunks\": " << k.chunks
+    o << (i ? "," : "") << "\n    {\"kind\": " << json_quote(chunk_kind_name(k.kind)) << ", \"chunks\": " << k.chunks
       << ", \"stored_bytes\": " << k.stored_bytes << ", \"raw_bytes\": " << k.raw_bytes
       << ", \"stored_bytes_per_sample\": " << json_number(k.stored_bytes_per_sample)
       << ", \"raw_bytes_per_sample\": " << json_number(k.raw_bytes_per_sample) << "}";

@@ -9,8 +9,8 @@ namespace {
 TEST(JsonWriter, QuotesAndEscapesStrings) {
   EXPECT_EQ(json_quote("plain"), "\"plain\"");
   EXPECT_EQ(json_quote("a\"b\\c"), "\"a\\\"b\\\\c\"");
-  EXPECT_EQ(json_quote("tab\there\nline\r\b\f"), "\"tab\\there\\nline\\r\\b\\f\"");
-  EXPECT_EQ(json_quote(std::string("\x01\x1f", 2)), "\"\\u0001\\u001f\"");
+  EXPECT_EQ(json_quote("tab\there\nline\r"), "\"tab\\there\\nline\\r\"");
+  EXPECT_EQ(json_quote(std::string("\x01\b\x1f", 3)), "\"\\u0001\\u0008\\u001f\"");
   EXPECT_EQ(json_quote("N^2·4n"), "\"N^2·4n\"");  // UTF-8 passes through
 }
 
