@@ -51,8 +51,7 @@ std::vector<FidelityLevelResult> run_fidelity_study(const TraceReader& trace, co
   for (replay::Fidelity level : levels) {
     replay::ReplayOptions options;
     options.fidelity = level;
-    options.frame_first = frame_first;
-    options.frame_end = frame_end;
+    options.frames = {frame_first, frame_end};
     options.threads = threads;
     const std::clock_t cpu0 = std::clock();
     pb::ReplayReport report = replay::run_replay(trace, config, options);

@@ -7,6 +7,7 @@
 
 #include "commands.h"
 #include "fidelity.h"
+#include "frame_range.h"
 #include "json_io.h"
 #include "output_file.h"
 #include "status.h"
@@ -44,25 +45,11 @@ void register_fidelity_command(CLI::App& app) {
       rest = comma == std::string::npos ? "" : rest.substr(comma + 1);
     }
     if (levels.empty()) throw Error("", "--levels", "no fidelity level given");
-    uint32_t first = 0, end = UINT32_MAX;
-    if (!opt->frames.empty()) {
-      size_t colon = opt->frames.find(':');
-      try {
-        if (colon == std::string::npos) {
-          first = uint32_t(std::stoul(opt->frames));
-          end = first + 1;
-        } else {
-          if (colon > 0) first = uint32_t(std::stoul(opt->frames.substr(0, colon)));
-          if (colon + 1 < opt->frames.size()) end = uint32_t(std::stoul(opt->frames.substr(colon + 1)));
-        }
-      } catch (const std::exception&) {
-        throw Error("", "--frames " + opt->frames, "expected A:B, A:, :B or A with frame numbers");
-      }
-      if (end <= first) throw Error("", "--frames " + opt->frames, "empty frame range");
-    }
+    FrameRange frames;
+    if (!opt->frames.empty()) frames = parse_frame_range(opt->frames);
     if (opt->json == "-" && opt->markdown == "-") throw Error("", "--json - --markdown -", "only one of them can go to stdout");
     TraceReader trace(opt->trace);
-    auto results = analysis::run_fidelity_study(trace, config, first, end, opt->threads, levels);
+    auto results = analysis::run_fidelity_study(trace, config, frames.first, frames.end, opt->threads, levels);
     const std::string name = config.name().empty() ? opt->config : config.name();
     const bool json_stdout = !opt->json.empty() && output_is_stdout(opt->json);
     const bool md_stdout = !opt->markdown.empty() && output_is_stdout(opt->markdown);

@@ -51,7 +51,7 @@ void replay_speed(benchmark::State& state, volmem::replay::Fidelity fidelity, ui
   volmem::replay::ReplayOptions o;
   o.fidelity = fidelity;
   o.threads = unsigned(state.range(0));
-  o.frame_end = frames;
+  o.frames.end = frames;
   uint64_t samples = 0;
   for (auto _ : state) {
     const volmem::pb::ReplayReport r = volmem::replay::run_replay(trace, config, o);

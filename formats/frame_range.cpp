@@ -33,7 +33,9 @@ FrameRange parse_frame_range(const std::string& text) {
 FrameRange resolve_frame_range(const FrameRange& range, uint32_t frame_count, const std::string& trace_path) {
   FrameRange r = range;
   if (r.open_end()) r.end = frame_count;
-  if (r.first >= frame_count || r.end > frame_count)
+  // A trace without frames still has a whole (empty) selection: replaying it reports no frames.
+  const bool selects_none = r.first == r.end && frame_count > 0;
+  if (r.end > frame_count || r.first > r.end || selects_none)
     throw Error(trace_path, "--frames",
                 std::to_string(range.first) + ":" + (range.open_end() ? "" : std::to_string(range.end)) +
                     " is beyond the trace's " + std::to_string(frame_count) + " frames (0:" +

@@ -18,7 +18,8 @@ FrameRange parse_frame_range(const std::string& text);
 
 // A range checked against a trace of `frame_count` frames: an open end becomes frame_count; a
 // range that starts or ends beyond the trace is refused (Error naming `trace_path`, "--frames"),
-// never clipped silently.
+// never clipped silently. Resolving a resolved range gives it back; "0:" of a trace without frames
+// resolves to the empty range 0:0.
 FrameRange resolve_frame_range(const FrameRange& range, uint32_t frame_count, const std::string& trace_path);
 
 }  // namespace volmem

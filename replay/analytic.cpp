@@ -450,8 +450,8 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
                                             std::to_string(config.subcube_edge()));
   }
   const uint32_t dims[3] = {h.volume().dim_x(), h.volume().dim_y(), h.volume().dim_z()};
-  const uint32_t end = std::min(options.frame_end, trace.frame_count());
-  const uint32_t first = std::min(options.frame_first, end);
+  const FrameRange range = resolve_frame_range(options.frames, trace.frame_count(), trace.path());
+  const uint32_t first = range.first, end = range.end;
   pb::ReplayReport report;
   describe_analytic_level(&report);
   report.set_frame_first(first);

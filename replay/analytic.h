@@ -4,7 +4,7 @@
 // hazard_log stays empty).
 //
 // estimate_analytic itself fills: fidelity ("analytic"), models, dropped, frame_first, frame_count,
-// frames (one FrameStats per replayed frame, frames [options.frame_first, options.frame_end) clamped),
+// frames (one FrameStats per replayed frame, the frames of options.frames, refused if beyond the trace),
 // totals (sums; fps = frames / total frame time) and replay_speed (its own wall time, samples/s,
 // threads = 1). It reads only FRAME_INFO and SUBCUBE chunks (never voxel or image chunks).
 // It validates the config (validate_memory_config) and throws volmem::Error on a trace without the

@@ -14,33 +14,6 @@
 
 using namespace volmem;
 
-namespace {
-void parse_frames(const std::string& s, replay::ReplayOptions* o) {
-  const size_t colon = s.find(':');
-  auto num = [&](const std::string& t) -> uint32_t {
-    if (t.empty()) return 0;
-    size_t used = 0;
-    unsigned long v = 0;
-    try {
-      v = std::stoul(t, &used);
-    } catch (...) {
-      used = 0;
-    }
-    if (used != t.size() || v > UINT32_MAX) throw Error("", "--frames " + s, "expected A:B with frame numbers");
-    return uint32_t(v);
-  };
-  if (colon == std::string::npos) {
-    o->frame_first = num(s);
-    o->frame_end = o->frame_first + 1;
-    return;
-  }
-  o->frame_first = num(s.substr(0, colon));
-  const std::string b = s.substr(colon + 1);
-  o->frame_end = b.empty() ? UINT32_MAX : num(b);
-  if (o->frame_end <= o->frame_first) throw Error("", "--frames " + s, "B must be greater than A");
-}
-}  // namespace
-
 int main(int argc, char** argv) {
   CLI::App app{"volmem replay: run a trace through a configured memory system (replay/MODEL.md)"};
   app.require_subcommand(1);
@@ -52,7 +25,7 @@ int main(int argc, char** argv) {
   run->add_option("trace", trace_path, "trace file")->required();
   run->add_option("--config", config_path, "memory config (text format, configs/memory/*.pbtxt)")->required();
   run->add_option("--set", sets, "override one config field: field.path=value (repeatable)");
-  run->add_option("--frames", frames, "replay frames A:B (B exclusive; A: or A alone allowed)");
+  run->add_option("--frames", frames, "replay frames A:B (B exclusive), A:, :B or A; default all");
   run->add_option("--fidelity", fidelity, "data | timing | subcube | analytic (default timing)");
   run->add_option("--image-dir", image_dir, "data fidelity: write replayed frames (PNG + exact) here");
   run->add_option("--threads", threads, "frames replayed in parallel (0 = all cores)");
@@ -82,7 +55,7 @@ int main(int argc, char** argv) {
     }
     replay::ReplayOptions o;
     o.fidelity = replay::parse_fidelity(fidelity);
-    if (!frames.empty()) parse_frames(frames, &o);
+    if (!frames.empty()) o.frames = parse_frame_range(frames);
     o.threads = threads;
     o.image_dir = image_dir;
     if (!image_dir.empty() && o.fidelity != replay::Fidelity::kData)  // a flag either takes effect or is refused

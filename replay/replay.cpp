@@ -208,14 +208,9 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     }
   }
 
-  const uint32_t frame_count = trace.frame_count();
-  const uint32_t first = options.frame_first;
-  const uint32_t end = std::min(options.frame_end, frame_count);
-  if (first > end || (first == end && frame_count > 0 && first >= frame_count))
-    throw Error(path, "--frames", "frame range " + std::to_string(first) + ":" +
-                                      (options.frame_end == UINT32_MAX ? std::string() : std::to_string(options.frame_end)) +
-                                      " is empty or outside the trace's " + std::to_string(frame_count) + " frames");
-  const uint32_t frames = end - first;
+  const FrameRange range = resolve_frame_range(options.frames, trace.frame_count(), path);
+  const uint32_t first = range.first;
+  const uint32_t frames = range.end - range.first;
 
   const uint64_t bank = effective_bank_size_voxels(config, grid.dims);
   const uint64_t n3 = uint64_t(grid.n) * grid.n * grid.n;

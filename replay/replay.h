@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "frame_range.h"
 #include "memory.pb.h"
 #include "report.pb.h"
 #include "trace_io.h"
@@ -25,8 +26,7 @@ struct Progress {
 
 struct ReplayOptions {
   Fidelity fidelity = Fidelity::kTiming;
-  uint32_t frame_first = 0;              // --frames A:B replays frames [A, B)
-  uint32_t frame_end = UINT32_MAX;       // clamped to the trace's frame count
+  FrameRange frames;                     // --frames; a range beyond the trace is refused (resolve_frame_range)
   unsigned threads = 0;                  // threads in all (frames in parallel, and at the timing level a
                                          // sample-generator thread per frame: MODEL.md §10.2); 0 = all cores
   enum class Ahead { kAuto, kOff, kOn };

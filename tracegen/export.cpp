@@ -228,10 +228,10 @@ uint64_t emit_subcubes(const FrameTrace& t, const AddressMap& map, const uint64_
 }
 
 template <class E>
-ExportStats export_frames(const TraceReader& reader, const ExportOptions& o, const AddressMap& map,
-                          const uint64_t grid[3], uint64_t unit_stride, E& e) {
+ExportStats export_frames(const TraceReader& reader, const ExportOptions& o, const FrameRange& frames,
+                          const AddressMap& map, const uint64_t grid[3], uint64_t unit_stride, E& e) {
   ExportStats s;
-  const uint32_t end = std::min(o.frame_end, reader.frame_count());
+  const uint32_t end = frames.end;
   StreamSelection sel;
   uint64_t samples_done = 0;
   sel.subcubes = o.level == ExportLevel::kSubcube;
@@ -239,8 +239,9 @@ ExportStats export_frames(const TraceReader& reader, const ExportOptions& o, con
   // Decode frame f+1 on a second thread while frame f is formatted and written (read_frame is
   // thread-safe), so the export runs at the speed of the slower of the two, not their sum.
   auto decode = [&reader, sel](uint32_t f) { return reader.read_frame(f, sel); };
-  std::future<FrameTrace> next = std::async(std::launch::async, decode, o.frame_first);
-  for (uint32_t f = o.frame_first; f < end; ++f) {
+  std::future<FrameTrace> next;
+  if (frames.first < end) next = std::async(std::launch::async, decode, frames.first);
+  for (uint32_t f = frames.first; f < end; ++f) {
     FrameTrace t = next.get();
     if (f + 1 < end) next = std::async(std::launch::async, decode, f + 1);
     if (sel.voxels && !t.has_voxels)
@@ -275,27 +276,6 @@ VolumeLayout parse_volume_layout(const std::string& s) {
   if (s == "linear") return VolumeLayout::kLinear;
   if (s == "bricked") return VolumeLayout::kBricked;
   throw Error("", "--layout", "unknown layout '" + s + "' (valid: linear, bricked)");
-}
-
-void parse_frame_range(const std::string& s, uint32_t* first, uint32_t* end) {
-  auto number = [&](const std::string& part, uint32_t fallback) -> uint32_t {
-    if (part.empty()) return fallback;
-    uint32_t v = 0;
-    auto [p, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
-    if (ec != std::errc() || p != part.data() + part.size())
-      throw Error("", "--frames", "'" + s + "' is not A:B, A: , :B or A (frame numbers)");
-    return v;
-  };
-  const size_t colon = s.find(':');
-  if (colon == std::string::npos) {
-    *first = number(s, 0);
-    if (s.empty()) throw Error("", "--frames", "empty frame range");
-    *end = *first + 1;
-    return;
-  }
-  *first = number(s.substr(0, colon), 0);
-  *end = number(s.substr(colon + 1), UINT32_MAX);
-  if (*end <= *first) throw Error("", "--frames", "'" + s + "' selects no frame (B must exceed A)");
 }
 
 const char* csv_header(ExportLevel level) {
@@ -368,9 +348,7 @@ ExportStats export_trace(const TraceReader& reader, const ExportOptions& o, Outp
     throw Error("", "--unit", "needs --per-unit and a unit 0..7");
   if (o.unit >= 0 && o.level != ExportLevel::kVoxel)
     throw Error("", "--unit", "applies to the voxel level only (all units share sub-cube addresses)");
-  if (o.frame_first >= reader.frame_count())
-    throw Error(reader.path(), "--frames", "first frame " + std::to_string(o.frame_first) + " is beyond the trace's " +
-                                               std::to_string(reader.frame_count()) + " frames");
+  const FrameRange frames = resolve_frame_range(o.frames, reader.frame_count(), reader.path());
   const AddressMap map(dims, n, o.layout, o.per_unit);
   const uint64_t grid[3] = {ceil_div(dims[0], n), ceil_div(dims[1], n), ceil_div(dims[2], n)};
   // the unit goes above the unit-local span in din/binary (all eight units in one stream only)
@@ -380,7 +358,7 @@ ExportStats export_trace(const TraceReader& reader, const ExportOptions& o, Outp
   switch (o.format) {
     case ExportFormat::kDin: {
       DinEmitter e(out);
-      s = export_frames(reader, o, map, grid, unit_stride, e);
+      s = export_frames(reader, o, frames, map, grid, unit_stride, e);
       break;
     }
     case ExportFormat::kDineroBinary: {
@@ -396,14 +374,14 @@ ExportStats export_trace(const TraceReader& reader, const ExportOptions& o, Outp
                     "a sub-cube of " + std::to_string(map.subcube_bytes()) +
                         " bytes does not fit the 16-bit size field; use --per-unit or --format din");
       BinaryEmitter e(out, 2, static_cast<uint16_t>(std::min<uint64_t>(map.subcube_bytes(), 0xffff)));
-      s = export_frames(reader, o, map, grid, unit_stride, e);
+      s = export_frames(reader, o, frames, map, grid, unit_stride, e);
       break;
     }
     case ExportFormat::kCsv: {
       out.write(csv_header(o.level), std::strlen(csv_header(o.level)));
       out.write("\n", 1);
       CsvEmitter e(out);
-      s = export_frames(reader, o, map, grid, 0, e);
+      s = export_frames(reader, o, frames, map, grid, 0, e);
       break;
     }
   }

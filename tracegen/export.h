@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "frame_range.h"
 #include "output_file.h"
 #include "trace_io.h"
 
@@ -39,8 +40,6 @@ enum class VolumeLayout { kLinear, kBricked };
 ExportFormat parse_export_format(const std::string& s);
 ExportLevel parse_export_level(const std::string& s);
 VolumeLayout parse_volume_layout(const std::string& s);
-// "A:B" (frames [A,B)), "A:" (A to the end), ":B", or "A" (just frame A).
-void parse_frame_range(const std::string& s, uint32_t* first, uint32_t* end);
 
 struct ExportOptions {
   ExportFormat format = ExportFormat::kDin;
@@ -48,8 +47,7 @@ struct ExportOptions {
   VolumeLayout layout = VolumeLayout::kLinear;
   bool per_unit = false;
   int unit = -1;                    // with per_unit: only this unit (0..7); -1 = all eight
-  uint32_t frame_first = 0;
-  uint32_t frame_end = UINT32_MAX;  // clamped to the trace's frame count
+  FrameRange frames;                // a range beyond the trace is refused (resolve_frame_range)
   // Called now and then from the exporting thread with the samples exported so far (may be empty).
   std::function<void(uint64_t samples_done)> progress;
 };

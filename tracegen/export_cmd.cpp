@@ -47,15 +47,16 @@ void register_export_command(CLI::App& app) {
     o.layout = parse_volume_layout(st->layout);
     o.per_unit = st->per_unit;
     o.unit = st->unit;
-    if (!st->frames.empty()) parse_frame_range(st->frames, &o.frame_first, &o.frame_end);
+    if (!st->frames.empty()) o.frames = volmem::parse_frame_range(st->frames);
     volmem::TraceReader reader(st->trace);
     reader.require_intact();
     // progress on a terminal only (DESIGN §5): samples done of the selected frames, rate and ETA
     const bool show = !st->quiet && ::isatty(STDERR_FILENO);
     uint64_t total = 0;
-    if (show)
-      for (uint32_t f = o.frame_first; f < std::min(o.frame_end, reader.frame_count()); ++f)
-        total += reader.read_frame_info(f).sample_count();
+    if (show) {
+      const volmem::FrameRange frames = volmem::resolve_frame_range(o.frames, reader.frame_count(), reader.path());
+      for (uint32_t f = frames.first; f < frames.end; ++f) total += reader.read_frame_info(f).sample_count();
+    }
     const auto t0 = std::chrono::steady_clock::now();
     if (show && total)
       o.progress = [total, t0](uint64_t done) {

@@ -10,3 +10,8 @@ volmem_gtest(formats_output_paths_test LABEL formats SOURCES output_paths_test.c
 add_test(NAME formats_output_paths_cli
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/output_paths_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
 set_tests_properties(formats_output_paths_cli PROPERTIES LABELS formats TIMEOUT 600)
+# --frames (formats/frame_range.h): every form and refusal; the tools refuse a range beyond the trace
+volmem_gtest(formats_frame_range_test LABEL formats SOURCES frame_range_test.cpp LIBS volmem_formats)
+add_test(NAME formats_frame_range_cli
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/frame_range_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
+set_tests_properties(formats_frame_range_cli PROPERTIES LABELS formats TIMEOUT 300)

@@ -257,8 +257,7 @@ TEST(ReplayFrames, RangeGivesTheSameFrameNumbers) {
   const pb::ReplayReport all = run("paper");
   TraceReader reader(small_trace());
   replay::ReplayOptions o;
-  o.frame_first = 1;
-  o.frame_end = 2;
+  o.frames = {1, 2};
   const pb::ReplayReport one = replay::run_replay(reader, replay::load_memory_config(preset("paper"), {}), o);
   ASSERT_EQ(one.frames_size(), 1);
   EXPECT_EQ(one.frames(0).frame(), 1u);
