@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "format_util.h"
+#include "parallel_for.h"
 #include "status.h"
 
 namespace volmem::analysis {
@@ -469,22 +470,8 @@ BankBoundResult find_bank_bound(const BankBoundOptions& o) {
   r.options = o;
   std::vector<ViewCase> views = bank_bound_views(o);
   r.views.resize(views.size());
-  unsigned threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  threads = std::min<unsigned>(threads, views.size());
-  std::atomic<size_t> next{0};
-  std::vector<std::exception_ptr> errors(threads);
-  auto worker = [&](unsigned t) {
-    try {
-      for (size_t i; (i = next++) < views.size();) r.views[i] = bound_for_view(o, scan_convert(o, views[i]), views[i]);
-    } catch (...) {
-      errors[t] = std::current_exception();
-    }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker, t);
-  for (auto& th : pool) th.join();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  parallel_for(views.size(), o.threads,
+               [&](size_t i) { r.views[i] = bound_for_view(o, scan_convert(o, views[i]), views[i]); });
   const uint64_t n3 = uint64_t(o.subcube_edge) * o.subcube_edge * o.subcube_edge;
   for (size_t i = 0; i < r.views.size(); ++i) {
     if (r.views[i].min_slots > r.views[r.worst].min_slots) r.worst = i;
@@ -498,24 +485,12 @@ BankBoundResult find_bank_bound(const BankBoundOptions& o) {
   for (bool raised = o.criterion == BankCriterion::kTwoBanks; raised && bound;) {
     raised = false;
     std::atomic<uint64_t> needed{bound};
-    next = 0;
-    auto verify = [&](unsigned t) {
-      try {
-        for (size_t i; (i = next++) < views.size();) {
-          WorkUnitSets sets = scan_convert(o, views[i]);
-          uint64_t s = needed.load();
-          while (!simulate_assignment(sets, G * G * G, s, o.banks, o.lookahead).fits) ++s;
-          for (uint64_t cur = needed.load(); s > cur && !needed.compare_exchange_weak(cur, s);) {}
-        }
-      } catch (...) {
-        errors[t] = std::current_exception();
-      }
-    };
-    pool.clear();
-    for (unsigned t = 0; t < threads; ++t) pool.emplace_back(verify, t);
-    for (auto& th : pool) th.join();
-    for (auto& e : errors)
-      if (e) std::rethrow_exception(e);
+    parallel_for(views.size(), o.threads, [&](size_t i) {
+      WorkUnitSets sets = scan_convert(o, views[i]);
+      uint64_t s = needed.load();
+      while (!simulate_assignment(sets, G * G * G, s, o.banks, o.lookahead).fits) ++s;
+      for (uint64_t cur = needed.load(); s > cur && !needed.compare_exchange_weak(cur, s);) {}
+    });
     if (needed.load() != bound) {
       bound = needed.load();
       r.raised_for_all_views = true;

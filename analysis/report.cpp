@@ -14,6 +14,7 @@
 #include "json_io.h"
 #include "json_writer.h"
 #include "output_file.h"
+#include "parallel_for.h"
 #include "plot.h"
 #include "recorder.h"
 #include "replay.h"
@@ -72,47 +73,40 @@ void run_all(std::vector<Run>& runs, const std::string& dir, unsigned jobs, bool
   std::map<std::string, std::shared_ptr<TraceReader>> readers;
   for (Run& r : runs)
     if (!readers.count(r.trace)) readers[r.trace] = std::make_shared<TraceReader>(r.trace);
-  unsigned workers = jobs ? jobs : std::max(1u, std::thread::hardware_concurrency());
-  workers = std::max(1u, std::min<unsigned>(workers, runs.size()));
-  std::atomic<size_t> next{0}, done{0};
+  std::atomic<size_t> done{0};
   std::mutex mu;
-  auto work = [&] {
-    for (size_t i; (i = next++) < runs.size();) {
-      Run& r = runs[i];
-      const std::string path = (fs::path(dir) / "reports" / (r.name + ".json")).string();
-      try {
-        // a finished report from an earlier (interrupted) run is reused
-        bool have = false;
-        if (fs::is_regular_file(path)) {
-          try {
-            r.report = load_report(path);
-            have = true;
-          } catch (const Error&) {
-          }
+  parallel_for(runs.size(), jobs, [&](size_t i) {
+    Run& r = runs[i];
+    const std::string path = (fs::path(dir) / "reports" / (r.name + ".json")).string();
+    try {
+      // a finished report from an earlier (interrupted) run is reused
+      bool have = false;
+      if (fs::is_regular_file(path)) {
+        try {
+          r.report = load_report(path);
+          have = true;
+        } catch (const Error&) {
         }
-        if (!have) {
-          pb::MemoryConfig config = replay::load_memory_config(r.config, r.overrides);
-          replay::ReplayOptions options;
-          options.fidelity = replay::parse_fidelity(fidelity);
-          options.threads = 1;
-          r.report = replay::run_replay(*readers[r.trace], config, options);
-          write_json_file(path, r.report);
-        }
-        r.ok = true;
-      } catch (const std::exception& e) {
-        r.error = e.what();
       }
-      size_t d = ++done;
-      if (!quiet) {
-        std::lock_guard<std::mutex> lock(mu);
-        std::fprintf(stderr, "report: [%zu/%zu] %s %s\n", d, runs.size(), r.name.c_str(),
-                     r.ok ? (format_number(r.report.totals().fps(), 4) + " fps").c_str() : ("failed: " + r.error).c_str());
+      if (!have) {
+        pb::MemoryConfig config = replay::load_memory_config(r.config, r.overrides);
+        replay::ReplayOptions options;
+        options.fidelity = replay::parse_fidelity(fidelity);
+        options.threads = 1;
+        r.report = replay::run_replay(*readers[r.trace], config, options);
+        write_json_file(path, r.report);
       }
+      r.ok = true;
+    } catch (const std::exception& e) {
+      r.error = e.what();
     }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < workers; ++t) pool.emplace_back(work);
-  for (auto& th : pool) th.join();
+    size_t d = ++done;
+    if (!quiet) {
+      std::lock_guard<std::mutex> lock(mu);
+      std::fprintf(stderr, "report: [%zu/%zu] %s %s\n", d, runs.size(), r.name.c_str(),
+                   r.ok ? (format_number(r.report.totals().fps(), 4) + " fps").c_str() : ("failed: " + r.error).c_str());
+    }
+  });
 }
 
 // Re-records the scene of `trace` with sub-cube edge n (same volume, path, transfer, image size).

@@ -16,6 +16,7 @@
 #include "json_io.h"
 #include "json_writer.h"
 #include "output_file.h"
+#include "parallel_for.h"
 #include "replay.h"
 #include "status.h"
 #include "trace_io.h"
@@ -271,31 +272,23 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned j
   }
   if (!quiet && out.skipped)
     std::fprintf(stderr, "sweep: %zu of %zu points already finished, resuming\n", out.skipped, out.points);
-  unsigned workers = jobs ? jobs : std::max(1u, std::thread::hardware_concurrency());
-  workers = std::max(1u, std::min<unsigned>(workers, todo.size()));
-  std::atomic<size_t> next{0};
   std::mutex mu;
-  auto work = [&] {
-    for (size_t i; (i = next++) < todo.size();) {
-      const SweepPoint& p = *todo[i];
-      try {
-        pb::ReplayReport r = runner(spec, p);
-        write_json_file(point_report_path(dir, p), r);  // temporary name + rename
-        std::lock_guard<std::mutex> lock(mu);
-        ++out.ran;
-        if (!quiet)
-          std::fprintf(stderr, "sweep: [%zu/%zu] %s: %s cycles, %s fps\n", out.ran + out.skipped, out.points,
-                       p.name.c_str(), format_number(double(r.totals().cycles())).c_str(),
-                       format_number(r.totals().fps(), 4).c_str());
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(mu);
-        out.failures.push_back(p.name + ": " + e.what());
-      }
+  parallel_for(todo.size(), jobs, [&](size_t i) {
+    const SweepPoint& p = *todo[i];
+    try {
+      pb::ReplayReport r = runner(spec, p);
+      write_json_file(point_report_path(dir, p), r);  // temporary name + rename
+      std::lock_guard<std::mutex> lock(mu);
+      ++out.ran;
+      if (!quiet)
+        std::fprintf(stderr, "sweep: [%zu/%zu] %s: %s cycles, %s fps\n", out.ran + out.skipped, out.points,
+                     p.name.c_str(), format_number(double(r.totals().cycles())).c_str(),
+                     format_number(r.totals().fps(), 4).c_str());
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(mu);
+      out.failures.push_back(p.name + ": " + e.what());
     }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < workers; ++t) pool.emplace_back(work);
-  for (auto& th : pool) th.join();
+  });
   collect_sweep(dir, spec);
   return out;
 }

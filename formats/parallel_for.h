@@ -20,7 +20,9 @@ inline unsigned worker_count(unsigned requested, size_t items) {
 
 // Calls body(i) for every i in [0, n) on worker_count(requested, n) threads; with one worker it
 // runs on the calling thread. The first exception a body throws stops the hand-out of further
-// items and is rethrown here after every thread has joined.
+// items and is rethrown here after every thread has joined. With requested >= n every item gets a
+// thread of its own and all n run at once, so the bodies may wait for one another (a std::barrier
+// of n), provided none leaves early by throwing.
 template <class Body>
 void parallel_for(size_t n, unsigned requested, Body&& body) {
   const unsigned workers = worker_count(requested, n);

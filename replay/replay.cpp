@@ -18,6 +18,7 @@
 #include "rdram_channel.h"
 #include "render_core.h"
 #include "output_file.h"
+#include "parallel_for.h"
 #include "stall_causes.h"
 #include "status.h"
 
@@ -234,71 +235,70 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   const unsigned threads = plan.frame_workers;
 
   std::vector<FrameJob> jobs(frames);
-  std::atomic<uint32_t> next{0};
   std::atomic<uint64_t> samples_done{0};
   std::atomic<uint32_t> frames_done{0};
   std::mutex mu;
   std::condition_variable cv;
 
-  auto work = [&]() {
-    for (uint32_t i = next++; i < frames; i = next++) {
-      FrameJob& job = jobs[i];
-      const uint32_t f = first + i;
-      try {
-        FrameTrace ft = trace.read_frame(f, sel);
-        FrameSetup s;
-        s.frame = &ft;
-        s.grid = grid;
-        s.mem = mp;
-        s.units = make_work_units(ft, config.segment_rows());
-        s.pipelines = config.pipelines();
-        s.ports = config.read_ports_per_unit();
-        s.post_entries = subcube_level ? 0 : config.post_cache().entries();
-        s.fixed_lead = config.prefetch().lead() == pb::PrefetchConfig::FIXED_UNITS;
-        s.lookahead = config.prefetch().lookahead_slices();
-        s.miss_restart = ns_to_cycles(config.prefetch().miss_restart_ns(), config.clock_mhz());
-        s.blocking = config.cache().blocking();
-        std::unique_ptr<IPrefetcher> prefetcher = make_prefetcher(config, grid, ft.info.geometry());
-        s.prefetcher = prefetcher.get();
-        std::unique_ptr<IRdram> rdram = make_rdram(config);
-        s.rdram = rdram.get();
-        s.fill_bytes_all_units = fill_bytes_per_unit(config) * 8;
-        s.clock_mhz = config.clock_mhz();
-        std::optional<render::RenderSetup> rs;
-        if (data) {
-          rs.emplace(render::RenderSetup::from_trace(h, ft.info.geometry()));
-          s.volume = volume;
-          s.render = &*rs;
-        }
-        s.profile = options.profile;
-        s.generate_ahead = plan.generate_ahead;
-        job.result = run_frame(s, level, sparse, pc);
-        if (options.profile && config.segment_rows() == 0)  // work units are whole slices: no segment
-          for (pb::WorkUnitProfile& e : *job.result.stats.mutable_profile()->mutable_units()) e.clear_segment();
-        if (data) {
-          if (!options.image_dir.empty()) {
-            write_exact_image(frame_file(options.image_dir, f, "exact"), job.result.image);
-            float bg[3] = {float(h.renderer().background().x()), float(h.renderer().background().y()),
-                           float(h.renderer().background().z())};
-            write_png(frame_file(options.image_dir, f, "png"), render::flatten_over(job.result.image, bg));
-          }
-        }
-        samples_done += ft.sample_count();
-      } catch (...) {
-        job.error = std::current_exception();
+  // A frame's failure is kept with the frame, so the error reported is the first failing frame's
+  // whatever the thread timing.
+  auto replay_frame = [&](size_t i) {
+    FrameJob& job = jobs[i];
+    const uint32_t f = first + uint32_t(i);
+    try {
+      FrameTrace ft = trace.read_frame(f, sel);
+      FrameSetup s;
+      s.frame = &ft;
+      s.grid = grid;
+      s.mem = mp;
+      s.units = make_work_units(ft, config.segment_rows());
+      s.pipelines = config.pipelines();
+      s.ports = config.read_ports_per_unit();
+      s.post_entries = subcube_level ? 0 : config.post_cache().entries();
+      s.fixed_lead = config.prefetch().lead() == pb::PrefetchConfig::FIXED_UNITS;
+      s.lookahead = config.prefetch().lookahead_slices();
+      s.miss_restart = ns_to_cycles(config.prefetch().miss_restart_ns(), config.clock_mhz());
+      s.blocking = config.cache().blocking();
+      std::unique_ptr<IPrefetcher> prefetcher = make_prefetcher(config, grid, ft.info.geometry());
+      s.prefetcher = prefetcher.get();
+      std::unique_ptr<IRdram> rdram = make_rdram(config);
+      s.rdram = rdram.get();
+      s.fill_bytes_all_units = fill_bytes_per_unit(config) * 8;
+      s.clock_mhz = config.clock_mhz();
+      std::optional<render::RenderSetup> rs;
+      if (data) {
+        rs.emplace(render::RenderSetup::from_trace(h, ft.info.geometry()));
+        s.volume = volume;
+        s.render = &*rs;
       }
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        job.done = true;
-        ++frames_done;
+      s.profile = options.profile;
+      s.generate_ahead = plan.generate_ahead;
+      job.result = run_frame(s, level, sparse, pc);
+      if (options.profile && config.segment_rows() == 0)  // work units are whole slices: no segment
+        for (pb::WorkUnitProfile& e : *job.result.stats.mutable_profile()->mutable_units()) e.clear_segment();
+      if (data) {
+        if (!options.image_dir.empty()) {
+          write_exact_image(frame_file(options.image_dir, f, "exact"), job.result.image);
+          float bg[3] = {float(h.renderer().background().x()), float(h.renderer().background().y()),
+                         float(h.renderer().background().z())};
+          write_png(frame_file(options.image_dir, f, "png"), render::flatten_over(job.result.image, bg));
+        }
       }
-      cv.notify_all();
+      samples_done += ft.sample_count();
+    } catch (...) {
+      job.error = std::current_exception();
     }
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      job.done = true;
+      ++frames_done;
+    }
+    cv.notify_all();
   };
-  std::vector<std::thread> pool;
+  auto replay_all = [&] { parallel_for(frames, threads, replay_frame); };
   if (options.progress && threads > 1) {
     // The coordinating thread reports while the workers replay.
-    for (unsigned t = 0; t < threads; ++t) pool.emplace_back(work);
+    std::thread workers(replay_all);
     std::unique_lock<std::mutex> lock(mu);
     while (frames_done < frames) {
       cv.wait_for(lock, std::chrono::milliseconds(250));
@@ -311,11 +311,11 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
       options.progress(pr);
       lock.lock();
     }
+    lock.unlock();
+    workers.join();
   } else {
-    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
-    work();
+    replay_all();
   }
-  for (std::thread& t : pool) t.join();
   for (FrameJob& j : jobs)
     if (j.error) std::rethrow_exception(j.error);
 

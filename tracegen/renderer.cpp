@@ -4,8 +4,8 @@
 #include <barrier>
 #include <exception>
 #include <mutex>
-#include <thread>
 
+#include "parallel_for.h"
 #include "status.h"
 
 namespace volmem::tracegen {
@@ -337,10 +337,9 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
       sync.arrive_and_wait();
     }
   };
-  std::vector<std::thread> pool;
-  for (uint32_t t = 1; t < threads; ++t) pool.emplace_back(worker, t);
-  worker(0);
-  for (std::thread& th : pool) th.join();
+  // One body per thread, all at once (they meet at the barrier after every slice); a body never
+  // throws, its failure goes into `failure`.
+  parallel_for(threads, threads, [&](size_t t) { worker(uint32_t(t)); });
   if (failure) std::rethrow_exception(failure);
   merge_frame();
 
