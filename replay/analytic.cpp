@@ -53,7 +53,6 @@
 
 #include "models.h"
 #include "rdram_channel.h"
-#include "stall_causes.h"
 #include "status.h"
 
 namespace volmem::replay {
@@ -457,25 +456,13 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
   report.set_frame_first(first);
   report.set_frame_count(end - first);
   pb::FrameStats* tot = report.mutable_totals();
-  double seconds = 0;
   Progress progress;
   progress.frames_total = end - first;
   for (uint32_t f = first; f < end; ++f) {
     FrameTrace frame = trace.read_frame(f, StreamSelection{true, false});
     if (!frame.has_subcubes) throw Error(trace.path(), "frame " + std::to_string(f), "no sub-cube stream");
     pb::FrameStats st = estimate_analytic_frame(frame, config, dims);
-    tot->set_samples(tot->samples() + st.samples());
-    tot->set_cycles(tot->cycles() + st.cycles());
-    tot->set_ideal_cycles(tot->ideal_cycles() + st.ideal_cycles());
-    add_stalls(tot->mutable_stall_cycles(), st.stall_cycles());
-    tot->set_main_cache_reads(tot->main_cache_reads() + st.main_cache_reads());
-    tot->set_post_cache_hits(tot->post_cache_hits() + st.post_cache_hits());
-    tot->set_rdram_bytes(tot->rdram_bytes() + st.rdram_bytes());
-    tot->set_subcube_fills(tot->subcube_fills() + st.subcube_fills());
-    tot->set_bank_rotations(tot->bank_rotations() + st.bank_rotations());
-    tot->set_subcubes_touched(tot->subcubes_touched() + st.subcubes_touched());
-    tot->set_max_unit_reads(std::max(tot->max_unit_reads(), st.max_unit_reads()));
-    seconds += st.frame_seconds();
+    add_frame_stats(tot, st);
     *report.add_frames() = st;
     if (options.progress) {
       progress.frames_done += 1;
@@ -484,8 +471,7 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
       options.progress(progress);
     }
   }
-  tot->set_frame_seconds(seconds);
-  tot->set_fps(seconds > 0 ? double(end - first) / seconds : 0);
+  tot->set_fps(tot->frame_seconds() > 0 ? double(end - first) / tot->frame_seconds() : 0);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   pb::ReplaySpeed* sp = report.mutable_replay_speed();
   sp->set_wall_seconds(wall);

@@ -65,22 +65,6 @@ std::string frame_file(const std::string& dir, uint32_t frame, const char* ext) 
   return (std::filesystem::path(dir) / name).string();
 }
 
-void add_stats(pb::FrameStats* total, const pb::FrameStats& f) {
-  total->set_samples(total->samples() + f.samples());
-  total->set_cycles(total->cycles() + f.cycles());
-  add_stalls(total->mutable_stall_cycles(), f.stall_cycles());
-  total->set_frame_seconds(total->frame_seconds() + f.frame_seconds());
-  total->set_hazards(total->hazards() + f.hazards());
-  total->set_main_cache_reads(total->main_cache_reads() + f.main_cache_reads());
-  total->set_post_cache_hits(total->post_cache_hits() + f.post_cache_hits());
-  total->set_rdram_bytes(total->rdram_bytes() + f.rdram_bytes());
-  total->set_subcube_fills(total->subcube_fills() + f.subcube_fills());
-  total->set_bank_rotations(total->bank_rotations() + f.bank_rotations());
-  total->set_ideal_cycles(total->ideal_cycles() + f.ideal_cycles());
-  total->set_subcubes_touched(total->subcubes_touched() + f.subcubes_touched());
-  total->set_max_unit_reads(std::max(total->max_unit_reads(), f.max_unit_reads()));
-}
-
 // How `cores` threads share the frames (MODEL.md §10.2). At the timing level a frame can use two
 // threads (the cycle loop and its sample generator), but the generator carries only a quarter to a
 // third of the work, so whole frames in parallel are faster whenever there are enough of them to
@@ -102,6 +86,22 @@ ThreadPlan plan_threads(unsigned cores, uint32_t frames, EngineLevel level, Repl
 }
 
 }  // namespace
+
+void add_frame_stats(pb::FrameStats* total, const pb::FrameStats& f) {
+  total->set_samples(total->samples() + f.samples());
+  total->set_cycles(total->cycles() + f.cycles());
+  add_stalls(total->mutable_stall_cycles(), f.stall_cycles());
+  total->set_frame_seconds(total->frame_seconds() + f.frame_seconds());
+  total->set_hazards(total->hazards() + f.hazards());
+  total->set_main_cache_reads(total->main_cache_reads() + f.main_cache_reads());
+  total->set_post_cache_hits(total->post_cache_hits() + f.post_cache_hits());
+  total->set_rdram_bytes(total->rdram_bytes() + f.rdram_bytes());
+  total->set_subcube_fills(total->subcube_fills() + f.subcube_fills());
+  total->set_bank_rotations(total->bank_rotations() + f.bank_rotations());
+  total->set_ideal_cycles(total->ideal_cycles() + f.ideal_cycles());
+  total->set_subcubes_touched(total->subcubes_touched() + f.subcubes_touched());
+  total->set_max_unit_reads(std::max(total->max_unit_reads(), f.max_unit_reads()));
+}
 
 void fill_common_report_fields(const TraceReader& trace, const pb::MemoryConfig& config, pb::ReplayReport* r) {
   r->set_tool_version(VOLMEM_VERSION);
@@ -334,7 +334,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   for (uint32_t i = 0; i < frames; ++i) {
     const FrameResult& fr = jobs[i].result;
     *r.add_frames() = fr.stats;
-    add_stats(tot, fr.stats);
+    add_frame_stats(tot, fr.stats);
     for (const pb::HazardEvent& e : fr.hazards)
       if (size_t(r.hazard_log_size()) < kHazardLog) *r.add_hazard_log() = e;
     if (data && trace.has_image(first + i)) {

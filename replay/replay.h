@@ -53,6 +53,10 @@ void validate_memory_config(const pb::MemoryConfig& config, const std::string& s
 pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& config,
                             const ReplayOptions& options);
 
+// A report's totals, one frame at a time: counts, stall cycles and frame time summed, max_unit_reads
+// the largest (frame and fps are the caller's: they are not sums).
+void add_frame_stats(pb::FrameStats* total, const pb::FrameStats& frame);
+
 // SRAM cost of a configuration for a volume of the given dimensions (DESIGN §2.4).
 pb::SramCost sram_cost(const pb::MemoryConfig& config, const uint32_t dims[3]);
 
