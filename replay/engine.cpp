@@ -65,10 +65,11 @@ FrameResult run_with(const FrameSetup& s, EngineLevel level) {
   }
 }
 
+// A one-entry post-cache is the same cache whatever its replacement (LRU = FIFO), with a faster type.
 template <class MapperT>
 FrameResult run_mapper(const FrameSetup& s, EngineLevel level, PostCacheKind pc) {
+  if (pc != PostCacheKind::kNone && s.post_entries == 1) return run_with<MapperT, SingleEntryPostCache>(s, level);
   switch (pc) {
-    case PostCacheKind::kSingle: return run_with<MapperT, SingleEntryPostCache>(s, level);
     case PostCacheKind::kLru: return run_with<MapperT, LruPostCache>(s, level);
     case PostCacheKind::kFifo: return run_with<MapperT, FifoPostCache>(s, level);
     default: return run_with<MapperT, NoPostCache>(s, level);
@@ -77,8 +78,8 @@ FrameResult run_mapper(const FrameSetup& s, EngineLevel level, PostCacheKind pc)
 
 }  // namespace
 
-FrameResult run_frame(const FrameSetup& s, EngineLevel level, bool sparse, PostCacheKind pc) {
-  return sparse ? run_mapper<SparseMapper>(s, level, pc) : run_mapper<DenseMapper>(s, level, pc);
+FrameResult run_frame(const FrameSetup& s, EngineLevel level, MapperKind mapper, PostCacheKind pc) {
+  return mapper == MapperKind::kSparse ? run_mapper<SparseMapper>(s, level, pc) : run_mapper<DenseMapper>(s, level, pc);
 }
 
 }  // namespace volmem::replay

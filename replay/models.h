@@ -7,9 +7,10 @@
 //   IPrefetcher the Need list of a work unit (prefetch_oracle.cpp, prefetch_geometric.cpp)
 //   PostCache   per-pipeline, per-unit voxel cache: a concept (postcache_lru.h, postcache_fifo.h)
 //
-// registry.cpp holds the one explicit table that maps config values to implementations; the
-// engine asks it for the models the config enables and resolves them to concrete types once per
-// frame (variant dispatch), before any sample is replayed.
+// registry.cpp holds the one explicit table that maps config values to implementations; a replay
+// asks it for the models the config enables, builds the RDRAM channel and prefetcher from the chosen
+// rows and hands their mapper and post-cache tags to the engine, which resolves them to concrete
+// types once per frame, before any sample is replayed.
 #pragma once
 #include <concepts>
 #include <cstdint>
@@ -123,20 +124,47 @@ std::vector<uint64_t> geometric_need_whole_grid(const GridInfo& grid, const pb::
                                                 uint32_t slice, uint32_t v_begin, uint32_t v_end);
 
 // ---- The one registry table (registry.cpp) -----------------------------------------------------
+// Each row says when it is chosen and how its model is built; a replay runs exactly the rows it
+// chose and lists exactly those in the report.
 enum class ModelKind { kRdram, kMapper, kPrefetcher, kPostCache };
-struct ModelChoice {
+// The engine's template arguments (engine.cpp dispatches on them once per frame).
+enum class MapperKind { kDense, kSparse };
+enum class PostCacheKind { kNone, kLru, kFifo };
+
+struct ModelQuery {
+  const pb::MemoryConfig& config;
+  const GridInfo& grid;  // the AUTO mapper decides by the sub-cube count
+  bool reads_voxels;     // false at the sub-cube level, which has no post-caches
+};
+
+struct ModelRow {
   ModelKind kind;
   const char* name;         // e.g. "rowbuffer", "sparse", "geometric", "lru"
   const char* description;  // for reports (models list)
+  bool (*chosen)(const ModelQuery&);  // at most one row of a kind holds for a query
+  // How the model is built, by kind: a factory (RDRAM, prefetcher) or the engine's tag (mapper, post-cache).
+  std::unique_ptr<IRdram> (*make_rdram)(const pb::MemoryConfig&) = nullptr;
+  std::unique_ptr<IPrefetcher> (*make_prefetcher)(const GridInfo&, const pb::SliceGeometry&) = nullptr;
+  MapperKind mapper = MapperKind::kDense;
+  PostCacheKind post_cache = PostCacheKind::kNone;
 };
-// The models a config enables, one per kind that is instantiated (no post-cache entry when
-// post_cache.entries is 0, no prefetcher with prefetch NONE). dims decide the AUTO mapper.
-std::vector<ModelChoice> choose_models(const pb::MemoryConfig& c, const GridInfo& grid);
+
+// The rows a query chose: one RDRAM channel and one mapper always, a prefetcher unless prefetch is
+// NONE, a post-cache when post_cache.entries > 0 and the level reads voxels.
+struct ChosenModels {
+  std::vector<const ModelRow*> rows;  // in table order: the report's models list
+
+  const ModelRow* of(ModelKind kind) const;  // null when no row of that kind was chosen
+  std::unique_ptr<IRdram> make_rdram(const pb::MemoryConfig& c) const;  // c: the config chosen for
+  std::unique_ptr<IPrefetcher> make_prefetcher(const GridInfo& grid, const pb::SliceGeometry& geometry) const;  // null: none
+  MapperKind mapper() const;
+  PostCacheKind post_cache() const;
+};
+
+ChosenModels choose_models(const pb::MemoryConfig& c, const GridInfo& grid, bool reads_voxels);
+// The RDRAM channel the table chooses for a config (it depends on nothing else).
 std::unique_ptr<IRdram> make_rdram(const pb::MemoryConfig& c);
-std::unique_ptr<IPrefetcher> make_prefetcher(const pb::MemoryConfig& c, const GridInfo& grid,
-                                             const pb::SliceGeometry& geometry);  // null for NONE
-bool use_sparse_mapper(const pb::MemoryConfig& c, const GridInfo& grid);
-// The full registry (kind, name, description) for describe-config and tests.
-const std::vector<ModelChoice>& model_registry();
+// The full registry, for tests.
+const std::vector<ModelRow>& model_registry();
 
 }  // namespace volmem::replay

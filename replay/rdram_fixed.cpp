@@ -42,7 +42,7 @@ ChannelTiming channel_timing(const pb::MemoryConfig& c) {
 
 double measured_saturated_bandwidth_mbs(const pb::MemoryConfig& c, uint32_t fills) {
   fills = std::max<uint32_t>(fills, 2);
-  std::unique_ptr<IRdram> rdram = c.rdram().row_hit_ns() > 0 ? make_rdram_rowbuffer(c) : make_rdram_fixed(c);
+  std::unique_ptr<IRdram> rdram = make_rdram(c);
   MemoryParams p;
   p.banks = 2;
   p.slots = fills;

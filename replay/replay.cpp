@@ -26,11 +26,8 @@ namespace volmem::replay {
 
 namespace {
 
-void describe_level(Fidelity f, const pb::MemoryConfig& c, const GridInfo& grid, pb::ReplayReport* r) {
-  for (const ModelChoice& m : choose_models(c, grid)) {
-    if (f == Fidelity::kSubcube && m.kind == ModelKind::kPostCache) continue;
-    r->add_models(std::string(m.name) + ": " + m.description);
-  }
+void describe_level(Fidelity f, const pb::MemoryConfig& c, const ChosenModels& models, pb::ReplayReport* r) {
+  for (const ModelRow* m : models.rows) r->add_models(std::string(m->name) + ": " + m->description);
   r->add_models("banks, generations, rotation and the residency rule (MODEL.md §4-§5)");
   r->add_models("RDRAM channel: latency, sustained bandwidth, outstanding requests (MODEL.md §5)");
   r->add_models("pipelines with a barrier per work unit, stall attribution by cause (MODEL.md §2-§3)");
@@ -223,11 +220,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   mp.blocking = config.cache().blocking();
   if (uint64_t(mp.slots) * mp.banks >= (uint64_t{1} << 32))
     throw Error("memory config", "field cache.bank_size_voxels", "banks too large to model (" + std::to_string(bank) + " voxels per bank)");
-  const bool sparse = use_sparse_mapper(config, grid);
-  PostCacheKind pc = PostCacheKind::kNone;
-  if (config.post_cache().entries() > 0)
-    pc = config.post_cache().entries() == 1 ? PostCacheKind::kSingle
-         : config.post_cache().replacement() == pb::PostCacheConfig::FIFO ? PostCacheKind::kFifo : PostCacheKind::kLru;
+  const ChosenModels models = choose_models(config, grid, !subcube_level);
   const EngineLevel level = data ? EngineLevel::kData : subcube_level ? EngineLevel::kSubcube : EngineLevel::kTiming;
 
   const unsigned cores = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
@@ -259,9 +252,9 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
       s.lookahead = config.prefetch().lookahead_slices();
       s.miss_restart = ns_to_cycles(config.prefetch().miss_restart_ns(), config.clock_mhz());
       s.blocking = config.cache().blocking();
-      std::unique_ptr<IPrefetcher> prefetcher = make_prefetcher(config, grid, ft.info.geometry());
+      std::unique_ptr<IPrefetcher> prefetcher = models.make_prefetcher(grid, ft.info.geometry());
       s.prefetcher = prefetcher.get();
-      std::unique_ptr<IRdram> rdram = make_rdram(config);
+      std::unique_ptr<IRdram> rdram = models.make_rdram(config);
       s.rdram = rdram.get();
       s.fill_bytes_all_units = fill_bytes_per_unit(config) * 8;
       s.clock_mhz = config.clock_mhz();
@@ -273,7 +266,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
       }
       s.profile = options.profile;
       s.generate_ahead = plan.generate_ahead;
-      job.result = run_frame(s, level, sparse, pc);
+      job.result = run_frame(s, level, models.mapper(), models.post_cache());
       if (options.profile && config.segment_rows() == 0)  // work units are whole slices: no segment
         for (pb::WorkUnitProfile& e : *job.result.stats.mutable_profile()->mutable_units()) e.clear_segment();
       if (data) {
@@ -323,7 +316,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   fill_common_report_fields(trace, config, &r);
   r.set_fidelity(fidelity_name(options.fidelity));
   r.set_volume_identity(volume_identity);
-  describe_level(options.fidelity, config, grid, &r);
+  describe_level(options.fidelity, config, models, &r);
   r.set_frame_first(first);
   r.set_frame_count(frames);
   pb::FrameStats* tot = r.mutable_totals();

@@ -324,16 +324,30 @@ TEST(ReplayModels, OnlyEnabledModelsAreChosen) {
   replay::GridInfo g;
   g.n = 4;
   g.grid[0] = g.grid[1] = g.grid[2] = 16;
-  auto names = [&](const pb::MemoryConfig& c) {
+  auto names = [&](const pb::MemoryConfig& c, bool reads_voxels = true) {
     std::string s;
-    for (const replay::ModelChoice& m : replay::choose_models(c, g)) s += std::string(m.name) + ",";
+    for (const replay::ModelRow* m : replay::choose_models(c, g, reads_voxels).rows) s += std::string(m->name) + ",";
     return s;
   };
   EXPECT_EQ(names(replay::load_memory_config(preset("paper"), {})), "fixed,dense,geometric,lru,");
+  EXPECT_EQ(names(replay::load_memory_config(preset("paper"), {}), false), "fixed,dense,geometric,")
+      << "the sub-cube level has no post-caches";
   EXPECT_EQ(names(replay::load_memory_config(preset("paper-no-prefetch"), {"post_cache.entries=0"})), "fixed,dense,");
   EXPECT_EQ(names(replay::load_memory_config(preset("ddr4-3200"), {"cache.mapper=SPARSE"})), "rowbuffer,sparse,geometric,lru,");
+  EXPECT_EQ(names(replay::load_memory_config(preset("paper"), {"prefetch.mode=ORACLE", "post_cache.replacement=FIFO"})),
+            "fixed,dense,oracle,fifo,");
   g.grid[0] = g.grid[1] = g.grid[2] = 512;  // 2^27 sub-cubes: AUTO picks the sparse table
-  EXPECT_TRUE(replay::use_sparse_mapper(replay::load_memory_config(preset("paper"), {}), g));
+  EXPECT_EQ(names(replay::load_memory_config(preset("paper"), {})), "fixed,sparse,geometric,lru,");
+}
+
+TEST(ReplayModels, EveryRowBuildsItsKind) {
+  for (const replay::ModelRow& m : replay::model_registry()) {
+    SCOPED_TRACE(m.name);
+    EXPECT_NE(m.chosen, nullptr);
+    EXPECT_EQ(m.make_rdram != nullptr, m.kind == replay::ModelKind::kRdram);
+    EXPECT_EQ(m.make_prefetcher != nullptr, m.kind == replay::ModelKind::kPrefetcher);
+    if (m.kind == replay::ModelKind::kPostCache) EXPECT_NE(m.post_cache, replay::PostCacheKind::kNone);
+  }
 }
 
 TEST(ReplayGeometric, NeedCoversEveryTouchedSubcube) {
