@@ -33,9 +33,9 @@ TEST(Mutation, TraceReaderSurvivesThousandsOfMutations) {
   vt::run_recording(r);
   const std::string good = read_all(r.out);
   std::mt19937 rng(12345);
-  const auto t0 = std::chrono::steady_clock::now();
+  // A fixed count, not a time budget: a loaded machine must not change what the test checks.
   int n = 0, refused = 0;
-  for (; n < 3000 && seconds_since(t0) < 4.0; ++n) {
+  for (; n < 1000; ++n) {
     const std::string path = dir.write("m.trace", mutate(good, rng));
     try {
       volmem::TraceReader reader(path);
@@ -47,7 +47,6 @@ TEST(Mutation, TraceReaderSurvivesThousandsOfMutations) {
       ++refused;
     }
   }
-  EXPECT_GE(n, 200) << "too few mutations ran";
   EXPECT_GT(refused, n / 2) << "most mutations must be detected";
   std::printf("%d trace mutations, %d refused\n", n, refused);
 }
@@ -55,9 +54,8 @@ TEST(Mutation, TraceReaderSurvivesThousandsOfMutations) {
 TEST(Mutation, ConfigParserSurvivesThousandsOfMutations) {
   const std::string good = read_all(memory_config("paper"));
   std::mt19937 rng(777);
-  const auto t0 = std::chrono::steady_clock::now();
   int n = 0, refused = 0;
-  for (; n < 5000 && seconds_since(t0) < 4.0; ++n) {
+  for (; n < 2000; ++n) {
     std::string text = mutate(good, rng);
     if (rng() % 2) text = mutate(text, rng);
     try {
@@ -69,7 +67,6 @@ TEST(Mutation, ConfigParserSurvivesThousandsOfMutations) {
       ++refused;
     }
   }
-  EXPECT_GE(n, 500);
   EXPECT_GT(refused, 0);
   std::printf("%d config mutations, %d refused\n", n, refused);
 }
