@@ -11,6 +11,9 @@
 #include <sstream>
 #include <thread>
 
+#include <google/protobuf/util/message_differencer.h>
+#include <xxhash.h>
+
 #include "compare.h"
 #include "format_util.h"
 #include "json_io.h"
@@ -18,6 +21,7 @@
 #include "output_file.h"
 #include "parallel_for.h"
 #include "replay.h"
+#include "report_text.h"
 #include "status.h"
 #include "trace_io.h"
 
@@ -89,6 +93,7 @@ std::vector<SweepPoint> expand_sweep(const std::vector<SweepAxis>& axes) {
 void write_sweep_manifest(const std::string& dir, const SweepSpec& spec) {
   std::string s = "# analysis sweep manifest: one field per line (tab separated)\n";
   s += "trace\t" + spec.trace + "\nconfig\t" + spec.config + "\nfidelity\t" + spec.fidelity + "\n";
+  if (!spec.trace_identity.empty()) s += "trace_identity\t" + spec.trace_identity + "\n";
   for (const std::string& o : spec.fixed_overrides) s += "set\t" + o + "\n";
   for (const SweepAxis& a : spec.axes) {
     s += "vary\t" + a.field + "=";
@@ -114,6 +119,7 @@ SweepSpec read_sweep_manifest(const std::string& dir) {
     if (key == "trace") spec.trace = value;
     else if (key == "config") spec.config = value;
     else if (key == "fidelity") spec.fidelity = value;
+    else if (key == "trace_identity") spec.trace_identity = value;
     else if (key == "set") spec.fixed_overrides.push_back(value);
     else if (key == "vary") spec.axes.push_back(parse_vary(value));
     else throw Error(path, "line " + std::to_string(number), "unknown key '" + key + "'");
@@ -136,6 +142,43 @@ bool point_finished(const std::string& dir, const SweepPoint& p) {
   } catch (const Error&) {
     return false;  // damaged (e.g. written by something that is not atomic): run it again
   }
+}
+
+std::string trace_fingerprint(const std::string& trace_path) {
+  std::ifstream in(trace_path, std::ios::binary);
+  if (!in) throw Error(trace_path, "", "cannot open");
+  XXH3_state_t* state = XXH3_createState();
+  if (!state) throw std::bad_alloc();
+  XXH3_64bits_reset(state);
+  std::vector<char> buf(1 << 20);
+  uint64_t bytes = 0;
+  while (in) {
+    in.read(buf.data(), std::streamsize(buf.size()));
+    XXH3_64bits_update(state, buf.data(), size_t(in.gcount()));
+    bytes += uint64_t(in.gcount());
+  }
+  const uint64_t h = XXH3_64bits_digest(state);
+  XXH3_freeState(state);
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return std::to_string(bytes) + " bytes, xxh3 " + hex;
+}
+
+std::string point_inputs_differ(const SweepSpec& spec, const SweepPoint& p, const pb::ReplayReport& report) {
+  if (report.trace() != spec.trace) return "trace '" + report.trace() + "', now '" + spec.trace + "'";
+  if (report.fidelity() != spec.fidelity) return "fidelity " + report.fidelity() + ", now " + spec.fidelity;
+  if (report.tool_version() != VOLMEM_VERSION)
+    return "replayed by volmem " + report.tool_version() + ", now " + std::string(VOLMEM_VERSION);
+  std::vector<std::string> overrides = spec.fixed_overrides;
+  for (const std::string& o : p.overrides()) overrides.push_back(o);
+  pb::MemoryConfig expected = replay::load_memory_config(spec.config, overrides);
+  pb::MemoryConfig recorded = report.config();
+  replay::fill_defaults(&expected);
+  replay::fill_defaults(&recorded);
+  if (!google::protobuf::util::MessageDifferencer::Equals(expected, recorded))
+    return "another memory config (" + (recorded.name().empty() ? std::string("unnamed") : recorded.name()) +
+           ", now " + spec.config + " with this point's values)";
+  return "";
 }
 
 size_t remove_stale_temp_files(const std::string& dir) {
@@ -213,6 +256,49 @@ void check_points(const SweepSpec& spec, const std::vector<SweepPoint>& points) 
   replay::parse_fidelity(spec.fidelity);
 }
 
+// The points still to run. A finished point is reused only if its report's recorded inputs match
+// this sweep (point_inputs_differ) and the manifest's trace identity is this trace's; otherwise the
+// sweep refuses before touching the directory, or with --force replays those points too.
+struct PointPlan {
+  std::vector<const SweepPoint*> todo;
+  size_t reused = 0, replaced = 0;
+};
+PointPlan plan_points(const SweepSpec& spec, const std::string& dir, const std::vector<SweepPoint>& points) {
+  std::string trace_changed;
+  if (fs::exists(fs::path(dir) / "sweep.txt")) {
+    std::string old_identity;
+    try {
+      old_identity = read_sweep_manifest(dir).trace_identity;
+    } catch (const Error&) {
+      // an unreadable manifest is rewritten below; the points themselves still say what they were
+    }
+    if (!old_identity.empty() && !spec.trace_identity.empty() && old_identity != spec.trace_identity)
+      trace_changed = "the trace file changed (" + old_identity + ", now " + spec.trace_identity + ")";
+  }
+  PointPlan plan;
+  std::vector<std::string> stale;
+  for (const SweepPoint& p : points) {
+    if (!point_finished(dir, p)) {
+      plan.todo.push_back(&p);
+      continue;
+    }
+    const std::string why =
+        trace_changed.empty() ? point_inputs_differ(spec, p, load_report(point_report_path(dir, p))) : trace_changed;
+    if (why.empty()) {
+      ++plan.reused;
+    } else {
+      stale.push_back(p.name + ": " + why);
+      plan.todo.push_back(&p);
+    }
+  }
+  plan.replaced = stale.size();
+  if (!stale.empty() && !spec.force)
+    throw Error(dir, "", std::to_string(stale.size()) + " finished point(s) were replayed with other inputs (" +
+                             stale.front() + (stale.size() > 1 ? "; ..." : "") +
+                             "): pass --force to replay them, or choose another --out");
+  return plan;
+}
+
 }  // namespace
 
 CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec) {
@@ -260,18 +346,20 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned j
   check_points(spec, points);
   fs::create_directories(points_dir(dir));
   const DirectoryLock lock(dir);  // a second sweep into the same directory fails here (output_file.h)
+  const PointPlan plan = plan_points(spec, dir, points);
   write_sweep_manifest(dir, spec);
   size_t stale = remove_stale_temp_files(dir);
   if (stale && !quiet) std::fprintf(stderr, "sweep: removed %zu leftover temporary file(s)\n", stale);
   SweepOutcome out;
   out.points = points.size();
-  std::vector<const SweepPoint*> todo;
-  for (const SweepPoint& p : points) {
-    if (point_finished(dir, p)) ++out.skipped;
-    else todo.push_back(&p);
-  }
+  out.skipped = plan.reused;
+  out.replaced = plan.replaced;
+  const std::vector<const SweepPoint*>& todo = plan.todo;
   if (!quiet && out.skipped)
-    std::fprintf(stderr, "sweep: %zu of %zu points already finished, resuming\n", out.skipped, out.points);
+    std::fprintf(stderr, "sweep: %zu of %zu points already finished with these inputs, resuming\n", out.skipped,
+                 out.points);
+  if (!quiet && out.replaced)
+    std::fprintf(stderr, "sweep: --force: replaying %zu finished point(s) whose inputs differ\n", out.replaced);
   std::mutex mu;
   parallel_for(todo.size(), jobs, [&](size_t i) {
     const SweepPoint& p = *todo[i];
@@ -298,10 +386,11 @@ std::vector<std::string> emit_jobs(const SweepSpec& spec, const std::string& dir
   check_points(spec, points);
   fs::create_directories(points_dir(dir));
   const DirectoryLock lock(dir);
+  const PointPlan plan = plan_points(spec, dir, points);
   write_sweep_manifest(dir, spec);
   std::vector<std::string> lines;
-  for (const SweepPoint& p : points) {
-    if (point_finished(dir, p)) continue;
+  for (const SweepPoint* todo : plan.todo) {
+    const SweepPoint& p = *todo;
     std::string cmd = shell_quote(replay_bin) + " run " + shell_quote(spec.trace) + " --config " + shell_quote(spec.config);
     for (const std::string& o : spec.fixed_overrides) cmd += " --set " + shell_quote(o);
     for (const std::string& o : p.overrides()) cmd += " --set " + shell_quote(o);

@@ -34,7 +34,19 @@ struct SweepSpec {
   std::string trace, config, fidelity = "timing";
   std::vector<std::string> fixed_overrides;  // --set, applied before the varied fields
   std::vector<SweepAxis> axes;
+  // What the trace file is (trace_fingerprint), recorded in the manifest so that a directory of
+  // points made from another recording under the same name is never reused; "" = not known.
+  std::string trace_identity;
+  bool force = false;  // replay finished points whose recorded inputs differ instead of refusing
 };
+
+// "<bytes> bytes, xxh3 <hex>" of the whole trace file (streamed; ~0.1 s per GB).
+std::string trace_fingerprint(const std::string& trace_path);
+
+// Why a finished point's report cannot stand for this sweep, "" when it can: it names the first
+// recorded input that differs: the trace, the effective config (the config file's content with
+// --set and the point's values applied, defaults filled), the fidelity or the tool version.
+std::string point_inputs_differ(const SweepSpec& spec, const SweepPoint& p, const pb::ReplayReport& report);
 
 // The manifest DIR/sweep.txt records the spec so that `collect` knows the points and columns.
 void write_sweep_manifest(const std::string& dir, const SweepSpec& spec);
@@ -52,6 +64,7 @@ PointRunner in_process_runner();
 
 struct SweepOutcome {
   size_t points = 0, skipped = 0, ran = 0;
+  size_t replaced = 0;  // finished points replayed again because their inputs differed (--force)
   std::vector<std::string> failures;  // "name: error"
 };
 // Runs the unfinished points with `jobs` workers (0 = all cores), writes each report atomically,

@@ -61,16 +61,21 @@ void register_sweep_command(CLI::App& app) {
                 "nothing; merge afterwards with 'analysis collect DIR'");
   sub->add_option("--replay-bin", opt->replay_bin, "replay executable named by --emit-jobs")->capture_default_str();
   sub->add_flag("--quiet", opt->quiet, "no progress lines");
+  sub->add_flag("--force", opt->spec.force,
+                "replay finished points of DIR whose recorded inputs (trace, effective config, fidelity, tool "
+                "version) differ from this sweep's; without it such a directory is refused");
   set_command_action(sub, [opt] {
     for (const std::string& v : opt->vary) opt->spec.axes.push_back(parse_vary(v));
     check_sweep_trace(opt->spec);
+    opt->spec.trace_identity = trace_fingerprint(opt->spec.trace);
     if (opt->emit) {
       for (const std::string& line : emit_jobs(opt->spec, opt->out, opt->replay_bin)) std::printf("%s\n", line.c_str());
       return 0;
     }
     SweepOutcome o = run_sweep(opt->spec, opt->out, opt->jobs, in_process_runner(), opt->quiet);
-    std::printf("sweep: %zu points: %zu ran, %zu already finished, %zu failed; summary in %s/summary.csv\n", o.points,
-                o.ran, o.skipped, o.failures.size(), opt->out.c_str());
+    const std::string replaced = o.replaced ? " (" + std::to_string(o.replaced) + " replacing points made with other inputs)" : "";
+    std::printf("sweep: %zu points: %zu ran%s, %zu already finished, %zu failed; summary in %s/summary.csv\n", o.points,
+                o.ran, replaced.c_str(), o.skipped, o.failures.size(), opt->out.c_str());
     for (const std::string& f : o.failures) std::fprintf(stderr, "error: %s\n", f.c_str());
     return o.failures.empty() ? 0 : volmem::kExitBadInput;
   });

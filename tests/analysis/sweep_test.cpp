@@ -11,6 +11,7 @@
 #include "format_util.h"
 #include "json_io.h"
 #include "status.h"
+#include "replay.h"
 #include "sweep.h"
 #include "test_util.h"
 
@@ -32,19 +33,31 @@ SweepSpec spec_in(const TempDir& d) {
   return s;
 }
 
+// A report whose recorded inputs are those of point p of spec s (what replay::run_replay records).
+pb::ReplayReport report_for(const SweepSpec& s, const SweepPoint& p) {
+  pb::ReplayReport r = sample_report();
+  r.set_trace(s.trace);
+  r.set_fidelity(s.fidelity);
+  r.set_tool_version(VOLMEM_VERSION);
+  std::vector<std::string> overrides = s.fixed_overrides;
+  for (const std::string& o : p.overrides()) overrides.push_back(o);
+  *r.mutable_config() = replay::load_memory_config(s.config, overrides);
+  return r;
+}
+
 // Counts the points it runs; its report carries the point's pipelines value in the cycles.
 struct CountingRunner {
   std::mutex mu;
   std::multiset<std::string> ran;
   std::string fail_on;
   PointRunner runner() {
-    return [this](const SweepSpec&, const SweepPoint& p) {
+    return [this](const SweepSpec& s, const SweepPoint& p) {
       {
         std::lock_guard<std::mutex> lock(mu);
         ran.insert(p.name);
       }
       if (p.name == fail_on) throw Error("", p.name, "simulated crash");
-      pb::ReplayReport r = sample_report();
+      pb::ReplayReport r = report_for(s, p);
       r.mutable_totals()->set_cycles(1000 * std::stoi(p.assignments[0].second));
       return r;
     };
@@ -97,8 +110,8 @@ TEST(SweepTest, ResumeSkipsFinishedPointsAndRedoesDamagedOnes) {
   std::vector<SweepPoint> points = expand_sweep(s.axes);
   // an earlier, interrupted run finished points 0 and 2, left a temp file for point 1 and a
   // damaged (non-atomic, truncated) report for point 3
-  write_json_file(point_report_path(out, points[0]), sample_report());
-  write_json_file(point_report_path(out, points[2]), sample_report());
+  write_json_file(point_report_path(out, points[0]), report_for(s, points[0]));
+  write_json_file(point_report_path(out, points[2]), report_for(s, points[2]));
   write_text(point_report_path(out, points[1]) + ".tmp.12345", "{\"totals\": {\"cyc");
   write_text(point_report_path(out, points[3]), "{\"totals\": ");
   CountingRunner c;
@@ -135,6 +148,64 @@ TEST(SweepTest, AFailedPointIsRetriedOnTheNextRunOnly) {
   EXPECT_TRUE(o.failures.empty());
 }
 
+// Issue 18 item 1: a finished point counts only if it was made from the same inputs.
+TEST(SweepTest, PointsMadeWithOtherInputsAreRefusedOrReplacedWithForce) {
+  TempDir d;
+  SweepSpec s = spec_in(d);
+  const std::string out = d.file("out");
+  CountingRunner first;
+  ASSERT_EQ(run_sweep(s, out, 2, first.runner(), true).ran, 4u);
+  // the same sweep with the config file's content changed (paper -> hbm2 in the issue)
+  write_text(s.config, "name: \"other\"\nsubcube_edge: 4\nclock_mhz: 250\n");
+  CountingRunner refused;
+  try {
+    run_sweep(s, out, 2, refused.runner(), true);
+    ADD_FAILURE() << "a directory of points made with another config was reused";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.file(), out);
+    EXPECT_NE(e.problem().find("4 finished point(s) were replayed with other inputs"), std::string::npos) << e.what();
+    EXPECT_NE(e.problem().find("another memory config (test, now "), std::string::npos) << e.what();
+    EXPECT_NE(e.problem().find("--force"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(refused.ran.empty());
+  s.force = true;
+  CountingRunner forced;
+  SweepOutcome o = run_sweep(s, out, 2, forced.runner(), true);
+  EXPECT_EQ(o.ran, 4u);
+  EXPECT_EQ(o.replaced, 4u);
+  EXPECT_EQ(o.skipped, 0u);
+  pb::ReplayReport now;
+  read_json_file(point_report_path(out, expand_sweep(s.axes)[0]), &now);
+  EXPECT_EQ(now.config().name(), "other");
+  // another fidelity, and a trace file that changed under the same name, are refused too
+  s.force = false;
+  s.fidelity = "analytic";
+  EXPECT_THROW(run_sweep(s, out, 1, refused.runner(), true), Error);
+  s.fidelity = "timing";
+  s.trace_identity = "10 bytes, xxh3 0000000000000001";
+  CountingRunner again;
+  ASSERT_EQ(run_sweep(s, out, 1, again.runner(), true).ran, 0u);  // no identity recorded yet: points checked alone
+  s.trace_identity = "11 bytes, xxh3 0000000000000002";
+  try {
+    run_sweep(s, out, 1, refused.runner(), true);
+    ADD_FAILURE() << "points of another recording were reused";
+  } catch (const Error& e) {
+    EXPECT_NE(e.problem().find("the trace file changed (10 bytes, xxh3 0000000000000001, now 11 bytes"),
+              std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(refused.ran.empty());
+}
+
+TEST(SweepTest, TraceFingerprintNamesSizeAndContent) {
+  TempDir d;
+  write_text(d.file("a.trace"), "abc");
+  write_text(d.file("b.trace"), "abd");
+  EXPECT_EQ(trace_fingerprint(d.file("a.trace")).rfind("3 bytes, xxh3 ", 0), 0u);
+  EXPECT_NE(trace_fingerprint(d.file("a.trace")), trace_fingerprint(d.file("b.trace")));
+  EXPECT_EQ(trace_fingerprint(d.file("a.trace")), trace_fingerprint(d.file("a.trace")));
+  EXPECT_THROW(trace_fingerprint(d.file("missing.trace")), Error);
+}
+
 TEST(SweepTest, BadOverrideIsRejectedBeforeAnyRun) {
   TempDir d;
   SweepSpec s = spec_in(d);
@@ -153,7 +224,7 @@ TEST(SweepTest, EmitJobsPrintsOneReplayCommandPerUnfinishedPointAndCollectMerges
   const std::string out = d.file("out");
   std::vector<SweepPoint> points = expand_sweep(s.axes);
   fs::create_directories(out + "/points");
-  write_json_file(point_report_path(out, points[0]), sample_report());
+  write_json_file(point_report_path(out, points[0]), report_for(s, points[0]));
   std::vector<std::string> lines = emit_jobs(s, out, "/opt/volmem/replay");
   ASSERT_EQ(lines.size(), 3u);
   EXPECT_EQ(lines[0], "/opt/volmem/replay run " + s.trace + " --config " + s.config +
