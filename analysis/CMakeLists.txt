@@ -6,6 +6,7 @@ set(ANALYSIS_SOURCES
   json_writer.cpp
   bank_bound.cpp
   bank_bound_format.cpp
+  replay_inputs.cpp
   sweep.cpp
   sram.cpp
   plot.cpp

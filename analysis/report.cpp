@@ -5,8 +5,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include "compare.h"
@@ -17,6 +19,7 @@
 #include "parallel_for.h"
 #include "plot.h"
 #include "recorder.h"
+#include "replay_inputs.h"
 #include "replay.h"
 #include "stall_causes.h"
 #include "status.h"
@@ -41,6 +44,10 @@ struct Run {
   std::string error;
   pb::ReplayReport report;
 };
+
+std::string report_path(const std::string& dir, const Run& r) {
+  return (fs::path(dir) / "reports" / (r.name + ".json")).string();
+}
 
 using replay::kStallCauses;
 constexpr int kCauses = int(kStallCauses.size());
@@ -68,33 +75,25 @@ std::string dominant_stall(const pb::ReplayReport& r) {
   return std::string(kStallCauses[size_t(best)].name) + " " + pct(double(stall(r, best)), double(r.totals().cycles()));
 }
 
+// Replays every run whose report is not reused (Run::ok already set by plan_reuse).
 void run_all(std::vector<Run>& runs, const std::string& dir, unsigned jobs, bool quiet, const std::string& fidelity) {
   fs::create_directories(fs::path(dir) / "reports");
   std::map<std::string, std::shared_ptr<TraceReader>> readers;
   for (Run& r : runs)
-    if (!readers.count(r.trace)) readers[r.trace] = std::make_shared<TraceReader>(r.trace);
+    if (!r.ok && !readers.count(r.trace)) readers[r.trace] = std::make_shared<TraceReader>(r.trace);
   std::atomic<size_t> done{0};
   std::mutex mu;
   parallel_for(runs.size(), jobs, [&](size_t i) {
     Run& r = runs[i];
-    const std::string path = (fs::path(dir) / "reports" / (r.name + ".json")).string();
+    const bool reused = r.ok;
     try {
-      // a finished report from an earlier (interrupted) run is reused
-      bool have = false;
-      if (fs::is_regular_file(path)) {
-        try {
-          r.report = load_report(path);
-          have = true;
-        } catch (const Error&) {
-        }
-      }
-      if (!have) {
+      if (!reused) {
         pb::MemoryConfig config = replay::load_memory_config(r.config, r.overrides);
         replay::ReplayOptions options;
         options.fidelity = replay::parse_fidelity(fidelity);
         options.threads = 1;
         r.report = replay::run_replay(*readers[r.trace], config, options);
-        write_json_file(path, r.report);
+        write_json_file(report_path(dir, r), r.report);
       }
       r.ok = true;
     } catch (const std::exception& e) {
@@ -103,17 +102,21 @@ void run_all(std::vector<Run>& runs, const std::string& dir, unsigned jobs, bool
     size_t d = ++done;
     if (!quiet) {
       std::lock_guard<std::mutex> lock(mu);
-      std::fprintf(stderr, "report: [%zu/%zu] %s %s\n", d, runs.size(), r.name.c_str(),
-                   r.ok ? (format_number(r.report.totals().fps(), 4) + " fps").c_str() : ("failed: " + r.error).c_str());
+      std::fprintf(stderr, "report: [%zu/%zu] %s %s%s\n", d, runs.size(), r.name.c_str(),
+                   r.ok ? (format_number(r.report.totals().fps(), 4) + " fps").c_str() : ("failed: " + r.error).c_str(),
+                   reused ? " (reused: same inputs)" : "");
     }
   });
 }
 
-// Re-records the scene of `trace` with sub-cube edge n (same volume, path, transfer, image size).
-std::string trace_with_edge(const TraceReader& trace, uint32_t n, const std::string& dir, bool quiet) {
+std::string edge_trace_path(const std::string& dir, uint32_t n) {
+  return (fs::path(dir) / "traces" / ("n" + std::to_string(n) + ".trace")).string();
+}
+
+// Records the scene of `trace` again with sub-cube edge n (same volume, path, transfer, image size)
+// into `out`, atomically (run_recording writes a temporary name and renames it on success).
+void record_with_edge(const TraceReader& trace, uint32_t n, const std::string& out, const std::string& dir, bool quiet) {
   const pb::TraceHeader& h = trace.header();
-  const std::string out = (fs::path(dir) / "traces" / ("n" + std::to_string(n) + ".trace")).string();
-  if (fs::is_regular_file(out)) return out;  // renamed into place only when complete
   fs::create_directories(fs::path(dir) / "traces");
   const std::string path_file = (fs::path(dir) / "traces" / "path.pbtxt").string();
   const std::string tf_file = (fs::path(dir) / "traces" / "transfer.pbtxt").string();
@@ -142,7 +145,40 @@ std::string trace_with_edge(const TraceReader& trace, uint32_t n, const std::str
   req.quiet = true;
   if (!quiet) std::fprintf(stderr, "report: recording the scene with n=%u into %s\n", n, out.c_str());
   tracegen::run_recording(req);
-  return out;
+}
+
+// DIR/traces/nN.trace.source: "<trace_fingerprint of the scene trace>, volmem <version>" that
+// nN.trace was recorded from and by; written before recording, so a trace without one is not known.
+std::string edge_trace_source(const std::string& scene_fingerprint) {
+  return scene_fingerprint + ", volmem " + VOLMEM_VERSION;
+}
+
+// Why an edge trace recorded earlier cannot stand for the scene now, "" when it can.
+std::string edge_trace_differs(const std::string& edge_trace, const std::string& scene_fingerprint) {
+  std::ifstream in(edge_trace + ".source");
+  std::string recorded;
+  if (!std::getline(in, recorded)) return "the scene it was recorded from is not known (no " +
+                                          fs::path(edge_trace).filename().string() + ".source)";
+  if (recorded != edge_trace_source(scene_fingerprint))
+    return "recorded from another trace of the scene or by another volmem (" + recorded + ", now " +
+           edge_trace_source(scene_fingerprint) + ")";
+  return "";
+}
+
+// DIR/reports/inputs.txt: "<run name>\t<trace_fingerprint of the trace it replayed>" per line, written
+// before the replays start, so that a report of an interrupted run is reused only for the trace it
+// was made from.
+std::string inputs_path(const std::string& dir) { return (fs::path(dir) / "reports" / "inputs.txt").string(); }
+
+std::map<std::string, std::string> read_recorded_inputs(const std::string& dir) {
+  std::map<std::string, std::string> fingerprint_of;
+  std::ifstream in(inputs_path(dir));
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t tab = line.find('\t');
+    if (tab != std::string::npos) fingerprint_of[line.substr(0, tab)] = line.substr(tab + 1);
+  }
+  return fingerprint_of;
 }
 
 std::vector<std::string> stall_ms_cells(const pb::ReplayReport& r) {
@@ -270,6 +306,79 @@ std::vector<const Run*> group(const std::vector<Run>& runs, const std::string& g
 
 }  // namespace
 
+// Results of an earlier report in DIR are reused only if made from the same inputs: an edge trace
+// only if recorded from this scene trace by this volmem, a run's report only if replayed from the
+// trace of the same fingerprint (inputs.txt) with the same effective config, fidelity and version.
+// Anything else is refused before any work starts, or redone with --force. Sets Run::ok for the
+// reports reused; records the edge traces still missing and writes inputs.txt for this run.
+void plan_reuse(std::vector<Run>& runs, const std::string& scene_trace, const TraceReader& scene,
+                const std::vector<std::pair<uint32_t, std::string>>& edge_traces, const std::string& dir,
+                const ReportOptions& o) {
+  const std::string scene_fingerprint = trace_fingerprint(scene_trace);
+  std::vector<std::string> stale;
+  std::vector<std::pair<uint32_t, std::string>> to_record;
+  std::set<std::string> stale_traces;
+  for (const auto& [n, path] : edge_traces) {
+    if (!fs::is_regular_file(path)) {
+      to_record.push_back({n, path});
+      continue;
+    }
+    const std::string why = edge_trace_differs(path, scene_fingerprint);
+    if (why.empty()) continue;
+    stale.push_back("traces/" + fs::path(path).filename().string() + ": " + why);
+    stale_traces.insert(path);
+    to_record.push_back({n, path});
+  }
+  const std::map<std::string, std::string> recorded = read_recorded_inputs(dir);
+  std::map<std::string, std::string> fingerprint_now;  // per trace path, of the traces present now
+  fingerprint_now[scene_trace] = scene_fingerprint;
+  std::vector<Run*> reusable;
+  for (Run& r : runs) {
+    const std::string path = report_path(dir, r);
+    pb::ReplayReport old;
+    if (!fs::is_regular_file(path) || !fs::is_regular_file(r.trace)) continue;
+    try {
+      old = load_report(path);
+    } catch (const Error&) {
+      continue;  // damaged (e.g. not written atomically by something else): replayed again
+    }
+    if (!fingerprint_now.count(r.trace)) fingerprint_now[r.trace] = trace_fingerprint(r.trace);
+    std::string why;
+    auto it = recorded.find(r.name);
+    if (stale_traces.count(r.trace)) why = "its trace is recorded again";
+    else if (it == recorded.end()) why = "the trace it replayed is not recorded in reports/inputs.txt";
+    else if (it->second != fingerprint_now[r.trace])
+      why = "replayed from another trace (" + it->second + ", now " + fingerprint_now[r.trace] + ")";
+    else why = replay_inputs_differ(old, {r.config, r.overrides, o.fidelity});
+    if (!why.empty()) {
+      stale.push_back("reports/" + r.name + ".json: " + why);
+      continue;
+    }
+    r.report = std::move(old);
+    reusable.push_back(&r);
+  }
+  if (!stale.empty() && !o.force) refuse_stale_results(dir, "earlier result(s)", stale, "make them again");
+  for (Run* r : reusable) r->ok = true;
+  for (const auto& [n, path] : to_record) {
+    fs::create_directories(fs::path(path).parent_path());
+    write_file_atomically(path + ".source", edge_trace_source(scene_fingerprint) + "\n");
+    record_with_edge(scene, n, path, dir, o.quiet);
+    fingerprint_now[path] = trace_fingerprint(path);
+  }
+  std::string inputs;
+  for (const Run& r : runs) {
+    if (!fingerprint_now.count(r.trace)) fingerprint_now[r.trace] = trace_fingerprint(r.trace);
+    inputs += r.name + "\t" + fingerprint_now[r.trace] + "\n";
+  }
+  fs::create_directories(fs::path(dir) / "reports");
+  write_file_atomically(inputs_path(dir), inputs);
+  if (!o.quiet && !reusable.empty())
+    std::fprintf(stderr, "report: reusing %zu of %zu replays made earlier with the same inputs\n", reusable.size(),
+                 runs.size());
+  if (!o.quiet && !stale.empty())
+    std::fprintf(stderr, "report: --force: making %zu earlier result(s) again\n", stale.size());
+}
+
 int write_design_space_report(const ReportOptions& o) {
   const std::string presets = o.presets_dir.empty() ? std::string(VOLMEM_SOURCE_DIR) + "/configs/memory" : o.presets_dir;
   const std::string paper = presets + "/paper.pbtxt";
@@ -281,6 +390,7 @@ int write_design_space_report(const ReportOptions& o) {
   const uint32_t trace_n = trace.header().renderer().subcube_edge();
 
   std::vector<Run> runs;
+  std::vector<std::pair<uint32_t, std::string>> edge_traces;  // (n, path) re-recorded for the n sweep
   auto add = [&](std::string g, std::string name, std::string label, std::string trace_path, std::string config,
                  std::vector<std::string> ov, double x = 0) {
     Run r;
@@ -316,10 +426,12 @@ int write_design_space_report(const ReportOptions& o) {
       add("latency", "latency-" + format_number(l), format_number(l) + " ns", o.trace, paper,
           {"rdram.request_latency_ns=" + format_number(l)}, l);
     for (uint32_t n : o.subcube_edges) {
-      std::string t = n == trace_n ? o.trace : trace_with_edge(trace, n, dir, o.quiet);
+      std::string t = n == trace_n ? o.trace : edge_trace_path(dir, n);
+      if (n != trace_n) edge_traces.push_back({n, t});
       add("n", "n-" + std::to_string(n), "n=" + std::to_string(n), t, paper, {"subcube_edge=" + std::to_string(n)}, n);
     }
   }
+  plan_reuse(runs, o.trace, trace, edge_traces, dir, o);
   run_all(runs, dir, o.jobs, o.quiet, o.fidelity);
   const Run* full = nullptr;
   for (const Run& r : runs)

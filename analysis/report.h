@@ -21,6 +21,10 @@ struct ReportOptions {
   std::vector<uint32_t> subcube_edges = {2, 4, 8};
   bool sweeps = true;
   bool quiet = false;
+  // Make again the results of an earlier report in `out` that were made with other inputs (another
+  // trace, config, fidelity or volmem), instead of refusing. Results made with the same inputs are
+  // always reused (an interrupted report resumes).
+  bool force = false;
 };
 
 // Returns the exit status (0, or 2 when the full design itself could not be replayed).

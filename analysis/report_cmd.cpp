@@ -23,6 +23,8 @@ void register_report_command(CLI::App& app) {
   sub->add_option("--n", opt->subcube_edges, "sub-cube edges to sweep (re-records the scene)")->delimiter(',');
   sub->add_flag("--no-sweeps", [opt](int64_t) { opt->sweeps = false; }, "only presets and variants");
   sub->add_flag("--quiet", opt->quiet, "no progress lines");
+  sub->add_flag("--force", opt->force,
+                "make again the results in --out that an earlier report made with other inputs (default: refuse)");
   set_command_action(sub, [opt] { return write_design_space_report(*opt); });
 }
 

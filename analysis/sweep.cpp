@@ -3,16 +3,11 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <sstream>
-#include <thread>
-
-#include <google/protobuf/util/message_differencer.h>
-#include <xxhash.h>
 
 #include "compare.h"
 #include "format_util.h"
@@ -20,6 +15,7 @@
 #include "json_writer.h"
 #include "output_file.h"
 #include "parallel_for.h"
+#include "replay_inputs.h"
 #include "replay.h"
 #include "report_text.h"
 #include "status.h"
@@ -144,41 +140,18 @@ bool point_finished(const std::string& dir, const SweepPoint& p) {
   }
 }
 
-std::string trace_fingerprint(const std::string& trace_path) {
-  std::ifstream in(trace_path, std::ios::binary);
-  if (!in) throw Error(trace_path, "", "cannot open");
-  XXH3_state_t* state = XXH3_createState();
-  if (!state) throw std::bad_alloc();
-  XXH3_64bits_reset(state);
-  std::vector<char> buf(1 << 20);
-  uint64_t bytes = 0;
-  while (in) {
-    in.read(buf.data(), std::streamsize(buf.size()));
-    XXH3_64bits_update(state, buf.data(), size_t(in.gcount()));
-    bytes += uint64_t(in.gcount());
-  }
-  const uint64_t h = XXH3_64bits_digest(state);
-  XXH3_freeState(state);
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-  return std::to_string(bytes) + " bytes, xxh3 " + hex;
+namespace {
+// --set first, then the point's values (later assignments win).
+std::vector<std::string> point_overrides(const SweepSpec& spec, const SweepPoint& p) {
+  std::vector<std::string> overrides = spec.fixed_overrides;
+  for (const std::string& o : p.overrides()) overrides.push_back(o);
+  return overrides;
 }
+}  // namespace
 
 std::string point_inputs_differ(const SweepSpec& spec, const SweepPoint& p, const pb::ReplayReport& report) {
   if (report.trace() != spec.trace) return "trace '" + report.trace() + "', now '" + spec.trace + "'";
-  if (report.fidelity() != spec.fidelity) return "fidelity " + report.fidelity() + ", now " + spec.fidelity;
-  if (report.tool_version() != VOLMEM_VERSION)
-    return "replayed by volmem " + report.tool_version() + ", now " + std::string(VOLMEM_VERSION);
-  std::vector<std::string> overrides = spec.fixed_overrides;
-  for (const std::string& o : p.overrides()) overrides.push_back(o);
-  pb::MemoryConfig expected = replay::load_memory_config(spec.config, overrides);
-  pb::MemoryConfig recorded = report.config();
-  replay::fill_defaults(&expected);
-  replay::fill_defaults(&recorded);
-  if (!google::protobuf::util::MessageDifferencer::Equals(expected, recorded))
-    return "another memory config (" + (recorded.name().empty() ? std::string("unnamed") : recorded.name()) +
-           ", now " + spec.config + " with this point's values)";
-  return "";
+  return replay_inputs_differ(report, {spec.config, point_overrides(spec, p), spec.fidelity});
 }
 
 size_t remove_stale_temp_files(const std::string& dir) {
@@ -200,9 +173,7 @@ PointRunner in_process_runner() {
   auto once = std::make_shared<std::once_flag>();
   return [reader, once](const SweepSpec& spec, const SweepPoint& p) {
     std::call_once(*once, [&] { *reader = std::make_unique<TraceReader>(spec.trace); });
-    std::vector<std::string> overrides = spec.fixed_overrides;
-    for (const std::string& o : p.overrides()) overrides.push_back(o);
-    pb::MemoryConfig config = replay::load_memory_config(spec.config, overrides);
+    pb::MemoryConfig config = replay::load_memory_config(spec.config, point_overrides(spec, p));
     replay::ReplayOptions options;
     options.fidelity = replay::parse_fidelity(spec.fidelity);
     options.threads = 1;  // the sweep's jobs are the parallelism
@@ -248,11 +219,7 @@ void check_points(const SweepSpec& spec, const std::vector<SweepPoint>& points) 
       if (spec.axes[i].field == spec.axes[j].field)
         throw Error("", "--vary " + spec.axes[i].field, "the field is varied twice");
   // every point's config must load and validate before any replay starts
-  for (const SweepPoint& p : points) {
-    std::vector<std::string> overrides = spec.fixed_overrides;
-    for (const std::string& o : p.overrides()) overrides.push_back(o);
-    replay::load_memory_config(spec.config, overrides);
-  }
+  for (const SweepPoint& p : points) replay::load_memory_config(spec.config, point_overrides(spec, p));
   replay::parse_fidelity(spec.fidelity);
 }
 
@@ -263,7 +230,8 @@ struct PointPlan {
   std::vector<const SweepPoint*> todo;
   size_t reused = 0, replaced = 0;
 };
-PointPlan plan_points(const SweepSpec& spec, const std::string& dir, const std::vector<SweepPoint>& points) {
+PointPlan plan_points(const SweepSpec& spec, const std::string& dir, const std::vector<SweepPoint>& points,
+                      const std::string& remedy = "replay them") {
   std::string trace_changed;
   if (fs::exists(fs::path(dir) / "sweep.txt")) {
     std::string old_identity;
@@ -292,14 +260,20 @@ PointPlan plan_points(const SweepSpec& spec, const std::string& dir, const std::
     }
   }
   plan.replaced = stale.size();
-  if (!stale.empty() && !spec.force)
-    throw Error(dir, "", std::to_string(stale.size()) + " finished point(s) were replayed with other inputs (" +
-                             stale.front() + (stale.size() > 1 ? "; ..." : "") +
-                             "): pass --force to replay them, or choose another --out");
+  if (!stale.empty() && !spec.force) refuse_stale_results(dir, "finished point(s)", stale, remedy);
   return plan;
 }
 
 }  // namespace
+
+void refuse_points_made_otherwise(const std::string& dir, SweepSpec spec) {
+  // the manifest's identity against the trace file as it is now; a trace that is not here (e.g. the
+  // jobs ran elsewhere on shared storage) leaves only the reports' own recorded inputs to check
+  spec.trace_identity = fs::is_regular_file(spec.trace) ? trace_fingerprint(spec.trace) : "";
+  spec.force = false;
+  plan_points(spec, dir, expand_sweep(spec.axes),
+              "replay them again with 'analysis sweep ... --force' before collecting");
+}
 
 CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec) {
   CollectOutcome out;

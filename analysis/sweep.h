@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "memory.pb.h"
+#include "replay_inputs.h"  // trace_fingerprint
 #include "report.pb.h"
 
 namespace volmem::analysis {
@@ -40,8 +41,6 @@ struct SweepSpec {
   bool force = false;  // replay finished points whose recorded inputs differ instead of refusing
 };
 
-// "<bytes> bytes, xxh3 <hex>" of the whole trace file (streamed; ~0.1 s per GB).
-std::string trace_fingerprint(const std::string& trace_path);
 
 // Why a finished point's report cannot stand for this sweep, "" when it can: it names the first
 // recorded input that differs: the trace, the effective config (the config file's content with
@@ -79,6 +78,10 @@ struct CollectOutcome {
   size_t present = 0;
   std::vector<std::string> missing;  // point names without a finished report
 };
+// Throws volmem::Error when a finished point report of DIR was not made with the inputs of DIR's
+// manifest (point_inputs_differ) or the trace file changed since the manifest was written, so that
+// `collect` never merges a stale point into a summary.
+void refuse_points_made_otherwise(const std::string& dir, SweepSpec spec);
 // Reads every finished point report and writes DIR/summary.csv and DIR/summary.json.
 CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec);
 

@@ -87,6 +87,7 @@ void register_sweep_command(CLI::App& app) {
   set_command_action(col, [dir] {
     SweepSpec spec = read_sweep_manifest(*dir);
     const volmem::DirectoryLock lock(*dir);
+    refuse_points_made_otherwise(*dir, spec);
     CollectOutcome o = collect_sweep(*dir, spec);
     std::printf("collect: %zu point reports merged into %s/summary.csv and summary.json", o.present, dir->c_str());
     if (!o.missing.empty()) std::printf("; %zu not finished: %s%s", o.missing.size(), o.missing[0].c_str(), o.missing.size() > 1 ? ", ..." : "");

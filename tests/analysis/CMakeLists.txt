@@ -11,6 +11,12 @@ add_test(NAME analysis_ci_example
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/ci_example_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
 set_tests_properties(analysis_ci_example PROPERTIES LABELS analysis TIMEOUT 120)
 
+# analysis report --out over an earlier report: same inputs reused, another trace/fidelity refused
+# (exit 2), --force makes the results again, the n sweep's re-recorded traces included.
+add_test(NAME analysis_report_reuse
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/report_reuse_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
+set_tests_properties(analysis_report_reuse PROPERTIES LABELS analysis TIMEOUT 300)
+
 # bank-bound against replay: the worst view's trace replays hazard-free at each criterion's bound
 # and with hazards at half the two-banks bound.
 volmem_gtest(analysis_bank_bound_replay_test LABEL analysis

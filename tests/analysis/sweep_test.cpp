@@ -163,7 +163,7 @@ TEST(SweepTest, PointsMadeWithOtherInputsAreRefusedOrReplacedWithForce) {
     ADD_FAILURE() << "a directory of points made with another config was reused";
   } catch (const Error& e) {
     EXPECT_EQ(e.file(), out);
-    EXPECT_NE(e.problem().find("4 finished point(s) were replayed with other inputs"), std::string::npos) << e.what();
+    EXPECT_NE(e.problem().find("4 finished point(s) made with other inputs"), std::string::npos) << e.what();
     EXPECT_NE(e.problem().find("another memory config (test, now "), std::string::npos) << e.what();
     EXPECT_NE(e.problem().find("--force"), std::string::npos) << e.what();
   }
@@ -194,6 +194,42 @@ TEST(SweepTest, PointsMadeWithOtherInputsAreRefusedOrReplacedWithForce) {
               std::string::npos) << e.what();
   }
   EXPECT_TRUE(refused.ran.empty());
+}
+
+// `collect` (after --emit-jobs) merges only point reports made with the manifest's inputs.
+TEST(SweepTest, CollectRefusesPointsMadeWithOtherInputs) {
+  TempDir d;
+  SweepSpec s = spec_in(d);
+  write_text(s.trace, "trace bytes");
+  s.trace_identity = trace_fingerprint(s.trace);
+  const std::string out = d.file("out");
+  CountingRunner first;
+  ASSERT_EQ(run_sweep(s, out, 2, first.runner(), true).ran, 4u);
+  EXPECT_NO_THROW(refuse_points_made_otherwise(out, read_sweep_manifest(out)));
+  // one point replayed by a job at another fidelity
+  const SweepPoint p = expand_sweep(s.axes)[2];
+  pb::ReplayReport r;
+  read_json_file(point_report_path(out, p), &r);
+  r.set_fidelity("analytic");
+  write_json_file(point_report_path(out, p), r);
+  try {
+    refuse_points_made_otherwise(out, read_sweep_manifest(out));
+    ADD_FAILURE() << "collect would merge a point replayed at another fidelity";
+  } catch (const Error& e) {
+    EXPECT_NE(e.problem().find(p.name + ": fidelity analytic, now timing"), std::string::npos) << e.what();
+    EXPECT_NE(e.problem().find("before collecting"), std::string::npos) << e.what();
+  }
+  r.set_fidelity("timing");
+  write_json_file(point_report_path(out, p), r);
+  EXPECT_NO_THROW(refuse_points_made_otherwise(out, read_sweep_manifest(out)));
+  // the trace recorded again after the jobs were emitted
+  write_text(s.trace, "other trace bytes");
+  try {
+    refuse_points_made_otherwise(out, read_sweep_manifest(out));
+    ADD_FAILURE() << "collect would merge points of an earlier recording";
+  } catch (const Error& e) {
+    EXPECT_NE(e.problem().find("the trace file changed"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SweepTest, TraceFingerprintNamesSizeAndContent) {
