@@ -270,15 +270,16 @@ void plot_breakdown(const std::string& dir, const std::vector<const Run*>& runs)
     csv.rows.push_back(row);
   }
   write_file_atomically(dir + "/breakdown.csv", csv.to_csv());
-  std::string gp = gnuplot_preamble(dir + "/breakdown.png", 1100, 600) +
+  // names inside the script are relative to the report directory, where gnuplot runs
+  std::string gp = gnuplot_preamble("breakdown.png", 1100, 600) +
                    "set title 'Frame time by cause (stacked), per configuration'\n"
                    "set ylabel 'time per frame (ms)'\nset xlabel 'memory configuration'\n"
                    "set style data histograms\nset style histogram rowstacked\nset style fill solid 0.85 border -1\n"
                    "set boxwidth 0.7\nset xtics rotate by -35 left\nset yrange [0:*]\nset bmargin 9\n"
-                   "plot '" + dir + "/breakdown.csv' skip 1 using 2:xtic(1) title 'compute (1 sample/cycle/pipeline)'";
+                   "plot 'breakdown.csv' skip 1 using 2:xtic(1) title 'compute (1 sample/cycle/pipeline)'";
   for (int k = 0; k < kCauses; ++k)
     gp += ", '' skip 1 using " + std::to_string(3 + k) + " title '" + kStallCauses[size_t(k)].title + "'";
-  run_gnuplot(dir + "/breakdown.gp", gp + "\n");
+  run_gnuplot(dir + "/breakdown.gp", gp + "\n", dir);
 }
 
 void plot_sweep(const std::string& dir, const std::string& stem, const std::vector<const Run*>& runs,
@@ -291,10 +292,10 @@ void plot_sweep(const std::string& dir, const std::string& stem, const std::vect
                           format_number(ms_per_frame(r->report, double(r->report.totals().cycles())), 6), r->label});
   write_file_atomically(dir + "/" + stem + ".csv", csv.to_csv());
   if (csv.rows.empty()) return;
-  std::string gp = gnuplot_preamble(dir + "/" + stem + ".png") + "set title '" + title + "'\nset xlabel '" + xlabel +
+  std::string gp = gnuplot_preamble(stem + ".png") + "set title '" + title + "'\nset xlabel '" + xlabel +
                    "'\nset ylabel 'frame rate (frames/s)'\nset yrange [0:*]\n" + (logx ? "set logscale x 2\n" : "") +
-                   "plot '" + dir + "/" + stem + ".csv' skip 1 using 1:2 with linespoints lw 2 pt 7 title 'replayed fps'\n";
-  run_gnuplot(dir + "/" + stem + ".gp", gp);
+                   "plot '" + stem + ".csv' skip 1 using 1:2 with linespoints lw 2 pt 7 title 'replayed fps'\n";
+  run_gnuplot(dir + "/" + stem + ".gp", gp, dir);
 }
 
 std::vector<const Run*> group(const std::vector<Run>& runs, const std::string& g) {

@@ -210,15 +210,30 @@ std::string sram_json(const SramOptions& o, const std::vector<SramRow>& rows) {
   return j.text() + "\n";
 }
 
+namespace {
+// A circled point with a caption `dy` character rows below (negative) or above it: where a curve has its
+// minimum, so that each curve's best n is marked, not only the analytic one.
+std::string minimum_label(int tag, const std::string& text, uint32_t n, uint64_t bits, int dy) {
+  return "set label " + std::to_string(tag) + " '" + text + "' at " + std::to_string(n) + "," +
+         format_number(double(bits) / 8192) + " point pt 6 ps 3 offset 0," + std::to_string(dy) + " center\n";
+}
+}  // namespace
+
 std::string sram_gnuplot_script(const SramOptions& o, const std::vector<SramRow>& rows) {
   size_t ma = sram_minimum(rows, false);
+  std::string xtics;  // one tick per n of the curve, whichever were asked for
+  for (const SramRow& r : rows) xtics += (xtics.empty() ? "" : ",") + std::to_string(r.n);
   std::string gp = gnuplot_preamble("sram.png") +
                    "set title 'SRAM cost against sub-cube edge n (N=" + std::to_string(o.volume_edge) +
                    ", B=" + std::to_string(o.banks) + ")'\n"
                    "set xlabel 'sub-cube edge n (object voxels)'\nset ylabel 'SRAM (KiB)'\n"
-                   "set logscale xy 2\nset xtics (2,4,8,16,32,64)\n"
-                   "set label 1 'minimum' at " + std::to_string(rows[ma].n) + "," +
-                   format_number(double(rows[ma].analytic.total_bits) / 8192) + " point pt 6 ps 3 offset 0,-2 center\n"
+                   "set logscale xy 2\nset xtics (" + xtics + ")\n" +
+                   minimum_label(1, "minimum (analytic)", rows[ma].n, rows[ma].analytic.total_bits, -2) +
+                   (o.simulate ? minimum_label(2, "minimum (two banks)", rows[sram_minimum(rows, true)].n,
+                                               rows[sram_minimum(rows, true)].simulated.total_bits, -4) +
+                                     minimum_label(3, "minimum (one bank)", rows[sram_minimum_one_bank(rows)].n,
+                                                   rows[sram_minimum_one_bank(rows)].one_bank.total_bits, 2)
+                               : std::string()) +
                    "plot 'sram.csv' skip 1 using 1:($4/8192) with linespoints lw 2 title 'cache banks (analytic N^2·4n)', "
                    "'' skip 1 using 1:($7/8192) with linespoints lw 2 title 'mapping table (analytic)', "
                    "'' skip 1 using 1:($8/8192) with linespoints lw 3 title 'total (analytic)'";

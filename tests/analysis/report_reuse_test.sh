@@ -22,6 +22,12 @@ report() {
 record marschner-lobb:size=16
 report || fail "first report: $(cat "$work/err")"
 grep -q "marschner-lobb:size=16" "$work/r/report.md" || fail "report.md does not name the first volume"
+# the generated plot scripts name their files relative to the report directory (it can be moved)
+for gp in "$work"/r/*.gp; do
+  grep -q "$work" "$gp" && fail "$gp names the absolute path of the run: $(grep "$work" "$gp")"
+done
+grep -q "set output 'breakdown.png'" "$work/r/breakdown.gp" || fail "breakdown.gp does not name breakdown.png"
+[ -s "$work/r/fps_vs_banks.png" ] || fail "no fps_vs_banks.png"
 full_first=$(jq -r '.totals.cycles | tonumber' "$work/r/reports/full.json")
 
 # the same inputs again: every replay is reused, nothing is made anew

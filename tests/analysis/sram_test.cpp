@@ -102,6 +102,32 @@ TEST(SramTest, ReportsBothBankBoundCriteria) {
   EXPECT_NE(json.find("\"min_n_one_bank\""), std::string::npos);
 }
 
+// The plot has a tick at every n of the curve (16 included) and marks each total curve's own minimum,
+// not only the analytic one.
+TEST(SramTest, PlotTicksEveryNAndMarksEachMinimum) {
+  SramOptions o;
+  o.volume_edge = 512;
+  std::vector<SramRow> rows;
+  const uint64_t analytic[] = {900, 500, 700, 800}, two_banks[] = {800, 300, 200, 600}, one_bank[] = {850, 400, 650, 150};
+  for (int i = 0; i < 4; ++i) {
+    SramRow r;
+    r.n = 2u << i;  // 2, 4, 8, 16
+    r.analytic.total_bits = analytic[i] * 8192;
+    r.simulated.total_bits = two_banks[i] * 8192;
+    r.one_bank.total_bits = one_bank[i] * 8192;
+    r.simulated_valid = true;
+    rows.push_back(r);
+  }
+  o.simulate = true;
+  const std::string gp = sram_gnuplot_script(o, rows);
+  EXPECT_NE(gp.find("set xtics (2,4,8,16)"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("'minimum (analytic)' at 4,500 "), std::string::npos) << gp;
+  EXPECT_NE(gp.find("'minimum (two banks)' at 8,200 "), std::string::npos) << gp;
+  EXPECT_NE(gp.find("'minimum (one bank)' at 16,150 "), std::string::npos) << gp;
+  o.simulate = false;
+  EXPECT_EQ(sram_gnuplot_script(o, rows).find("two banks"), std::string::npos);
+}
+
 // `sram --out DIR` with a relative DIR: the files it generates name each other relative to DIR (the
 // .gp reads sram.csv and writes sram.png), never the absolute path of the run; sram.txt is the
 // printed table; the summary line names DIR as given.
