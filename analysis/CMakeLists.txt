@@ -8,6 +8,7 @@ set(ANALYSIS_SOURCES
   bank_bound_format.cpp
   replay_inputs.cpp
   sweep.cpp
+  sweep_plot.cpp
   sram.cpp
   plot.cpp
   report.cpp

@@ -16,6 +16,7 @@
 #include "output_file.h"
 #include "parallel_for.h"
 #include "replay_inputs.h"
+#include "sweep_plot.h"
 #include "replay.h"
 #include "report_text.h"
 #include "status.h"
@@ -307,10 +308,12 @@ CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec) {
     json.end_object().end_object();
     t.rows.push_back(row);
     ++out.present;
+    out.finished.push_back({p, std::move(r)});
   }
   json.line(0).end_array();
   write_file_atomically((fs::path(dir) / "summary.csv").string(), t.to_csv());
   write_file_atomically((fs::path(dir) / "summary.json").string(), json.text() + "\n");
+  out.plots = plot_sweep_axes(dir, spec, out.finished);
   return out;
 }
 
@@ -351,7 +354,7 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned j
       out.failures.push_back(p.name + ": " + e.what());
     }
   });
-  collect_sweep(dir, spec);
+  out.collected = collect_sweep(dir, spec);
   return out;
 }
 

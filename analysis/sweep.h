@@ -61,10 +61,22 @@ size_t remove_stale_temp_files(const std::string& dir);
 using PointRunner = std::function<pb::ReplayReport(const SweepSpec&, const SweepPoint&)>;
 PointRunner in_process_runner();
 
+struct FinishedPoint {
+  SweepPoint point;
+  pb::ReplayReport report;
+};
+struct CollectOutcome {
+  size_t present = 0;
+  std::vector<std::string> missing;     // point names without a finished report
+  std::vector<FinishedPoint> finished;  // in sweep order
+  std::vector<std::string> plots;       // PNGs asked of gnuplot (sweep_plot.h), relative to DIR
+};
+
 struct SweepOutcome {
   size_t points = 0, skipped = 0, ran = 0;
   size_t replaced = 0;  // finished points replayed again because their inputs differed (--force)
   std::vector<std::string> failures;  // "name: error"
+  CollectOutcome collected;           // the summary written at the end
 };
 // Runs the unfinished points with `jobs` workers (0 = all cores), writes each report atomically,
 // then the summary. Validates the config and overrides of every point before running any.
@@ -74,15 +86,12 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned j
 // One shell command per unfinished point (replay CLI), quoted for sh.
 std::vector<std::string> emit_jobs(const SweepSpec& spec, const std::string& dir, const std::string& replay_bin);
 
-struct CollectOutcome {
-  size_t present = 0;
-  std::vector<std::string> missing;  // point names without a finished report
-};
 // Throws volmem::Error when a finished point report of DIR was not made with the inputs of DIR's
 // manifest (point_inputs_differ) or the trace file changed since the manifest was written, so that
 // `collect` never merges a stale point into a summary.
 void refuse_points_made_otherwise(const std::string& dir, SweepSpec spec);
-// Reads every finished point report and writes DIR/summary.csv and DIR/summary.json.
+// Reads every finished point report and writes DIR/summary.csv and DIR/summary.json, and the plots
+// of each varied field (sweep_plot.h).
 CollectOutcome collect_sweep(const std::string& dir, const SweepSpec& spec);
 
 // Summary columns shared with `analysis report`: one row of figures per report.

@@ -9,6 +9,7 @@
 #include "output_file.h"
 #include "status.h"
 #include "sweep.h"
+#include "sweep_plot.h"
 #include "trace_io.h"
 
 namespace fs = std::filesystem;
@@ -32,6 +33,18 @@ std::string default_replay_bin() {
 // not by run_sweep/emit_jobs, whose runners decide how (and whether) they read the trace.
 void check_sweep_trace(const SweepSpec& spec) {
   TraceReader(spec.trace).require_intact();
+}
+
+// The points as a table on stdout (at most 40 rows; summary.csv has them all) and the plots made.
+void print_summary(const std::string& dir, const SweepSpec& spec, const CollectOutcome& o) {
+  if (o.finished.empty()) return;
+  std::printf("\n%s", sweep_table_text(spec, o.finished, 40).c_str());
+  if (!o.plots.empty()) {
+    std::string names;
+    for (const std::string& p : o.plots)
+      if (fs::exists(fs::path(dir) / p)) names += (names.empty() ? "" : ", ") + p;
+    if (!names.empty()) std::printf("plots in %s: %s\n", dir.c_str(), names.c_str());
+  }
 }
 
 }  // namespace
@@ -76,6 +89,7 @@ void register_sweep_command(CLI::App& app) {
     const std::string replaced = o.replaced ? " (" + std::to_string(o.replaced) + " replacing points made with other inputs)" : "";
     std::printf("sweep: %zu points: %zu ran%s, %zu already finished, %zu failed; summary in %s/summary.csv\n", o.points,
                 o.ran, replaced.c_str(), o.skipped, o.failures.size(), opt->out.c_str());
+    print_summary(opt->out, opt->spec, o.collected);
     for (const std::string& f : o.failures) std::fprintf(stderr, "error: %s\n", f.c_str());
     return o.failures.empty() ? 0 : volmem::kExitBadInput;
   });
@@ -92,6 +106,7 @@ void register_sweep_command(CLI::App& app) {
     std::printf("collect: %zu point reports merged into %s/summary.csv and summary.json", o.present, dir->c_str());
     if (!o.missing.empty()) std::printf("; %zu not finished: %s%s", o.missing.size(), o.missing[0].c_str(), o.missing.size() > 1 ? ", ..." : "");
     std::printf("\n");
+    print_summary(*dir, spec, o);
     if (o.present == 0) throw volmem::Error(*dir, "points/", "no finished point report to collect");
     return 0;
   });

@@ -18,6 +18,9 @@ N=${VOLMEM_PAPER_N:-512}
 out=${VOLMEM_PAPER_OUT:-docs/paper}
 work=${VOLMEM_PAPER_WORK:-$(mktemp -d)}
 mkdir -p "$out" "$work"
+root=$(pwd)
+case $bin in /*) bin=$(realpath --relative-to="$root" "$bin") ;; esac
+case $out in /*) out=$(realpath --relative-to="$root" "$out") ;; esac
 for b in tracegen replay analysis; do
   [ -x "$bin/$b" ] || { echo "paper.sh: $bin/$b missing: run bash scripts/setup.sh first" >&2; exit 2; }
 done
@@ -39,7 +42,10 @@ run() {  # name config [--set ...]
     [ -s "$out/reports/$name.$s.json" ] && continue
     log "replay $name on $s"
     mkdir -p "$out/reports"
-    "$bin/replay" run "$work/$s.trace" --config "$cfg" --threads 2 --quiet --report "$out/reports/$name.$s.json" "$@"
+    # run where the traces are, so that the committed reports name the trace relative ("views.trace"),
+    # not by the scratch directory of the machine they were made on
+    (cd "$work" && "$root/$bin/replay" run "$s.trace" --config "$root/$cfg" --threads 2 --quiet \
+      --report "$root/$out/reports/$name.$s.json" "$@")
   done
 }
 for p in configs/memory/*.pbtxt; do run "$(basename "$p" .pbtxt)" "$p"; done

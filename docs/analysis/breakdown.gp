@@ -1,5 +1,5 @@
 set terminal pngcairo size 1100,600 enhanced font 'DejaVu Sans,10'
-set output '/work/main/docs/analysis/breakdown.png'
+set output 'breakdown.png'
 set datafile separator ','
 set grid
 set key outside right top box
@@ -13,4 +13,4 @@ set boxwidth 0.7
 set xtics rotate by -35 left
 set yrange [0:*]
 set bmargin 9
-plot '/work/main/docs/analysis/breakdown.csv' skip 1 using 2:xtic(1) title 'compute (1 sample/cycle/pipeline)', '' skip 1 using 3 title 'demand miss', '' skip 1 using 4 title 'bank wait', '' skip 1 using 5 title 'write block', '' skip 1 using 6 title 'RDRAM bandwidth', '' skip 1 using 7 title 'port contention'
+plot 'breakdown.csv' skip 1 using 2:xtic(1) title 'compute (1 sample/cycle/pipeline)', '' skip 1 using 3 title 'demand miss', '' skip 1 using 4 title 'bank wait', '' skip 1 using 5 title 'write block', '' skip 1 using 6 title 'RDRAM bandwidth', '' skip 1 using 7 title 'port contention'

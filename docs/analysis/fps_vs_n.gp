@@ -1,5 +1,5 @@
 set terminal pngcairo size 900,560 enhanced font 'DejaVu Sans,10'
-set output '/work/main/docs/analysis/fps_vs_n.png'
+set output 'fps_vs_n.png'
 set datafile separator ','
 set grid
 set key outside right top box
@@ -8,4 +8,4 @@ set xlabel 'sub-cube edge n (object voxels)'
 set ylabel 'frame rate (frames/s)'
 set yrange [0:*]
 set logscale x 2
-plot '/work/main/docs/analysis/fps_vs_n.csv' skip 1 using 1:2 with linespoints lw 2 pt 7 title 'replayed fps'
+plot 'fps_vs_n.csv' skip 1 using 1:2 with linespoints lw 2 pt 7 title 'replayed fps'

@@ -17,6 +17,11 @@ add_test(NAME analysis_report_reuse
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/report_reuse_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
 set_tests_properties(analysis_report_reuse PROPERTIES LABELS analysis TIMEOUT 300)
 
+# analysis sweep through the CLI: the table, the plots per varied field, a stale directory refused.
+add_test(NAME analysis_sweep_cli
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/sweep_cli_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
+set_tests_properties(analysis_sweep_cli PROPERTIES LABELS analysis TIMEOUT 300)
+
 # bank-bound against replay: the worst view's trace replays hazard-free at each criterion's bound
 # and with hazards at half the two-banks bound.
 volmem_gtest(analysis_bank_bound_replay_test LABEL analysis

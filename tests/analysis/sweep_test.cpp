@@ -13,6 +13,7 @@
 #include "status.h"
 #include "replay.h"
 #include "sweep.h"
+#include "sweep_plot.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -230,6 +231,29 @@ TEST(SweepTest, CollectRefusesPointsMadeWithOtherInputs) {
   } catch (const Error& e) {
     EXPECT_NE(e.problem().find("the trace file changed"), std::string::npos) << e.what();
   }
+}
+
+// The printed table: one row per point with each varied value, the stall causes as shares of the
+// cycles, and a line for the rows left out.
+TEST(SweepTest, TableListsPointsAndSaysHowManyAreLeftOut) {
+  TempDir d;
+  SweepSpec s = spec_in(d);
+  std::vector<FinishedPoint> pts;
+  for (const SweepPoint& p : expand_sweep(s.axes)) {
+    pb::ReplayReport r;
+    r.mutable_config()->set_clock_mhz(200);
+    r.mutable_totals()->set_cycles(1000);
+    r.mutable_totals()->mutable_stall_cycles()->set_bank_wait(250);
+    r.mutable_totals()->set_fps(200000);
+    pts.push_back({p, r});
+  }
+  const std::string all = sweep_table_text(s, pts, 10);
+  EXPECT_EQ(all.rfind(s.axes[0].field, 0), 0u) << all;
+  EXPECT_NE(all.find("bank_wait %"), std::string::npos) << all;
+  EXPECT_NE(all.find(" 25 "), std::string::npos) << all;  // 250 of 1000 cycles
+  EXPECT_EQ(all.find("more points"), std::string::npos) << all;
+  const std::string two = sweep_table_text(s, pts, 2);
+  EXPECT_NE(two.find("... and 2 more points (summary.csv has them all)"), std::string::npos) << two;
 }
 
 TEST(SweepTest, TraceFingerprintNamesSizeAndContent) {

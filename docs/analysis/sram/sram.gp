@@ -1,5 +1,5 @@
 set terminal pngcairo size 900,560 enhanced font 'DejaVu Sans,10'
-set output '/work/main/docs/analysis/sram/sram.png'
+set output 'sram.png'
 set datafile separator ','
 set grid
 set key outside right top box
@@ -9,4 +9,4 @@ set ylabel 'SRAM (KiB)'
 set logscale xy 2
 set xtics (2,4,8,16,32,64)
 set label 1 'minimum' at 4,29440 point pt 6 ps 3 offset 0,-2 center
-plot '/work/main/docs/analysis/sram/sram.csv' skip 1 using 1:($4/8192) with linespoints lw 2 title 'cache banks (analytic N^2·4n)', '' skip 1 using 1:($7/8192) with linespoints lw 2 title 'mapping table (analytic)', '' skip 1 using 1:($8/8192) with linespoints lw 3 title 'total (analytic)', '' skip 1 using 1:($13/8192) with linespoints lw 3 dt 2 title 'total (simulated bank-bound, two banks)', '' skip 1 using 1:($17/8192) with linespoints lw 3 dt 3 title 'total (one-bank bound)'
+plot 'sram.csv' skip 1 using 1:($4/8192) with linespoints lw 2 title 'cache banks (analytic N^2·4n)', '' skip 1 using 1:($7/8192) with linespoints lw 2 title 'mapping table (analytic)', '' skip 1 using 1:($8/8192) with linespoints lw 3 title 'total (analytic)', '' skip 1 using 1:($13/8192) with linespoints lw 3 dt 2 title 'total (simulated bank-bound, two banks)', '' skip 1 using 1:($17/8192) with linespoints lw 3 dt 3 title 'total (one-bank bound)'
