@@ -211,11 +211,13 @@ std::string sram_json(const SramOptions& o, const std::vector<SramRow>& rows) {
 }
 
 namespace {
-// A circled point with a caption `dy` character rows below (negative) or above it: where a curve has its
-// minimum, so that each curve's best n is marked, not only the analytic one.
+// A circled point with a caption to its right, `dy` character rows above (positive) or below it: where a
+// curve has its minimum, so that each curve's best n is marked, not only the analytic one. The totals
+// usually lie analytic > one bank > two banks, so captions at +1, 0, -1 do not overlap when the
+// minima share an n.
 std::string minimum_label(int tag, const std::string& text, uint32_t n, uint64_t bits, int dy) {
   return "set label " + std::to_string(tag) + " '" + text + "' at " + std::to_string(n) + "," +
-         format_number(double(bits) / 8192) + " point pt 6 ps 3 offset 0," + std::to_string(dy) + " center\n";
+         format_number(double(bits) / 8192) + " point pt 6 ps 3 offset 2," + std::to_string(dy) + " left\n";
 }
 }  // namespace
 
@@ -228,11 +230,11 @@ std::string sram_gnuplot_script(const SramOptions& o, const std::vector<SramRow>
                    ", B=" + std::to_string(o.banks) + ")'\n"
                    "set xlabel 'sub-cube edge n (object voxels)'\nset ylabel 'SRAM (KiB)'\n"
                    "set logscale xy 2\nset xtics (" + xtics + ")\n" +
-                   minimum_label(1, "minimum (analytic)", rows[ma].n, rows[ma].analytic.total_bits, -2) +
+                   minimum_label(1, "minimum (analytic)", rows[ma].n, rows[ma].analytic.total_bits, 1) +
                    (o.simulate ? minimum_label(2, "minimum (two banks)", rows[sram_minimum(rows, true)].n,
-                                               rows[sram_minimum(rows, true)].simulated.total_bits, -4) +
+                                               rows[sram_minimum(rows, true)].simulated.total_bits, -1) +
                                      minimum_label(3, "minimum (one bank)", rows[sram_minimum_one_bank(rows)].n,
-                                                   rows[sram_minimum_one_bank(rows)].one_bank.total_bits, 2)
+                                                   rows[sram_minimum_one_bank(rows)].one_bank.total_bits, 0)
                                : std::string()) +
                    "plot 'sram.csv' skip 1 using 1:($4/8192) with linespoints lw 2 title 'cache banks (analytic N^2·4n)', "
                    "'' skip 1 using 1:($7/8192) with linespoints lw 2 title 'mapping table (analytic)', "
