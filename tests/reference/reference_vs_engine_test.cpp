@@ -227,7 +227,7 @@ TEST(ReferenceVsEngine, DemandFetchAndBlocking) {
 }
 
 // The timing engine derives sub-cube changes with shifts when n is a power of two and with a
-// table otherwise (engine_frame.h, generate_single): n = 6 takes the table path.
+// table otherwise (sample_generator.h, SampleGenerator::axis_bits): n = 6 takes the table path.
 TEST(ReferenceVsEngine, SubcubeEdgeNotAPowerOfTwo) {
   const std::string paper = (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string();
   for (const char* bank : {"cache.bank_size_voxels=20736", "cache.bank_size_voxels=3456"}) {  // 96, 16 slots

@@ -1,0 +1,93 @@
+// Quiet-cycle counting (MODEL.md §10 fact 4): the timing level's cycles in which every pipeline's
+// next generated sample needs no memory-system action and no slot check are only counting, so the
+// cycle loop (replay/engine_frame.h) advances time over a run of them in bulk.
+#pragma once
+#include <algorithm>
+#include <cstdint>
+
+#include "pipe_state.h"
+#include "sample_generator.h"
+
+namespace volmem::replay {
+
+// A generated sample's cache work when it needs nothing from the memory system; false if it does.
+template <class PipeT, class ResolutionT>
+bool known_action(PipeT& p, const Generated& g, ResolutionT& res) {
+  if (g.action == kMerge) {
+    res.merge_from_siblings(p.reads, g.units, g.merge_xor);
+    return true;
+  }
+  p.gen.load_base(uint32_t(&g - p.gen.blk->g), p.sample);
+  p.sample.miss = g.miss;
+  uint64_t pending[8];
+  return res.known_reads(p.sample, p.reads, g.units, pending) == 0;
+}
+
+// From cycle c, the cycles in which every one of the NP pipelines takes a generated sample that
+// needs no memory-system action (its reads are cached or resolved earlier in the work unit) and no
+// slot check, and no two pipelines miss at the same unit (when ports are contended): each sample
+// completes in its own cycle and nothing else happens (MODEL.md §2, §3), so they are counted in
+// bulk, at most max_cycles. `timed`: the memory system's count of timed fills. refill(p) gives a
+// pipeline its next generated block. Returns how many; 0 if the next cycle needs the full
+// treatment. The cache work of the sample it stops at may already be done; the cycle loop repeats
+// it, to the same effect.
+template <uint32_t NP, class PipeT, class ResolutionT, class RefillT>
+uint64_t quiet_cycles(PipeT* pipes, ResolutionT& res, uint64_t timed, uint64_t c, bool contended,
+                      uint64_t max_cycles, RefillT&& refill) {
+  PipeT* pp[NP];
+  uint64_t n = max_cycles;
+  for (uint32_t k = 0; k < NP; ++k) {
+    PipeT& p = pipes[k];
+    if (p.run.in_progress || p.run.todo == 0) return 0;
+    if (p.gen.consumed()) refill(p);
+    n = std::min<uint64_t>(n, p.gen.len - p.gen.pos);
+    pp[k] = &p;
+  }
+  uint8_t ok[NP];
+  uint64_t limit = UINT64_MAX;  // cycles from c + limit on need a slot check
+  auto refresh = [&](uint32_t k, uint64_t i) {
+    const UnitReads& r = pp[k]->reads;
+    ok[k] = r.ok_timed == timed && c + i < r.ok_until ? r.ok_mask : 0;
+    if (ok[k]) limit = std::min(limit, r.ok_until - c);
+  };
+  for (uint32_t k = 0; k < NP; ++k) refresh(k, 0);
+  const uint8_t clash = NP > 1 && contended ? 0xFF : 0;
+  uint64_t i = 0;
+  for (; i < n && i < limit; ++i) {
+    // The common stretch first, a branch per cycle: no action, no check, no clash.
+    const uint64_t end = std::min(n, limit);
+    if constexpr (NP == 1) {
+      const Generated* g0 = pp[0]->gen.blk->g + pp[0]->gen.pos;
+      while (i < end && !(g0[i].action | (g0[i].miss & ~ok[0]))) ++i;
+    } else {
+      const Generated *g0 = pp[0]->gen.blk->g + pp[0]->gen.pos, *g1 = pp[1]->gen.blk->g + pp[1]->gen.pos;
+      const uint8_t ok0 = ok[0], ok1 = ok[1];
+      while (i < end && !(g0[i].action | g1[i].action | (g0[i].miss & ~ok0) | (g1[i].miss & ~ok1) |
+                          (g0[i].miss & g1[i].miss & clash)))
+        ++i;
+    }
+    if (i == end) break;
+    uint8_t any = 0;
+    for (uint32_t k = 0; k < NP; ++k) {
+      const Generated& g = pp[k]->gen.blk->g[pp[k]->gen.pos + i];
+      if (g.action) {
+        if (!known_action(*pp[k], g, res)) goto stop;
+        refresh(k, i);
+      }
+      if (g.miss & ~ok[k]) goto stop;
+      if (g.miss & any) goto stop;
+      any |= g.miss & clash;
+    }
+  }
+stop:
+  if (i == 0) return 0;
+  for (PipeT* p : pp) {
+    p->gen.pos += uint32_t(i);
+    p->run.todo -= i;
+    p->run.samples += i;
+    p->run.last_done = c + i - 1;
+  }
+  return i;
+}
+
+}  // namespace volmem::replay

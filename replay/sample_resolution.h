@@ -1,0 +1,254 @@
+// Resolution (MODEL.md §5, §7, §9.2-§9.5): turning a sample's reads of its post-cache misses into
+// sub-cube assignments against the cache state (mapper, demand fetch, rotation), and the slot checks
+// that count hazards. Shared by the voxel level's plain and fast paths and by the sub-cube level;
+// the fast path's shortcuts (§10 fact 3: a sub-cube resolved once in a work unit keeps its
+// assignment) live here too, in known_reads(), because they are exact only next to the full rule.
+#pragma once
+#include <algorithm>
+#include <bit>
+#include <cstdint>
+#include <vector>
+
+#include "memory_system.h"
+#include "models.h"
+#include "pipe_state.h"
+#include "report.pb.h"
+#include "sample_generator.h"
+
+namespace volmem::replay {
+
+// Stall cycles a work unit froze, by cause (MODEL.md §3).
+struct Frozen {
+  uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0;
+};
+
+inline constexpr size_t kHazardLog = 16;
+
+// SetupT is FrameSetup (engine_frame.h), a template parameter so this header needs only its fields.
+template <Mapper MapperT, bool kData, class SetupT>
+class SampleResolution {
+ public:
+  SampleResolution(const SetupT& s, MemorySystem<MapperT>& mem, const GridTables& t) : s_(s), mem_(mem), t_(t) {}
+
+  // A new work unit: every per-unit cached resolution (UnitReads, the recent table) expires.
+  void start_work_unit() { ++epoch_; }
+  uint32_t epoch() const { return epoch_; }
+  uint64_t hazards() const { return hazards_; }
+  uint64_t touched() const { return touched_; }
+  std::vector<pb::HazardEvent> take_hazard_log() { return std::move(hazard_log_); }
+
+  // Resolves the sub-cubes `ids` (distinct, sorted) a sample reads in work unit w: demand fetch and
+  // rotation. Writes the assignment of each into out[]. May advance c (global freeze).
+  void resolve(const uint64_t* ids, int count, uint32_t w, uint64_t& c, Assignment* out, Frozen& fz) {
+    bool missing[8] = {};
+    bool any_missing = false;
+    for (int i = 0; i < count; ++i) {
+      const MapperEntry* e = mem_.mapper.find(ids[i]);
+      missing[i] = !e || e->count == 0 || (!s_.prefetcher && !mem_.valid(e->newest));
+      any_missing |= missing[i];
+    }
+    uint64_t demand_done = c;
+    for (int i = 0; i < count; ++i) {
+      if (!missing[i]) continue;
+      mem_.demand(ids[i], w, c);
+      if (!s_.prefetcher) demand_done = std::max(demand_done, mem_.last_fill_done() + s_.miss_restart);
+    }
+    uint32_t max_gen = 0;
+    for (int i = 0; i < count; ++i) {
+      MapperEntry& e = mem_.mapper.get(ids[i]);
+      out[i] = s_.prefetcher ? e.for_unit(w) : e.newest;
+      max_gen = std::max(max_gen, out[i].gen);
+      if (!e.read) {
+        e.read = true;
+        ++touched_;
+      }
+    }
+    if (!s_.prefetcher) {
+      if (demand_done > c) {
+        fz.demand_miss += demand_done - c;
+        c = demand_done;
+      }
+      return;
+    }
+    while (max_gen >= mem_.writable_gen()) {
+      const Wait wt = mem_.rotate(c);
+      if (any_missing) {
+        fz.demand_miss += wt.end - c;
+      } else {
+        fz.bank_wait += wt.bank_wait;
+        fz.bandwidth += wt.bandwidth;
+      }
+      c = wt.end;
+    }
+    if (any_missing) {  // the pipeline's stall and restart after a late prefetch's demand fill (§7)
+      fz.demand_miss += s_.miss_restart;
+      c += s_.miss_restart;
+    }
+  }
+
+  // Slot check (§9.4): a read of `id` from `slot` in cycle c; a hazard if the slot holds another.
+  void check_read(uint64_t id, uint32_t slot, uint64_t c, uint32_t slice) {
+    const uint64_t held = mem_.content(slot, c);
+    if (held == id) return;
+    ++hazards_;
+    if (hazard_log_.size() < kHazardLog) {
+      pb::HazardEvent h;
+      h.set_frame(s_.frame->info.frame());
+      h.set_slice(slice);
+      h.set_subcube(id);
+      h.set_bank(mem_.bank_of(slot));
+      h.set_slot(mem_.slot_of(slot));
+      h.set_found(held == kNoSubcube ? UINT64_MAX : held);
+      hazard_log_.push_back(h);
+    }
+  }
+
+  // Resolves the sub-cubes of the sample's post-cache misses `units` (at base s.bx/by/bz) that are
+  // not cached for their unit in this work unit: demand fetch, rotation (MODEL.md §5, §7, §9.3).
+  void resolve_reads(const SampleInFlight& s, UnitReads& r, uint8_t units, uint32_t w, uint64_t& c, Frozen& fz) {
+    uint64_t pending[8];
+    const int npending = known_reads(s, r, units, pending);
+    if (npending == 0) return;
+    std::sort(pending, pending + npending);
+    Assignment a[8];
+    resolve(pending, npending, w, c, a, fz);
+    if (s_.prefetcher)
+      for (int i = 0; i < npending; ++i)
+        recent_[recent_index(pending[i])] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
+    for (uint32_t m = units; m; m &= m - 1) {
+      const uint32_t u = uint32_t(std::countr_zero(m));
+      for (int i = 0; i < npending; ++i) {
+        if (pending[i] != r.read_id[u]) continue;
+        r.cached_id[u] = pending[i];
+        r.cached_gen[u] = a[i].gen;
+        r.cached_slot[u] = mem_.slot_index(a[i]);
+        r.cached_epoch[u] = epoch_;
+        r.verified_timed[u] = ~uint64_t{0};
+        r.ok_mask &= uint8_t(~(1u << u));
+      }
+    }
+  }
+
+  // The part of resolve_reads() that needs no memory-system action: reads served by the unit's
+  // cached sub-cube or by one resolved earlier in this work unit. Puts the distinct rest in
+  // pending[] and returns how many; idempotent, so it may run again on the same sample.
+  // `units`: the missing units to look at (the others are known to hit their cached sub-cube).
+  int known_reads(const SampleInFlight& s, UnitReads& r, uint8_t units, uint64_t* pending) {
+    const UnitSubcubes sc = unit_subcubes(t_, s.bx, s.by, s.bz);
+    int npending = 0;
+    for (uint32_t m = units; m; m &= m - 1) {
+      const uint32_t u = uint32_t(std::countr_zero(m));
+      const uint64_t id = sc.id(u);
+      r.read_id[u] = id;
+      if constexpr (kData) {
+        const uint32_t cx[2] = {(s.bx + 1) & ~1u, s.bx | 1u}, cy[2] = {(s.by + 1) & ~1u, s.by | 1u},
+                       cz[2] = {(s.bz + 1) & ~1u, s.bz | 1u};
+        r.read_off[u] = t_.off[0][cx[u & 1]] + t_.off[1][cy[(u >> 1) & 1]] + t_.off[2][cz[u >> 2]];
+      }
+      if (r.cached_id[u] == id && r.cached_epoch[u] == epoch_ &&
+          (s_.prefetcher || mem_.valid(Assignment{r.cached_gen[u], 0, 0})))
+        continue;
+      if (s_.prefetcher) {
+        // With a prefetcher, a sub-cube resolved once in this work unit keeps its assignment for the
+        // rest of it (the prefetcher runs only at unit starts, a demand fill happens only to an
+        // unassigned sub-cube) and needs no rotation again: reuse it, with its slot check.
+        const Resolved& e = recent_[recent_index(id)];
+        if (e.id == id && e.epoch == epoch_) {
+          r.cached_id[u] = id;
+          r.cached_gen[u] = e.gen;
+          r.cached_slot[u] = e.slot;
+          r.cached_epoch[u] = epoch_;
+          r.verified_timed[u] = e.verified_timed;
+          r.verified_until[u] = e.verified_until;
+          if (e.verified_timed == r.ok_timed) {  // keeps the summary's invariant (verify_reads)
+            r.ok_mask |= uint8_t(1u << u);
+            r.ok_until = std::min(r.ok_until, e.verified_until);
+          } else {
+            r.ok_mask &= uint8_t(~(1u << u));
+          }
+          continue;
+        }
+      }
+      bool seen = false;
+      for (int i = 0; i < npending; ++i) seen |= pending[i] == id;
+      if (!seen) pending[npending++] = id;
+    }
+    return npending;
+  }
+
+  // The units in `units` moved into the sub-cube their sibling (u ^ x) holds, resolved in this work
+  // unit: resolve_reads() would find the sibling's assignment (stable within the unit, MODEL.md
+  // §9.2) and no rotation to wait for, so copy it with the sibling's slot check.
+  void merge_from_siblings(UnitReads& r, uint8_t units, uint8_t x) const {
+    for (uint32_t m = units; m; m &= m - 1) {
+      const uint32_t u = uint32_t(std::countr_zero(m)), v = u ^ x;
+      r.cached_id[u] = r.cached_id[v];
+      r.cached_gen[u] = r.cached_gen[v];
+      r.cached_slot[u] = r.cached_slot[v];
+      r.cached_epoch[u] = epoch_;
+      r.verified_timed[u] = r.verified_timed[v];
+      r.verified_until[u] = r.verified_until[v];
+    }
+    // each moved unit takes its sibling's summary bit: siblings sit x below (odd side) or above
+    const bool odd_side = (std::countr_zero(units) & x) != 0;
+    const uint8_t from = odd_side ? uint8_t(r.ok_mask << x) : uint8_t(r.ok_mask >> x);
+    r.ok_mask = uint8_t((r.ok_mask & ~units) | (from & units));
+  }
+
+  // The slot checks of a sample completing in cycle c with post-cache misses `miss`, unless the
+  // summary says every one is still verified.
+  void check_reads(uint8_t miss, UnitReads& r, uint64_t c, uint32_t slice) {
+    if (miss && ((miss & ~r.ok_mask) || r.ok_timed != mem_.timed_count() || c >= r.ok_until))
+      verify_reads(miss, r, c, slice);
+  }
+
+ private:
+  // Slot checks of the sample's reads. A unit's check is cached until a new fill is timed or the
+  // content it verified expires; ok_mask / ok_until summarise those caches for check_reads().
+  void verify_reads(uint8_t miss, UnitReads& r, uint64_t c, uint32_t slice) {
+    const uint64_t timed = mem_.timed_count();
+    for (uint32_t u = 0; u < 8; ++u) {
+      if (!(miss >> u & 1)) continue;
+      if (r.verified_timed[u] == timed && c < r.verified_until[u]) continue;
+      check_read(r.cached_id[u], r.cached_slot[u], c, slice);
+      const SlotState& st = mem_.slots[r.cached_slot[u]];
+      const bool holds = st.current == r.cached_id[u];
+      r.verified_timed[u] = holds ? timed : ~uint64_t{0};
+      r.verified_until[u] = !holds ? 0 : st.pending == kNoSubcube ? UINT64_MAX : st.pending_done;
+      if (s_.prefetcher) {
+        Resolved& e = recent_[recent_index(r.cached_id[u])];
+        if (e.id == r.cached_id[u] && e.epoch == epoch_ && e.slot == r.cached_slot[u])
+          e.verified_timed = r.verified_timed[u], e.verified_until = r.verified_until[u];
+      }
+    }
+    r.ok_mask = 0;
+    r.ok_timed = timed;
+    r.ok_until = UINT64_MAX;
+    for (uint32_t u = 0; u < 8; ++u) {
+      if (r.verified_timed[u] != timed) continue;
+      r.ok_mask |= uint8_t(1u << u);
+      r.ok_until = std::min(r.ok_until, r.verified_until[u]);
+    }
+  }
+
+  // Sub-cubes resolved in the current work unit (prefetch mode), a direct-mapped table shared by
+  // the pipelines: a unit that moves into a sub-cube a neighbouring unit, row or pipeline already
+  // read in this work unit copies its assignment and slot check instead of resolving it again.
+  struct Resolved {
+    uint64_t id = kNoSubcube;
+    uint32_t epoch = 0, gen = 0, slot = 0;
+    uint64_t verified_timed = ~uint64_t{0}, verified_until = 0;
+  };
+  static constexpr int kRecentBits = 11;
+  static size_t recent_index(uint64_t id) { return size_t((id * 0x9E3779B97F4A7C15ull) >> (64 - kRecentBits)); }
+
+  const SetupT& s_;
+  MemorySystem<MapperT>& mem_;
+  const GridTables& t_;
+  std::vector<Resolved> recent_ = std::vector<Resolved>(size_t{1} << kRecentBits);
+  uint32_t epoch_ = 0;
+  uint64_t hazards_ = 0, touched_ = 0;
+  std::vector<pb::HazardEvent> hazard_log_;  // the first kHazardLog
+};
+
+}  // namespace volmem::replay
