@@ -21,6 +21,7 @@
 #include "recorder.h"
 #include "replay_inputs.h"
 #include "replay.h"
+#include "trace_volume.h"
 #include "stall_causes.h"
 #include "status.h"
 #include "text_config.h"
@@ -77,7 +78,7 @@ std::string dominant_stall(const pb::ReplayReport& r) {
 
 // Replays every run whose report is not reused (Run::ok already set by plan_reuse).
 void run_all(std::vector<Run>& runs, const std::string& dir, unsigned jobs, bool quiet, const std::string& fidelity) {
-  fs::create_directories(fs::path(dir) / "reports");
+  create_output_directory((fs::path(dir) / "reports").string());
   std::map<std::string, std::shared_ptr<TraceReader>> readers;
   for (Run& r : runs)
     if (!r.ok && !readers.count(r.trace)) readers[r.trace] = std::make_shared<TraceReader>(r.trace);
@@ -117,13 +118,13 @@ std::string edge_trace_path(const std::string& dir, uint32_t n) {
 // into `out`, atomically (run_recording writes a temporary name and renames it on success).
 void record_with_edge(const TraceReader& trace, uint32_t n, const std::string& out, const std::string& dir, bool quiet) {
   const pb::TraceHeader& h = trace.header();
-  fs::create_directories(fs::path(dir) / "traces");
+  create_output_directory((fs::path(dir) / "traces").string());
   const std::string path_file = (fs::path(dir) / "traces" / "path.pbtxt").string();
   const std::string tf_file = (fs::path(dir) / "traces" / "transfer.pbtxt").string();
   write_file_atomically(path_file, to_text(h.path()));
   write_file_atomically(tf_file, to_text(h.transfer()));
   tracegen::RecordRequest req;
-  req.volume_spec = h.volume().spec();
+  req.volume_spec = recorded_volume_spec(h.volume());  // found from any directory (FORMAT.md §5 HEADER)
   req.path_spec = path_file;
   req.transfer_spec = tf_file;
   req.out = out;
@@ -384,8 +385,7 @@ int write_design_space_report(const ReportOptions& o) {
   const std::string presets = o.presets_dir.empty() ? std::string(VOLMEM_SOURCE_DIR) + "/configs/memory" : o.presets_dir;
   const std::string paper = presets + "/paper.pbtxt";
   if (!fs::is_regular_file(paper)) throw Error(paper, "", "the full design (paper.pbtxt) is missing from the presets");
-  fs::create_directories(o.out);
-  const DirectoryLock lock(o.out);  // one writer per report directory (output_file.h)
+  const DirectoryLock lock(o.out);  // one writer per report directory; creates it with its parents (output_file.h)
   const std::string dir = fs::absolute(o.out).string();
   TraceReader trace(o.trace);
   const uint32_t trace_n = trace.header().renderer().subcube_edge();

@@ -49,6 +49,7 @@ add_library(volmem_formats STATIC
   trace_recovery.cpp   # §9 forward scan of a trace without a usable index
   trace_model.cpp
   trace_info.cpp
+  trace_volume.cpp     # the volume a trace header names, opened again (replay data mode)
   # writer helpers for foreign renderers (trace_builder.h, FORMAT.md §15)
   trace_builder.cpp
   # volumes, images, text configs, JSON, output files

@@ -82,6 +82,7 @@ std::string format_trace_summary_text(const TraceSummary& s, const pb::TraceHead
   const pb::VolumeRef& v = h.volume();
   o << "volume:     " << v.spec() << "  " << v.dim_x() << "x" << v.dim_y() << "x" << v.dim_z() << " "
     << v.voxel_type() << "\n";
+  if (v.has_resolved_spec()) o << "  recorded at " << v.resolved_spec() << " (replay opens this one)\n";
   const pb::RendererSettings& r = h.renderer();
   o << "renderer:   sub-cube edge " << r.subcube_edge() << ", image " << r.image_width() << "x" << r.image_height()
     << ", slice spacing " << r.slice_spacing() << (r.early_termination() ? ", early termination" : "")

@@ -8,10 +8,12 @@
 #include <new>
 #include <bit>
 #include <cstdio>
+#include <filesystem>
 #include <vector>
 
 #include <xxhash.h>
 
+#include "did_you_mean.h"
 #include "status.h"
 #include "volume_internal.h"
 
@@ -60,7 +62,8 @@ void check_keys(const std::string& spec, const SpecKeys& keys, const std::vector
     const std::string& k = keys[i].first;
     if (std::find(valid.begin(), valid.end(), k) == valid.end())
       throw Error(spec, "key '" + k + "'",
-                  "unknown key for " + what + "; valid keys: " + (valid.empty() ? "(none)" : join(valid)));
+                  "unknown key for " + what + did_you_mean(k, valid) +
+                      "; valid keys: " + (valid.empty() ? "(none)" : join(valid)));
     for (size_t j = 0; j < i; ++j)
       if (keys[j].first == k) throw Error(spec, "key '" + k + "'", "given twice");
   }
@@ -254,7 +257,34 @@ void split_spec(const std::string& spec, std::string& kind, std::string& head, d
   }
 }
 
+// The problem line for a spec whose kind is not known: the closest kind, and for a bare file name
+// ("brainsmall.den", no "file:") the spec that opens it.
+std::string unknown_kind_problem(const std::string& spec, const std::string& kind) {
+  std::vector<std::string> kinds = detail::procedural_kinds();
+  kinds.insert(kinds.begin(), "file");
+  std::string hint;
+  if (spec.find(':') == std::string::npos && (spec.find('.') != std::string::npos || spec.find('/') != std::string::npos))
+    hint = " (a volume file is given as file:" + spec + ")";
+  else
+    hint = did_you_mean(kind, kinds);
+  return "unknown volume kind" + hint +
+         "; valid kinds and keys: file:PATH (format, dims, type, endian, header, spacing), " +
+         detail::procedural_kinds_and_keys();
+}
+
 }  // namespace
+
+SpecKeyList parse_spec_keys(const std::string& spec) {
+  std::string kind, head;
+  detail::SpecKeys keys;
+  split_spec(spec, kind, head, keys);
+  return keys;
+}
+
+void check_spec_keys(const std::string& spec, const SpecKeyList& keys, const std::vector<std::string>& valid,
+                     const std::string& what) {
+  detail::check_keys(spec, keys, valid, what);
+}
 
 std::string volume_spec_help() {
   return "volume specs (kind:key=value,...):\n" + detail::file_spec_help() + detail::procedural_spec_help();
@@ -271,9 +301,40 @@ std::unique_ptr<VolumeSource> open_volume(const std::string& spec) {
     return detail::open_file_volume(spec, head, keys);
   }
   if (auto v = detail::open_procedural_volume(spec, kind, keys)) return v;
-  throw Error(spec, "kind '" + kind + "'",
-              "unknown volume kind; valid kinds and keys: file:PATH (format, dims, type, endian, header, spacing), " +
-                  detail::procedural_kinds_and_keys() + " (see volume_spec_help / --help)");
+  throw Error(spec, "kind '" + kind + "'", unknown_kind_problem(spec, kind));
+}
+
+std::string volume_spec_file_path(const std::string& spec) {
+  if (spec.rfind("file:", 0) != 0) return "";
+  std::string path;
+  for (size_t i = 5; i < spec.size(); ++i) {
+    if (spec[i] == '\\' && i + 1 < spec.size() && (spec[i + 1] == ',' || spec[i + 1] == '\\')) {
+      path += spec[++i];
+    } else if (spec[i] == ',') {
+      break;
+    } else {
+      path += spec[i];
+    }
+  }
+  return path;
+}
+
+std::string resolve_volume_spec(const std::string& spec) {
+  const std::string path = volume_spec_file_path(spec);
+  if (path.empty() || path.front() == '/') return spec;
+  std::error_code ec;
+  const std::filesystem::path absolute = std::filesystem::absolute(path, ec);
+  if (ec) return spec;
+  // Every comma and backslash escaped, so the path reads back exactly (split_spec's rule).
+  std::string escaped;
+  for (const char c : absolute.lexically_normal().string()) {
+    if (c == ',' || c == '\\') escaped += '\\';
+    escaped += c;
+  }
+  size_t keys = 5;  // the key list after the path, as typed (its first unescaped comma on)
+  for (; keys < spec.size() && spec[keys] != ','; ++keys)
+    if (spec[keys] == '\\' && keys + 1 < spec.size() && (spec[keys + 1] == ',' || spec[keys + 1] == '\\')) ++keys;
+  return "file:" + escaped + spec.substr(keys);
 }
 
 std::vector<uint16_t> materialise(const VolumeSource& v, uint64_t max_voxels) {

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace volmem {
@@ -44,6 +45,22 @@ class VolumeSource {
 //   (procedural sizes also as dims=XxYxZ)
 // Unknown kinds or keys throw volmem::Error listing the valid ones.
 std::unique_ptr<VolumeSource> open_volume(const std::string& spec);
+
+// The PATH of a file: spec with its escapes undone ("" for a procedural spec).
+std::string volume_spec_file_path(const std::string& spec);
+// The spec with a relative file: PATH made absolute against the current directory (keys kept as typed);
+// other specs unchanged. Recorded in a trace beside the spec as typed (VolumeRef.resolved_spec), so the
+// trace replays from any directory.
+std::string resolve_volume_spec(const std::string& spec);
+
+// The key=value list of a spec "kind:key=value,..." (not a file: spec, whose first item is its path):
+// commas separate, "\," is a comma inside a value. Shared with camera path specs (orbit:frames=8).
+using SpecKeyList = std::vector<std::pair<std::string, std::string>>;
+SpecKeyList parse_spec_keys(const std::string& spec);
+// Throws Error(spec, "key K", "unknown key for <what> (did you mean ...?); valid keys: ...") unless every
+// key is in `valid`, or if one repeats.
+void check_spec_keys(const std::string& spec, const SpecKeyList& keys, const std::vector<std::string>& valid,
+                     const std::string& what);
 
 // The valid spec kinds and, per kind, the valid keys (for help texts and error messages).
 std::string volume_spec_help();

@@ -23,7 +23,9 @@ int main(int argc, char** argv) {
   bool quiet = false, profile = false, allow_volume_mismatch = false;
   CLI::App* run = app.add_subcommand("run", "replay a trace and report cycles, stalls, fps, SRAM");
   run->add_option("trace", trace_path, "trace file")->required();
-  run->add_option("--config", config_path, "memory config (text format, configs/memory/*.pbtxt)")->required();
+  run->add_option("--config", config_path, "memory config (text format); shipped presets: configs/memory/{" +
+                                                join_words(replay::shipped_memory_presets()) + "}.pbtxt")
+      ->required();
   run->add_option("--set", sets, "override one config field: field.path=value (repeatable)");
   run->add_option("--frames", frames, "replay frames A:B (B exclusive), A:, :B or A; default all");
   run->add_option("--fidelity", fidelity, "data | timing | subcube | analytic (default timing)");
@@ -36,6 +38,10 @@ int main(int argc, char** argv) {
                 "per-work-unit profile in the report: each frame's profile.units lists every slice or "
                 "(segment, slice) with its cycles, stall cycles by cause, fills and rotations (not analytic; "
                 "plot it with `analysis profile`)");
+  std::string volume_spec;
+  run->add_option("--volume", volume_spec,
+                  "data fidelity: open this volume spec instead of the one in the trace header (a moved file); "
+                  "still checked against the recorded content hash; default: the header's, as resolved at record time");
   run->add_flag("--allow-volume-mismatch", allow_volume_mismatch,
                 "data fidelity: replay even if the volume's content hash differs from the one recorded in the "
                 "trace (the report's volume_identity says MISMATCH); default: refuse");
@@ -62,6 +68,11 @@ int main(int argc, char** argv) {
       throw Error("", "--image-dir " + image_dir,
                   std::string("only data fidelity renders images; --fidelity ") + replay::fidelity_name(o.fidelity) +
                       " writes none (add --fidelity data, or drop --image-dir)");
+    if (!volume_spec.empty() && o.fidelity != replay::Fidelity::kData)
+      throw Error("", "--volume " + volume_spec,
+                  std::string("only data fidelity reads the volume; --fidelity ") + replay::fidelity_name(o.fidelity) +
+                      " ignores it (add --fidelity data, or drop --volume)");
+    o.volume_spec = volume_spec;
     o.profile = profile;
     o.allow_volume_mismatch = allow_volume_mismatch;
     if (!quiet && isatty(2)) {

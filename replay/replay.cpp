@@ -21,6 +21,7 @@
 #include "parallel_for.h"
 #include "stall_causes.h"
 #include "status.h"
+#include "trace_volume.h"
 
 namespace volmem::replay {
 
@@ -169,15 +170,19 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   std::string volume_identity = std::string("not checked: fidelity ") + fidelity_name(options.fidelity) +
                                 " does not read the volume";
   const VolumeSource* volume = options.volume;
+  std::string volume_spec = "given by the caller", volume_origin = "the caller";
   if (data) {
     if (!volume) {
-      owned_volume = open_volume(h.volume().spec());
+      RecordedVolume opened = open_recorded_volume(h.volume(), path, options.volume_spec);
+      owned_volume = std::move(opened.source);
       volume = owned_volume.get();
+      volume_spec = opened.spec;
+      volume_origin = opened.origin;
     }
     const VolumeInfo& vi = volume->info();
     for (int a = 0; a < 3; ++a)
       if (vi.dims[a] != grid.dims[a])
-        throw Error(path, "header", "the volume given for data mode is " + std::to_string(vi.dims[0]) + "x" +
+        throw Error(path, "header", "the volume " + volume_spec + " (from " + volume_origin + ") is " + std::to_string(vi.dims[0]) + "x" +
                                         std::to_string(vi.dims[1]) + "x" + std::to_string(vi.dims[2]) +
                                         " but the trace was recorded from " + std::to_string(grid.dims[0]) + "x" +
                                         std::to_string(grid.dims[1]) + "x" + std::to_string(grid.dims[2]));
@@ -192,7 +197,8 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
       std::snprintf(hex, sizeof hex, "content hash %016llx, recorded %016llx", (unsigned long long)now,
                     (unsigned long long)recorded);
       if (now != recorded && !options.allow_volume_mismatch)
-        throw Error(path, "header volume", "the volume " + h.volume().spec() + " is not the one recorded (" + hex +
+        throw Error(path, "header volume", "the volume " + volume_spec + " (from " + volume_origin +
+                                               ") is not the one recorded (" + hex +
                                                "): the file changed since the recording; re-record the trace, or "
                                                "pass --allow-volume-mismatch to replay it anyway");
       volume_identity = now == recorded ? std::string("checked: ") + hex
@@ -201,7 +207,6 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     if (h.renderer().shadows() && config.segment_rows() > 0)
       throw Error(path, "header", "data mode cannot re-render a shadowed trace in segment order (set segment_rows 0)");
     if (!options.image_dir.empty()) {
-      std::filesystem::create_directories(options.image_dir);
       image_dir_lock = std::make_unique<DirectoryLock>(options.image_dir);  // one writer of these frames
     }
   }

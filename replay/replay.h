@@ -33,7 +33,9 @@ struct ReplayOptions {
   Ahead generate_ahead = Ahead::kAuto;   // timing level: the generator thread as the thread plan decides, or
                                          // forced off / on (tests hold the report equal either way)
   std::string image_dir;                 // data fidelity: write replayed frames (PNG + exact form) here
-  const VolumeSource* volume = nullptr;  // data fidelity: voxel source; null = open the trace header's spec
+  const VolumeSource* volume = nullptr;  // data fidelity: voxel source; null = open volume_spec or the header's
+  std::string volume_spec;               // data fidelity: open this spec instead of the trace header's (replay run
+                                         // --volume: a moved file); still checked against the recorded content hash
   bool profile = false;                  // per-work-unit entries in each frame's FrameStats.profile (not analytic)
   bool allow_volume_mismatch = false;    // data fidelity: replay a volume whose content hash differs from the
                                          // recorded one (said in the report's volume_identity) instead of refusing
@@ -42,6 +44,8 @@ struct ReplayOptions {
 
 // Loads a memory config (text format) and applies "--set" overrides in order, then validates it.
 // Errors name the file, line and field (or the override).
+// The shipped presets (configs/memory/NAME.pbtxt), by NAME.
+std::vector<std::string> shipped_memory_presets();
 pb::MemoryConfig load_memory_config(const std::string& path, const std::vector<std::string>& overrides);
 
 // Checks ranges and combinations (n even and >= 2, banks >= 2, bank holds at least one sub-cube,

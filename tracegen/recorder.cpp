@@ -91,6 +91,8 @@ pb::TraceHeader make_header(const RecordRequest& req, const VolumeInfo& vol) {
   h.set_tool_version(VOLMEM_VERSION);
   pb::VolumeRef* v = h.mutable_volume();
   v->set_spec(vol.spec.empty() ? req.volume_spec : vol.spec);
+  // Where the file was when recorded, so replay from another directory finds it (FORMAT.md §5 HEADER).
+  if (const std::string resolved = resolve_volume_spec(v->spec()); resolved != v->spec()) v->set_resolved_spec(resolved);
   v->set_dim_x(vol.dims[0]);
   v->set_dim_y(vol.dims[1]);
   v->set_dim_z(vol.dims[2]);
@@ -179,9 +181,6 @@ RecordSummary run_recording(const RecordRequest& req) {
   const FrameRenderer renderer(volume, header);
   std::unique_ptr<DirectoryLock> png_lock;
   if (!req.png_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(req.png_dir, ec);
-    if (ec) throw Error(req.png_dir, "", "cannot create the PNG directory: " + ec.message());
     png_lock = std::make_unique<DirectoryLock>(req.png_dir);  // one writer of these frames at a time
   }
 

@@ -15,3 +15,6 @@ volmem_gtest(formats_frame_range_test LABEL formats SOURCES frame_range_test.cpp
 add_test(NAME formats_frame_range_cli
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/frame_range_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
 set_tests_properties(formats_frame_range_cli PROPERTIES LABELS formats TIMEOUT 300)
+add_test(NAME formats_volume_path_cli
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/volume_path_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
+set_tests_properties(formats_volume_path_cli PROPERTIES LABELS formats TIMEOUT 300)
