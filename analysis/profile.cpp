@@ -192,8 +192,7 @@ int run_profile(const ProfileOptions& o) {
   const pb::FrameStats& f = profile_frame(r, o.report, o.frame);
   const bool seg = segmented_profile(f);
   const std::string stem = "profile_frame" + std::to_string(f.frame());
-  fs::create_directories(o.out);
-  const DirectoryLock lock(o.out);
+  const DirectoryLock lock(o.out);  // creates it with its parents (output_file.h)
   const fs::path dir = fs::absolute(o.out);
   write_file_atomically((dir / (stem + ".dat")).string(), profile_dat(f, seg));
   write_file_atomically((dir / (stem + ".gp")).string(),

@@ -1,6 +1,7 @@
 // `analysis report --trace T --out DIR`: flags for write_design_space_report (report.h).
 #include <cstdint>
 #include <memory>
+#include <sstream>
 
 #include "commands.h"
 #include "report.h"
@@ -18,9 +19,21 @@ void register_report_command(CLI::App& app) {
   sub->add_option("--fidelity", opt->fidelity, "data | timing | subcube | analytic")->capture_default_str();
   sub->add_option("--presets", opt->presets_dir, "directory of memory presets (default: the source tree's configs/memory)");
   sub->add_option("--segment-rows", opt->segment_rows, "S_z of the segments variant")->capture_default_str();
-  sub->add_option("--banks", opt->bank_counts, "bank counts to sweep")->delimiter(',');
-  sub->add_option("--latencies", opt->latencies_ns, "RDRAM request latencies (ns) to sweep")->delimiter(',');
-  sub->add_option("--n", opt->subcube_edges, "sub-cube edges to sweep (re-records the scene)")->delimiter(',');
+  // The sweeps' defaults stated from ReportOptions itself, so help and behaviour cannot differ.
+  auto listed = [](const auto& values) {
+    std::ostringstream o;
+    for (size_t i = 0; i < values.size(); ++i) o << (i ? "," : "") << values[i];
+    return o.str();
+  };
+  sub->add_option("--banks", opt->bank_counts, "bank counts to sweep (default " + listed(opt->bank_counts) + ")")
+      ->delimiter(',');
+  sub->add_option("--latencies", opt->latencies_ns,
+                  "RDRAM request latencies (ns) to sweep (default " + listed(opt->latencies_ns) + ")")
+      ->delimiter(',');
+  sub->add_option("--n", opt->subcube_edges,
+                  "sub-cube edges to sweep, re-recording the scene for each (default " + listed(opt->subcube_edges) +
+                      ")")
+      ->delimiter(',');
   sub->add_flag("--no-sweeps", [opt](int64_t) { opt->sweeps = false; }, "only presets and variants");
   sub->add_flag("--quiet", opt->quiet, "no progress lines");
   sub->add_flag("--force", opt->force,

@@ -7,6 +7,7 @@
 #include "bank_bound.h"
 #include "format_util.h"
 #include "json_io.h"
+#include "output_file.h"
 #include "json_writer.h"
 #include "plot.h"
 #include "status.h"
@@ -248,7 +249,7 @@ std::string sram_gnuplot_script(const SramOptions& o, const std::vector<SramRow>
 bool write_sram_files(const std::string& out, const SramOptions& o, const std::vector<SramRow>& rows,
                       const std::string& text) {
   namespace fs = std::filesystem;
-  fs::create_directories(out);
+  create_output_directory(out);
   // Files are named by the directory as the user gave it (messages) and, inside the generated
   // files, relative to that directory: sram.gp names sram.csv and sram.png and gnuplot runs in
   // the directory, so the output reads the same wherever it was made and can be moved.

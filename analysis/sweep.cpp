@@ -97,7 +97,7 @@ void write_sweep_manifest(const std::string& dir, const SweepSpec& spec) {
     for (size_t i = 0; i < a.values.size(); ++i) s += (i ? "," : "") + a.values[i];
     s += "\n";
   }
-  fs::create_directories(dir);
+  create_output_directory(dir);
   write_file_atomically((fs::path(dir) / "sweep.txt").string(), s);
 }
 
@@ -321,7 +321,7 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned j
                        bool quiet) {
   std::vector<SweepPoint> points = expand_sweep(spec.axes);
   check_points(spec, points);
-  fs::create_directories(points_dir(dir));
+  create_output_directory(points_dir(dir));
   const DirectoryLock lock(dir);  // a second sweep into the same directory fails here (output_file.h)
   const PointPlan plan = plan_points(spec, dir, points);
   write_sweep_manifest(dir, spec);
@@ -361,7 +361,7 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& dir, unsigned j
 std::vector<std::string> emit_jobs(const SweepSpec& spec, const std::string& dir, const std::string& replay_bin) {
   std::vector<SweepPoint> points = expand_sweep(spec.axes);
   check_points(spec, points);
-  fs::create_directories(points_dir(dir));
+  create_output_directory(points_dir(dir));
   const DirectoryLock lock(dir);
   const PointPlan plan = plan_points(spec, dir, points);
   write_sweep_manifest(dir, spec);

@@ -227,6 +227,8 @@ OutputFile::OutputFile(const std::string& path, bool durable) : path_(path), dur
     }
     return;
   }
+  if (const size_t slash = target_.find_last_of('/'); slash != std::string::npos && slash > 0)
+    create_output_directory(target_.substr(0, slash));  // the file's directory, as for directory outputs
   lock_path_ = target_ + ".lock";
   lock_fd_ = lock_output(path_, lock_path_);
   tmp_ = target_ + ".tmp." + std::to_string(::getpid());
@@ -333,8 +335,22 @@ void install_output_file(const std::string& tmp_path, const std::string& path) {
   write_output_file(path, bytes);
 }
 
+void create_output_directory(const std::string& dir) {
+  if (dir.empty()) return;
+  struct stat st;
+  if (::stat(dir.c_str(), &st) == 0) {
+    if (!S_ISDIR(st.st_mode)) throw Error(dir, "", "is a file, not a directory (an output directory is needed here)");
+    return;
+  }
+  const size_t slash = dir.find_last_of('/', dir.find_last_not_of('/'));
+  if (slash != std::string::npos && slash > 0) create_output_directory(dir.substr(0, slash));
+  if (::mkdir(dir.c_str(), 0755) != 0 && errno != EEXIST) throw sys_err(dir, "cannot create the output directory");
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+    throw Error(dir, "", "is a file, not a directory (an output directory is needed here)");
+}
+
 DirectoryLock::DirectoryLock(const std::string& dir) {
-  ::mkdir(dir.c_str(), 0755);  // parents are the caller's business (create_directories)
+  create_output_directory(dir);
   fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (fd_ < 0) throw sys_err(dir, "cannot open the output directory");
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {

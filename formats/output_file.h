@@ -63,8 +63,14 @@ bool output_is_stdout(const std::string& path);
 // stream. The temporary file is gone afterwards either way.
 void install_output_file(const std::string& tmp_path, const std::string& path);
 
+// Output directories (docs/output-paths.md): every directory an output flag names (--png-dir,
+// --image-dir, --out DIR) and the directory of every output file is created with its missing parents,
+// like mkdir -p. An existing non-directory is refused (Error(dir, "", "is a file, not a directory")), a
+// failed mkdir throws sys_error (bad input for EACCES/ENOTDIR..., I/O otherwise).
+void create_output_directory(const std::string& dir);
+
 // Exclusive, non-blocking lock of a directory a command fills (flock on the directory; created if
-// missing). A second holder fails with Error(dir, "", "another process (pid P, NAME) is writing into
+// missing, with its parents: create_output_directory). A second holder fails with Error(dir, "", "another process (pid P, NAME) is writing into
 // this directory ..."). Released by the destructor.
 class DirectoryLock {
  public:

@@ -1,9 +1,13 @@
 // Memory configuration: loading (text format + --set overrides), validation, SRAM cost and the
 // effective bank size (DESIGN §2.2, §2.4).
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <string>
 #include <utility>
+#include <vector>
 
+#include "did_you_mean.h"
 #include "replay.h"
 #include "status.h"
 #include "text_config.h"
@@ -26,7 +30,45 @@ Fidelity parse_fidelity(const std::string& s) {
   throw Error("", "--fidelity " + s, "unknown fidelity level (valid: data, timing, subcube, analytic)");
 }
 
+std::vector<std::string> shipped_memory_presets() {
+  std::vector<std::string> names;
+  const std::string list = VOLMEM_MEMORY_PRESETS;  // generated from configs/memory/*.pbtxt (CMakeLists.txt)
+  for (size_t pos = 0; pos < list.size();) {
+    const size_t comma = std::min(list.find(',', pos), list.size());
+    names.push_back(list.substr(pos, comma - pos));
+    pos = comma + 1;
+  }
+  return names;
+}
+
+namespace {
+
+// A --config that does not exist: the closest .pbtxt beside it (papr.pbtxt -> paper.pbtxt) or, for a
+// bare name, the closest shipped preset, so a typo is named instead of only "No such file".
+void refuse_missing_config(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (path.empty() || fs::exists(path, ec)) return;
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::vector<std::string> siblings;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+    if (it->path().extension() == ".pbtxt") siblings.push_back(it->path().stem().string());
+  std::sort(siblings.begin(), siblings.end());
+  const std::string stem = p.extension() == ".pbtxt" ? p.stem().string() : p.filename().string();
+  std::string hint;
+  if (const std::string near = closest_word(stem, siblings); !near.empty())
+    hint = " (did you mean " + (p.has_parent_path() ? (p.parent_path() / (near + ".pbtxt")).string() : near + ".pbtxt") + "?)";
+  else if (const std::string preset = closest_word(stem, shipped_memory_presets()); !preset.empty())
+    hint = " (did you mean the shipped preset configs/memory/" + preset + ".pbtxt?)";
+  throw Error(path, "", "cannot open: No such file or directory" + hint + "; shipped presets: configs/memory/{" +
+                            join_words(shipped_memory_presets()) + "}.pbtxt");
+}
+
+}  // namespace
+
 pb::MemoryConfig load_memory_config(const std::string& path, const std::vector<std::string>& overrides) {
+  refuse_missing_config(path);
   pb::MemoryConfig config;
   read_text_config(path, &config);
   for (const std::string& o : overrides) apply_override(o, &config);

@@ -9,8 +9,10 @@
 #include <map>
 #include <numbers>
 
+#include "did_you_mean.h"
 #include "status.h"
 #include "text_config.h"
+#include "volume.h"
 
 namespace volmem::tracegen {
 namespace {
@@ -40,40 +42,26 @@ double parse_number(const std::string& spec, const std::string& key, const std::
   return v;
 }
 
-// orbit:frames=36,elevation=20,...
-pb::CameraPath parse_inline_orbit(const std::string& spec) {
-  static const std::vector<std::string> kKeys = {"frames", "elevation", "radius", "fov",
-                                                 "parallel", "start", "sweep", "height", "framing"};
-  pb::CameraPath path;
-  path.set_name("orbit");
-  pb::CameraPath::Orbit* o = path.mutable_orbit();
-  const size_t colon = spec.find(':');
-  std::string rest = colon == std::string::npos ? "" : spec.substr(colon + 1);
-  std::map<std::string, bool> seen;
-  size_t pos = 0;
-  while (pos < rest.size()) {
-    size_t comma = rest.find(',', pos);
-    if (comma == std::string::npos) comma = rest.size();
-    const std::string item = rest.substr(pos, comma - pos);
-    pos = comma + 1;
-    if (item.empty()) continue;
-    const size_t eq = item.find('=');
-    if (eq == std::string::npos)
-      throw Error(spec, "'" + item + "'", "expected key=value (valid keys: " + join(kKeys) + ")");
-    const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
-    if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end())
-      throw Error(spec, "key '" + key + "'", "unknown key (valid keys: " + join(kKeys) + ")");
-    if (seen[key]) throw Error(spec, "key '" + key + "'", "given twice");
-    seen[key] = true;
+// NAME:key=value,... : a shipped path with overrides (orbit:frames=36,elevation=20, flythrough:frames=8).
+// frames and framing apply to every path, the orbit keys to a path with an orbit block; the keys parse
+// as volume specs' do (formats/volume.h parse_spec_keys), and an unknown key is refused listing the valid.
+void apply_path_overrides(const std::string& spec, const std::string& name, pb::CameraPath* path) {
+  std::vector<std::string> valid = {"frames", "framing"};
+  if (path->has_orbit())
+    for (const char* k : {"elevation", "radius", "fov", "parallel", "start", "sweep", "height"}) valid.push_back(k);
+  const SpecKeyList keys = parse_spec_keys(spec);
+  check_spec_keys(spec, keys, valid, "path '" + name + "'" + (path->has_orbit() ? "" : " (a fly-through)"));
+  pb::CameraPath::Orbit* o = path->has_orbit() ? path->mutable_orbit() : nullptr;
+  for (const auto& [key, value] : keys) {
     if (key == "framing") {
-      path.set_framing(parse_framing(spec + " key 'framing'", value));
+      path->set_framing(parse_framing(spec + " key 'framing'", value));
       continue;
     }
     const double v = parse_number(spec, key, value);
     if (key == "frames") {
       if (v < 1 || v > 1e6 || v != std::floor(v))
         throw Error(spec, "key 'frames'", "must be a whole number in [1, 1000000]");
-      path.set_frames(uint32_t(v));
+      path->set_frames(uint32_t(v));
     } else if (key == "elevation") {
       o->set_elevation_deg(v);
     } else if (key == "radius") {
@@ -91,7 +79,6 @@ pb::CameraPath parse_inline_orbit(const std::string& spec) {
       o->set_parallel_height(v);
     }
   }
-  return path;
 }
 
 void check_vec(const pb::Vec3& v, const std::string& source, const std::string& field) {
@@ -166,18 +153,29 @@ pb::RendererSettings::Framing parse_framing(const std::string& source, const std
 
 pb::CameraPath load_camera_path(const std::string& spec) {
   pb::CameraPath path;
-  if (spec.rfind("orbit:", 0) == 0) {
-    path = parse_inline_orbit(spec);
-  } else if (std::filesystem::exists(spec) || spec.find('/') != std::string::npos ||
-             spec.find(".pbtxt") != std::string::npos) {
+  const std::string name = spec.substr(0, spec.find(':'));
+  const bool is_file = std::filesystem::exists(spec) || spec.find('/') != std::string::npos ||
+                       spec.find(".pbtxt") != std::string::npos;
+  if (!is_file && name.size() < spec.size() && embedded_config("paths", name)) {
+    if (name == "orbit") {
+      // configs/paths/orbit.pbtxt is the schema's defaults; leaving them unset keeps orbit:... traces
+      // byte for byte what they were when orbit: was the only inline path.
+      path.set_name("orbit");
+      path.mutable_orbit();
+    } else {
+      parse_text_config(embedded_config("paths", name), "configs/paths/" + name + ".pbtxt", &path);
+    }
+    apply_path_overrides(spec, name, &path);
+  } else if (is_file) {
     read_text_config(spec, &path);
   } else if (const char* text = embedded_config("paths", spec)) {
     parse_text_config(text, "configs/paths/" + spec + ".pbtxt", &path);
   } else {
-    throw Error(spec, "", "no such camera path file or shipped path (shipped: " +
-                              join(embedded_config_names("paths")) +
-                              "; inline: orbit:frames=N,elevation=DEG,radius=R,fov=DEG,parallel=0|1,"
-                              "start=DEG,sweep=DEG,height=H)");
+    const std::vector<std::string> shipped = embedded_config_names("paths");
+    throw Error(spec, "", "no such camera path file or shipped path" + did_you_mean(name, shipped) + " (shipped: " +
+                              join(shipped) + "; each takes overrides, e.g. flythrough:frames=8 or "
+                              "orbit:frames=N,elevation=DEG,radius=R,fov=DEG,parallel=0|1,start=DEG,sweep=DEG,"
+                              "height=H,framing=fit|paper)");
   }
   validate_camera_path(path, spec);
   return path;
@@ -269,7 +267,8 @@ pb::TransferFunction load_transfer(const std::string& spec) {
     source = "configs/transfer/" + spec + ".pbtxt";
     parse_text_config(text, source, &tf);
   } else {
-    throw Error(spec, "", "no such transfer function file or preset (presets: " +
+    throw Error(spec, "", "no such transfer function file or preset" +
+                              did_you_mean(spec, embedded_config_names("transfer")) + " (presets: " +
                               join(embedded_config_names("transfer")) + ")");
   }
   if (tf.points_size() < 2) throw Error(source, "field points", "a transfer function needs at least two points");

@@ -2,24 +2,30 @@
 
 #include <charconv>
 
+#include "did_you_mean.h"
 #include "scene.h"
 #include "status.h"
+#include "volume.h"
 
 namespace volmem::tracegen {
 
 void add_scene_options(CLI::App* cmd, RecordRequest* req, SceneOptionText* text) {
+  const std::string paths = join_words(embedded_config_names("paths"));
+  const std::string transfers = join_words(embedded_config_names("transfer"));
   cmd->add_option("--volume", req->volume_spec, "volume spec: file:PATH[,key=value] or marschner-lobb:size=N, "
-                                                 "shepp-logan:size=N, spheres:size=N[,shells=K]");
-  cmd->add_option("--path", req->path_spec, "camera path: a .pbtxt file, a shipped name (orbit, orbit-parallel, "
-                                             "flythrough, walkthrough, paper, paper-views, brain-front) or "
-                                             "orbit:frames=N,elevation=DEG,...,framing=fit|paper");
+                                                 "shepp-logan:size=N, spheres:size=N[,shells=K] (a procedural volume "
+                                                 "without size= or dims= is 64^3); all kinds and keys below");
+  cmd->add_option("--path", req->path_spec, "camera path: a .pbtxt file or a shipped path (" + paths +
+                                             "), optionally with overrides NAME:key=value,... (frames=N, "
+                                             "framing=fit|paper; orbit paths also elevation, radius, fov, parallel, "
+                                             "start, sweep, height), e.g. flythrough:frames=8");
   cmd->add_option("--image", text->image, "image size WxH (default 256x256; paper framing: N x N, N the volume edge)")
       ->each([text](const std::string&) { text->image_given = true; });
   cmd->add_option("--framing", text->framing,
                   "framing of the image data set: fit (whole volume in view, supersampled; the default) or paper "
                   "(N^3 samples at the volume's resolution, volume cropped); overrides the path's 'framing'");
-  cmd->add_option("--transfer", req->transfer_spec, "transfer function: .pbtxt file or preset (ct-bone, mri-head, "
-                                                     "marschner-lobb, shepp-logan, spheres); default per volume");
+  cmd->add_option("--transfer", req->transfer_spec, "transfer function: .pbtxt file or preset (" + transfers +
+                                                     "); default: the procedural kind's own preset, mri-head for files");
   cmd->add_option("--subcube-edge", req->subcube_edge, "sub-cube edge n in object voxels (even, >= 2; default 4)");
   cmd->add_option("--threads", req->threads, "render threads (the trace is identical for any count; default: the machine's cores)");
   cmd->add_option("--levels", text->levels, "streams to record: subcube,voxel (default both)");
@@ -31,6 +37,8 @@ void add_scene_options(CLI::App* cmd, RecordRequest* req, SceneOptionText* text)
   cmd->add_flag("--shadows", req->shadows, "absorb incident light (light buffer carried slice to slice)");
   cmd->add_flag("--default-scene", text->default_scene, "the embedded default scene (128^3 Marschner-Lobb, 8-frame orbit, 320x320)");
   cmd->add_flag("--quiet", req->quiet, "no progress line and no summary");
+  cmd->footer(volume_spec_help() + "shipped camera paths (configs/paths, embedded): " + paths +
+              "\ntransfer presets (configs/transfer, embedded): " + transfers + "\n");
 }
 
 namespace {

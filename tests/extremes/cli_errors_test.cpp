@@ -71,6 +71,111 @@ TEST(CliErrors, EveryToolAnswersVersion) {
   }
 }
 
+// A mistyped volume kind or key, shipped path, transfer preset or memory preset is named with the
+// closest valid one; a bare file name is told how to write it; no internal function names.
+TEST(CliErrors, SpecsAndPresetsSayDidYouMean) {
+  struct SpecCase {
+    std::vector<std::string> argv;
+    std::string needle;
+  };
+  const std::string rec_tail = "--out";
+  const std::vector<SpecCase> cases = {
+      {{kTracegen, "info", "--volume", "sheep-logan:size=8"},
+       "error: sheep-logan:size=8: kind 'sheep-logan': unknown volume kind (did you mean shepp-logan?); valid kinds "
+       "and keys: file:PATH (format, dims, type, endian, header, spacing), marschner-lobb (size, dims, fm, alpha), "
+       "shepp-logan (size, dims), spheres (size, dims, shells)\n"},
+      {{kTracegen, "info", "--volume", "brainsmall.den"},
+       "error: brainsmall.den: kind 'brainsmall.den': unknown volume kind (a volume file is given as "
+       "file:brainsmall.den); valid kinds"},
+      {{kTracegen, "info", "--volume", "marschner-lobb:sise=8"},
+       "key 'sise': unknown key for marschner-lobb (did you mean size?); valid keys: size, dims, fm, alpha\n"},
+      {{kTracegen, "record", "--default-scene", "--path", "flythrogh", "--out", "never.trace"},
+       "error: flythrogh: no such camera path file or shipped path (did you mean flythrough?) (shipped: "},
+      {{kTracegen, "record", "--default-scene", "--path", "flythrough:elevation=10", "--out", "never.trace"},
+       "key 'elevation': unknown key for path 'flythrough' (a fly-through); valid keys: frames, framing\n"},
+      {{kTracegen, "record", "--default-scene", "--path", "orbit:frmaes=2", "--out", "never.trace"},
+       "key 'frmaes': unknown key for path 'orbit' (did you mean frames?); valid keys: frames, framing, elevation"},
+      {{kTracegen, "record", "--default-scene", "--transfer", "ct-bnoe", "--out", "never.trace"},
+       "no such transfer function file or preset (did you mean ct-bone?)"},
+      {{kReplay, "run", ci_trace(), "--config", kSourceDir + "/configs/memory/papr.pbtxt"},
+       "error: " + kSourceDir + "/configs/memory/papr.pbtxt: cannot open: No such file or directory (did you mean " +
+           kSourceDir + "/configs/memory/paper.pbtxt?); shipped presets: configs/memory/{conventional-dram, "},
+      {{kReplay, "describe-config", "hbm"},
+       "error: hbm: cannot open: No such file or directory (did you mean the shipped preset "
+       "configs/memory/hbm2.pbtxt?)"},
+  };
+  for (const SpecCase& c : cases) {
+    const CliResult r = run_cli(c.argv);
+    EXPECT_EQ(r.exit_code, 2) << c.needle << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.needle), std::string::npos) << "want: " << c.needle << "\ngot:  " << r.output;
+    EXPECT_EQ(r.output.find("volume_spec_help"), std::string::npos) << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << "one error line: " << r.output;
+  }
+  EXPECT_FALSE(fs::exists("never.trace"));
+}
+
+// A shipped path takes inline overrides; the trace has the overridden frame count and the path's own
+// keyframes (a fly-through).
+TEST(CliErrors, ShippedPathsTakeInlineOverrides) {
+  TempDir dir;
+  const std::string trace = dir.file("fly.trace");
+  const CliResult rec = run_cli({kTracegen, "record", "--volume", "marschner-lobb:size=8", "--path",
+                                 "flythrough:frames=2", "--image", "8x8", "--out", trace, "--quiet"});
+  ASSERT_EQ(rec.exit_code, 0) << rec.output;
+  const CliResult info = run_cli({kTracegen, "info", trace});
+  EXPECT_NE(info.output.find("path:       flythrough (fly-through)"), std::string::npos) << info.output;
+  EXPECT_NE(info.output.find("frames:     2"), std::string::npos) << info.output;
+}
+
+// Help lists every shipped path, transfer preset and memory preset, and states defaults.
+TEST(CliErrors, HelpListsShippedPresetsAndDefaults) {
+  const CliResult record = run_cli({kTracegen, "record", "--help"});
+  ASSERT_EQ(record.exit_code, 0);
+  for (const char* kind : {"paths", "transfer"})
+    for (const auto& e : fs::directory_iterator(kSourceDir + "/configs/" + kind))
+      EXPECT_NE(record.output.find(e.path().stem().string()), std::string::npos)
+          << kind << " " << e.path().stem() << " missing from tracegen record --help";
+  EXPECT_NE(record.output.find("brain-front"), std::string::npos);
+  EXPECT_NE(record.output.find("without size= or dims= is 64^3"), std::string::npos) << record.output;
+  EXPECT_NE(record.output.find("flythrough:frames=8"), std::string::npos) << record.output;
+  const CliResult replay = run_cli({kReplay, "run", "--help"});
+  for (const auto& e : fs::directory_iterator(kSourceDir + "/configs/memory"))
+    EXPECT_NE(replay.output.find(e.path().stem().string()), std::string::npos)
+        << e.path().stem() << " missing from replay run --help";
+  const CliResult report = run_cli({kAnalysis, "report", "--help"});
+  for (const char* d : {"(default 2,3,4,6)", "(default 30,60,120,240,480,960)", "(default 2,4,8)"})
+    EXPECT_NE(report.output.find(d), std::string::npos) << d << " missing from analysis report --help";
+}
+
+// Output directories: created with their parents for directory flags and output files alike; a path
+// that is a file is refused (docs/output-paths.md).
+TEST(CliErrors, OutputDirectoriesAreCreatedTheSameWay) {
+  TempDir dir;
+  const std::string report = dir.file("runs/today/r.json");
+  const CliResult r = run_cli({kReplay, "run", ci_trace(), "--config", paper(), "--report", report, "--quiet"});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::is_regular_file(report));
+  const std::string images = dir.file("deep/images");
+  const CliResult d = run_cli({kReplay, "run", ci_trace(), "--config", paper(), "--fidelity", "data", "--frames", "0",
+                               "--image-dir", images, "--quiet"});
+  EXPECT_EQ(d.exit_code, 0) << d.output;
+  EXPECT_TRUE(fs::is_directory(images));
+  const std::string pngs = dir.file("a/b/png");
+  const CliResult p = run_cli({kTracegen, "render", "--volume", "marschner-lobb:size=8", "--path", "orbit:frames=1",
+                               "--image", "8x8", "--png-dir", pngs, "--quiet"});
+  EXPECT_EQ(p.exit_code, 0) << p.output;
+  EXPECT_TRUE(fs::is_directory(pngs));
+  const std::string file = dir.file("plain-file");
+  std::ofstream(file) << "x";
+  const CliResult f = run_cli({kReplay, "run", ci_trace(), "--config", paper(), "--fidelity", "data", "--frames", "0",
+                               "--image-dir", file, "--quiet"});
+  EXPECT_EQ(f.exit_code, 2) << f.output;
+  EXPECT_EQ(f.output, "error: " + file + ": is a file, not a directory (an output directory is needed here)\n");
+  const CliResult s = run_cli({kAnalysis, "sram", "--volume-edge", "16", "--out", file + "/sub"});
+  EXPECT_EQ(s.exit_code, 2) << s.output;
+  EXPECT_NE(s.output.find(file + ": is a file, not a directory"), std::string::npos) << s.output;
+}
+
 TEST(DidYouMean, AcceptsTyposAndRefusesUnrelatedWords) {
   const std::vector<std::string> presets = {"paper", "paper-blocking", "hbm2", "ddr4-3200", "conventional-dram"};
   EXPECT_EQ(volmem::closest_word("papr", presets), "paper");
