@@ -171,7 +171,7 @@ TEST(CliErrors, OutputDirectoriesAreCreatedTheSameWay) {
                                "--image-dir", file, "--quiet"});
   EXPECT_EQ(f.exit_code, 2) << f.output;
   EXPECT_EQ(f.output, "error: " + file + ": is a file, not a directory (an output directory is needed here)\n");
-  const CliResult s = run_cli({kAnalysis, "sram", "--volume-edge", "16", "--out", file + "/sub"});
+  const CliResult s = run_cli({kAnalysis, "sram", "--volume-edge", "16", "--n", "4", "--out", file + "/sub"});
   EXPECT_EQ(s.exit_code, 2) << s.output;
   EXPECT_NE(s.output.find(file + ": is a file, not a directory"), std::string::npos) << s.output;
 }
