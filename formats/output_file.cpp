@@ -227,8 +227,6 @@ OutputFile::OutputFile(const std::string& path, bool durable) : path_(path), dur
     }
     return;
   }
-  if (const size_t slash = target_.find_last_of('/'); slash != std::string::npos && slash > 0)
-    create_output_directory(target_.substr(0, slash));  // the file's directory, as for directory outputs
   lock_path_ = target_ + ".lock";
   lock_fd_ = lock_output(path_, lock_path_);
   tmp_ = target_ + ".tmp." + std::to_string(::getpid());

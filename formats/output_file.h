@@ -64,8 +64,8 @@ bool output_is_stdout(const std::string& path);
 void install_output_file(const std::string& tmp_path, const std::string& path);
 
 // Output directories (docs/output-paths.md): every directory an output flag names (--png-dir,
-// --image-dir, --out DIR) and the directory of every output file is created with its missing parents,
-// like mkdir -p. An existing non-directory is refused (Error(dir, "", "is a file, not a directory")), a
+// --image-dir, --out DIR) is created with its missing parents, like mkdir -p; an output file's directory
+// must exist (as for a shell redirection). An existing non-directory is refused (Error(dir, "", "is a file, not a directory")), a
 // failed mkdir throws sys_error (bad input for EACCES/ENOTDIR..., I/O otherwise).
 void create_output_directory(const std::string& dir);
 

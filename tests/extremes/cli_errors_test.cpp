@@ -147,14 +147,10 @@ TEST(CliErrors, HelpListsShippedPresetsAndDefaults) {
     EXPECT_NE(report.output.find(d), std::string::npos) << d << " missing from analysis report --help";
 }
 
-// Output directories: created with their parents for directory flags and output files alike; a path
-// that is a file is refused (docs/output-paths.md).
+// Output directories: every directory flag creates its directory with its parents; a path that is a
+// file is refused (docs/output-paths.md).
 TEST(CliErrors, OutputDirectoriesAreCreatedTheSameWay) {
   TempDir dir;
-  const std::string report = dir.file("runs/today/r.json");
-  const CliResult r = run_cli({kReplay, "run", ci_trace(), "--config", paper(), "--report", report, "--quiet"});
-  EXPECT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_TRUE(fs::is_regular_file(report));
   const std::string images = dir.file("deep/images");
   const CliResult d = run_cli({kReplay, "run", ci_trace(), "--config", paper(), "--fidelity", "data", "--frames", "0",
                                "--image-dir", images, "--quiet"});
