@@ -1,5 +1,5 @@
 // Protobuf messages as JSON files (reports). Written with the proto field names (snake_case), every
-// field printed, by the output-path rules of output_file.h; read back with errors naming the file and problem.
+// field printed, counts as JSON numbers, by the output-path rules of output_file.h; read back with errors naming the file and problem.
 #pragma once
 #include <string>
 
@@ -7,8 +7,13 @@
 
 namespace volmem {
 
-std::string to_json(const google::protobuf::Message& msg);
+// Every 64-bit integer field is written as a JSON number (protobuf's JSON mapping would quote it),
+// except a value beyond 2^53, which stays a string so that no reader rounds it. pretty = false: one line.
+std::string to_json(const google::protobuf::Message& msg, bool pretty = true);
+// The rewrite to_json applies to protobuf's JSON text of a message of `type`.
+std::string unquote_int64_fields(const std::string& protobuf_json, const google::protobuf::Descriptor* type);
 void write_json_file(const std::string& path, const google::protobuf::Message& msg);
+// 64-bit integers may be numbers or strings (reports written before 2026-12-18 quote them).
 // Throws volmem::Error("<file>: <problem>") on a missing file, a directory, bad JSON, unknown fields.
 void read_json_file(const std::string& path, google::protobuf::Message* msg);
 

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "json_io.h"
 #include "json_text.h"
 #include "status.h"
 
@@ -32,7 +33,7 @@ std::string header_json(const pb::TraceHeader& header) {
   opt.preserve_proto_field_names = true;
   std::string out;
   if (!google::protobuf::util::MessageToJsonString(header, &out, opt).ok()) return "{}";
-  return out;
+  return unquote_int64_fields(out, header.GetDescriptor());  // counts as JSON numbers, like the rest
 }
 
 }  // namespace

@@ -190,7 +190,8 @@ TEST(Json, RoundTripWithProtoFieldNamesAndAllPrimitiveFields) {
   const std::string text = testing::read_all(dir.file("r.json"));
   EXPECT_TRUE(has(text, "\"tool_version\": \"0.1.0\"")) << text;  // snake_case, whitespace
   EXPECT_TRUE(has(text, "\"stall_cycles\"")) << text;
-  EXPECT_TRUE(has(text, "\"demand_miss\": \"0\"")) << "zero fields are printed: " << text;
+  EXPECT_TRUE(has(text, "\"demand_miss\": 0")) << "zero fields are printed, counts as numbers: " << text;
+  EXPECT_TRUE(has(text, "\"cycles\": 1099511627776")) << "a 64-bit count is a JSON number: " << text;
   EXPECT_TRUE(has(text, "\"frame_count\": 0")) << text;
   pb::ReplayReport back;
   read_json_file(dir.file("r.json"), &back);
@@ -199,6 +200,33 @@ TEST(Json, RoundTripWithProtoFieldNamesAndAllPrimitiveFields) {
   EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equivalent(back, r));
   EXPECT_EQ(back.totals().cycles(), uint64_t{1} << 40);
   EXPECT_EQ(to_json(back), to_json(r));
+}
+
+// Counts are JSON numbers up to 2^53 (exact in every reader), a larger 64-bit value stays a string;
+// a string field holding digits is never unquoted; both forms read back.
+TEST(Json, SixtyFourBitCountsAreNumbersUpTo2To53) {
+  TempDir dir;
+  pb::ReplayReport r;
+  r.mutable_totals()->set_cycles(uint64_t{1} << 53);
+  r.mutable_totals()->set_samples((uint64_t{1} << 53) + 1);
+  r.set_tool_version("12345");
+  r.add_models("678");
+  r.add_hazard_log()->set_found(UINT64_MAX);
+  const std::string text = to_json(r);
+  EXPECT_TRUE(has(text, "\"cycles\": 9007199254740992")) << text;
+  EXPECT_TRUE(has(text, "\"samples\": \"9007199254740993\"")) << "beyond 2^53 stays exact as a string: " << text;
+  EXPECT_TRUE(has(text, "\"found\": \"18446744073709551615\"")) << text;
+  EXPECT_TRUE(has(text, "\"tool_version\": \"12345\"")) << "a string field stays a string: " << text;
+  EXPECT_TRUE(has(text, "\"678\"")) << text;
+  testing::write_text(dir.file("new.json"), text);
+  pb::ReplayReport back;
+  read_json_file(dir.file("new.json"), &back);
+  EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equivalent(back, r));
+  // the quoted form of reports written before numbers
+  testing::write_text(dir.file("old.json"), "{\"totals\": {\"cycles\": \"123\", \"samples\": 45}}");
+  read_json_file(dir.file("old.json"), &back);
+  EXPECT_EQ(back.totals().cycles(), 123u);
+  EXPECT_EQ(back.totals().samples(), 45u);
 }
 
 TEST(Json, BadFilesAreErrorsNamingTheFile) {
