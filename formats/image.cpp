@@ -185,7 +185,7 @@ ImageDiff compare_images(const Image& reference, const Image& test) {
   }
   // Signal peak is 1 (values in [0,1]). Bit-different but numerically equal values (-0 vs +0) add no error.
   const double mse = sum_sq / (double(pixels) * 4);
-  d.psnr_db = mse > 0 ? std::min(998.0, 10 * std::log10(1.0 / mse)) : 999.0;
+  d.psnr_db = mse > 0 ? 10 * std::log10(1.0 / mse) : std::numeric_limits<double>::infinity();
   return d;
 }
 

@@ -25,8 +25,8 @@ void write_exact_image(const std::string& path, const Image& img);
 Image read_exact_image(const std::string& path);
 
 struct ImageDiff {
-  double psnr_db = 0;          // over RGB+A in [0,1]; 999 when identical
-  double max_abs_error = 0;
+  double psnr_db = 0;          // over RGB+A in [0,1]; +inf when identical (no bit differs)
+  double max_abs_error = 0;    // largest channel error, a fraction of full scale (channels in [0,1])
   uint64_t differing_pixels = 0;  // pixels with any channel bit-different
   uint64_t pixels = 0;
 };

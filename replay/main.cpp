@@ -29,7 +29,8 @@ int main(int argc, char** argv) {
   run->add_option("--set", sets, "override one config field: field.path=value (repeatable)");
   run->add_option("--frames", frames, "replay frames A:B (B exclusive), A:, :B or A; default all");
   run->add_option("--fidelity", fidelity, "data | timing | subcube | analytic (default timing)");
-  run->add_option("--image-dir", image_dir, "data fidelity: write replayed frames (PNG + exact) here");
+  run->add_option("--image-dir", image_dir, "data fidelity: write replayed frames here (frame_NNNNN.png + .exact; where a frame differs from the "
+                  "reference also frame_NNNNN.reference.png and .difference.png, named in the report); default: none");
   run->add_option("--threads", threads, "frames replayed in parallel (0 = all cores)");
   run->add_option("--report", report_path,
                   "write the JSON report here (- = stdout; the table then goes to stderr); a regular file is "

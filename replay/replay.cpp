@@ -55,7 +55,25 @@ struct FrameJob {
   FrameResult result;
   std::exception_ptr error;
   bool done = false;
+  float background[3] = {0, 0, 0};  // the trace's background colour, for the PNGs
 };
+
+// |reference - replayed| per colour channel, opaque, scaled so that the largest error of the frame
+// (max_abs_error, over all four channels) is white: a one-level error is as visible as a wrong
+// sub-cube. A NaN or infinite channel shows as full error, as compare_images counts it.
+Image difference_image(const Image& reference, const Image& replayed, double max_abs_error) {
+  Image out = make_image(reference.width, reference.height);
+  const double scale = max_abs_error > 0 ? 1.0 / max_abs_error : 0;
+  for (size_t p = 0; p < out.rgba.size() / 4; ++p) {
+    for (int c = 0; c < 3; ++c) {
+      double e = std::fabs(double(reference.rgba[p * 4 + c]) - double(replayed.rgba[p * 4 + c]));
+      if (!std::isfinite(e)) e = max_abs_error;
+      out.rgba[p * 4 + c] = float(std::min(1.0, e * scale));
+    }
+    out.rgba[p * 4 + 3] = 1;
+  }
+  return out;
+}
 
 std::string frame_file(const std::string& dir, uint32_t frame, const char* ext) {
   char name[64];
@@ -275,11 +293,12 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
       if (options.profile && config.segment_rows() == 0)  // work units are whole slices: no segment
         for (pb::WorkUnitProfile& e : *job.result.stats.mutable_profile()->mutable_units()) e.clear_segment();
       if (data) {
+        job.background[0] = float(h.renderer().background().x());
+        job.background[1] = float(h.renderer().background().y());
+        job.background[2] = float(h.renderer().background().z());
         if (!options.image_dir.empty()) {
           write_exact_image(frame_file(options.image_dir, f, "exact"), job.result.image);
-          float bg[3] = {float(h.renderer().background().x()), float(h.renderer().background().y()),
-                         float(h.renderer().background().z())};
-          write_png(frame_file(options.image_dir, f, "png"), render::flatten_over(job.result.image, bg));
+          write_png(frame_file(options.image_dir, f, "png"), render::flatten_over(job.result.image, job.background));
         }
       }
       samples_done += ft.sample_count();
@@ -340,19 +359,29 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
       const ImageDiff d = compare_images(ref, fr.image);
       pb::FrameImage* fi = r.mutable_image()->add_frames();
       fi->set_frame(first + i);
-      fi->mutable_comparison()->set_psnr_db(d.psnr_db);
-      fi->mutable_comparison()->set_max_abs_error(d.max_abs_error);
-      fi->mutable_comparison()->set_differing_pixels(d.differing_pixels);
-      fi->mutable_comparison()->set_pixels(d.pixels);
+      pb::ImageComparison* cmp = fi->mutable_comparison();
+      if (std::isfinite(d.psnr_db)) cmp->set_psnr_db(d.psnr_db);  // infinite: absent (JSON has no inf)
+      cmp->set_max_abs_error(d.max_abs_error);
+      cmp->set_differing_pixels(d.differing_pixels);
+      cmp->set_pixels(d.pixels);
+      cmp->set_identical(d.differing_pixels == 0);
+      if (d.differing_pixels > 0 && !options.image_dir.empty()) {
+        const float* bg = jobs[i].background;
+        fi->set_reference_png(frame_file(options.image_dir, first + i, "reference.png"));
+        fi->set_difference_png(frame_file(options.image_dir, first + i, "difference.png"));
+        write_png(fi->reference_png(), render::flatten_over(ref, bg));
+        write_png(fi->difference_png(), difference_image(ref, fr.image, d.max_abs_error));
+      }
       total_pixels += d.pixels;
       total_diff += d.differing_pixels;
       max_err = std::max(max_err, d.max_abs_error);
       // PSNR over all frames from the pooled mean squared error (4 channels, peak 1)
-      const double mse = d.psnr_db >= 999 ? 0 : std::pow(10.0, -d.psnr_db / 10.0);
+      const double mse = std::isfinite(d.psnr_db) ? std::pow(10.0, -d.psnr_db / 10.0) : 0;
       sq_weighted += mse * double(d.pixels);
       have_images = true;
     }
   }
+  r.set_hazards_not_logged(tot->hazards() - uint64_t(r.hazard_log_size()));
   tot->set_frame(first);
   tot->set_fps(tot->frame_seconds() > 0 ? frames / tot->frame_seconds() : 0);
   if (have_images) {
@@ -360,8 +389,9 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     im->set_pixels(total_pixels);
     im->set_differing_pixels(total_diff);
     im->set_max_abs_error(max_err);
+    im->set_identical(total_diff == 0);
     const double mse = total_pixels ? sq_weighted / double(total_pixels) : 0;
-    im->set_psnr_db(mse <= 0 ? 999 : std::min(999.0, -10.0 * std::log10(mse)));
+    if (mse > 0) im->set_psnr_db(-10.0 * std::log10(mse));  // absent when infinite (ImageComparison)
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   r.mutable_replay_speed()->set_wall_seconds(wall);

@@ -49,12 +49,20 @@ std::string report_table(const pb::ReplayReport& r) {
              "bits) = %.1f Kbit\n",
              s.cache_bits() / 1024.0, u(s.bank_voxels_total()), u(s.bank_voxels_per_unit()), s.mapper_bits() / 1024.0,
              u(s.mapper_entries()), s.mapper_entry_bits(), s.total_bits() / 1024.0);
-  if (r.has_image())
-    out += fmt("image: PSNR %.2f dB  max abs error %.6g  differing pixels %llu of %llu\n", r.image().psnr_db(),
-               r.image().max_abs_error(), u(r.image().differing_pixels()), u(r.image().pixels()));
+  if (r.has_image()) {
+    const pb::ImageReport& im = r.image();
+    if (im.identical())
+      out += fmt("image: identical to the reference (%llu pixels)\n", u(im.pixels()));
+    else
+      out += fmt("image: PSNR %s  max abs error %.6g of full scale  differing pixels %llu of %llu\n",
+                 im.has_psnr_db() ? fmt("%.2f dB", im.psnr_db()).c_str() : "inf (only -0/+0 differ)",
+                 im.max_abs_error(), u(im.differing_pixels()), u(im.pixels()));
+  }
   for (const pb::HazardEvent& h : r.hazard_log())
     out += fmt("hazard: frame %u slice %u sub-cube %llu bank %u slot %u held %lld\n", h.frame(), h.slice(),
                u(h.subcube()), h.bank(), h.slot(), h.found() == UINT64_MAX ? -1LL : (long long)h.found());
+  if (r.hazards_not_logged() > 0)
+    out += fmt("hazard: ... and %llu more (not logged; totals.hazards counts all)\n", u(r.hazards_not_logged()));
   out += fmt("replay speed: %.3g samples/s, %.3f s wall, %u threads\n", r.replay_speed().samples_per_second(),
              r.replay_speed().wall_seconds(), r.replay_speed().threads());
   return out;

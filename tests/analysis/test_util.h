@@ -33,7 +33,7 @@ inline pb::ReplayReport sample_report() {
   t->set_rdram_bytes(64000000);
   t->set_subcube_fills(500000);
   t->set_subcubes_touched(400000);
-  r.mutable_image()->set_psnr_db(999);
+  r.mutable_image()->set_identical(true);  // psnr_db absent: infinite
   r.mutable_image()->set_pixels(131072);
   r.mutable_sram()->set_cache_bits(201326592);
   r.mutable_sram()->set_mapper_bits(39845888);

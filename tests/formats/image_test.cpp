@@ -136,7 +136,7 @@ TEST(CompareImages, IdenticalImages) {
   EXPECT_EQ(d.differing_pixels, 0u);
   EXPECT_EQ(d.pixels, 16u * 9);
   EXPECT_EQ(d.max_abs_error, 0);
-  EXPECT_EQ(d.psnr_db, 999);
+  EXPECT_TRUE(std::isinf(d.psnr_db) && d.psnr_db > 0) << "identical images: infinite PSNR";
 }
 
 TEST(CompareImages, OneChangedPixel) {
@@ -164,7 +164,6 @@ TEST(CompareImages, TinyBitDifferenceCountsAndNaNIsMaximal) {
   EXPECT_EQ(d.differing_pixels, 2u);
   EXPECT_EQ(d.max_abs_error, 1.0);
   EXPECT_TRUE(std::isfinite(d.psnr_db));
-  EXPECT_LT(d.psnr_db, 999);
 }
 
 TEST(CompareImages, SizeMismatchThrows) {

@@ -230,8 +230,12 @@ TEST(ReplayData, ImageIdenticalWhenCorrectDamagedWhenUndersized) {
   const pb::ReplayReport bad = run("paper", {"cache.bank_size_percent_of_bound=12"}, Fidelity::kData);
   EXPECT_GT(bad.totals().hazards(), 0u);
   EXPECT_GT(bad.image().differing_pixels(), 0u) << "a hazard must really corrupt the image";
-  EXPECT_LT(bad.image().psnr_db(), 999);
-  // post-cache variants deliver the same data
+  ASSERT_TRUE(bad.image().has_psnr_db()) << "differing images have a finite PSNR";
+  EXPECT_LT(bad.image().psnr_db(), 200);
+  EXPECT_FALSE(bad.image().identical());
+  EXPECT_TRUE(good.image().identical());
+  EXPECT_FALSE(good.image().has_psnr_db()) << "identical images: psnr_db absent (infinite)";
+  EXPECT_EQ(bad.hazards_not_logged(), bad.totals().hazards() - uint64_t(bad.hazard_log_size()));  // post-cache variants deliver the same data
   for (const char* pc : {"post_cache.entries=0", "post_cache.entries=4", "post_cache.replacement=FIFO"}) {
     std::vector<std::string> sets = {pc};
     if (std::string(pc).find("FIFO") != std::string::npos) sets.push_back("post_cache.entries=3");
