@@ -5,6 +5,7 @@
 
 #include "format_util.h"
 #include "json_io.h"
+#include "json_writer.h"
 #include "output_file.h"
 #include "stall_causes.h"
 #include "status.h"
@@ -47,8 +48,9 @@ std::vector<MetricValue> report_metrics(const pb::ReplayReport& r) {
   if (r.has_image()) {
     const pb::ImageReport& im = r.image();
     add(m, "image.differing_pixels", "pixels", d(im.differing_pixels()), Worse::kHigher);
-    add(m, "image.max_abs_error", "levels", im.max_abs_error(), Worse::kHigher);
-    add(m, "image.psnr_db", "dB", im.psnr_db(), Worse::kLower);
+    add(m, "image.max_abs_error", "of full scale", im.max_abs_error(), Worse::kHigher);
+    // absent psnr_db: infinite (no channel differs; load_report turns the old 999 into that)
+    add(m, "image.psnr_db", "dB", im.has_psnr_db() ? im.psnr_db() : kOff, Worse::kLower);
   }
   add(m, "sram.cache_bits", "bits", d(r.sram().cache_bits()), Worse::kHigher);
   add(m, "sram.mapper_bits", "bits", d(r.sram().mapper_bits()), Worse::kHigher);
@@ -134,11 +136,11 @@ MetricComparison compare_metric(const MetricValue& b, const MetricValue& n, doub
   c.next = n;
   c.in_base = c.in_next = true;
   c.tolerance_pct = tolerance;
-  c.change = n.value - b.value;
+  c.change = n.value == b.value ? 0 : n.value - b.value;  // inf == inf (identical images): no change
   double denom = b.base == ChangeBase::kBaseCycles ? base_cycles : std::fabs(b.value);
   if (c.change == 0) {
     c.change_pct = 0;
-  } else if (denom == 0) {
+  } else if (denom == 0 || std::isinf(c.change) || std::isinf(denom)) {  // to or from an infinite PSNR
     c.change_pct = c.change > 0 ? kOff : -kOff;
   } else {
     c.change_pct = 100.0 * c.change / denom;
@@ -203,7 +205,11 @@ Comparison compare_reports(const pb::ReplayReport& base, const pb::ReplayReport&
 std::vector<std::string> Comparison::regressions() const {
   std::vector<std::string> r;
   for (const MetricComparison& c : rows) {
-    if (c.verdict == Verdict::kRegressed) {
+    if (c.verdict == Verdict::kRegressed && std::isinf(c.base.value - c.next.value)) {
+      // e.g. image.psnr_db from inf (identical) to 38.2: a percentage says nothing
+      r.push_back(c.base.name + " (" + format_number(c.base.value) + " -> " + format_number(c.next.value) + " " +
+                  c.base.unit + ")");
+    } else if (c.verdict == Verdict::kRegressed) {
       r.push_back(c.base.name + " (" + format_percent(c.change_pct) + " > " + format_number(c.tolerance_pct) +
                   "% allowed)");
     } else if (c.verdict == Verdict::kMissing) {
@@ -212,6 +218,22 @@ std::vector<std::string> Comparison::regressions() const {
   }
   return r;
 }
+
+namespace {
+
+// Reports written before 2026-12-18 stored an infinite PSNR as 999 and had no `identical` flag.
+template <class ImageFields>
+void normalize_legacy_psnr(ImageFields* im) {
+  if (im->has_psnr_db() && im->psnr_db() >= 999) im->clear_psnr_db();
+  if (im->differing_pixels() == 0) im->set_identical(true);
+}
+
+void normalize_legacy_image(pb::ImageReport* im) {
+  normalize_legacy_psnr(im);
+  for (pb::FrameImage& f : *im->mutable_frames()) normalize_legacy_psnr(f.mutable_comparison());
+}
+
+}  // namespace
 
 pb::ReplayReport load_report(const std::string& path) {
   pb::ReplayReport r;
@@ -228,6 +250,7 @@ pb::ReplayReport load_report(const std::string& path) {
     while (!problem.empty() && problem.back() == ' ') problem.pop_back();
     throw Error(e.file(), e.place(), problem, e.kind());
   }
+  if (r.has_image()) normalize_legacy_image(r.mutable_image());
   if (!r.has_totals()) throw Error(path, "totals", "not a replay report: it has no \"totals\" object");
   if (r.totals().samples() == 0 || r.totals().cycles() == 0)
     throw Error(path, "totals", "not a usable replay report: totals.samples and totals.cycles must be > 0");
@@ -277,6 +300,112 @@ std::string format_comparison_markdown(const Comparison& c, const std::string& b
                   comparison_table(c).to_markdown() + "\n";
   for (const std::string& n : c.notes) s += "Note: " + n + "\n\n";
   return s + "**" + summary_line(c).substr(0, summary_line(c).size() - 1) + "**\n";
+}
+
+namespace {
+
+const char* worse_name(Worse w) {
+  return w == Worse::kHigher ? "higher" : w == Worse::kLower ? "lower" : "neither";
+}
+
+// A JSON value for a number that may be infinite (JSON has no infinity).
+void json_value(JsonWriter& j, double v) {
+  if (std::isinf(v)) j.string(v > 0 ? "inf" : "-inf");
+  else j.number(v, 9);
+}
+
+std::string xml_escape(const std::string& s) {
+  std::string out;
+  for (char ch : s) {
+    switch (ch) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&apos;"; break;
+      default:
+        // XML 1.0 forbids most control characters; a file name could carry one
+        if (static_cast<unsigned char>(ch) < 0x20 && ch != '\t' && ch != '\n') out += '?';
+        else out += ch;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string format_comparison_json(const Comparison& c, const std::string& base_name,
+                                   const std::string& next_name) {
+  JsonWriter j;
+  const std::vector<std::string> regressions = c.regressions();
+  j.begin_object();
+  j.line(2).key("base").string(base_name);
+  j.line(2).key("new").string(next_name);
+  j.line(2).key("passed").boolean(regressions.empty());
+  j.line(2).key("regressions").begin_array();
+  for (const std::string& r : regressions) j.string(r);
+  j.end_array();
+  j.line(2).key("notes").begin_array();
+  for (const std::string& n : c.notes) j.string(n);
+  j.end_array();
+  j.line(2).key("metrics").begin_array();
+  for (const MetricComparison& m : c.rows) {
+    const MetricValue& any = m.in_base ? m.base : m.next;
+    j.line(4).begin_object().key("name").string(any.name).key("unit").string(any.unit);
+    j.key("worse").string(worse_name(any.worse));
+    j.key("base");
+    if (m.in_base) json_value(j, m.base.value); else j.number_text("null");
+    j.key("new");
+    if (m.in_next) json_value(j, m.next.value); else j.number_text("null");
+    j.key("change");
+    if (m.in_base && m.in_next) json_value(j, m.change); else j.number_text("null");
+    j.key("change_pct");
+    if (m.in_base && m.in_next) json_value(j, m.change_pct); else j.number_text("null");
+    j.key("change_of").string(any.base == ChangeBase::kBaseCycles ? "base cycles" : "base value");
+    j.key("tolerance_pct");
+    if (any.worse == Worse::kNeither || std::isinf(m.tolerance_pct)) j.number_text("null");
+    else j.number(m.tolerance_pct, 9);
+    j.key("verdict").string(verdict_name(m.verdict)).end_object();
+  }
+  j.line(2).end_array();
+  j.line(0).end_object();
+  return j.text() + "\n";
+}
+
+std::string format_comparison_junit(const Comparison& c, const std::string& base_name,
+                                    const std::string& next_name) {
+  size_t failures = 0, skipped = 0;
+  for (const MetricComparison& m : c.rows) {
+    failures += m.verdict == Verdict::kRegressed || m.verdict == Verdict::kMissing;
+    skipped += m.verdict == Verdict::kInfo;
+  }
+  const std::string suite = "volmem compare " + base_name + " vs " + next_name;
+  std::string x = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  x += "<testsuites name=\"" + xml_escape(suite) + "\" tests=\"" + std::to_string(c.rows.size()) +
+       "\" failures=\"" + std::to_string(failures) + "\">\n";
+  x += "  <testsuite name=\"" + xml_escape(suite) + "\" tests=\"" + std::to_string(c.rows.size()) +
+       "\" failures=\"" + std::to_string(failures) + "\" errors=\"0\" skipped=\"" + std::to_string(skipped) +
+       "\">\n";
+  const std::vector<std::string> regressions = c.regressions();
+  for (const MetricComparison& m : c.rows) {
+    const MetricValue& any = m.in_base ? m.base : m.next;
+    const std::string values = "base " + (m.in_base ? format_number(m.base.value) : std::string("-")) + ", new " +
+                               (m.in_next ? format_number(m.next.value) : std::string("-")) + " " + any.unit;
+    x += "    <testcase classname=\"volmem.compare\" name=\"" + xml_escape(any.name) + "\">";
+    if (m.verdict == Verdict::kRegressed || m.verdict == Verdict::kMissing) {
+      std::string why = values;
+      for (const std::string& r : regressions)
+        if (r.compare(0, any.name.size() + 2, any.name + " (") == 0) why = r + ": " + values;
+      x += "\n      <failure message=\"" + xml_escape(why) + "\" type=\"" + verdict_name(m.verdict) + "\"/>\n    ";
+    } else if (m.verdict == Verdict::kInfo) {
+      x += "\n      <skipped message=\"" + xml_escape("for information: " + values) + "\"/>\n    ";
+    } else {
+      x += "<system-out>" + xml_escape(std::string(verdict_name(m.verdict)) + ": " + values) + "</system-out>";
+    }
+    x += "</testcase>\n";
+  }
+  for (const std::string& n : c.notes) x += "    <system-err>" + xml_escape("note: " + n) + "</system-err>\n";
+  return x + "  </testsuite>\n</testsuites>\n";
 }
 
 }  // namespace volmem::analysis

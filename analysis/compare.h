@@ -74,6 +74,16 @@ std::string format_comparison_text(const Comparison& c, const std::string& base_
 std::string format_comparison_markdown(const Comparison& c, const std::string& base_name,
                                        const std::string& next_name);
 
+// The comparison as JSON (docs/ci-example.md): every metric with base, new, change, change_pct,
+// tolerance_pct and verdict; a value a report lacks is null, an infinite one (a PSNR of identical
+// images, a change from a base of 0) the string "inf" or "-inf"; tolerance_pct null when off.
+std::string format_comparison_json(const Comparison& c, const std::string& base_name,
+                                   const std::string& next_name);
+// The comparison as JUnit XML, one test case per metric (a regression or missing metric is a
+// failure, an informational metric is skipped), for CI systems that display test results.
+std::string format_comparison_junit(const Comparison& c, const std::string& base_name,
+                                    const std::string& next_name);
+
 // The defaults as text, for --help.
 std::string tolerance_help();
 
