@@ -164,7 +164,9 @@ void validate_bank_bound_options(const BankBoundOptions& o) {
   if (o.volume_edge < o.subcube_edge || o.volume_edge % o.subcube_edge)
     throw Error("", "--volume-edge", "volume edge must be a multiple of the sub-cube edge n");
   if (o.volume_edge / o.subcube_edge > 2048) throw Error("", "--volume-edge", "more than 2048 sub-cubes per axis");
-  if (o.banks < 3) throw Error("", "--banks", "need at least 3 banks (two readable, one writable)");
+  // two banks (one readable, one writable) are valid for the assignment model (MODEL.md §4-§5: R = B - 1
+  // readable banks) and what replay accepts; one bank cannot be read while it is filled
+  if (o.banks < 2) throw Error("", "--banks", "need at least 2 banks (one readable, one writable)");
   if (o.slice_phases.empty() && !o.paper_phase) throw Error("", "--phases", "no slice phase to try");
   for (double p : o.slice_phases)
     if (!(p >= 0 && p < 1)) throw Error("", "--phases", "slice phases must be in [0, 1) voxels");
@@ -437,9 +439,17 @@ ViewBound bound_for_view(const BankBoundOptions& o, const WorkUnitSets& sets, co
     return vb;
   }
   auto fits = [&](uint64_t slots) { return simulate_assignment(sets, count, slots, o.banks, o.lookahead).fits; };
-  // no bank below largest/R can hold the largest unit; a bank of `largest` always suffices
-  // (its fills span at most two banks, and residents outside them are refetched)
+  // no bank below largest/R can hold the largest unit; with R >= 2 a bank of `largest` always suffices
+  // (its fills span at most two banks, and residents outside them are refetched). With R = 1 a unit's
+  // fills must all land in one bank, so the upper end is found by doubling (a bank of every sub-cube
+  // of the volume fits: nothing is ever refilled).
   uint64_t lo = (vb.largest_unit + R - 1) / R, hi = vb.largest_unit;
+  if (R == 1) {
+    while (hi < count && !fits(hi)) {
+      lo = hi + 1;
+      hi = std::min(count, hi * 2);
+    }
+  }
   if (o.exhaustive) {
     uint64_t s = lo;
     while (s < hi && !fits(s)) ++s;

@@ -42,7 +42,7 @@ void register_bank_bound_command(CLI::App& app) {
                 "do not add each direction's PAPER-framing phase (slices centred on the volume centre)");
   sub->add_option("--eye-distance", opt->bb.eye_distance, "perspective eye distance from the centre, in volume edges")
       ->capture_default_str();
-  sub->add_option("--banks", opt->bb.banks, "banks per unit (a work unit must fit in banks-1)")->capture_default_str();
+  sub->add_option("--banks", opt->bb.banks, "banks per unit, >= 2 (a work unit must fit in banks-1)")->capture_default_str();
   sub->add_option("--lookahead", opt->bb.lookahead,
                   "model the renderer closing the open bank, prefetcher L work units ahead (-1: banks "
                   "close only when full, DESIGN §2.4)")->capture_default_str();
