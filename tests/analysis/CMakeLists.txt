@@ -34,3 +34,19 @@ volmem_gtest(analysis_profile_test LABEL analysis SOURCES profile_test.cpp LIBS 
 target_compile_definitions(analysis_profile_test PRIVATE TRACEGEN_BIN="$<TARGET_FILE:tracegen>"
                            REPLAY_BIN="$<TARGET_FILE:replay>" ANALYSIS_BIN="$<TARGET_FILE:analysis>")
 add_dependencies(analysis_profile_test tracegen replay analysis)
+
+# The copyable GitHub Actions workflow's gate step, run exactly as written (docs/ci/github-actions.yml).
+add_test(NAME analysis_ci_workflow
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/ci_workflow_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
+set_tests_properties(analysis_ci_workflow PROPERTIES LABELS analysis TIMEOUT 120)
+
+# Report values through the CLIs: counts as JSON numbers (old quoted reports still read), identical
+# images and PSNR, reference/difference images, hazards beyond the log, bank-bound --banks 2.
+add_test(NAME analysis_report_values
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/report_values_cli_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
+set_tests_properties(analysis_report_values PROPERTIES LABELS "analysis;replay" TIMEOUT 180)
+
+# docs/report-schema.md is generated from formats/report.proto and memory.proto: fails until regenerated.
+add_test(NAME analysis_report_schema_fresh
+         COMMAND python3 ${CMAKE_SOURCE_DIR}/scripts/report_schema.py --check)
+set_tests_properties(analysis_report_schema_fresh PROPERTIES LABELS analysis)
