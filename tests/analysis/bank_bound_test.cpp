@@ -274,8 +274,10 @@ TEST(BankBoundTest, RejectsBadOptions) {
   o = small(32, 3);
   EXPECT_THROW(validate_bank_bound_options(o), Error);  // odd n
   o = small(32, 4);
-  o.banks = 2;
+  o.banks = 1;  // a bank cannot be read while it is filled; two banks are valid (one readable)
   EXPECT_THROW(validate_bank_bound_options(o), Error);
+  o.banks = 2;
+  EXPECT_NO_THROW(validate_bank_bound_options(o));
 }
 
 }  // namespace
