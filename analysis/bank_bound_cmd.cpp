@@ -26,7 +26,7 @@ void register_bank_bound_command(CLI::App& app) {
                     "--segment-rows, every segment) fits in two banks, over many view directions; "
                     "compare with the analytic bound N^2*4n (segments: 3n*N*S_z)");
   sub->add_option("--volume-edge", opt->bb.volume_edge, "N, the volume edge in voxels")->required();
-  sub->add_option("--n", opt->bb.subcube_edge, "sub-cube edge n in object voxels (even)")->capture_default_str();
+  sub->add_option("--subcube-edge,--n", opt->bb.subcube_edge, "sub-cube edge n in object voxels (even)")->capture_default_str();
   sub->add_option("--directions", opt->bb.fibonacci_directions,
                   "K quasi-random (Fibonacci) directions on top of the axes, body and face diagonals")
       ->capture_default_str();

@@ -17,7 +17,7 @@ namespace volmem::analysis {
 void register_fidelity_command(CLI::App& app) {
   struct Options {
     std::string trace, config, json, markdown, frames, levels = "data,timing,subcube,analytic";
-    std::vector<std::string> overrides;
+    std::vector<std::string> overrides, set_files;
     unsigned threads = 0;
     bool quiet = false;
   };
@@ -26,17 +26,21 @@ void register_fidelity_command(CLI::App& app) {
       "fidelity", "Speed versus accuracy: run all fidelity levels on one trace and report each level's wall time, "
                   "speed-up over data and error against data in cycles, fps and each stall cause.");
   sub->add_option("trace", opt->trace, "trace file (tracegen record)")->required();
-  sub->add_option("--config", opt->config, "memory configuration (text format)")->required();
-  sub->add_option("--set", opt->overrides, "override one config field, e.g. --set cache.banks=4 (repeatable)");
+  sub->add_option("--config", opt->config, "memory config: a text-format file or a built-in preset name (paper, ...)")
+      ->required();
+  sub->add_option("--set", opt->overrides,
+                  "override one config field, e.g. --set cache.banks=4 (repeatable; applied after --set-file)");
+  sub->add_option("--set-file", opt->set_files,
+                  "overrides file: a partial config in text format, one --set per field (repeatable; default none)");
   sub->add_option("--frames", opt->frames, "replay frames A:B only (default all)");
   sub->add_option("--levels", opt->levels, "comma-separated levels; the first is the reference (default data,timing,subcube,analytic)");
-  sub->add_option("--threads", opt->threads, "frames replayed in parallel (0 = all cores)");
+  sub->add_option("--threads", opt->threads, "frames replayed in parallel (default 0 = all cores)");
   sub->add_option("--json", opt->json, "write the study as JSON (- = stdout; the table then goes to stderr)");
   sub->add_option("--markdown", opt->markdown, "write the tables as Markdown (- = stdout; the table then goes to stderr)");
   sub->add_flag("--quiet", opt->quiet, "no table on stdout");
   volmem::analysis::set_command_action(sub, [opt] {
     using namespace volmem;
-    pb::MemoryConfig config = replay::load_memory_config(opt->config, opt->overrides);
+    pb::MemoryConfig config = replay::load_memory_config(opt->config, replay::with_set_files(opt->set_files, opt->overrides));
     std::vector<replay::Fidelity> levels;
     std::string rest = opt->levels;
     while (!rest.empty()) {

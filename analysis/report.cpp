@@ -382,9 +382,21 @@ void plan_reuse(std::vector<Run>& runs, const std::string& scene_trace, const Tr
 }
 
 int write_design_space_report(const ReportOptions& o) {
-  const std::string presets = o.presets_dir.empty() ? std::string(VOLMEM_SOURCE_DIR) + "/configs/memory" : o.presets_dir;
-  const std::string paper = presets + "/paper.pbtxt";
-  if (!fs::is_regular_file(paper)) throw Error(paper, "", "the full design (paper.pbtxt) is missing from the presets");
+  // The presets as (name, config spec): the built-in ones by name (embedded, so the report runs from any
+  // directory and after install), or the .pbtxt files of --presets DIR.
+  std::vector<std::pair<std::string, std::string>> presets;
+  std::string paper = "paper";
+  if (o.presets_dir.empty()) {
+    for (const std::string& name : replay::memory_preset_names()) presets.emplace_back(name, name);
+  } else {
+    paper = o.presets_dir + "/paper.pbtxt";
+    if (!fs::is_regular_file(paper)) throw Error(paper, "", "the full design (paper.pbtxt) is missing from the presets");
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(o.presets_dir))
+      if (e.path().extension() == ".pbtxt") files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    for (const fs::path& f : files) presets.emplace_back(f.stem().string(), f.string());
+  }
   const DirectoryLock lock(o.out);  // one writer per report directory; creates it with its parents (output_file.h)
   const std::string dir = fs::absolute(o.out).string();
   TraceReader trace(o.trace);
@@ -404,12 +416,8 @@ int write_design_space_report(const ReportOptions& o) {
     r.x = x;
     runs.push_back(std::move(r));
   };
-  std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(presets))
-    if (e.path().extension() == ".pbtxt") files.push_back(e.path());
-  std::sort(files.begin(), files.end());
-  for (const fs::path& f : files)
-    add("preset", "preset-" + f.stem().string(), f.stem().string(), o.trace, f.string(), {"subcube_edge=" + std::to_string(trace_n)});
+  for (const auto& [name, spec] : presets)
+    add("preset", "preset-" + name, name, o.trace, spec, {"subcube_edge=" + std::to_string(trace_n)});
   // one mechanism off at a time, from the full design (paper.pbtxt: prefetch, non-blocking, post-caches, 2 pipelines)
   add("variant", "full", "full design (paper)", o.trace, paper, {});
   add("variant", "no-prefetch", "no prefetch (demand fetch)", o.trace, paper, {"prefetch.mode=NONE"});

@@ -12,7 +12,7 @@ namespace volmem::analysis {
 
 struct ReportOptions {
   std::string trace, out;
-  std::string presets_dir;            // default: <source>/configs/memory
+  std::string presets_dir;            // default: the built-in presets (configs/memory, embedded)
   std::string fidelity = "timing";
   unsigned jobs = 0;                  // 0 = all cores
   uint32_t segment_rows = 32;         // the "segments" variant

@@ -15,9 +15,9 @@ void register_report_command(CLI::App& app) {
                 "design, sweeps of banks, RDRAM latency and n; report.md + CSV + JSON + PNG plots");
   sub->add_option("--trace", opt->trace, "trace of the scene")->required();
   sub->add_option("--out", opt->out, "output directory")->required();
-  sub->add_option("--jobs", opt->jobs, "replays at once (default: all cores)");
+  sub->add_option("--threads,--jobs", opt->jobs, "replays at once (default 0 = all cores)");
   sub->add_option("--fidelity", opt->fidelity, "data | timing | subcube | analytic")->capture_default_str();
-  sub->add_option("--presets", opt->presets_dir, "directory of memory presets (default: the source tree's configs/memory)");
+  sub->add_option("--presets", opt->presets_dir, "directory of memory presets (*.pbtxt; default: the built-in presets, configs/memory)");
   sub->add_option("--segment-rows", opt->segment_rows, "S_z of the segments variant")->capture_default_str();
   // The sweeps' defaults stated from ReportOptions itself, so help and behaviour cannot differ.
   auto listed = [](const auto& values) {
@@ -30,7 +30,7 @@ void register_report_command(CLI::App& app) {
   sub->add_option("--latencies", opt->latencies_ns,
                   "RDRAM request latencies (ns) to sweep (default " + listed(opt->latencies_ns) + ")")
       ->delimiter(',');
-  sub->add_option("--n", opt->subcube_edges,
+  sub->add_option("--subcube-edge,--n", opt->subcube_edges,
                   "sub-cube edges to sweep, re-recording the scene for each (default " + listed(opt->subcube_edges) +
                       ")")
       ->delimiter(',');

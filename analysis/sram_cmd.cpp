@@ -21,7 +21,7 @@ void register_sram_command(CLI::App& app) {
               "bank sizes from the analytic bound N^2*4n and from the simulated bank-bound under both criteria "
               "(two-banks, one-bank); minimum marked");
   sub->add_option("--volume-edge", opt->sram.volume_edge, "N, the volume edge in voxels")->required();
-  sub->add_option("--n", opt->sram.n, "sub-cube edges to evaluate")->delimiter(',')->capture_default_str();
+  sub->add_option("--subcube-edge,--n", opt->sram.n, "sub-cube edges to evaluate")->delimiter(',')->capture_default_str();
   sub->add_option("--banks", opt->sram.banks, "B banks per unit")->capture_default_str();
   sub->add_flag("--analytic-only", opt->analytic_only, "skip the bank-bound simulation");
   sub->add_option("--max-subcubes-per-axis", opt->sram.max_subcubes_per_axis,

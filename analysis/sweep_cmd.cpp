@@ -7,6 +7,7 @@
 
 #include "commands.h"
 #include "output_file.h"
+#include "replay.h"
 #include "status.h"
 #include "sweep.h"
 #include "sweep_plot.h"
@@ -52,7 +53,7 @@ void print_summary(const std::string& dir, const SweepSpec& spec, const CollectO
 void register_sweep_command(CLI::App& app) {
   struct Options {
     SweepSpec spec;
-    std::vector<std::string> vary;
+    std::vector<std::string> vary, set_files;
     std::string out, replay_bin = default_replay_bin();
     unsigned jobs = 0;
     bool emit = false, quiet = false;
@@ -62,12 +63,17 @@ void register_sweep_command(CLI::App& app) {
       "sweep", "Replay the cross product of --vary values in parallel, one report per point in "
                "DIR/points/, summary in DIR/summary.csv and summary.json; resumes an interrupted sweep");
   sub->add_option("--trace", opt->spec.trace, "trace file (tracegen record)")->required();
-  sub->add_option("--config", opt->spec.config, "memory config (text format, configs/memory/)")->required();
+  sub->add_option("--config", opt->spec.config, "memory config: a text-format file or a built-in preset name (paper, ...)")
+      ->required();
   sub->add_option("--vary", opt->vary, "FIELD=V1,V2,... a config field (dotted path) and its values; repeatable")
       ->required();
-  sub->add_option("--set", opt->spec.fixed_overrides, "FIELD=VALUE fixed override for every point; repeatable");
+  sub->add_option("--set", opt->spec.fixed_overrides,
+                  "FIELD=VALUE fixed override for every point; repeatable (applied after --set-file)");
+  sub->add_option("--set-file", opt->set_files,
+                  "overrides file for every point: a partial config in text format, one --set per field it sets "
+                  "(repeatable; default none)");
   sub->add_option("--fidelity", opt->spec.fidelity, "data | timing | subcube | analytic")->capture_default_str();
-  sub->add_option("--jobs", opt->jobs, "points replayed at once (default: all cores)");
+  sub->add_option("--threads,--jobs", opt->jobs, "points replayed at once (default 0 = all cores)");
   sub->add_option("--out", opt->out, "output directory")->required();
   sub->add_flag("--emit-jobs", opt->emit,
                 "print one 'replay run' command per unfinished point (GNU parallel, Slurm array) and run "
@@ -79,6 +85,7 @@ void register_sweep_command(CLI::App& app) {
                 "version) differ from this sweep's; without it such a directory is refused");
   set_command_action(sub, [opt] {
     for (const std::string& v : opt->vary) opt->spec.axes.push_back(parse_vary(v));
+    opt->spec.fixed_overrides = replay::with_set_files(opt->set_files, opt->spec.fixed_overrides);
     check_sweep_trace(opt->spec);
     opt->spec.trace_identity = trace_fingerprint(opt->spec.trace);
     if (opt->emit) {

@@ -18,6 +18,8 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <cstring>
 #include <limits>
 
@@ -187,6 +189,12 @@ ImageDiff compare_images(const Image& reference, const Image& test) {
   const double mse = sum_sq / (double(pixels) * 4);
   d.psnr_db = mse > 0 ? 10 * std::log10(1.0 / mse) : std::numeric_limits<double>::infinity();
   return d;
+}
+
+std::string frame_file_path(const std::string& dir, uint32_t frame, const char* ext) {
+  char name[64];
+  std::snprintf(name, sizeof name, "frame_%05u.%s", frame, ext);
+  return (std::filesystem::path(dir) / name).string();
 }
 
 }  // namespace volmem

@@ -18,6 +18,10 @@ Image make_image(uint32_t width, uint32_t height);
 
 // PNG (8-bit RGBA, alpha stored as is): written to a temporary name and renamed.
 void write_png(const std::string& path, const Image& img);
+
+// DIR/frame_NNNNN.EXT: the one name every tool gives frame K's image file (tracegen --png-dir, replay
+// --image-dir), five digits so names sort in frame order up to 99999 frames.
+std::string frame_file_path(const std::string& dir, uint32_t frame, const char* ext);
 Image read_png(const std::string& path);
 
 // Exact form: bit-exact float32, so two renderings can be compared without quantisation.

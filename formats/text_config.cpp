@@ -10,6 +10,7 @@
 #include <charconv>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "json_io.h"
 #include "status.h"
@@ -121,11 +122,15 @@ std::string polish(const std::string& message, const std::string& text, int line
 
 }  // namespace
 
-void parse_text_config(const std::string& text, const std::string& name, gp::Message* msg) {
+namespace {
+
+void parse_text(const std::string& text, const std::string& name, gp::Message* msg,
+                gp::TextFormat::ParseInfoTree* locations) {
   msg->Clear();
   FirstErrorCollector errors;
   gp::TextFormat::Parser parser;
   parser.RecordErrorsTo(&errors);
+  if (locations) parser.WriteLocationsTo(locations);
   parser.AllowUnknownField(false);
   parser.AllowUnknownExtension(false);
   const bool ok = parser.ParseFromString(text, msg);
@@ -137,6 +142,64 @@ void parse_text_config(const std::string& text, const std::string& name, gp::Mes
     place = "line " + std::to_string(errors.line() + 1) + " col " +
             std::to_string(error_column(text, errors.line(), errors.column(), errors.message()) + 1);
   throw Error(name, place, polish(explain(errors.message(), *msg), text, errors.line(), errors.column()));
+}
+
+std::string scalar_text(const gp::Message& msg, const gp::FieldDescriptor* f) {
+  const gp::Reflection* r = msg.GetReflection();
+  using FD = gp::FieldDescriptor;
+  char buf[64];
+  switch (f->cpp_type()) {
+    case FD::CPPTYPE_INT32: return std::to_string(r->GetInt32(msg, f));
+    case FD::CPPTYPE_INT64: return std::to_string(r->GetInt64(msg, f));
+    case FD::CPPTYPE_UINT32: return std::to_string(r->GetUInt32(msg, f));
+    case FD::CPPTYPE_UINT64: return std::to_string(r->GetUInt64(msg, f));
+    // shortest text that reads back to the same value, so a file and the equivalent --set agree bit for bit
+    case FD::CPPTYPE_DOUBLE: return std::string(buf, std::to_chars(buf, buf + sizeof buf, r->GetDouble(msg, f)).ptr);
+    case FD::CPPTYPE_FLOAT: return std::string(buf, std::to_chars(buf, buf + sizeof buf, r->GetFloat(msg, f)).ptr);
+    case FD::CPPTYPE_BOOL: return r->GetBool(msg, f) ? "true" : "false";
+    case FD::CPPTYPE_STRING: return r->GetString(msg, f);
+    case FD::CPPTYPE_ENUM: return r->GetEnum(msg, f)->name();
+    case FD::CPPTYPE_MESSAGE: break;
+  }
+  return "";
+}
+
+// The set fields of msg as "a.b.c=value" assignments, in field order.
+void flatten(const gp::Message& msg, const std::string& prefix, const gp::TextFormat::ParseInfoTree* locations,
+             const std::string& path, std::vector<std::string>* out) {
+  std::vector<const gp::FieldDescriptor*> fields;
+  msg.GetReflection()->ListFields(msg, &fields);
+  for (const gp::FieldDescriptor* f : fields) {
+    if (f->is_repeated()) {
+      const int line = locations ? locations->GetLocation(f, 0).line : -1;
+      throw Error(path, line >= 0 ? "line " + std::to_string(line + 1) : "",
+                  "field " + prefix + f->name() + " is repeated; overrides set single fields only (as --set)");
+    }
+    if (f->cpp_type() == gp::FieldDescriptor::CPPTYPE_MESSAGE)
+      flatten(msg.GetReflection()->GetMessage(msg, f), prefix + f->name() + ".",
+              locations ? locations->GetTreeForNested(f, -1) : nullptr, path, out);
+    else
+      out->push_back(prefix + f->name() + "=" + scalar_text(msg, f));
+  }
+}
+
+}  // namespace
+
+void parse_text_config(const std::string& text, const std::string& name, gp::Message* msg) {
+  parse_text(text, name, msg, nullptr);
+}
+
+std::vector<std::string> read_override_file(const std::string& path, const gp::Message& prototype) {
+  const std::string text = read_file_bytes(path);
+  std::unique_ptr<gp::Message> partial(prototype.New());
+  gp::TextFormat::ParseInfoTree locations;
+  parse_text(text, path, partial.get(), &locations);
+  std::vector<std::string> assignments;
+  flatten(*partial, "", &locations, path, &assignments);
+  if (assignments.empty())
+    throw Error(path, "", "sets no field; an overrides file is a partial " + prototype.GetDescriptor()->name() +
+                              " in text format, e.g. cache { banks: 4 }");
+  return assignments;
 }
 
 void read_text_config(const std::string& path, gp::Message* msg) {

@@ -17,6 +17,14 @@ void read_text_config(const std::string& path, google::protobuf::Message* msg);
 // Same for text already in memory; `name` stands in for the file name in errors.
 void parse_text_config(const std::string& text, const std::string& name, google::protobuf::Message* msg);
 
+// An overrides file (--set-file F.pbtxt): a partial message in text format, e.g.
+//   cache { banks: 4 }  rdram { request_latency_ns: 60 }
+// read as prototype's type and returned as the "a.b.c=value" assignments apply_override takes, one per
+// field it sets (field order), so --set-file F and the equivalent --set flags give the same config.
+// Throws volmem::Error naming the file and line for what read_text_config refuses, for a repeated
+// field (--set sets single fields only) and for a file that sets no field.
+std::vector<std::string> read_override_file(const std::string& path, const google::protobuf::Message& prototype);
+
 // Applies "a.b.c=value" to msg: walks singular message fields, sets a scalar or enum (by name or
 // number) field. Throws volmem::Error ("--set a.b.c=value: <problem>") for unknown paths (listing
 // the valid fields at that level) and bad values.

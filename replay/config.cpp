@@ -9,6 +9,7 @@
 
 #include "did_you_mean.h"
 #include "replay.h"
+#include "scene.h"
 #include "status.h"
 #include "text_config.h"
 
@@ -30,22 +31,17 @@ Fidelity parse_fidelity(const std::string& s) {
   throw Error("", "--fidelity " + s, "unknown fidelity level (valid: data, timing, subcube, analytic)");
 }
 
-std::vector<std::string> shipped_memory_presets() {
-  std::vector<std::string> names;
-  const std::string list = VOLMEM_MEMORY_PRESETS;  // generated from configs/memory/*.pbtxt (CMakeLists.txt)
-  for (size_t pos = 0; pos < list.size();) {
-    const size_t comma = std::min(list.find(',', pos), list.size());
-    names.push_back(list.substr(pos, comma - pos));
-    pos = comma + 1;
-  }
+std::vector<std::string> memory_preset_names() {
+  std::vector<std::string> names = tracegen::embedded_config_names("memory");
+  std::sort(names.begin(), names.end());  // by name ("paper" before "paper-1-pipeline"), not by file name
   return names;
 }
 
 namespace {
 
-// A --config that does not exist: the closest .pbtxt beside it (papr.pbtxt -> paper.pbtxt) or, for a
-// bare name, the closest shipped preset, so a typo is named instead of only "No such file".
-void refuse_missing_config(const std::string& path) {
+// A --config file that does not exist: the closest .pbtxt beside it (papr.pbtxt -> paper.pbtxt) or the
+// closest built-in preset, so a typo is named instead of only "No such file".
+void refuse_missing_config_file(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (path.empty() || fs::exists(path, ec)) return;
@@ -59,21 +55,47 @@ void refuse_missing_config(const std::string& path) {
   std::string hint;
   if (const std::string near = closest_word(stem, siblings); !near.empty())
     hint = " (did you mean " + (p.has_parent_path() ? (p.parent_path() / (near + ".pbtxt")).string() : near + ".pbtxt") + "?)";
-  else if (const std::string preset = closest_word(stem, shipped_memory_presets()); !preset.empty())
-    hint = " (did you mean the shipped preset configs/memory/" + preset + ".pbtxt?)";
-  throw Error(path, "", "cannot open: No such file or directory" + hint + "; shipped presets: configs/memory/{" +
-                            join_words(shipped_memory_presets()) + "}.pbtxt");
+  else if (const std::string preset = closest_word(stem, memory_preset_names()); !preset.empty())
+    hint = " (did you mean the built-in preset " + preset + "?)";
+  throw Error(path, "", "cannot open: No such file or directory" + hint + "; built-in presets: " +
+                            join_words(memory_preset_names()));
 }
 
 }  // namespace
 
+// The same rule as tracegen's --path: an existing file, or anything that looks like a path, is read
+// as a file; a bare name is a built-in preset (configs/memory/NAME.pbtxt, embedded at build time so
+// it resolves from any directory, in the build tree and after install).
+void read_memory_config(const std::string& spec, pb::MemoryConfig* config) {
+  if (std::filesystem::exists(spec) || spec.find('/') != std::string::npos || spec.find(".pbtxt") != std::string::npos) {
+    refuse_missing_config_file(spec);
+    read_text_config(spec, config);
+  } else if (const char* text = tracegen::embedded_config("memory", spec)) {
+    parse_text_config(text, "configs/memory/" + spec + ".pbtxt", config);
+  } else {
+    const std::string near = closest_word(spec, memory_preset_names());
+    throw Error(spec, "", "no such memory config file or built-in preset" +
+                              (near.empty() ? std::string() : " (did you mean " + near + "?)") +
+                              " (presets: " + join_words(memory_preset_names()) + ")");
+  }
+}
+
 pb::MemoryConfig load_memory_config(const std::string& path, const std::vector<std::string>& overrides) {
-  refuse_missing_config(path);
   pb::MemoryConfig config;
-  read_text_config(path, &config);
+  read_memory_config(path, &config);
   for (const std::string& o : overrides) apply_override(o, &config);
-  validate_memory_config(config, overrides.empty() ? path : path + " (with --set overrides)");
+  validate_memory_config(config, overrides.empty() ? path : path + " (with --set/--set-file overrides)");
   return config;
+}
+
+std::vector<std::string> with_set_files(const std::vector<std::string>& set_files, const std::vector<std::string>& sets) {
+  std::vector<std::string> all;
+  for (const std::string& f : set_files) {
+    const pb::MemoryConfig prototype;
+    for (std::string& a : read_override_file(f, prototype)) all.push_back(std::move(a));
+  }
+  all.insert(all.end(), sets.begin(), sets.end());
+  return all;
 }
 
 namespace {

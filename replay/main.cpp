@@ -18,21 +18,25 @@ int main(int argc, char** argv) {
   CLI::App app{"volmem replay: run a trace through a configured memory system (replay/MODEL.md)"};
   app.require_subcommand(1);
   std::string trace_path, config_path, frames, fidelity = "timing", image_dir, report_path;
-  std::vector<std::string> sets;
+  std::vector<std::string> sets, set_files;
   unsigned threads = 0;
   bool quiet = false, profile = false, allow_volume_mismatch = false;
   CLI::App* run = app.add_subcommand("run", "replay a trace and report cycles, stalls, fps, SRAM");
   run->add_option("trace", trace_path, "trace file")->required();
-  run->add_option("--config", config_path, "memory config (text format); shipped presets: configs/memory/{" +
-                                                join_words(replay::shipped_memory_presets()) + "}.pbtxt")
+  run->add_option("--config", config_path,
+                  "memory config: a text-format file or a built-in preset name (configs/memory/*.pbtxt): " +
+                      join_words(replay::memory_preset_names()))
       ->required();
-  run->add_option("--set", sets, "override one config field: field.path=value (repeatable)");
+  run->add_option("--set", sets, "override one config field: field.path=value (repeatable; applied after --set-file)");
+  run->add_option("--set-file", set_files,
+                  "overrides file: a partial config in text format, e.g. cache { banks: 4 }, same as one --set per "
+                  "field it sets (repeatable, in order; default none)");
   run->add_option("--frames", frames, "replay frames A:B (B exclusive), A:, :B or A; default all");
   run->add_option("--fidelity", fidelity, "data | timing | subcube | analytic (default timing)");
   run->add_option("--image-dir", image_dir, "data fidelity: write replayed frames here (frame_NNNNN.png + .exact; where a frame differs from the "
                   "reference also frame_NNNNN.reference.png and .difference.png, named in the report); default: none");
-  run->add_option("--threads", threads, "frames replayed in parallel (0 = all cores)");
-  run->add_option("--report", report_path,
+  run->add_option("--threads", threads, "frames replayed in parallel (default 0 = all cores)");
+  run->add_option("--json,--report", report_path,
                   "write the JSON report here (- = stdout; the table then goes to stderr); a regular file is "
                   "replaced atomically, a symlink's target written, a device or FIFO streamed");
   run->add_flag("--profile", profile,
@@ -48,14 +52,15 @@ int main(int argc, char** argv) {
                 "trace (the report's volume_identity says MISMATCH); default: refuse");
   run->add_flag("--quiet", quiet, "no table and no progress on stdout/stderr");
   std::string describe_path;
-  std::vector<std::string> describe_sets;
+  std::vector<std::string> describe_sets, describe_set_files;
   CLI::App* describe = app.add_subcommand("describe-config", "print the effective config with all defaults");
-  describe->add_option("config", describe_path, "memory config")->required();
-  describe->add_option("--set", describe_sets, "override one config field (repeatable)");
+  describe->add_option("config", describe_path, "memory config: a file or a built-in preset name")->required();
+  describe->add_option("--set", describe_sets, "override one config field (repeatable; applied after --set-file)");
+  describe->add_option("--set-file", describe_set_files, "overrides file, as for run (repeatable; default none)");
 
   return run_cli(app, argc, argv, [&]() -> int {
     if (*describe) {
-      pb::MemoryConfig c = replay::load_memory_config(describe_path, describe_sets);
+      pb::MemoryConfig c = replay::load_memory_config(describe_path, replay::with_set_files(describe_set_files, describe_sets));
       replay::fill_defaults(&c);
       std::fputs(to_text(c).c_str(), stdout);
       return 0;
@@ -86,7 +91,7 @@ int main(int argc, char** argv) {
         std::fflush(stderr);
       };
     }
-    pb::MemoryConfig config = replay::load_memory_config(config_path, sets);
+    pb::MemoryConfig config = replay::load_memory_config(config_path, replay::with_set_files(set_files, sets));
     TraceReader trace(trace_path);
     pb::ReplayReport report = replay::run_replay(trace, config, o);
     if (o.progress) std::fprintf(stderr, "\n");

@@ -16,6 +16,7 @@
 #include "analytic.h"
 #include "engine.h"
 #include "rdram_channel.h"
+#include "image.h"
 #include "render_core.h"
 #include "output_file.h"
 #include "parallel_for.h"
@@ -76,9 +77,7 @@ Image difference_image(const Image& reference, const Image& replayed, double max
 }
 
 std::string frame_file(const std::string& dir, uint32_t frame, const char* ext) {
-  char name[64];
-  std::snprintf(name, sizeof name, "frame_%05u.%s", frame, ext);
-  return (std::filesystem::path(dir) / name).string();
+  return frame_file_path(dir, frame, ext);
 }
 
 // How `cores` threads share the frames (MODEL.md §10.2). At the timing level a frame can use two

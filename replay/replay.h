@@ -42,11 +42,19 @@ struct ReplayOptions {
   std::function<void(const Progress&)> progress;  // called from the coordinating thread, may be empty
 };
 
-// Loads a memory config (text format) and applies "--set" overrides in order, then validates it.
-// Errors name the file, line and field (or the override).
-// The shipped presets (configs/memory/NAME.pbtxt), by NAME.
-std::vector<std::string> shipped_memory_presets();
+// Loads a memory config and applies "--set" overrides in order, then validates it. `path` is a
+// text-format file, or a built-in preset's name ("paper": configs/memory/paper.pbtxt, embedded at build
+// time); an existing file or anything with a '/' or ".pbtxt" is read as a file. Errors name the file,
+// line and field (or the override); an unknown name lists the presets.
 pb::MemoryConfig load_memory_config(const std::string& path, const std::vector<std::string>& overrides);
+
+// The built-in memory presets' names (configs/memory/*.pbtxt stems), sorted.
+std::vector<std::string> memory_preset_names();
+
+// The overrides of --set-file F.pbtxt (each a partial MemoryConfig in text format, read_override_file in
+// text_config.h) followed by the --set assignments: the list load_memory_config applies in order, so a
+// --set on the command line wins over a --set-file, and a later file over an earlier one.
+std::vector<std::string> with_set_files(const std::vector<std::string>& set_files, const std::vector<std::string>& sets);
 
 // Checks ranges and combinations (n even and >= 2, banks >= 2, bank holds at least one sub-cube,
 // clock > 0, ...). Throws volmem::Error naming `source` and the field.

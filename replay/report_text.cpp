@@ -17,45 +17,62 @@ std::string fmt(const char* f, auto... args) {
 }
 unsigned long long u(uint64_t v) { return static_cast<unsigned long long>(v); }
 
+// The table's columns carry the report's JSON field names (`analysis compare`'s metric names: stall.<cause>
+// for totals.stall_cycles.<cause>), each over the unit compare gives it, so one vocabulary serves the
+// table, the JSON and compare.
+constexpr int kStallWidth = 22;  // fits "stall.port_contention"
+
 std::string row(const char* label, const pb::FrameStats& s) {
-  std::string out = fmt("%-6s %12llu %12llu %12llu %9.3f", label, u(s.samples()), u(s.cycles()),
+  std::string out = fmt("%-6s %12llu %12llu %12llu %10.3f", label, u(s.samples()), u(s.cycles()),
                         u(s.ideal_cycles()), s.fps());
-  for (const StallCause& c : kStallCauses) out += fmt(" %10llu", u(c.of(s.stall_cycles())));
-  return out + fmt(" %8llu %9llu %12llu %10llu\n", u(s.hazards()), u(s.subcube_fills()), u(s.main_cache_reads()),
+  for (const StallCause& c : kStallCauses) out += fmt(" %*llu", kStallWidth, u(c.of(s.stall_cycles())));
+  return out + fmt(" %8llu %13llu %16llu %15llu\n", u(s.hazards()), u(s.subcube_fills()), u(s.main_cache_reads()),
                    u(s.post_cache_hits()));
+}
+
+std::string header() {
+  std::string names = fmt("%-6s %12s %12s %12s %10s", "frame", "samples", "cycles", "ideal_cycles", "fps");
+  std::string units = fmt("%-6s %12s %12s %12s %10s", "", "(samples)", "(cycles)", "(cycles)", "(frames/s)");
+  for (const StallCause& c : kStallCauses) {
+    names += fmt(" %*s", kStallWidth, ("stall." + std::string(c.name)).c_str());
+    units += fmt(" %*s", kStallWidth, "(cycles)");
+  }
+  names += fmt(" %8s %13s %16s %15s\n", "hazards", "subcube_fills", "main_cache_reads", "post_cache_hits");
+  units += fmt(" %8s %13s %16s %15s\n", "(reads)", "(fills)", "(reads)", "(reads)");
+  return names + units;
 }
 }  // namespace
 
+// Sizes are IEC: MiB = 2^20 bytes, KiB = 2^10 bytes (SRAM bits / 8), as in `analysis sram` and report.md.
 std::string report_table(const pb::ReplayReport& r) {
   std::string out;
-  out += fmt("replay: %s  config %s  fidelity %s  frames %u..%u\n", r.trace().c_str(), r.config_name().c_str(),
+  out += fmt("replay: %s  config %s  fidelity %s  frames %u:%u\n", r.trace().c_str(), r.config_name().c_str(),
              r.fidelity().c_str(), r.frame_first(), r.frame_first() + r.frame_count());
-  out += fmt("%-6s %12s %12s %12s %9s", "frame", "samples", "cycles", "ideal", "fps");
-  for (const StallCause& c : kStallCauses) out += fmt(" %10s", c.column);
-  out += fmt(" %8s %9s %12s %10s\n", "hazards", "fills", "cache_reads", "pc_hits");
+  out += header();
   for (const pb::FrameStats& f : r.frames()) out += row(std::to_string(f.frame()).c_str(), f);
   out += row("total", r.totals());
   const pb::FrameStats& t = r.totals();
   if (t.cycles() > 0) {
     const pb::StallCycles& c = t.stall_cycles();
     const double k = 100.0 / double(t.cycles());
-    out += "stalls:";
+    out += "stalls (% of cycles):";
     for (const StallCause& sc : kStallCauses)
-      out += fmt("%s%s %.1f%%", &sc == &kStallCauses[0] ? " " : "  ", sc.name, double(sc.of(c)) * k);
-    out += fmt(" of cycles; rdram %.1f MB; %.2f fps\n", double(t.rdram_bytes()) / 1e6, t.fps());
+      out += fmt("%sstall.%s %.1f%%", &sc == &kStallCauses[0] ? " " : "  ", sc.name, double(sc.of(c)) * k);
+    out += fmt("; rdram_bytes %.1f MiB; fps %.2f\n", double(t.rdram_bytes()) / (1 << 20), t.fps());
   }
   const pb::SramCost& s = r.sram();
-  out += fmt("sram: cache %.1f Kbit (bank %llu voxels total, %llu per unit) + mapper %.1f Kbit (%llu entries x %u "
-             "bits) = %.1f Kbit\n",
-             s.cache_bits() / 1024.0, u(s.bank_voxels_total()), u(s.bank_voxels_per_unit()), s.mapper_bits() / 1024.0,
-             u(s.mapper_entries()), s.mapper_entry_bits(), s.total_bits() / 1024.0);
+  const double kib = 8.0 * 1024;  // bits per KiB
+  out += fmt("sram: cache %.1f KiB (bank %llu voxels total, %llu per unit) + mapper %.1f KiB (%llu entries x %u "
+             "bits) = %.1f KiB\n",
+             s.cache_bits() / kib, u(s.bank_voxels_total()), u(s.bank_voxels_per_unit()), s.mapper_bits() / kib,
+             u(s.mapper_entries()), s.mapper_entry_bits(), s.total_bits() / kib);
   if (r.has_image()) {
     const pb::ImageReport& im = r.image();
     if (im.identical())
       out += fmt("image: identical to the reference (%llu pixels)\n", u(im.pixels()));
     else
-      out += fmt("image: PSNR %s  max abs error %.6g of full scale  differing pixels %llu of %llu\n",
-                 im.has_psnr_db() ? fmt("%.2f dB", im.psnr_db()).c_str() : "inf (only -0/+0 differ)",
+      out += fmt("image: psnr_db %s  max_abs_error %.6g of full scale  differing_pixels %llu of %llu\n",
+                 im.has_psnr_db() ? fmt("%.2f", im.psnr_db()).c_str() : "inf (only -0/+0 differ)",
                  im.max_abs_error(), u(im.differing_pixels()), u(im.pixels()));
   }
   for (const pb::HazardEvent& h : r.hazard_log())

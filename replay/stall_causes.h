@@ -9,9 +9,9 @@
 namespace volmem::replay {
 
 struct StallCause {
-  const char* name;    // the StallCycles field: JSON key, CSV column, `analysis compare` metric stall.<name>
+  const char* name;    // the StallCycles field: JSON key, CSV column, `analysis compare` metric and
+                       // `replay run` table column stall.<name>
   const char* title;   // plot legends
-  const char* column;  // heading of `replay run`'s table column
   uint64_t (pb::StallCycles::*get)() const;
   void (pb::StallCycles::*set)(uint64_t);
 
@@ -19,11 +19,11 @@ struct StallCause {
 };
 
 inline constexpr std::array<StallCause, 5> kStallCauses = {{
-    {"demand_miss", "demand miss", "demand", &pb::StallCycles::demand_miss, &pb::StallCycles::set_demand_miss},
-    {"bank_wait", "bank wait", "bank_wait", &pb::StallCycles::bank_wait, &pb::StallCycles::set_bank_wait},
-    {"write_block", "write block", "write_blk", &pb::StallCycles::write_block, &pb::StallCycles::set_write_block},
-    {"bandwidth", "RDRAM bandwidth", "bandwidth", &pb::StallCycles::bandwidth, &pb::StallCycles::set_bandwidth},
-    {"port_contention", "port contention", "ports", &pb::StallCycles::port_contention,
+    {"demand_miss", "demand miss", &pb::StallCycles::demand_miss, &pb::StallCycles::set_demand_miss},
+    {"bank_wait", "bank wait", &pb::StallCycles::bank_wait, &pb::StallCycles::set_bank_wait},
+    {"write_block", "write block", &pb::StallCycles::write_block, &pb::StallCycles::set_write_block},
+    {"bandwidth", "RDRAM bandwidth", &pb::StallCycles::bandwidth, &pb::StallCycles::set_bandwidth},
+    {"port_contention", "port contention", &pb::StallCycles::port_contention,
      &pb::StallCycles::set_port_contention},
 }};
 // The rows follow the proto's field numbers 1..5 (tests/replay check names and count against the descriptor).

@@ -11,5 +11,5 @@ mkdir -p "$out"
 "$build/bin/tracegen" record --default-scene --out "$out/default.trace"
 "$build/bin/tracegen" info "$out/default.trace"
 "$build/bin/replay" run "$out/default.trace" --config configs/memory/paper.pbtxt --fidelity data \
-  --image-dir "$out/images" --report "$out/report.json"
+  --image-dir "$out/images" --json "$out/report.json"
 echo "demo: trace $out/default.trace, report $out/report.json, images in $out/images/"

@@ -45,7 +45,7 @@ run() {  # name config [--set ...]
     # run where the traces are, so that the committed reports name the trace relative ("views.trace"),
     # not by the scratch directory of the machine they were made on
     (cd "$work" && "$root/$bin/replay" run "$s.trace" --config "$root/$cfg" --threads 2 --quiet \
-      --report "$root/$out/reports/$name.$s.json" "$@")
+      --json "$root/$out/reports/$name.$s.json" "$@")
   done
 }
 for p in configs/memory/*.pbtxt; do run "$(basename "$p" .pbtxt)" "$p"; done
@@ -58,7 +58,7 @@ for s in views diagonal; do
   [ -s "$work/profile.$s.json" ] && continue
   log "replay paper --profile on $s"
   "$bin/replay" run "$work/$s.trace" --config configs/memory/paper.pbtxt --threads 2 --quiet --profile \
-    --report "$work/profile.$s.json"
+    --json "$work/profile.$s.json"
 done
 for view in 0:views:0 30:views:1 45:views:2 diagonal:diagonal:0; do
   IFS=: read -r name s k <<< "$view"
@@ -72,7 +72,7 @@ bb_edge=$(( N < 128 ? N : 128 ))  # the bound in N^2 n units barely moves with N
 for c in two-banks one-bank; do
   [ -s "$out/bank-bound-$c.json" ] && continue
   log "bank-bound N=$bb_edge --criterion $c"
-  "$bin/analysis" bank-bound --volume-edge "$bb_edge" --n 4 --criterion "$c" --threads 2 --json "$out/bank-bound-$c.json" >/dev/null
+  "$bin/analysis" bank-bound --volume-edge "$bb_edge" --subcube-edge 4 --criterion "$c" --threads 2 --json "$out/bank-bound-$c.json" >/dev/null
 done
 if [ ! -s "$out/sram/sram.json" ]; then
   log "sram N=$N"

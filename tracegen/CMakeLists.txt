@@ -1,9 +1,11 @@
 # volmem_tracegen library and the thin 'tracegen' CLI on top of it.
 
-# The shipped camera paths and transfer presets are embedded in the library, so presets work from any
-# working directory; the files under configs/ stay the single source.
+# The shipped camera paths, transfer presets and memory presets are embedded in the library, so a
+# preset name works from any working directory, in the build tree and after `cmake --install` alike;
+# the files under configs/ stay the single source (also installed to share/volmem/configs for reading).
 file(GLOB TRACEGEN_EMBEDDED CONFIGURE_DEPENDS
-     ${CMAKE_SOURCE_DIR}/configs/paths/*.pbtxt ${CMAKE_SOURCE_DIR}/configs/transfer/*.pbtxt)
+     ${CMAKE_SOURCE_DIR}/configs/paths/*.pbtxt ${CMAKE_SOURCE_DIR}/configs/transfer/*.pbtxt
+     ${CMAKE_SOURCE_DIR}/configs/memory/*.pbtxt)
 list(SORT TRACEGEN_EMBEDDED)
 set(TRACEGEN_EMBEDDED_BODY "")
 foreach(f ${TRACEGEN_EMBEDDED})

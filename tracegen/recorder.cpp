@@ -11,6 +11,7 @@
 
 #include "bricked_volume.h"
 #include "geometry.h"
+#include "image.h"
 #include "render_core.h"
 #include "renderer.h"
 #include "scene.h"
@@ -210,9 +211,7 @@ RecordSummary run_recording(const RecordRequest& req) {
       writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr);
     }
     if (!req.png_dir.empty()) {
-      char name[32];
-      std::snprintf(name, sizeof name, "frame_%04u.png", f);
-      write_png((std::filesystem::path(req.png_dir) / name).string(), render::flatten_over(rf.image, background));
+      write_png(frame_file_path(req.png_dir, f, "png"), render::flatten_over(rf.image, background));
     }
     renderer.recycle(std::move(rf));
     ++sum.frames;

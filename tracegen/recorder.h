@@ -18,7 +18,7 @@ struct RecordRequest {
   std::string path_spec;
   std::string transfer_spec;     // file or preset; empty: the volume's default preset
   std::string out;               // trace file; empty: do not write a trace
-  std::string png_dir;           // frames as PNG (frame_0000.png ...); empty: none
+  std::string png_dir;           // frames as PNG (frame_00000.png ..., frame_file_path); empty: none
   uint32_t width = 256, height = 256;
   // true: width/height were not asked for (no --image); the PAPER framing then uses its N x N, FIT
   // keeps width x height. false: PAPER refuses a width x height other than N x N.

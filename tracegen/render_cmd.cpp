@@ -16,7 +16,7 @@ void register_render_command(CLI::App& app) {
   auto st = std::make_shared<State>();
   CLI::App* cmd = app.add_subcommand("render", "render a volume along a camera path and write the frames as PNG");
   add_scene_options(cmd, &st->req, &st->text);
-  cmd->add_option("--png-dir", st->req.png_dir, "directory for frame_0000.png, frame_0001.png, ...")->required();
+  cmd->add_option("--png-dir", st->req.png_dir, "directory for frame_00000.png, frame_00001.png, ...")->required();
   cmd->add_option("--out", st->req.out, "also write the trace to this file");
   cmd->callback([st] {
     finish_scene_options(st->text, &st->req);

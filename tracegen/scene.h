@@ -10,8 +10,9 @@
 
 namespace volmem::tracegen {
 
-// The shipped configs (configs/paths/*.pbtxt, configs/transfer/*.pbtxt), embedded at build time.
-// kind is "paths" or "transfer"; returns nullptr if there is no such config.
+// The shipped configs (configs/paths/*.pbtxt, configs/transfer/*.pbtxt, configs/memory/*.pbtxt),
+// embedded at build time. kind is "paths", "transfer" or "memory"; returns nullptr if there is no such
+// config. Names are listed in sorted order.
 const char* embedded_config(const std::string& kind, const std::string& name);
 std::vector<std::string> embedded_config_names(const std::string& kind);
 

@@ -18,3 +18,11 @@ set_tests_properties(formats_frame_range_cli PROPERTIES LABELS formats TIMEOUT 3
 add_test(NAME formats_volume_path_cli
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/volume_path_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
 set_tests_properties(formats_volume_path_cli PROPERTIES LABELS formats TIMEOUT 300)
+# One vocabulary (README "Vocabulary"): canonical names and their aliases, frame file names, the replay
+# table's names and units, --config by preset name, --set-file
+add_test(NAME formats_vocabulary_cli
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/vocabulary_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
+set_tests_properties(formats_vocabulary_cli PROPERTIES LABELS formats TIMEOUT 600)
+add_test(NAME formats_vocabulary_docs
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/vocabulary_docs_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
+set_tests_properties(formats_vocabulary_docs PROPERTIES LABELS formats TIMEOUT 300)

@@ -8,5 +8,5 @@ bin=${1:-build/bin}
 [ $# -gt 0 ] && shift
 out=${CI_OUT:-$(mktemp -d)}
 "$bin/replay" run tests/data/ci/scene.trace --config configs/memory/paper.pbtxt --fidelity data \
-  --report "$out/new.json" --quiet "$@" || exit 2
+  --json "$out/new.json" --quiet "$@" || exit 2
 "$bin/analysis" compare tests/data/ci/baseline.json "$out/new.json" --markdown "$out/compare.md"
