@@ -46,6 +46,17 @@ add_subdirectory(replay)
 add_subdirectory(analysis)
 add_subdirectory(examples)
 
+# `cmake --install build --prefix P`: the tools in P/bin, the shipped configs in P/share/volmem/configs
+# (for reading and copying: the tools do not need them, preset names resolve from the copies embedded at
+# build time), the Python trace reader in P/${VOLMEM_PYTHON_INSTALL_DIR} (PYTHONPATH=that directory).
+include(GNUInstallDirs)
+set(VOLMEM_PYTHON_INSTALL_DIR "lib/python3/dist-packages" CACHE STRING
+    "where `cmake --install` puts the volmem_trace Python package, relative to the prefix")
+install(TARGETS tracegen replay analysis RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/volmem/configs FILES_MATCHING PATTERN "*.pbtxt")
+install(DIRECTORY python/volmem_trace DESTINATION ${VOLMEM_PYTHON_INSTALL_DIR}
+        FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
+
 enable_testing()
 add_subdirectory(tests)
 if(VOLMEM_BENCH)

@@ -26,3 +26,7 @@ set_tests_properties(formats_vocabulary_cli PROPERTIES LABELS formats TIMEOUT 60
 add_test(NAME formats_vocabulary_docs
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/vocabulary_docs_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
 set_tests_properties(formats_vocabulary_docs PROPERTIES LABELS formats TIMEOUT 300)
+# `cmake --install` into a temporary prefix; the installed tools and Python package used from elsewhere
+add_test(NAME formats_install
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${VOLMEM_PYTHON_INSTALL_DIR})
+set_tests_properties(formats_install PROPERTIES LABELS formats TIMEOUT 600)
