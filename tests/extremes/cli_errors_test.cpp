@@ -99,10 +99,9 @@ TEST(CliErrors, SpecsAndPresetsSayDidYouMean) {
        "no such transfer function file or preset (did you mean ct-bone?)"},
       {{kReplay, "run", ci_trace(), "--config", kSourceDir + "/configs/memory/papr.pbtxt"},
        "error: " + kSourceDir + "/configs/memory/papr.pbtxt: cannot open: No such file or directory (did you mean " +
-           kSourceDir + "/configs/memory/paper.pbtxt?); shipped presets: configs/memory/{conventional-dram, "},
+           kSourceDir + "/configs/memory/paper.pbtxt?); built-in presets: conventional-dram, "},
       {{kReplay, "describe-config", "hbm"},
-       "error: hbm: cannot open: No such file or directory (did you mean the shipped preset "
-       "configs/memory/hbm2.pbtxt?)"},
+       "error: hbm: no such memory config file or built-in preset (did you mean hbm2?) (presets: conventional-dram, "},
   };
   for (const SpecCase& c : cases) {
     const CliResult r = run_cli(c.argv);

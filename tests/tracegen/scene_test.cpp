@@ -46,7 +46,8 @@ TEST(CameraPath, InlineOrbitKeys) {
 TEST(CameraPath, InlineErrorsListValidKeys) {
   const std::string e = error_of([] { vt::load_camera_path("orbit:frames=4,elevaton=20"); });
   EXPECT_NE(e.find("elevaton"), std::string::npos) << e;
-  EXPECT_NE(e.find("valid keys: frames, elevation"), std::string::npos) << e;
+  EXPECT_NE(e.find("valid keys: frames, framing, elevation"), std::string::npos) << e;
+  EXPECT_NE(e.find("did you mean elevation?"), std::string::npos) << e;
   EXPECT_NE(error_of([] { vt::load_camera_path("orbit:frames=0"); }).find("frames"), std::string::npos);
   EXPECT_NE(error_of([] { vt::load_camera_path("orbit:fov=abc"); }).find("not a number"), std::string::npos);
   EXPECT_NE(error_of([] { vt::load_camera_path("orbit:elevation=90"); }).find("elevation"), std::string::npos);
