@@ -26,9 +26,20 @@ function(volmem_gtest name)
                        DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# A shell test of the CLIs (tests/common/cli_test.sh): `sh SCRIPT BIN_DIR SOURCE_DIR`, with its labels
+# (a ;-list) and timeout in seconds.
+function(volmem_cli_test name script labels timeout)
+  add_test(NAME ${name} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/${script} $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
+  set_tests_properties(${name} PROPERTIES LABELS "${labels}" TIMEOUT ${timeout})
+endfunction()
+
 foreach(sub container formats tracegen replay reference fidelity analysis extremes interop paper)
   add_subdirectory(${sub})  # a missing or renamed directory fails the configure step
 endforeach()
+# The docs' command lines against the tools: every flag README.md and docs/ write exists (docs_flags_test.py)
+add_test(NAME docs_flags COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/common/docs_flags_test.py
+                                 $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
+set_tests_properties(docs_flags PROPERTIES LABELS "formats;interop" TIMEOUT 120)
 # Fuzz targets: always built as the plain regression driver fuzz_regress; as libFuzzer targets only
 # with -DVOLMEM_FUZZ=ON and clang (tests/fuzz/CMakeLists.txt says how; scripts/fuzz.sh runs them)
 option(VOLMEM_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang and -fsanitize=fuzzer-no-link flags)" OFF)

@@ -7,20 +7,16 @@ target_compile_definitions(analysis_test PRIVATE ANALYSIS_BIN="$<TARGET_FILE:ana
 add_dependencies(analysis_test analysis)
 
 # The worked CI example of docs/ci-example.md, on the committed trace and baseline report.
-add_test(NAME analysis_ci_example
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/ci_example_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
-set_tests_properties(analysis_ci_example PROPERTIES LABELS analysis TIMEOUT 120)
+volmem_cli_test(analysis_ci_example ci_example_test.sh analysis 120)
 
 # analysis report --out over an earlier report: same inputs reused, another trace/fidelity refused
 # (exit 2), --force makes the results again, the n sweep's re-recorded traces included.
-add_test(NAME analysis_report_reuse
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/report_reuse_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
-set_tests_properties(analysis_report_reuse PROPERTIES LABELS analysis TIMEOUT 300)
+volmem_cli_test(analysis_report_reuse report_reuse_test.sh analysis 300)
 
 # analysis sweep through the CLI: the table, the plots per varied field, a stale directory refused.
-add_test(NAME analysis_sweep_cli
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/sweep_cli_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
-set_tests_properties(analysis_sweep_cli PROPERTIES LABELS analysis TIMEOUT 300)
+volmem_cli_test(analysis_sweep_cli sweep_cli_test.sh analysis 300)
+# docs/analysis/sweep.md's example run as written, its output compared with the page
+volmem_cli_test(analysis_sweep_docs sweep_docs_test.sh analysis 300)
 
 # bank-bound against replay: the worst view's trace replays hazard-free at each criterion's bound
 # and with hazards at half the two-banks bound.
@@ -36,15 +32,11 @@ target_compile_definitions(analysis_profile_test PRIVATE TRACEGEN_BIN="$<TARGET_
 add_dependencies(analysis_profile_test tracegen replay analysis)
 
 # The copyable GitHub Actions workflow's gate step, run exactly as written (docs/ci/github-actions.yml).
-add_test(NAME analysis_ci_workflow
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/ci_workflow_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
-set_tests_properties(analysis_ci_workflow PROPERTIES LABELS analysis TIMEOUT 120)
+volmem_cli_test(analysis_ci_workflow ci_workflow_test.sh analysis 120)
 
 # Report values through the CLIs: counts as JSON numbers (old quoted reports still read), identical
 # images and PSNR, reference/difference images, hazards beyond the log, bank-bound --banks 2.
-add_test(NAME analysis_report_values
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/report_values_cli_test.sh $<TARGET_FILE_DIR:analysis> ${CMAKE_SOURCE_DIR})
-set_tests_properties(analysis_report_values PROPERTIES LABELS "analysis;replay" TIMEOUT 180)
+volmem_cli_test(analysis_report_values report_values_cli_test.sh "analysis;replay" 180)
 
 # docs/report-schema.md is generated from formats/report.proto and memory.proto: fails until regenerated.
 add_test(NAME analysis_report_schema_fresh

@@ -3,11 +3,8 @@
 # design (no prefetch) fails with exit 1 naming fps, an undersized bank (hazards, corrupted image)
 # fails with exit 1 naming hazards and differing pixels. Usage: ci_example_test.sh BIN_DIR SOURCE_DIR
 set -u
-bin=$1
+. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail()
 cd "$2" || exit 1
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
 CI_OUT=$work sh tests/data/ci/check.sh "$bin" >"$work/same.out" 2>&1; rc=$?
 [ $rc = 0 ] || { cat "$work/same.out"; fail "baseline check exited $rc, want 0"; }
 CI_OUT=$work sh tests/data/ci/check.sh "$bin" --set prefetch.mode=NONE >"$work/slow.out" 2>&1; rc=$?

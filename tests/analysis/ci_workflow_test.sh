@@ -6,11 +6,7 @@
 # (exit 1, the regression in all three) against a baseline that was faster.
 # Usage: ci_workflow_test.sh BIN_DIR SOURCE_DIR
 set -u
-bin=$1
-src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail()
 python3 -c '
 import sys, yaml
 wf = yaml.safe_load(open(sys.argv[1]))

@@ -5,11 +5,7 @@
 # again, so report.md never shows an older scene's numbers. The n sweep's re-recorded traces follow
 # the same rule. Usage: report_reuse_test.sh BIN_DIR SOURCE_DIR
 set -u
-bin=$1
-src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail()
 record() {  # volume spec -> $work/scene.trace
   "$bin/tracegen" record --volume "$1" --path orbit:frames=1 --image 24x24 --out "$work/scene.trace" --quiet ||
     fail "record $1"

@@ -8,11 +8,8 @@
 # - analysis bank-bound --banks 2 runs (one readable bank, one writable).
 # Usage: report_values_cli_test.sh BIN_DIR SOURCE_DIR
 set -u
-bin=$1
+. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail()
 cd "$2" || exit 1
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
 trace=tests/data/ci/scene.trace
 
 "$bin/replay" run $trace --config configs/memory/paper.pbtxt --fidelity data --report "$work/good.json" \

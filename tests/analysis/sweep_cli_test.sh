@@ -5,11 +5,7 @@
 # point and what differs, and --force replays it; collect prints the same table.
 # Usage: sweep_cli_test.sh BIN_DIR SOURCE_DIR
 set -u
-bin=$1
-src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail()
 trace=$src/tests/data/ci/scene.trace
 cd "$work" || exit 1
 sweep() {  # config, extra args...

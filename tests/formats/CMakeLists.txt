@@ -7,25 +7,15 @@ volmem_gtest(formats_config_test LABEL formats SOURCES config_test.cpp LIBS volm
 volmem_gtest(formats_mutation_test LABEL formats EXTRA_LABELS extremes SOURCES mutation_test.cpp LIBS volmem_formats)
 # output paths by kind (regular, symlink, FIFO, device, socket, -, full disk, locks) and the volume hash
 volmem_gtest(formats_output_paths_test LABEL formats SOURCES output_paths_test.cpp LIBS volmem_formats)
-add_test(NAME formats_output_paths_cli
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/output_paths_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
-set_tests_properties(formats_output_paths_cli PROPERTIES LABELS formats TIMEOUT 600)
+volmem_cli_test(formats_output_paths_cli output_paths_cli_test.sh formats 600)
 # --frames (formats/frame_range.h): every form and refusal; the tools refuse a range beyond the trace
 volmem_gtest(formats_frame_range_test LABEL formats SOURCES frame_range_test.cpp LIBS volmem_formats)
-add_test(NAME formats_frame_range_cli
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/frame_range_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
-set_tests_properties(formats_frame_range_cli PROPERTIES LABELS formats TIMEOUT 300)
-add_test(NAME formats_volume_path_cli
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/volume_path_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
-set_tests_properties(formats_volume_path_cli PROPERTIES LABELS formats TIMEOUT 300)
+volmem_cli_test(formats_frame_range_cli frame_range_cli_test.sh formats 300)
+volmem_cli_test(formats_volume_path_cli volume_path_cli_test.sh formats 300)
 # One vocabulary (README "Vocabulary"): canonical names and their aliases, frame file names, the replay
 # table's names and units, --config by preset name, --set-file
-add_test(NAME formats_vocabulary_cli
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/vocabulary_cli_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
-set_tests_properties(formats_vocabulary_cli PROPERTIES LABELS formats TIMEOUT 600)
-add_test(NAME formats_vocabulary_docs
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/vocabulary_docs_test.sh $<TARGET_FILE_DIR:replay> ${CMAKE_SOURCE_DIR})
-set_tests_properties(formats_vocabulary_docs PROPERTIES LABELS formats TIMEOUT 300)
+volmem_cli_test(formats_vocabulary_cli vocabulary_cli_test.sh formats 600)
+volmem_cli_test(formats_vocabulary_docs vocabulary_docs_test.sh formats 300)
 # `cmake --install` into a temporary prefix; the installed tools and Python package used from elsewhere
 add_test(NAME formats_install
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${VOLMEM_PYTHON_INSTALL_DIR})

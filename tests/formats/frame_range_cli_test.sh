@@ -3,11 +3,7 @@
 # 3-frame CI trace with exit 2 (bad input) and name the range, instead of clipping it to 0:3.
 # Usage: frame_range_cli_test.sh BIN_DIR SOURCE_DIR
 set -u
-bin=$1
-src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail()
 trace=$src/tests/data/ci/scene.trace
 cfg=$src/configs/memory/paper.pbtxt
 

@@ -5,11 +5,7 @@
 # a file or a sweep directory refused (exit 4, naming the holder); the volume identity check.
 # Usage: output_paths_cli_test.sh BIN_DIR SOURCE_DIR
 set -u
-bin=$1
-src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail()
 skip() { echo "SKIP: $*"; }
 cd "$work" || exit 1
 cfg=$src/configs/memory/paper.pbtxt

@@ -3,15 +3,9 @@
 # directory with the built tools on PATH; every command must succeed.
 # Usage: vocabulary_docs_test.sh BIN_DIR SOURCE_DIR
 set -u
-bin=$(cd "$1" && pwd)
-src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
-awk '/<!-- example: vocabulary/ { found = 1; next }
-     found && /^```sh/ { inside = 1; next }
-     inside && /^```/ { exit }
-     inside { print }' "$src/README.md" >"$work/example.sh"
+. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail(), docs_example
+bin=$(cd "$bin" && pwd)
+docs_example "$src/README.md" vocabulary >"$work/example.sh"
 [ "$(grep -c . "$work/example.sh")" -ge 3 ] || fail "no example block found in README.md"
 cd "$work" || exit 1
 PATH="$bin:$PATH" sh -e -x ./example.sh >"$work/out" 2>&1 || { cat "$work/out"; fail "the README example failed"; }

@@ -6,11 +6,7 @@
 # --volume is still held to the recorded content hash.
 # Usage: volume_path_cli_test.sh BIN_DIR SOURCE_DIR
 set -u
-bin=$1
-src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail()
 cfg=$src/configs/memory/paper.pbtxt
 
 # A 16^3 uint8 ramp, recorded with a relative path from inside its directory.
