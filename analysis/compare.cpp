@@ -1,5 +1,6 @@
 #include "compare.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -25,6 +26,10 @@ bool starts_with(const std::string& s, const std::string& prefix) {
 }
 
 }  // namespace
+
+double ms_per_frame(const pb::ReplayReport& r, double cycles) {
+  return cycles / (r.config().clock_mhz() * 1e3) / std::max(1, r.frames_size());
+}
 
 std::vector<MetricValue> report_metrics(const pb::ReplayReport& r) {
   std::vector<MetricValue> m;

@@ -31,6 +31,10 @@ struct MetricValue {
 // The metrics of a report in table order; image.* only when the report has an image comparison.
 std::vector<MetricValue> report_metrics(const pb::ReplayReport& report);
 
+// Milliseconds per frame of `cycles` counted over the whole report (e.g. its total cycles, or one stall
+// cause), at the config's pipeline clock; the frame count is at least 1.
+double ms_per_frame(const pb::ReplayReport& report, double cycles);
+
 // Default tolerance in percent for a metric name (documented in --help and docs/ci-example.md):
 // 1% for timing and traffic, 0 for hazards, image metrics and SRAM bits.
 double default_tolerance_pct(const std::string& metric);

@@ -55,12 +55,6 @@ constexpr int kCauses = int(kStallCauses.size());
 
 uint64_t stall(const pb::ReplayReport& r, int cause) { return kStallCauses[size_t(cause)].of(r.totals().stall_cycles()); }
 
-uint32_t frames_of(const pb::ReplayReport& r) { return std::max<uint32_t>(1, r.frames_size()); }
-
-// milliseconds per frame for a cycle count of the whole run
-double ms_per_frame(const pb::ReplayReport& r, double cycles) {
-  return cycles / (r.config().clock_mhz() * 1e3) / frames_of(r);
-}
 
 std::string pct(double part, double whole) { return whole > 0 ? format_number(100.0 * part / whole, 3) + "%" : "-"; }
 std::string ratio(double a, double b) { return b > 0 ? format_number(a / b, 4) : "-"; }

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <map>
 
+#include "compare.h"
 #include "format_util.h"
 #include "json_io.h"
 #include "plot.h"
@@ -17,10 +18,7 @@ namespace {
 
 using replay::kStallCauses;
 
-double frame_ms(const pb::ReplayReport& r) {
-  const double frames = std::max(1, r.frames_size());
-  return r.config().clock_mhz() > 0 ? double(r.totals().cycles()) / (r.config().clock_mhz() * 1e3) / frames : 0;
-}
+double frame_ms(const pb::ReplayReport& r) { return ms_per_frame(r, double(r.totals().cycles())); }
 
 double stall_pct(const pb::ReplayReport& r, const replay::StallCause& c) {
   const double cycles = double(r.totals().cycles());
