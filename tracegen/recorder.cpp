@@ -32,16 +32,18 @@ class Progress {
   Progress(bool enabled, uint32_t frames) : enabled_(enabled && isatty(2)), frames_(frames) {
     start_ = last_ = std::chrono::steady_clock::now();
   }
-  void update(uint32_t frame, uint32_t slice, uint32_t slices, uint64_t samples_total) {
+  // done of total: the renderer's units of work within the frame (row chunks, or slices with shadows)
+  void update(uint32_t frame, uint32_t done_in_frame, uint32_t total_in_frame, uint64_t samples_total) {
     if (!enabled_) return;
     const auto now = std::chrono::steady_clock::now();
-    if (slice != slices && now - last_ < std::chrono::milliseconds(200)) return;
+    if (done_in_frame != total_in_frame && now - last_ < std::chrono::milliseconds(200)) return;
     last_ = now;
     const double elapsed = std::chrono::duration<double>(now - start_).count();
-    const double done = (frame + (slices ? double(slice) / slices : 1.0)) / frames_;
+    const double in_frame = total_in_frame ? double(done_in_frame) / total_in_frame : 1.0;
+    const double done = (frame + in_frame) / frames_;
     const double eta = done > 0 ? elapsed * (1 - done) / done : 0;
-    std::fprintf(stderr, "\rframe %u/%u  slice %u/%u  %.1f M samples/s  ETA %02d:%02d   ", frame + 1, frames_, slice,
-                 slices, elapsed > 0 ? samples_total / elapsed / 1e6 : 0.0, int(eta) / 60, int(eta) % 60);
+    std::fprintf(stderr, "\rframe %u/%u  %3.0f %%  %.1f M samples/s  ETA %02d:%02d   ", frame + 1, frames_,
+                 100 * in_frame, elapsed > 0 ? samples_total / elapsed / 1e6 : 0.0, int(eta) / 60, int(eta) % 60);
     std::fflush(stderr);
   }
   void finish() {
@@ -200,8 +202,8 @@ RecordSummary run_recording(const RecordRequest& req) {
     opt.record_voxels = req.record_voxels;
     opt.shade = req.reference_image || !req.png_dir.empty();
     const uint64_t before = sum.samples;
-    opt.progress = [&](uint32_t slice, uint32_t slices, uint64_t samples) {
-      progress.update(f, slice, slices, before + samples);
+    opt.progress = [&](uint32_t done, uint32_t total, uint64_t samples) {
+      progress.update(f, done, total, before + samples);
     };
     RenderedFrame rf = renderer.render(f, cameras[f], opt);
     sum.samples += rf.trace.info.sample_count();

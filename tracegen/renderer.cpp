@@ -1,6 +1,7 @@
 #include "renderer.h"
 
 #include <algorithm>
+#include <atomic>
 #include <barrier>
 #include <exception>
 #include <mutex>
@@ -11,73 +12,33 @@
 namespace volmem::tracegen {
 namespace {
 
-// Set of sub-cube ids touched by the current row: open addressing with a generation stamp, so clearing
-// for the next row is O(1). Grows (rarely, never per sample) when half full.
-class RowSubcubeSet {
- public:
-  RowSubcubeSet() { resize(1024); }
-  void clear() {
-    if (++stamp_ == 0) {  // wrapped: really clear
-      std::fill(stamps_.begin(), stamps_.end(), 0u);
-      stamp_ = 1;
-    }
-    count_ = 0;
-  }
-  // True if id was not in the set (and inserts it).
-  bool insert(uint64_t id) {
-    if (2 * (count_ + 1) > keys_.size()) grow();
-    size_t h = size_t((id * 0x9E3779B97F4A7C15ull) >> 20) & mask_;
-    while (stamps_[h] == stamp_) {
-      if (keys_[h] == id) return false;
-      h = (h + 1) & mask_;
-    }
-    stamps_[h] = stamp_;
-    keys_[h] = id;
-    ++count_;
-    return true;
-  }
-
- private:
-  void resize(size_t cap) {
-    keys_.assign(cap, 0);
-    stamps_.assign(cap, 0);
-    mask_ = cap - 1;
-    stamp_ = 1;
-    count_ = 0;
-  }
-  void grow() {
-    std::vector<uint64_t> old_keys;
-    std::vector<uint32_t> old_stamps;
-    old_keys.swap(keys_);
-    old_stamps.swap(stamps_);
-    const uint32_t live = stamp_;
-    resize(old_keys.size() * 2);
-    for (size_t i = 0; i < old_keys.size(); ++i)
-      if (old_stamps[i] == live) insert(old_keys[i]);
-  }
-  std::vector<uint64_t> keys_;
-  std::vector<uint32_t> stamps_;
-  size_t mask_ = 0, count_ = 0;
-  uint32_t stamp_ = 1;
-};
-
-// What one thread produces over the frame; merged into render order once, at the end of the frame.
-struct ThreadState {
-  RowSubcubeSet set;
+// What one row chunk (kRowChunk consecutive rows) produces over the frame, in the order the chunk renders
+// its rows (slice by slice, v ascending within a slice); merged into render order at the end of the frame.
+struct ChunkState {
   std::vector<RowRecord> rows;           // touch_begin/run_begin index the vectors below
   std::vector<SubcubeTouch> touches;
   std::vector<ColumnRun> runs;
   std::vector<size_t> slice_rows_end;    // rows.size() at the end of each slice
   uint64_t sample_total = 0;
-  // The row's samples waiting for the batch shader, and its output.
+};
+
+// One render thread's scratch: the row's samples waiting for the batch shader, and its output.
+struct ThreadScratch {
   std::unique_ptr<render::SampleBatch> batch = std::make_unique<render::SampleBatch>();
   std::unique_ptr<render::BatchOut> shaded = std::make_unique<render::BatchOut>();
 };
 
 }  // namespace
 
+// Where a merged row's touches and runs come from.
+struct ChunkSource {
+  uint32_t chunk, touch_begin, run_begin;
+};
+
 struct RenderScratch {
-  std::vector<ThreadState> states;
+  std::vector<ChunkState> chunks;
+  std::vector<ThreadScratch> threads;
+  std::vector<ChunkSource> sources;  // the merge's per-row source positions
   FrameTrace spare;  // a recycled frame's vectors (capacity only)
 };
 
@@ -128,17 +89,18 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   *ft.info.mutable_geometry() = g.slice;
 
   const uint32_t threads = std::max<uint32_t>(1, opt.threads);
+  const uint32_t chunks = (g.grid_h + kRowChunk - 1) / kRowChunk;
   // Reuse the previous frame's buffers (their capacity): fresh ones cost a page fault per 4 KiB.
-  if (!scratch_) scratch_ = std::make_unique<RenderScratch>();
-  std::vector<ThreadState>& states = scratch_->states;
-  states.resize(threads);
-  for (ThreadState& st : states) {
-    st.rows.clear();
-    st.touches.clear();
-    st.runs.clear();
-    st.slice_rows_end.clear();
-    st.sample_total = 0;
+  std::vector<ChunkState>& chunk_states = scratch_->chunks;
+  if (chunk_states.size() < chunks) chunk_states.resize(chunks);
+  for (ChunkState& cs : chunk_states) {
+    cs.rows.clear();
+    cs.touches.clear();
+    cs.runs.clear();
+    cs.slice_rows_end.clear();
+    cs.sample_total = 0;
   }
+  if (scratch_->threads.size() < threads) scratch_->threads.resize(threads);
   const bool early = rs.early_termination();
   const float term_alpha = float(rs.termination_alpha());
   const bool leap = rs.space_leaping();
@@ -148,7 +110,6 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   const uint32_t* scx = subcube_of_[0].data();
   const uint32_t* scy = subcube_of_[1].data();
   const uint32_t* scz = subcube_of_[2].data();
-  const uint32_t chunks = (g.grid_h + kRowChunk - 1) / kRowChunk;
   uint64_t frame_samples = 0;
 
   // Is every sample whose neighbourhood lies in footprint fp transparent? The trilinear value lies between
@@ -164,7 +125,13 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     return setup.lut.transparent_range(lo, hi);
   };
 
-  auto render_row = [&](uint32_t s, uint32_t v, ThreadState& st) {
+  // The row's first touches need no set of the sub-cubes seen so far: along a row every coordinate of
+  // the base voxel is monotonic (a linear DDA), so on each axis the samples whose footprint reaches a
+  // given sub-cube are consecutive, and a sub-cube of a recorded footprint was recorded before iff it
+  // lies in the row's last recorded footprint (every sample between its first recording and this one
+  // reaches it too). Skipped samples (terminated, leapt) do not break this: the last recorded footprint
+  // lies between.
+  auto render_row = [&](uint32_t s, uint32_t v, ChunkState& st, ThreadScratch& ts) {
     int64_t p0[3], step[3];
     g.row_dda(s, v, p0, step);
     uint32_t lo, hi;
@@ -178,16 +145,15 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     }
     row.run_begin = uint32_t(st.runs.size());
     row.touch_begin = uint32_t(st.touches.size());
-    st.set.clear();
-    // fp_last: the row's last footprint whose sub-cubes went into the set (at first the default,
-    // an empty box: x0 > x1)
+    // fp_last: the row's last footprint whose sub-cubes were recorded (at first the default, an empty
+    // box: x0 > x1)
     Footprint fp_cur, fp_last;
     bool fp_transparent = false, fp_inserted = false, in_run = false;
     uint32_t last_b[3] = {~0u, ~0u, ~0u};
     uint32_t ordinal = 0;
     ColumnRun run{0, 0};  // the run being extended; pushed when the next one starts or the row ends
     int64_t x = p0[0] + int64_t(lo) * step[0], y = p0[1] + int64_t(lo) * step[1], z = p0[2] + int64_t(lo) * step[2];
-    render::SampleBatch& batch = *st.batch;
+    render::SampleBatch& batch = *ts.batch;
     batch.n = 0;
     for (uint32_t c = lo; c < hi; ++c, x += step[0], y += step[1], z += step[2]) {
       if (early && comp.opacity(c, v) >= term_alpha) {
@@ -211,8 +177,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
           continue;
         }
         if (opt.record_subcubes && !fp_inserted) {
-          // The footprint's distinct sub-cubes in corner order; those of the row's last inserted
-          // footprint are in the set already, so only the others are looked up (same touches).
+          // The footprint's distinct sub-cubes in corner order, except those of the last recorded one.
           for (int i = 0; i < 8; ++i) {
             if (((i & 1) && fp.x1 == fp.x0) || ((i & 2) && fp.y1 == fp.y0) || ((i & 4) && fp.z1 == fp.z0)) continue;
             const uint32_t sx = i & 1 ? fp.x1 : fp.x0, sy = i & 2 ? fp.y1 : fp.y0, sz = i & 4 ? fp.z1 : fp.z0;
@@ -220,7 +185,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
                 sz >= fp_last.z0 && sz <= fp_last.z1)
               continue;
             const uint64_t id = uint64_t(sx) + uint64_t(gx) * (uint64_t(sy) + uint64_t(gy) * sz);
-            if (st.set.insert(id)) st.touches.push_back(SubcubeTouch{id, ordinal});
+            st.touches.push_back(SubcubeTouch{id, ordinal});
           }
           fp_inserted = true;
           fp_last = fp;
@@ -244,14 +209,14 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
         batch.fz[k] = float(z & (kFixedOne - 1)) * kInvOne;
         batch.col[k] = c;
         if (++batch.n == render::kBatch) {
-          comp.add_batch(batch, *st.shaded, v);
+          comp.add_batch(batch, *ts.shaded, v);
           batch.n = 0;
         }
       }
       ++ordinal;
     }
     if (batch.n) {
-      comp.add_batch(batch, *st.shaded, v);
+      comp.add_batch(batch, *ts.shaded, v);
       batch.n = 0;
     }
     if (run.length) st.runs.push_back(run);
@@ -266,80 +231,122 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     row.touch_count = uint32_t(st.touches.size()) - row.touch_begin;
     st.rows.push_back(row);
   };
+  auto render_chunk_slice = [&](uint32_t j, uint32_t s, ThreadScratch& ts) {
+    ChunkState& cs = chunk_states[j];
+    for (uint32_t v = j * kRowChunk; v < std::min(g.grid_h, (j + 1) * kRowChunk); ++v) render_row(s, v, cs, ts);
+    cs.slice_rows_end.push_back(cs.rows.size());
+  };
 
-  // Merges all threads' rows into render order: slice by slice, and within a slice in v order (row chunk j
-  // was rendered by thread j % threads, so each thread's rows of a slice are already in v order).
+  // Merges the chunks' rows into render order: slice by slice, and within a slice in v order (chunk j
+  // holds rows j*kRowChunk.., in slice order). The row records are placed serially (prefix sums); the
+  // bulk of the data, the touches and runs, is copied by all threads.
   auto merge_frame = [&]() {
     size_t rows = 0, touches = 0, runs = 0;
-    for (const ThreadState& st : states) {
-      rows += st.rows.size();
-      touches += st.touches.size();
-      runs += st.runs.size();
+    for (uint32_t j = 0; j < chunks; ++j) {
+      rows += chunk_states[j].rows.size();
+      touches += chunk_states[j].touches.size();
+      runs += chunk_states[j].runs.size();
     }
     ft.rows.reserve(rows);
-    ft.touches.reserve(touches);
-    ft.runs.reserve(runs);
-    std::vector<size_t> cursor(threads, 0);
+    std::vector<ChunkSource>& sources = scratch_->sources;
+    sources.clear();
+    sources.reserve(rows);
+    uint32_t touch_end = 0, run_end = 0;
     for (uint32_t s = 0; s < g.slices; ++s) {
       for (uint32_t j = 0; j < chunks; ++j) {
-        ThreadState& st = states[j % threads];
-        size_t& i = cursor[j % threads];
-        const uint32_t v_end = (j + 1) * kRowChunk;
-        for (; i < st.slice_rows_end[s] && st.rows[i].v < v_end; ++i) {
-          RowRecord r = st.rows[i];
+        const ChunkState& cs = chunk_states[j];
+        for (size_t i = s ? cs.slice_rows_end[s - 1] : 0; i < cs.slice_rows_end[s]; ++i) {
+          RowRecord r = cs.rows[i];
+          sources.push_back(ChunkSource{j, r.touch_begin, r.run_begin});
           r.sample_begin = frame_samples;
           frame_samples += r.sample_count;
-          const uint32_t tb = r.touch_begin, rb = r.run_begin;
-          r.touch_begin = uint32_t(ft.touches.size());
-          r.run_begin = uint32_t(ft.runs.size());
-          ft.touches.insert(ft.touches.end(), st.touches.begin() + tb, st.touches.begin() + tb + r.touch_count);
-          ft.runs.insert(ft.runs.end(), st.runs.begin() + rb, st.runs.begin() + rb + r.run_count);
+          r.touch_begin = touch_end;
+          r.run_begin = run_end;
+          touch_end += r.touch_count;
+          run_end += r.run_count;
           ft.rows.push_back(r);
         }
       }
     }
+    ft.touches.resize(touches);
+    ft.runs.resize(runs);
+    constexpr size_t kRowsPerPart = 4096;
+    const size_t parts = (ft.rows.size() + kRowsPerPart - 1) / kRowsPerPart;
+    parallel_for(parts, threads, [&](size_t part) {
+      const size_t end = std::min(ft.rows.size(), (part + 1) * kRowsPerPart);
+      for (size_t i = part * kRowsPerPart; i < end; ++i) {
+        const RowRecord& r = ft.rows[i];
+        const ChunkState& cs = chunk_states[sources[i].chunk];
+        std::copy_n(cs.touches.begin() + sources[i].touch_begin, r.touch_count, ft.touches.begin() + r.touch_begin);
+        std::copy_n(cs.runs.begin() + sources[i].run_begin, r.run_count, ft.runs.begin() + r.run_begin);
+      }
+    });
   };
 
   std::exception_ptr failure;
   std::mutex failure_lock;
-  uint32_t slice_done = 0;
-  auto on_slice_end = [&]() noexcept {
-    try {
-      uint64_t samples = 0;
-      for (ThreadState& st : states) {
-        st.slice_rows_end.push_back(st.rows.size());
-        samples += st.sample_total;
-      }
-      ++slice_done;
-      if (slice_done < g.slices) comp.advance_light_to(slice_done);
-      if (opt.progress) opt.progress(slice_done, g.slices, samples);
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(failure_lock);
-      if (!failure) failure = std::current_exception();
-    }
+  auto record_failure = [&]() {
+    std::lock_guard<std::mutex> lock(failure_lock);
+    if (!failure) failure = std::current_exception();
   };
-  std::barrier sync(std::ptrdiff_t(threads), on_slice_end);
-  auto worker = [&](uint32_t t) {
-    for (uint32_t s = 0; s < g.slices; ++s) {
-      try {
-        bool failed;
-        {
-          std::lock_guard<std::mutex> lock(failure_lock);
-          failed = bool(failure);
+  auto failed = [&]() {
+    std::lock_guard<std::mutex> lock(failure_lock);
+    return bool(failure);
+  };
+  if (!setup.shadows) {
+    // Without shadows a pixel's samples depend only on that pixel's earlier samples, so each chunk of
+    // rows goes through all the slices at once (in slice order): its rows sweep one band of the volume,
+    // whose bricks stay in the cache from slice to slice, and no thread waits for another. Chunks are
+    // handed out by an atomic counter; the merge puts the rows into render order whoever rendered them.
+    std::atomic<uint32_t> next_chunk{0};
+    std::mutex progress_lock;
+    uint32_t chunks_done = 0;
+    parallel_for(threads, threads, [&](size_t t) {
+      for (uint32_t j; !failed() && (j = next_chunk.fetch_add(1)) < chunks;) {
+        try {
+          for (uint32_t s = 0; s < g.slices; ++s) render_chunk_slice(j, s, scratch_->threads[t]);
+          if (opt.progress) {
+            std::lock_guard<std::mutex> lock(progress_lock);
+            uint64_t samples = 0;
+            for (const ChunkState& cs : chunk_states) samples += cs.sample_total;  // a progress estimate
+            opt.progress(++chunks_done, chunks, samples);
+          }
+        } catch (...) {
+          record_failure();
         }
-        if (!failed)
-          for (uint32_t j = t; j < chunks; j += threads)
-            for (uint32_t v = j * kRowChunk; v < std::min(g.grid_h, (j + 1) * kRowChunk); ++v) render_row(s, v, states[t]);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(failure_lock);
-        if (!failure) failure = std::current_exception();
       }
-      sync.arrive_and_wait();
-    }
-  };
-  // One body per thread, all at once (they meet at the barrier after every slice); a body never
-  // throws, its failure goes into `failure`.
-  parallel_for(threads, threads, [&](size_t t) { worker(uint32_t(t)); });
+    });
+  } else {
+    // Shadows: the light buffer couples neighbouring pixels from slice to slice, so the frame goes slice
+    // by slice; thread t renders row chunks t, t+threads, ... of each slice, then all meet at a barrier
+    // whose completion advances the light buffer.
+    uint32_t slice_done = 0;
+    auto on_slice_end = [&]() noexcept {
+      try {
+        ++slice_done;
+        if (slice_done < g.slices) comp.advance_light_to(slice_done);
+        uint64_t samples = 0;
+        for (const ChunkState& cs : chunk_states) samples += cs.sample_total;
+        if (opt.progress) opt.progress(slice_done, g.slices, samples);
+      } catch (...) {
+        record_failure();
+      }
+    };
+    std::barrier sync(std::ptrdiff_t(threads), on_slice_end);
+    // One body per thread, all at once (they meet at the barrier after every slice); a body never
+    // throws, its failure goes into `failure`.
+    parallel_for(threads, threads, [&](size_t t) {
+      for (uint32_t s = 0; s < g.slices; ++s) {
+        try {
+          if (!failed())
+            for (uint32_t j = uint32_t(t); j < chunks; j += threads) render_chunk_slice(j, s, scratch_->threads[t]);
+        } catch (...) {
+          record_failure();
+        }
+        sync.arrive_and_wait();
+      }
+    });
+  }
   if (failure) std::rethrow_exception(failure);
   merge_frame();
 

@@ -5,11 +5,12 @@
 // stream (per row, the sub-cubes the samples' 2x2x2 neighbourhoods reach, in first-touch order) both
 // come out of the same loop that shades and composites.
 //
-// Threads: rows are split over threads in chunks of kRowChunk (row chunk j goes to thread j % threads);
-// every thread renders its rows of slice s, then all meet at a barrier whose completion merges the slice's
-// row records in v order (and advances the shadow light buffer). Each grid pixel's samples are
-// composited by the one thread that owns its row, in slice order, so the image and the trace are the
-// same for any thread count.
+// Threads: rows are split into chunks of kRowChunk. Without shadows each chunk goes through all the
+// slices at once (a band of the volume, whose bricks stay in the cache), chunks handed to whichever
+// thread is free; with shadows the frame goes slice by slice (row chunk j of each slice on thread
+// j % threads, a barrier after each slice advances the light buffer). Either way every grid pixel's
+// samples are composited by one thread in slice order, and the rows are merged into render order
+// (slice, then v) at the end of the frame, so the image and the trace are the same for any thread count.
 #pragma once
 #include <cstdint>
 #include <functional>
@@ -33,7 +34,8 @@ struct RenderOptions {
   // Shade and composite (the image). false: no voxel is read and nothing is shaded unless early ray
   // termination needs the opacities; the streams are the same, the image is left empty.
   bool shade = true;
-  // Called from one thread after each slice with (slices done, slice count, samples so far in the frame).
+  // Called from one thread at a time with (work done, work total, samples so far in the frame): row
+  // chunks done of the frame's chunks, or with shadows slices done of its slices.
   std::function<void(uint32_t, uint32_t, uint64_t)> progress;
 };
 
