@@ -105,6 +105,23 @@ inline bool inside(const PreparedEllipsoid& e, double x, double y, double z) {
 
 inline double clamp01(double v) { return std::clamp(v, 0.0, 1.0); }
 
+// The quantised Shepp-Logan value of every set of ellipsoids (bit i: ellipsoid i contains the voxel),
+// summed in table order exactly as shepp_logan_3d() sums them.
+const std::array<uint16_t, 1024>& shepp_logan_mask_values() {
+  static const std::array<uint16_t, 1024> values = [] {
+    std::array<uint16_t, 1024> v{};
+    const auto& table = shepp_logan_table();
+    for (uint32_t mask = 0; mask < 1024; ++mask) {
+      double sum = 0;
+      for (size_t i = 0; i < table.size(); ++i)
+        if (mask & (1u << i)) sum += table[i].A;
+      v[mask] = quantise_value(clamp01(sum), 0, 1);
+    }
+    return v;
+  }();
+  return values;
+}
+
 inline double shell_density(double x, double y, double z, uint32_t shells) {
   const double r = std::sqrt(x * x + y * y + z * z);
   if (!(r < 1)) return 0;
@@ -173,28 +190,79 @@ class SheppLoganVolume final : public AnalyticVolume {
     // Only the ellipsoids whose bounding box meets the box can contribute; skipping the others adds
     // nothing that value() would have added, so the sum is identical.
     const auto& table = shepp_logan_table();
-    const PreparedEllipsoid* active[10];
+    int active[10];
     int n_active = 0;
     const double lo[3] = {coord(0, x0), coord(1, y0), coord(2, z0)};
     const double hi[3] = {coord(0, x0 + sx - 1), coord(1, y0 + sy - 1), coord(2, z0 + sz - 1)};
-    for (const auto& e : table) {
+    for (int i = 0; i < int(table.size()); ++i) {
+      const PreparedEllipsoid& e = table[i];
       bool meets = true;
       for (int a = 0; a < 3; ++a) meets = meets && e.box_hi[a] >= lo[a] && e.box_lo[a] <= hi[a];
-      if (meets) active[n_active++] = &e;
+      if (meets) active[n_active++] = i;
     }
+    // A voxel's value depends only on which ellipsoids contain it: value() adds their intensities in
+    // table order, so the quantised value of every set of ellipsoids (a 10-bit mask) is tabulated once.
+    static_assert(kSheppLogan.size() == 10, "one mask bit per ellipsoid");
+    const std::array<uint16_t, 1024>& value_of = shepp_logan_mask_values();
+    thread_local std::vector<uint16_t> mask;  // one line of the box; reused per thread
+    mask.resize(sx);
     for (uint32_t z = 0; z < sz; ++z) {
       const double cz = coord(2, z0 + z);
       for (uint32_t y = 0; y < sy; ++y) {
         const double cy = coord(1, y0 + y);
-        for (uint32_t x = 0; x < sx; ++x) {
-          const double cx = coord(0, x0 + x);
-          double sum = 0;
-          for (int i = 0; i < n_active; ++i)
-            if (inside(*active[i], cx, cy, cz)) sum += active[i]->A;
-          *out++ = quantise(clamp01(sum));
-        }
+        std::fill(mask.begin(), mask.end(), uint16_t(0));
+        for (int k = 0; k < n_active; ++k) mark_line(table[active[k]], uint16_t(1u << active[k]), x0, sx, cy, cz, mask.data());
+        for (uint32_t x = 0; x < sx; ++x) *out++ = value_of[mask[x]];
       }
     }
+  }
+
+ private:
+  // Sets `bit` in mask[x] for the voxels x0+x (x < sx) of the line (cy, cz) that lie inside e, exactly
+  // as inside() decides. Along the line inside()'s sum is a convex quadratic s(i) in the voxel index;
+  // voxels where the quadratic is clearly below 1 (the core between its roots) are inside and those
+  // clearly above (beyond the roots) outside, with a margin of 1e-9 against the rounding of inside()'s
+  // own arithmetic (about 1e-12 here); only the few voxels near the roots, or a line that grazes the
+  // ellipsoid, go through inside() itself.
+  void mark_line(const PreparedEllipsoid& e, uint16_t bit, uint32_t x0, uint32_t sx, double cy, double cz,
+                 uint16_t* mask) const {
+    constexpr double kMargin = 1e-9;
+    const double step = step_[0];
+    auto exact = [&](int64_t i0, int64_t i1) {  // inside() on voxels [i0, i1] of the box line
+      for (int64_t i = std::max<int64_t>(i0, 0); i <= std::min<int64_t>(i1, int64_t(sx) - 1); ++i)
+        if (inside(e, coord(0, x0 + uint32_t(i)), cy, cz)) mask[i] |= bit;
+    };
+    if (info_.dims[0] < 2) return exact(0, int64_t(sx) - 1);
+    // s(i) = sum_r ((R[r][0] * (x_first + step * i) + k_r) * inv_axis_r)^2 = a i^2 + b i + c
+    const double x_first = coord(0, x0);
+    double a = 0, b = 0, c = 0;
+    for (int r = 0; r < 3; ++r) {
+      const double slope = e.R[r][0] * step * e.inv_axis[r];
+      const double offset = (e.R[r][0] * x_first + e.R[r][1] * cy + e.R[r][2] * cz - e.centre[r]) * e.inv_axis[r];
+      a += slope * slope;
+      b += 2 * slope * offset;
+      c += offset * offset;
+    }
+    auto s = [&](double i) { return (a * i + b) * i + c; };
+    if (!(a > 0)) return exact(0, int64_t(sx) - 1);
+    const double vertex = -b / (2 * a);
+    const double s_min = c - b * b / (4 * a);
+    if (s_min > 1 + kMargin) return;        // the line misses the ellipsoid
+    if (s_min > 1 - kMargin) return exact(0, int64_t(sx) - 1);  // grazes it
+    const double half = std::sqrt((1 - s_min) / a);
+    const double r1 = vertex - half, r2 = vertex + half;
+    if (r2 < -4 || r1 > double(sx) + 4) {   // roots far outside the box: all outside or all inside
+      if (s(0) > 1 + kMargin && s(double(sx) - 1) > 1 + kMargin) return;
+      return exact(0, int64_t(sx) - 1);
+    }
+    const int64_t out_lo = int64_t(std::floor(r1)) - 2, out_hi = int64_t(std::ceil(r2)) + 2;
+    if (!(s(double(out_lo)) > 1 + kMargin && s(double(out_hi)) > 1 + kMargin)) return exact(0, int64_t(sx) - 1);
+    int64_t core_lo = int64_t(std::ceil(r1)) + 2, core_hi = int64_t(std::floor(r2)) - 2;
+    if (core_lo > core_hi || !(s(double(core_lo)) < 1 - kMargin && s(double(core_hi)) < 1 - kMargin))
+      return exact(out_lo, out_hi);
+    exact(out_lo, core_lo - 1);
+    for (int64_t i = std::max<int64_t>(core_lo, 0); i <= std::min<int64_t>(core_hi, int64_t(sx) - 1); ++i) mask[i] |= bit;
+    exact(core_hi + 1, out_hi);
   }
 };
 

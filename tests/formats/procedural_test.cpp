@@ -92,6 +92,34 @@ TEST(Procedural, BoxReadsEqualPointEvaluation) {
   }
 }
 
+// Shepp-Logan's box path classifies whole spans of a line per ellipsoid (only voxels near a surface go
+// through the point test): every voxel of whole volumes, read in boxes of uneven sizes, must still equal
+// point evaluation, including the voxels on and next to the ellipsoids' surfaces.
+TEST(SheppLogan, BoxReadsEqualPointEvaluationEverywhere) {
+  for (const char* spec : {"shepp-logan:size=97", "shepp-logan:dims=131x64x45", "shepp-logan:size=200"}) {
+    SCOPED_TRACE(spec);
+    auto v = open_volume(spec);
+    const auto& p = dynamic_cast<const ProceduralVolume&>(*v);
+    const uint32_t X = v->info().dims[0], Y = v->info().dims[1], Z = v->info().dims[2];
+    size_t mismatches = 0, checked = 0;
+    std::vector<uint16_t> box;
+    for (uint32_t z0 = 0; z0 < Z; z0 += 23)
+      for (uint32_t y0 = 0; y0 < Y; y0 += 17)
+        for (uint32_t x0 = 0; x0 < X; x0 += 29) {
+          const uint32_t sx = std::min(29u, X - x0), sy = std::min(17u, Y - y0), sz = std::min(23u, Z - z0);
+          box.resize(size_t(sx) * sy * sz);
+          v->read_box(x0, y0, z0, sx, sy, sz, box.data());
+          size_t i = 0;
+          for (uint32_t z = 0; z < sz; ++z)
+            for (uint32_t y = 0; y < sy; ++y)
+              for (uint32_t x = 0; x < sx; ++x, ++checked)
+                mismatches += box[i++] != quantise_value(p.value(x0 + x, y0 + y, z0 + z), 0, 1);
+        }
+    EXPECT_EQ(checked, size_t(X) * Y * Z);
+    EXPECT_EQ(mismatches, 0u);
+  }
+}
+
 TEST(Procedural, AnyBoxDecompositionGivesTheSameVoxels) {
   const uint32_t X = 33, Y = 20, Z = 17;
   for (const char* spec : kSpecs) {
