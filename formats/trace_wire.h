@@ -22,6 +22,10 @@ namespace wire {
 constexpr int kVarint = 0, kFixed64 = 1, kLengthDelimited = 2, kFixed32 = 5;
 
 inline void put_varint(std::string& out, uint64_t v) {
+  if (v < 0x80) {  // most deltas of the streams: one byte
+    out.push_back(char(v));
+    return;
+  }
   char buf[10];
   int n = 0;
   while (v >= 0x80) {
@@ -43,21 +47,26 @@ class Encoder {
     put_varint(out_, uint64_t(field) << 3 | kVarint);
     put_varint(out_, v);
   }
-  // Starts a packed column; values go to scratch() until end_column().
+  // Starts a packed column: its values are appended to the returned string (the message itself) until
+  // end_column(), which slides them up behind the column's tag and length. No separate column buffer:
+  // the message buffer is the caller's, reused from frame to frame, while a fresh buffer would grow
+  // (and page-fault) anew for each 512^3 frame's column of hundreds of MB.
   std::string& begin_column() {
-    scratch_.clear();
-    return scratch_;
+    column_begin_ = out_.size();
+    return out_;
   }
   void end_column(int field) {
-    if (scratch_.empty()) return;  // an empty repeated field is absent on the wire
-    put_varint(out_, uint64_t(field) << 3 | kLengthDelimited);
-    put_varint(out_, scratch_.size());
-    out_ += scratch_;
+    const size_t length = out_.size() - column_begin_;
+    if (length == 0) return;  // an empty repeated field is absent on the wire
+    std::string prefix;
+    put_varint(prefix, uint64_t(field) << 3 | kLengthDelimited);
+    put_varint(prefix, length);
+    out_.insert(column_begin_, prefix);
   }
 
  private:
   std::string& out_;
-  std::string scratch_;
+  size_t column_begin_ = 0;
 };
 
 // Byte ranges holding a column's varints (one per packed occurrence or unpacked value, in order).

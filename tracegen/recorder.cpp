@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <memory>
 #include <thread>
 #include <algorithm>
@@ -195,6 +196,25 @@ RecordSummary run_recording(const RecordRequest& req) {
   const auto start = std::chrono::steady_clock::now();
   const float background[3] = {float(header.renderer().background().x()), float(header.renderer().background().y()),
                                float(header.renderer().background().z())};
+  // Writes one rendered frame (hashes, trace chunks, PNG). It runs on its own thread while the next
+  // frame renders, so the encoding (one thread per frame, the trace being one ordered stream) overlaps
+  // rendering instead of leaving the other cores idle; frames are still written in order.
+  auto write_frame = [&](RenderedFrame& rf) {
+    if (writer) {
+      fill_hashes(&rf.trace);
+      writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr);
+    }
+    if (!req.png_dir.empty()) {
+      write_png(frame_file_path(req.png_dir, rf.trace.info.frame(), "png"), render::flatten_over(rf.image, background));
+    }
+  };
+  RenderedFrame in_write;     // the frame write_frame is busy with
+  std::future<void> writing;  // its write; get() rethrows what it threw
+  auto finish_write = [&]() {
+    if (!writing.valid()) return;
+    writing.get();
+    renderer.recycle(std::move(in_write));
+  };
   for (uint32_t f = 0; f < cameras.size(); ++f) {
     RenderOptions opt;
     opt.threads = req.threads;
@@ -208,16 +228,12 @@ RecordSummary run_recording(const RecordRequest& req) {
     RenderedFrame rf = renderer.render(f, cameras[f], opt);
     sum.samples += rf.trace.info.sample_count();
     sum.touches += rf.trace.info.subcube_touch_count();
-    if (writer) {
-      fill_hashes(&rf.trace);
-      writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr);
-    }
-    if (!req.png_dir.empty()) {
-      write_png(frame_file_path(req.png_dir, f, "png"), render::flatten_over(rf.image, background));
-    }
-    renderer.recycle(std::move(rf));
+    finish_write();
+    in_write = std::move(rf);
+    writing = std::async(std::launch::async, [&] { write_frame(in_write); });
     ++sum.frames;
   }
+  finish_write();
   if (writer) writer->finish();
   progress.finish();
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
