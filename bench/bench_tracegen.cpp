@@ -1,7 +1,14 @@
 // tracegen benchmarks: record speed (samples/s) for 256^3 and 512^3 procedural volumes at 512x512 with 1
 // and 2 threads; trace bytes per sample per stream after compression; decode speed (samples/s).
 // Run: build/bin/bench_tracegen [--benchmark_filter=...]
+// The issue's whole-recording scenes (BM_RecordScene: paper 512^3, a 1024x1024 perspective 512^3 frame,
+// brainsmall's 8-frame orbit) take tens of seconds each and are registered only with
+// VOLMEM_BENCH_SCENES=1 (brainsmall only where libvolpack1-dev's example is installed):
+//   VOLMEM_BENCH_SCENES=1 build/bin/bench_tracegen --benchmark_filter=RecordScene
+// items_per_second is samples per wall second of the whole `tracegen record` run (volume, render,
+// trace file), the figure the issue's >= 5e7 target is stated in.
 #include <benchmark/benchmark.h>
+#include <stdlib.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -202,6 +209,61 @@ void BM_Decode(benchmark::State& state) {
   state.counters["samples/s"] = benchmark::Counter(double(samples), benchmark::Counter::kIsRate);
 }
 
+
+// One whole recording as `tracegen record` runs it (run_recording: volume, bricks, frames, trace file).
+struct IssueScene {
+  const char* name;
+  const char* volume;
+  const char* path;
+  uint32_t width, height;  // 0: the paper framing's own N x N
+};
+constexpr IssueScene kIssueScenes[] = {
+    {"paper512", "shepp-logan:size=512", "paper", 0, 0},
+    {"persp512_1024", "shepp-logan:size=512", "orbit:frames=1", 1024, 1024},
+    {"brainsmall", "file:/usr/share/doc/libvolpack1-dev/examples/brainsmall.den", "orbit:frames=8", 256, 256},
+};
+
+void BM_RecordScene(benchmark::State& state, const IssueScene& scene, uint32_t threads) {
+  vt::RecordRequest r;
+  r.volume_spec = scene.volume;
+  r.path_spec = scene.path;
+  if (scene.width) {
+    r.width = scene.width;
+    r.height = scene.height;
+  } else {
+    r.image_from_framing = true;
+  }
+  r.threads = threads;
+  r.quiet = true;
+  r.out = temp_trace(std::string("scene_") + scene.name);
+  uint64_t samples = 0, frames = 0;
+  const double cpu0 = cpu_seconds();
+  for (auto _ : state) {
+    const vt::RecordSummary sum = vt::run_recording(r);
+    samples += sum.samples;
+    frames += sum.frames;
+  }
+  std::filesystem::remove(r.out);
+  state.SetItemsProcessed(int64_t(samples));
+  state.counters["samples/cpu-s"] = double(samples) / (cpu_seconds() - cpu0);
+  state.counters["frames"] = double(frames) / double(state.iterations());
+}
+
+void register_issue_scenes() {
+  const char* env = getenv("VOLMEM_BENCH_SCENES");
+  if (!env || std::string(env) != "1") return;
+  for (const IssueScene& scene : kIssueScenes) {
+    const std::string volume = scene.volume;
+    if (volume.rfind("file:", 0) == 0 && !std::filesystem::exists(volume.substr(5))) continue;
+    for (uint32_t threads : {1u, 2u})
+      benchmark::RegisterBenchmark(("BM_RecordScene/" + std::string(scene.name) + "/threads:" + std::to_string(threads)).c_str(),
+                                   [&scene, threads](benchmark::State& st) { BM_RecordScene(st, scene, threads); })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime()
+          ->Iterations(1);
+  }
+}
+
 }  // namespace
 
 BENCHMARK(BM_Render)->ArgsProduct({{256, 512}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
@@ -210,4 +272,11 @@ BENCHMARK(BM_RenderSimdPath)->ArgsProduct({{256}, {0, 1, 2}})->Unit(benchmark::k
 BENCHMARK(BM_Record)->ArgsProduct({{256, 512}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 // second argument: 0 = decode the stream only, 1 = decode and walk every sample position
 BENCHMARK(BM_Decode)->ArgsProduct({{256, 512}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  register_issue_scenes();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
