@@ -34,6 +34,8 @@ BrickedVolume::BrickedVolume(const VolumeSource& source, uint32_t subcube_edge) 
   }
   bricks_ = std::vector<std::atomic<const Brick*>>(total);
   for (auto& b : bricks_) b.store(nullptr, std::memory_order_relaxed);
+  voxels_ = std::vector<std::atomic<const uint16_t*>>(total);
+  for (auto& v : voxels_) v.store(nullptr, std::memory_order_relaxed);
 }
 
 BrickedVolume::~BrickedVolume() {
@@ -70,6 +72,7 @@ const BrickedVolume::Brick* BrickedVolume::build(uint32_t index) const {
         b->range_hi[s] = std::max(b->range_hi[s], val);
       }
   bricks_[index].store(b, std::memory_order_release);
+  voxels_[index].store(b->voxels.data(), std::memory_order_release);
   built_.fetch_add(1, std::memory_order_relaxed);
   return b;
 }

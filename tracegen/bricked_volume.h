@@ -41,6 +41,22 @@ class BrickedVolume {
     vox[6] = p[S2_ + S_];
     vox[7] = p[S2_ + S_ + 1];
   }
+  // The lookup tables as raw pointers, for a hot loop to keep in registers (valid while the volume
+  // lives): voxel (x,y,z) is brick_voxels(brick[0][x] + brick[1][y] + brick[2][z])[local[0][x] +
+  // local[1][y] + local[2][z]], its +1 neighbours at +1, +stride_y, +stride_z.
+  struct Tables {
+    const uint32_t* brick[3];
+    const uint32_t* local[3];
+    uint32_t stride_y, stride_z;
+  };
+  Tables tables() const {
+    return Tables{{brick_x_.data(), brick_y_.data(), brick_z_.data()}, {local_x_.data(), local_y_.data(), local_z_.data()}, S_, S2_};
+  }
+  // The voxels of brick `index` ((B+1)^3, x fastest), built on first use.
+  const uint16_t* brick_voxels(uint32_t index) const {
+    const uint16_t* v = voxels_[index].load(std::memory_order_acquire);
+    return v ? v : build(index)->voxels.data();
+  }
   // Value range [lo, hi] of the voxels of sub-cube (sx,sy,sz) (sub-cube grid coordinates).
   void subcube_range(uint32_t sx, uint32_t sy, uint32_t sz, uint16_t* lo, uint16_t* hi) const;
   uint32_t voxel(uint32_t x, uint32_t y, uint32_t z) const;  // for tests
@@ -67,6 +83,7 @@ class BrickedVolume {
   std::vector<uint32_t> brick_x_, brick_y_, brick_z_;  // brick index contribution per voxel coordinate
   std::vector<uint32_t> local_x_, local_y_, local_z_;  // offset inside the brick per voxel coordinate
   mutable std::vector<std::atomic<const Brick*>> bricks_;
+  mutable std::vector<std::atomic<const uint16_t*>> voxels_;  // bricks_[i]->voxels.data() once built
   mutable std::mutex locks_[64];
   mutable std::atomic<uint64_t> built_{0};
 };

@@ -154,7 +154,11 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     ColumnRun run{0, 0};  // the run being extended; pushed when the next one starts or the row ends
     int64_t x = p0[0] + int64_t(lo) * step[0], y = p0[1] + int64_t(lo) * step[1], z = p0[2] + int64_t(lo) * step[2];
     render::SampleBatch& batch = *ts.batch;
-    batch.n = 0;
+    uint32_t k = 0;  // samples in the batch (batch.n is set when it is shaded)
+    const BrickedVolume::Tables vt = volume_.tables();
+    const uint32_t sy_ = vt.stride_y, sz_ = vt.stride_z;
+    uint32_t brick = ~0u;           // the last sample's brick and its voxels
+    const uint16_t* brick_voxels = nullptr;
     for (uint32_t c = lo; c < hi; ++c, x += step[0], y += step[1], z += step[2]) {
       if (early && comp.opacity(c, v) >= term_alpha) {
         in_run = false;
@@ -200,24 +204,35 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
       if (shade) {
         // The sample joins the row's batch; the batch shader gives what comp.add_sample_at would.
         constexpr float kInvOne = 1.f / float(kFixedOne);
-        uint16_t vox[8];
-        volume_.neighbourhood(bx, by, bz, vox);
-        const uint32_t k = batch.n;
-        for (int j = 0; j < 8; ++j) batch.vox[j][k] = vox[j];
+        const uint32_t b = vt.brick[0][bx] + vt.brick[1][by] + vt.brick[2][bz];
+        if (b != brick) {
+          brick = b;
+          brick_voxels = volume_.brick_voxels(b);
+        }
+        const uint16_t* p = brick_voxels + vt.local[0][bx] + vt.local[1][by] + vt.local[2][bz];
+        batch.vox[0][k] = p[0];
+        batch.vox[1][k] = p[1];
+        batch.vox[2][k] = p[sy_];
+        batch.vox[3][k] = p[sy_ + 1];
+        batch.vox[4][k] = p[sz_];
+        batch.vox[5][k] = p[sz_ + 1];
+        batch.vox[6][k] = p[sz_ + sy_];
+        batch.vox[7][k] = p[sz_ + sy_ + 1];
         batch.fx[k] = float(x & (kFixedOne - 1)) * kInvOne;
         batch.fy[k] = float(y & (kFixedOne - 1)) * kInvOne;
         batch.fz[k] = float(z & (kFixedOne - 1)) * kInvOne;
         batch.col[k] = c;
-        if (++batch.n == render::kBatch) {
+        if (++k == render::kBatch) {
+          batch.n = k;
           comp.add_batch(batch, *ts.shaded, v);
-          batch.n = 0;
+          k = 0;
         }
       }
       ++ordinal;
     }
-    if (batch.n) {
+    if (k) {
+      batch.n = k;
       comp.add_batch(batch, *ts.shaded, v);
-      batch.n = 0;
     }
     if (run.length) st.runs.push_back(run);
     if (ordinal == 0) {  // every column terminated or leapt: the row takes no samples and is not recorded
