@@ -255,7 +255,7 @@ class FrameEngine {
   void take_generated(PipeT& p, uint32_t w, uint64_t& c, Frozen& fz) {
     if (p.gen.consumed()) refill(p);
     const uint32_t at = p.gen.pos++;
-    const Generated& g = p.gen.blk->g[at];
+    const Generated g = p.gen.blk->at(at);
     p.run.in_progress = true;
     p.sample.miss = p.sample.rem = g.miss;
     if (g.action == kResolve) {

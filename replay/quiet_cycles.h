@@ -3,6 +3,7 @@
 // cycle loop (replay/engine_frame.h) advances time over a run of them in bulk.
 #pragma once
 #include <algorithm>
+#include <bit>
 #include <cstdint>
 
 #include "pipe_state.h"
@@ -10,14 +11,34 @@
 
 namespace volmem::replay {
 
+// The quiet-cycle scan (below): from cycle i to end, the first whose sample needs attention, i.e.
+// has an action or misses a unit outside ok (and, for two pipelines, both miss a unit when ports are
+// contended: clash = 0xFF). A plain loop: stretches are short (a few samples between actions), so
+// 16-wide SSE2 steps cost more instructions than they save (callgrind, 128^3 perspective frame).
+inline uint64_t first_busy(const GeneratedBlock* a, uint32_t pa, uint8_t oka, uint64_t i, uint64_t end) {
+  const uint8_t *act = a->action + pa, *miss = a->miss + pa;
+  const uint8_t nok = uint8_t(~oka);
+  while (i < end && !(act[i] | (miss[i] & nok))) ++i;
+  return i;
+}
+
+inline uint64_t first_busy(const GeneratedBlock* a, uint32_t pa, uint8_t oka, const GeneratedBlock* b, uint32_t pb,
+                           uint8_t okb, uint8_t clash, uint64_t i, uint64_t end) {
+  const uint8_t *act0 = a->action + pa, *miss0 = a->miss + pa, *act1 = b->action + pb, *miss1 = b->miss + pb;
+  const uint8_t nok0 = uint8_t(~oka), nok1 = uint8_t(~okb);
+  while (i < end && !(act0[i] | act1[i] | (miss0[i] & nok0) | (miss1[i] & nok1) | (miss0[i] & miss1[i] & clash))) ++i;
+  return i;
+}
+
 // A generated sample's cache work when it needs nothing from the memory system; false if it does.
 template <class PipeT, class ResolutionT>
-bool known_action(PipeT& p, const Generated& g, ResolutionT& res) {
+bool known_action(PipeT& p, uint32_t at, ResolutionT& res) {
+  const Generated g = p.gen.blk->at(at);
   if (g.action == kMerge) {
     res.merge_from_siblings(p.reads, g.units, g.merge_xor);
     return true;
   }
-  p.gen.load_base(uint32_t(&g - p.gen.blk->g), p.sample);
+  p.gen.load_base(at, p.sample);
   p.sample.miss = g.miss;
   uint64_t pending[8];
   return res.known_reads(p.sample, p.reads, g.units, pending) == 0;
@@ -57,21 +78,17 @@ uint64_t quiet_cycles(PipeT* pipes, ResolutionT& res, uint64_t timed, uint64_t c
     // The common stretch first, a branch per cycle: no action, no check, no clash.
     const uint64_t end = std::min(n, limit);
     if constexpr (NP == 1) {
-      const Generated* g0 = pp[0]->gen.blk->g + pp[0]->gen.pos;
-      while (i < end && !(g0[i].action | (g0[i].miss & ~ok[0]))) ++i;
+      i = first_busy(pp[0]->gen.blk, pp[0]->gen.pos, ok[0], i, end);
     } else {
-      const Generated *g0 = pp[0]->gen.blk->g + pp[0]->gen.pos, *g1 = pp[1]->gen.blk->g + pp[1]->gen.pos;
-      const uint8_t ok0 = ok[0], ok1 = ok[1];
-      while (i < end && !(g0[i].action | g1[i].action | (g0[i].miss & ~ok0) | (g1[i].miss & ~ok1) |
-                          (g0[i].miss & g1[i].miss & clash)))
-        ++i;
+      i = first_busy(pp[0]->gen.blk, pp[0]->gen.pos, ok[0], pp[1]->gen.blk, pp[1]->gen.pos, ok[1], clash, i, end);
     }
     if (i == end) break;
     uint8_t any = 0;
     for (uint32_t k = 0; k < NP; ++k) {
-      const Generated& g = pp[k]->gen.blk->g[pp[k]->gen.pos + i];
+      const uint32_t at = pp[k]->gen.pos + uint32_t(i);
+      const Generated g = pp[k]->gen.blk->at(at);
       if (g.action) {
-        if (!known_action(*pp[k], g, res)) goto stop;
+        if (!known_action(*pp[k], at, res)) goto stop;
         refresh(k, i);
       }
       if (g.miss & ~ok[k]) goto stop;

@@ -8,6 +8,7 @@
 #include <array>
 #include <bit>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "models.h"
@@ -24,7 +25,7 @@ struct GridTables {
   uint32_t n3 = 0;
   uint32_t subcube_shift = 0;        // log2 n if n is a power of two, else 0
   std::vector<uint32_t> subcube_of;  // b -> b / n (n not a power of two)
-  bool narrow = false;               // every fixed-point position fits 31 bits (SampleGenerator::run_single)
+  bool narrow = false;               // every fixed-point position fits 31 bits (SampleGenerator::classify)
 
   explicit GridTables(const GridInfo& g) {
     const uint32_t n = g.n;
@@ -139,7 +140,8 @@ struct UnitReadCounter {
 };
 
 enum GenAction : uint8_t { kNothing = 0, kResolve = 1, kMerge = 2 };
-struct Generated {      // the base voxel is in GeneratedBlock::base at the same index
+// A generated sample's cache work (the base voxel is in GeneratedBlock::base at the same index).
+struct Generated {
   uint8_t miss;         // units that miss their post-cache
   uint8_t action;       // kResolve: the missing units `units` may not hit the sub-cube cached for
                         // them (the other missing ones do); kMerge: the units `units` moved into
@@ -148,12 +150,63 @@ struct Generated {      // the base voxel is in GeneratedBlock::base at the same
 };
 
 inline constexpr uint32_t kGenBlock = 256;
-static_assert(kGenBlock < 65536, "UnitReadCounter's 16-bit lanes");
+static_assert(kGenBlock < 65536 && kGenBlock / 8 < 256, "UnitReadCounter's 16-bit lanes, count_reads' byte lanes");
+// A block of generated samples, one array per field (structure of arrays) so that the generator's
+// passes and the cycle loop's quiet-cycle scan run over whole vectors of samples.
 struct GeneratedBlock {
-  Generated g[kGenBlock];
-  uint32_t base[3][kGenBlock];  // base voxel of each sample, per axis
+  alignas(64) uint8_t miss[kGenBlock];
+  alignas(64) uint8_t action[kGenBlock];
+  alignas(64) uint8_t units[kGenBlock];
+  alignas(64) uint8_t merge_xor[kGenBlock];
+  alignas(64) uint32_t base[3][kGenBlock];  // base voxel of each sample, per axis
   uint32_t len = 0;
+  Generated at(uint32_t i) const { return {miss[i], action[i], units[i], merge_xor[i]}; }
+  void set(uint32_t i, const Generated& g) {
+    miss[i] = g.miss;
+    action[i] = g.action;
+    units[i] = g.units;
+    merge_xor[i] = g.merge_xor;
+  }
 };
+
+// The 8 units' bits of the candidates in the low 6 bits of `c` (bit 2a: axis a's even candidate,
+// bit 2a+1: its odd one; unit u holds the even candidate of axis a iff bit a of u is clear): the
+// units that hold one of those candidates. Branch-free arithmetic, so that loops over samples vectorise.
+[[gnu::always_inline]] constexpr uint32_t units_of_candidates(uint32_t c) {
+  return ((0u - (c & 1)) & 0x55u) | ((0u - ((c >> 1) & 1)) & 0xAAu) | ((0u - ((c >> 2) & 1)) & 0x33u) |
+         ((0u - ((c >> 3) & 1)) & 0xCCu) | ((0u - ((c >> 4) & 1)) & 0x0Fu) | ((0u - ((c >> 5) & 1)) & 0xF0u);
+}
+
+// A sample's cache work from its generated bits (SampleGenerator::axis_bits: 0-5 candidate changed,
+// 6-11 candidate's sub-cube changed, 12-14 axis split over two sub-cubes), when every unit is cached
+// (prefetch on): the units whose sub-cube changed are resolved (they always miss), or, when a single
+// candidate moved into the sub-cube its axis's other candidate holds (that axis not split), merged
+// from their siblings (merge_xor = that axis's unit bit). Packed as the bytes of Generated: miss,
+// action, units, merge_xor (from the low byte up).
+[[gnu::always_inline]] constexpr uint32_t cached_sample_work(uint32_t bits) {
+  const uint32_t mc = (bits >> 6) & 63, split = (bits >> 12) & 7;
+  const uint32_t split_candidates = ((0u - (split & 1)) & 3u) | ((0u - ((split >> 1) & 1)) & 12u) |
+                                    ((0u - ((split >> 2) & 1)) & 48u);
+  const uint32_t moved = uint32_t(mc != 0);
+  const uint32_t merge = moved & uint32_t((mc & (mc - 1)) == 0) & uint32_t((mc & split_candidates) == 0);
+  const uint32_t axis_bit = uint32_t((mc & 3) != 0) | uint32_t((mc & 12) != 0) << 1 | uint32_t((mc & 48) != 0) << 2;
+  const uint32_t action = moved + merge;  // kNothing 0, kResolve 1, kMerge 2
+  return units_of_candidates(bits & 63) | action << 8 | units_of_candidates(mc) << 16 | (axis_bit & (0u - merge)) << 24;
+}
+static_assert(kResolve == 1 && kMerge == 2, "cached_sample_work() adds them");
+
+// cached_sample_work() as two small tables (the miss byte from bits 0-5; action, units and
+// merge_xor from bits 6-14), since per-lane arithmetic costs more than two loads per sample on the
+// baseline vector width.
+struct SampleWorkTables {
+  uint8_t miss[64];
+  uint32_t work[512];  // bytes 1-3 of cached_sample_work()
+  constexpr SampleWorkTables() : miss{}, work{} {
+    for (uint32_t c = 0; c < 64; ++c) miss[c] = uint8_t(units_of_candidates(c));
+    for (uint32_t k = 0; k < 512; ++k) work[k] = cached_sample_work(k << 6) & ~0xFFu;
+  }
+};
+inline constexpr SampleWorkTables kSampleWork{};
 
 // One pipeline's generator. start_unit() places it on the pipeline's chunk of a work unit, fill()
 // writes the chunk's next samples (at most kGenBlock, never past the chunk's end). Post-cache state,
@@ -181,20 +234,21 @@ class SampleGenerator {
   // depends on time (the valid flag), so every sample with a miss is resolved.
   void fill(GeneratedBlock& b) {
     uint32_t k = 0;
+    const bool narrow_single = kSingle && t_->narrow;
     while (k < kGenBlock && cur_.left > 0) {
       const RowRecord& row = f_->rows[cur_.row];
       const uint32_t count =
           uint32_t(std::min<uint64_t>({uint64_t(cur_.run_end - cur_.col), cur_.left, uint64_t(kGenBlock - k)}));
-      if (kSingle && t_->narrow) {
-        if (t_->subcube_shift) run_single<true>(b, row, count, k);
-        else run_single<false>(b, row, count, k);
-      } else {
-        run_general(b, row, count, k);
-      }
+      if (narrow_single) bases_of_run(b, row, count, k);
+      else run_general(b, row, count, k);
       k += count;
       cur_.skip(*f_, count);
     }
     b.len = k;
+    if (narrow_single && k) {
+      if (t_->subcube_shift) classify<true>(b, k);
+      else classify<false>(b, k);
+    }
   }
 
  private:
@@ -202,14 +256,13 @@ class SampleGenerator {
   // candidate (b+1)&~1 changes iff (b+1)^(pb+1) > 1, the odd one b|1 iff b^pb > 1 (so a unit misses
   // iff one of its coordinates changed); for even n the even candidate lies in sub-cube (b+1)/n and
   // the odd one in b/n, so a unit's sub-cube changed iff one of those changed. kPow2: n = 1 << sub,
-  // else q maps b -> b / n. Each axis is one pass over the run in 32-bit arithmetic (positions < 2^31:
-  // GridTables::narrow), which the compiler vectorises; a last scalar pass turns the bits into masks
-  // and actions.
+  // else q maps b -> b / n. Bits 0-5: candidate changed; 6-11: candidate's sub-cube changed; 12-14:
+  // the axis's two candidates lie in two sub-cubes.
   template <bool kPow2, int A>
-  static uint32_t axis_bits(uint32_t b, uint32_t pb, uint32_t sub, const uint32_t* q) {
+  [[gnu::always_inline]] static uint32_t axis_bits(uint32_t b, uint32_t pb, uint32_t sub, const uint32_t* q) {
     const uint32_t e = (b + 1) ^ (pb + 1), o = b ^ pb;
-    uint32_t v = uint32_t(e > 1) << (2 * A) | uint32_t(o > 1) << (2 * A + 1);  // bits 0-5: candidate changed
-    if constexpr (kPow2) {  // bits 6-11: candidate's sub-cube changed; 12-14: candidates in two sub-cubes
+    uint32_t v = uint32_t((e & ~1u) != 0) << (2 * A) | uint32_t((o & ~1u) != 0) << (2 * A + 1);
+    if constexpr (kPow2) {
       v |= uint32_t((e >> sub) != 0) << (6 + 2 * A) | uint32_t((o >> sub) != 0) << (7 + 2 * A) |
            uint32_t(((b + 1) & ((1u << sub) - 1)) == 0) << (12 + A);
     } else {
@@ -219,116 +272,101 @@ class SampleGenerator {
     return v;
   }
 
-  template <bool kPow2, int A>
-  void axis_pass(GeneratedBlock& blk, int64_t pos, int64_t step, uint32_t count, uint32_t at) {
-    uint32_t* __restrict base = blk.base[A] + at;
-    uint16_t* __restrict bits = scratch_bits_;
-    const uint32_t sub = t_->subcube_shift;
-    const uint32_t* q = t_->subcube_of.data();
-    const uint32_t x0 = uint32_t(pos), dx = uint32_t(step);  // mod 2^32: exact while positions < 2^31
-    // The run's first sample follows the pipeline's previous sample (a position x0 - dx may not exist).
-    base[0] = x0 >> kFracBits;
-    const uint16_t v0 = uint16_t(axis_bits<kPow2, A>(base[0], gen_base_[A], sub, q));
-    bits[0] = A == 0 ? v0 : uint16_t(bits[0] | v0);
-    uint32_t px = x0, x = x0 + dx;
-    for (uint32_t i = 1; i < count; ++i, px = x, x += dx) {
-      const uint32_t b = x >> kFracBits, pb = px >> kFracBits;
-      base[i] = b;
-      const uint16_t v = uint16_t(axis_bits<kPow2, A>(b, pb, sub, q));
-      bits[i] = A == 0 ? v : uint16_t(bits[i] | v);
+  // The base voxels of a run's samples, per axis in 32-bit arithmetic (positions < 2^31:
+  // GridTables::narrow; mod 2^32 the products are exact), one vectorised pass per axis.
+  void bases_of_run(GeneratedBlock& blk, const RowRecord& row, uint32_t count, uint32_t at) {
+    const int64_t pos[3] = {cur_.x, cur_.y, cur_.z};
+    for (int a = 0; a < 3; ++a) {
+      uint32_t* __restrict base = blk.base[a] + at;
+      const uint32_t x0 = uint32_t(pos[a]), dx = uint32_t(row.step[a]);
+      for (uint32_t i = 0; i < count; ++i) base[i] = (x0 + i * dx) >> kFracBits;
     }
   }
 
+  // Single-entry post-caches on a narrow grid: a block's misses and actions from its base voxels
+  // alone (a sample's predecessor is the previous sample of the block, or of the pipeline's
+  // previous block), in whole vectors of samples but for the few at a work unit's start.
   template <bool kPow2>
-  void run_single(GeneratedBlock& blk, const RowRecord& row, uint32_t count, uint32_t at) {
-    if (count == 0) return;
-    axis_pass<kPow2, 0>(blk, cur_.x, row.step[0], count, at);
-    axis_pass<kPow2, 1>(blk, cur_.y, row.step[1], count, at);
-    axis_pass<kPow2, 2>(blk, cur_.z, row.step[2], count, at);
-    Generated* out = blk.g + at;
+  void classify(GeneratedBlock& blk, uint32_t count) {
+    uint32_t* __restrict bits = scratch_bits_;
+    const uint32_t sub = t_->subcube_shift;
+    const uint32_t* q = t_->subcube_of.data();
+    const uint32_t *bx = blk.base[0], *by = blk.base[1], *bz = blk.base[2];
+    bits[0] = axis_bits<kPow2, 0>(bx[0], gen_base_[0], sub, q) | axis_bits<kPow2, 1>(by[0], gen_base_[1], sub, q) |
+              axis_bits<kPow2, 2>(bz[0], gen_base_[2], sub, q);
+    for (uint32_t i = 1; i < count; ++i)
+      bits[i] = axis_bits<kPow2, 0>(bx[i], bx[i - 1], sub, q) | axis_bits<kPow2, 1>(by[i], by[i - 1], sub, q) |
+                axis_bits<kPow2, 2>(bz[i], bz[i - 1], sub, q);
     uint8_t first = started_ ? 0 : 0xFF;  // the frame's first sample misses everywhere
     uint8_t valid = valid_;
     const bool prefetch = prefetch_;
-    const auto& spread = UnitReadCounter::kSpread;
-    uint64_t reads_lo = 0, reads_hi = 0;  // count <= kGenBlock fits the 16-bit lanes
     uint32_t i = 0;
-    for (; i < count && (valid != 0xFF || !prefetch); ++i) {
-      const uint32_t bits = scratch_bits_[i];
-      const uint8_t miss = kMovedUnits[bits & 63] | first;
+    // The frame's first sample, and with a prefetcher the samples until every unit has been
+    // resolved in this work unit: the cache test depends on which units are valid.
+    for (; i < count && (first || (prefetch && valid != 0xFF)); ++i) {
+      const uint32_t work = cached_sample_work(bits[i]);
+      const uint8_t miss = uint8_t(work) | first;
       first = 0;
-      const MoveAction& m = kMoveActions[bits >> 6];
-      Generated& g = out[i];
-      g.miss = miss;
-      g.units = (prefetch ? (m.units | uint8_t(~valid)) : 0xFF) & miss;
-      g.action = g.units ? kResolve : kNothing;
-      g.merge_xor = 0;
-      reads_lo += spread[0][miss];
-      reads_hi += spread[1][miss];
-      if (prefetch && m.action == kMerge) {
+      const uint8_t mu = uint8_t(work >> 16), mx = uint8_t(work >> 24);
+      Generated g{miss, kNothing, uint8_t((prefetch ? (mu | uint8_t(~valid)) : 0xFF) & miss), 0};
+      if (g.units) g.action = kResolve;
+      if (prefetch && uint8_t(work >> 8) == kMerge) {
         // A merge only if the siblings were resolved in this work unit and every other missing
         // unit is cached.
-        const bool odd_side = (std::countr_zero(m.units) & m.merge_xor) != 0;
-        const uint8_t siblings = odd_side ? uint8_t(m.units >> m.merge_xor) : uint8_t(m.units << m.merge_xor);
-        if ((valid & siblings) == siblings && (uint8_t(~valid) & miss & uint8_t(~m.units)) == 0) {
-          g.action = kMerge;
-          g.units = m.units;
-          g.merge_xor = m.merge_xor;
-        }
+        const bool odd_side = (std::countr_zero(mu) & mx) != 0;
+        const uint8_t siblings = odd_side ? uint8_t(mu >> mx) : uint8_t(mu << mx);
+        if ((valid & siblings) == siblings && (uint8_t(~valid) & miss & uint8_t(~mu)) == 0) g = {miss, kMerge, mu, mx};
       }
+      blk.set(i, g);
       valid |= miss;
     }
-    // Prefetch on and every unit cached in this work unit (the usual case after its first
-    // samples): the loop above reduces to kMoveActions' entry, without the per-sample tests of
-    // validity (a separate loop because this is the hottest one of the timing level).
-    for (; i < count; ++i) {
-      const uint32_t bits = scratch_bits_[i];
-      const uint8_t miss = kMovedUnits[bits & 63] | first;
-      first = 0;
-      const MoveAction& m = kMoveActions[bits >> 6];
-      Generated& g = out[i];
-      g.miss = miss;
-      g.action = m.action;
-      g.units = m.units;
-      g.merge_xor = m.merge_xor;
-      reads_lo += spread[0][miss];
-      reads_hi += spread[1][miss];
+    // The rest, the hottest loop of the timing level: without a prefetcher every miss is
+    // resolved; with one (every unit cached in this work unit) a sample's work is
+    // cached_sample_work() of its bits.
+    uint8_t* __restrict miss = blk.miss;
+    uint8_t* __restrict action = blk.action;
+    uint8_t* __restrict units = blk.units;
+    uint8_t* __restrict merge_xor = blk.merge_xor;
+    if (!prefetch) {
+      for (; i < count; ++i) {
+        const uint8_t m = kSampleWork.miss[bits[i] & 63];
+        miss[i] = units[i] = m;
+        action[i] = uint8_t(m != 0);  // kResolve
+        merge_xor[i] = 0;
+      }
+    } else {
+      for (; i < count; ++i) {
+        const uint32_t work = kSampleWork.work[bits[i] >> 6];
+        miss[i] = kSampleWork.miss[bits[i] & 63];
+        action[i] = uint8_t(work >> 8);
+        units[i] = uint8_t(work >> 16);
+        merge_xor[i] = uint8_t(work >> 24);
+      }
     }
-    for (int a = 0; a < 3; ++a) gen_base_[a] = blk.base[a][at + count - 1];
-    reads_.add(reads_lo, reads_hi);
+    count_reads(blk.miss, count);
+    for (int a = 0; a < 3; ++a) gen_base_[a] = blk.base[a][count - 1];
     started_ = true;
     valid_ = valid;
   }
 
-  // Units whose sub-cube changed, from the moved-candidate bits of run_single().
-  static constexpr auto kMovedUnits = [] {
-    std::array<uint8_t, 64> t{};
-    constexpr uint8_t units[6] = {0x55, 0xAA, 0x33, 0xCC, 0x0F, 0xF0};
-    for (uint32_t m = 0; m < 64; ++m)
-      for (int j = 0; j < 6; ++j)
-        if (m >> j & 1) t[m] |= units[j];
-    return t;
-  }();
-
-  // The action of a sample from its moved-candidate bits (low 6) and split axes (high 3), i.e. bits >> 6
-  // of run_single(), when every unit is cached: resolve the units whose sub-cube changed (they
-  // always miss), or, when a single candidate moved into the sub-cube its axis's other candidate
-  // holds (that axis not split), merge them from their siblings.
-  struct MoveAction {
-    uint8_t action, units, merge_xor;
-  };
-  static constexpr auto kMoveActions = [] {
-    std::array<MoveAction, 512> t{};
-    for (uint32_t k = 0; k < 512; ++k) {
-      const uint32_t mc = k & 63, split = k >> 6;
-      const uint8_t moved = kMovedUnits[mc];
-      t[k] = {moved ? uint8_t(kResolve) : uint8_t(kNothing), moved, 0};
-      if (mc && (mc & (mc - 1)) == 0) {
-        const int j = std::countr_zero(mc), axis = j >> 1;
-        if (!(split >> axis & 1)) t[k] = {uint8_t(kMerge), moved, uint8_t(1u << axis)};
-      }
+  // Main-cache reads per unit: the samples whose miss mask has the unit's bit, eight samples at a
+  // time (one byte lane each; a lane counts at most kGenBlock / 8 = 32, so no carry).
+  void count_reads(const uint8_t* miss, uint32_t count) {
+    constexpr uint64_t kLaneOnes = 0x0101010101010101ull;
+    uint64_t lanes[8] = {};
+    uint32_t i = 0;
+    for (; i + 8 <= count; i += 8) {
+      uint64_t w;
+      std::memcpy(&w, miss + i, 8);
+      for (uint32_t u = 0; u < 8; ++u) lanes[u] += (w >> u) & kLaneOnes;
     }
-    return t;
-  }();
+    for (uint32_t u = 0; u < 8; ++u) {
+      const uint64_t pairs = (lanes[u] & 0x00FF00FF00FF00FFull) + ((lanes[u] >> 8) & 0x00FF00FF00FF00FFull);
+      uint64_t n = (pairs * 0x0001000100010001ull) >> 48;
+      for (uint32_t j = i; j < count; ++j) n += (miss[j] >> u) & 1u;
+      reads_.reads[u] += n;
+    }
+  }
 
   // Any post-cache (and single-entry ones on very large grids): per sample, the post-cache misses
   // (inserted at once: the same order per pipeline as the plain path's insert at completion) and
@@ -336,7 +374,7 @@ class SampleGenerator {
   void run_general(GeneratedBlock& blk, const RowRecord& row, uint32_t count, uint32_t at) {
     int64_t x = cur_.x, y = cur_.y, z = cur_.z;
     for (uint32_t i = 0; i < count; ++i, x += row.step[0], y += row.step[1], z += row.step[2]) {
-      Generated& g = blk.g[at + i];
+      Generated g;
       const uint32_t bx = blk.base[0][at + i] = uint32_t(x >> kFracBits);
       const uint32_t by = blk.base[1][at + i] = uint32_t(y >> kFracBits);
       const uint32_t bz = blk.base[2][at + i] = uint32_t(z >> kFracBits);
@@ -344,10 +382,12 @@ class SampleGenerator {
       g.action = kNothing;
       g.units = g.merge_xor = 0;
       reads_.add(UnitReadCounter::kSpread[0][g.miss], UnitReadCounter::kSpread[1][g.miss]);
-      if (!g.miss) continue;
-      if (!prefetch_) {
+      if (g.miss && !prefetch_) {
         g.action = kResolve;
         g.units = g.miss;
+      }
+      if (!g.miss || !prefetch_) {
+        blk.set(at + i, g);
         continue;
       }
       const UnitSubcubes sc = unit_subcubes(*t_, bx, by, bz);
@@ -359,6 +399,7 @@ class SampleGenerator {
       }
       if (g.units) g.action = kResolve;
       valid_ |= g.miss;
+      blk.set(at + i, g);
     }
   }
 
@@ -397,12 +438,12 @@ class SampleGenerator {
   SampleCursor cur_;
   bool started_ = false;        // the pipeline generated a sample in this frame
   uint8_t valid_ = 0;           // units whose gen_id_ is valid in this work unit
-  uint32_t gen_base_[3] = {};   // run_single: the base of the last generated sample
+  uint32_t gen_base_[3] = {};   // classify: the base of the last generated sample
   uint64_t gen_id_[8] = {};     // run_general: the sub-cube the engine's cache test holds per unit
   uint32_t last_[3] = {};       // post_cache_misses: the previous base
   uint32_t last_cand_[3][2] = {};
   PostCacheT pc_[8];
-  uint16_t scratch_bits_[kGenBlock];
+  uint32_t scratch_bits_[kGenBlock];
   UnitReadCounter reads_;
 };
 
