@@ -26,7 +26,7 @@ inline constexpr int kChunkKinds = 7;  // array size for per-kind counters (inde
 const char* chunk_kind_name(ChunkKind k);
 
 inline constexpr uint32_t kFormatMajor = 1;
-inline constexpr uint32_t kFormatMinor = 0;
+inline constexpr uint32_t kFormatMinor = 1;  // 1.1: FrameInfo.summary (FORMAT.md §3)
 
 // Writes a trace by the output-path rules of output_file.h: a regular file (or a symlink's target) to
 // "<path>.tmp.<pid>", renamed to path in finish(); a FIFO, device or socket directly; "-" to stdout.

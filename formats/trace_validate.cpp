@@ -3,6 +3,8 @@
 // from, and both the reader and the writer run it. Cost: per row, touch and run; never per sample.
 #include "trace_validate.h"
 
+#include "frame_summary.h"
+#include "status.h"
 #include "trace.pb.h"
 
 namespace volmem::trace_detail {
@@ -137,6 +139,13 @@ void validate_frame_against(const FrameTrace& t, const pb::FrameInfo& info, cons
   if (t.has_subcubes) validate_subcubes(t, info, lim, header_edge);
   if (t.has_voxels) validate_voxels(t, info, lim);
   validate_hashes(t, info);
+  if (info.has_summary()) {  // shape and sums only: a recomputation would cost a pass per read
+    try {
+      validate_frame_summary(info, "");
+    } catch (const Error& e) {
+      problem(ChunkKind::kFrameInfo, e.place() + ": " + e.problem());
+    }
+  }
 }
 
 bool header_lists(const pb::TraceHeader& h, const char* level) {

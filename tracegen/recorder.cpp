@@ -1,5 +1,7 @@
 #include "recorder.h"
 
+#include "frame_summary.h"
+
 #include <unistd.h>
 
 #include <chrono>
@@ -202,6 +204,8 @@ RecordSummary run_recording(const RecordRequest& req) {
   auto write_frame = [&](RenderedFrame& rf) {
     if (writer) {
       fill_hashes(&rf.trace);
+      // The analytic level's per-slice counts (formats/frame_summary.h), so replay needs no stream decode.
+      if (rf.trace.has_subcubes) *rf.trace.info.mutable_summary() = compute_frame_summary(rf.trace, 0);
       writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr);
     }
     if (!req.png_dir.empty()) {
