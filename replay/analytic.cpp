@@ -1,56 +1,20 @@
-// Analytic fidelity level: a closed-form estimate per work unit from the trace's counts (FRAME_INFO and
-// the sub-cube stream; never the voxel stream) and the memory config. MODEL.md §8 states the same
-// formula; the numbers below refer to its steps.
-//
-// Inputs per work unit w (MODEL §1 work units, from the sub-cube stream): samples n_w, rows r_w,
-// first touches T_w (the rows' touch counts) and Need(w) (touch lists concatenated, repeats dropped).
-//
-// A1 ideal:  L_w = ceil(n_w / P); ideal = sum L_w (exact).
-// A2 post-cache miss rate, from counts: the L1 length of the sample step is estimated from the touch
-//    density. A sample's 2x2x2 footprint reaches into (1+1/n)^3 sub-cubes on average; each crossing
-//    of a sub-cube boundary plane adds (1+1/n)^2; a row crosses S*|d_a|/n planes per axis. So
-//        |d|_1 ~= n * (T_w - r_w (1+1/n)^3) / ((1+1/n)^2 n_w)      (clamped to >= 0)
-//    A unit's voxel of parity u changes every second base step along each axis, so with >= 1 entry
-//        m_w = min(1, |d|_1 / 2) per (sample, unit), the first sample of a row missing on all 8;
-//        reads_w = 8 (r_w + (n_w - r_w) m_w); with no post-cache reads_w = 8 n_w.
-// A3 port contention (P > ports R): two pipelines collide in a cycle when their missing unit sets
-//    overlap. A base step on one axis misses 4 units; steps on different axes always share units, on
-//    the same axis half the time, so per sample p_c ~= 0.75 |d|_1^2 + 2 |d|_1 / row + 1 / row^2
-//    (row = samples per row; row starts miss all 8 units). Stall per sample for one pipeline:
-//        s = C(P-1, R) p_c^R / (R + 1)
-//    and the unit's read throughput caps the work unit: render_w = max(L_w (1 + s), reads_w / (8 R)).
-// A4 fills, generations, rotations (prefetch on): work units are grouped into generations as the
-//    prefetcher fills them. Bank-space lead (the default): a generation takes fills until its C slots
-//    are full, the unit that overflows it split over it and the next. Fixed lead L: a generation takes
-//    the fills of L+1 consecutive units (the prefetcher processes unit w+L just before the renderer
-//    rotates at w, MODEL §9.6) or fewer if its C slots fill first. A needed sub-cube is resident if it was filled at most R-1 generations before the
-//    unit's own (R = banks - 1); otherwise it is filled again. Fills F = sum of those.
-// A5 timing: a fluid channel (xfer unrounded, store = the SRAM store after the last byte). Per fill
-//    t_f = max(xfer, (lat + xfer) / K). Unit x's fills are eligible when the prefetcher processes x
-//    (bank-space lead: when the unit before it fits the writable bank; fixed lead: at the start of
-//    x - L) and its generation's bank is writable (the previous generation's rotation); they leave the
-//    channel at
-//        done_x = max(done_{x-1}, eligible_x + lat + xfer - t_f) + F_x t_f.
-//    At the first unit of each generation the renderer waits for its generation's last fill:
-//        wait = max(0, done_last + store - t); bank_wait = min(wait, max(0, ideal_last - t)) with
-//        ideal_last = eligible_last + lat + xfer + store; bandwidth = wait - bank_wait.
-// A6 blocking cache: every fill's SRAM write (w = ceil((n/2)^3 / write rate) cycles) freezes the
-//    renderer except those hidden in a rotation wait: write_block = max(0, F w - sum(wait) min(1, w / t_f)).
-// A7 no prefetch: a demand cache of B C slots with round-robin placement; a touch misses if the
-//    sub-cube was never filled or more than (B - 1/2) C fills happened since. The misses of one
-//    sample (same row and touch ordinal) are one group:
-//        demand_miss = sum over groups (lat + k xfer + store + restart).
-// Hazards are not modelled (0). cycles = sum(render_w) + waits + write_block + demand_miss.
+// Analytic fidelity level: a closed-form estimate per work unit from the frame's summary (FRAME_INFO
+// summary, formats/frame_summary.h: recorded by tracegen or computed on the fly) and the memory config;
+// it never decodes a stream when the summary is recorded. MODEL.md §8 states the formulas A1-A7; the
+// comments below refer to its steps. Work per frame: a few dozen operations per work unit plus the
+// A3 simulations (memoised per frame, at most a few dozen), independent of the sample count.
 #include "analytic.h"
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <string>
 #include <unordered_map>
-#include <unordered_set>
 #include <vector>
 
+#include "frame_summary.h"
 #include "models.h"
 #include "rdram_channel.h"
 #include "status.h"
@@ -69,28 +33,37 @@ struct Channel {
   // Row model (MODEL C2): hit/miss latency by whether a fill starts in the previous fill's row.
   bool row_model = false;
   double hit_latency = 0, miss_latency = 0;
-  uint64_t row_bytes = 1, previous_last_byte = 0;
-  bool have_previous = false;
-  double latency_sum = 0;
-  uint64_t latency_count = 0;
+  uint64_t row_bytes = 1;
+  double latency_sum = 0, latency_count = 0;
 
-  // Latency of the next fill in assignment order (updates the row state), counted into the average.
-  double next_fill_latency(uint64_t subcube) {
-    double lat = latency;
-    if (row_model) {
-      const uint64_t first = subcube * fill_bytes_unit;
-      const bool hit = have_previous && first / row_bytes == previous_last_byte / row_bytes;
-      have_previous = true;
-      previous_last_byte = first + fill_bytes_unit - 1;
-      lat = hit ? hit_latency : miss_latency;
+  // `fills` fills whose address distances to the previous fill are summarised by a need_stride
+  // histogram (bin b: distance in [2^b, 2^(b+1))) plus `unknown` fills with no known predecessor
+  // (a unit's first, refills): a fill is a row hit with probability max(0, 1 - d * bytes / row) for
+  // a distance d (the previous fill's row holds the next row_bytes / bytes sub-cubes).
+  void add_fills(const pb::FrameSummary& s, size_t unit, double fills, double unknown) {
+    if (fills <= 0) return;
+    double lat_sum = 0;
+    if (!row_model) {
+      lat_sum = fills * latency;
+    } else {
+      double hits = 0, known = 0;
+      for (uint32_t b = 0; b < kSummaryStrideBins; ++b) {
+        const double count = s.need_stride(int(unit * kSummaryStrideBins + b));
+        if (count == 0) continue;
+        const double d = b == 0 ? 1.0 : 1.5 * std::ldexp(1.0, int(b));
+        hits += count * std::max(0.0, 1.0 - d * double(fill_bytes_unit) / double(row_bytes));
+        known += count;
+      }
+      const double scale = known > 0 ? std::min(1.0, std::max(0.0, fills - unknown) / known) : 0.0;
+      hits *= scale;
+      lat_sum = hits * hit_latency + (fills - hits) * miss_latency;
     }
-    latency_sum += lat;
-    ++latency_count;
-    return lat;
+    latency_sum += lat_sum;
+    latency_count += fills;
   }
   // After the fills are known: the average latency and the per-fill channel time t_f.
   void settle() {
-    if (latency_count) latency = latency_sum / double(latency_count);
+    if (latency_count > 0) latency = latency_sum / latency_count;
     per_fill = std::max(xfer, (latency + xfer) / outstanding);
   }
 };
@@ -115,125 +88,241 @@ Channel channel_of(const pb::MemoryConfig& c) {
   return ch;
 }
 
-struct Unit {
-  uint64_t samples = 0, rows = 0, touches = 0;
-  std::vector<uint32_t> rows_index;  // into FrameTrace::rows, render order
-  std::vector<uint64_t> need;        // Need(w), in the prefetcher's order
-};
-
-// A set of sub-cube ids that is cheap per insert: a bitmap over the sub-cube grid when the grid has at
-// most 2^28 sub-cubes (32 MiB), else a hash set. clear() only resets the bits that were set.
-class IdSet {
+// A3: read-port contention from a small simulation of MODEL §2 on a synthetic work unit. The summary
+// gives, per work unit, how often each axis's even and odd voxel changes between samples (the sample
+// step) and the row length; P pipelines walk straight rows with that step from staggered positions,
+// with their post-caches, and the ports are arbitrated cycle by cycle exactly as §2 states (rotating
+// priority, kept grants). The stall per sample it measures carries what a collision probability
+// cannot: after one collision the pipelines fall out of phase, so a steady step rarely collides again.
+// Memoised per replay (frames of one path share their steps) on the rates quantised to 1/kQuantum and
+// the row length to 1/16 octave.
+class ContentionModel {
  public:
-  explicit IdSet(uint64_t id_count) {
-    if (id_count <= (uint64_t(1) << 28)) bits_.assign((id_count + 63) / 64, 0);
+  ContentionModel(const pb::MemoryConfig& c)
+      : pipelines_(std::max<uint32_t>(1, c.pipelines())),
+        ports_(std::max<uint32_t>(1, c.read_ports_per_unit())),
+        entries_(std::min<uint32_t>(c.post_cache().entries(), kMaxEntries)),
+        fifo_(c.post_cache().replacement() == pb::PostCacheConfig::FIFO) {}
+
+  // Stall cycles per sample of one pipeline for base-change rates step[3] (changes per sample along
+  // each axis) and rows of row_length samples.
+  double stall_per_sample(const double step[3], double row_length) {
+    if (pipelines_ <= ports_) return 0;  // every unit grants every pipeline in its cycle
+    double q[3];
+    for (int a = 0; a < 3; ++a) q[a] = std::min(4.0, std::round(step[a] * kQuantum) / kQuantum);
+    std::sort(q, q + 3);  // the 8 units are symmetric under axis permutations
+    const double rows = std::round(std::log2(std::max(1.0, row_length)) * 16) / 16;
+    const uint64_t key = uint64_t(q[0] * kQuantum) | uint64_t(q[1] * kQuantum) << 10 | uint64_t(q[2] * kQuantum) << 20 |
+                         uint64_t(rows * 16) << 30;
+    auto it = memo_.find(key);
+    if (it != memo_.end()) return it->second;
+    const double s = simulate(q, std::exp2(rows));
+    memo_.emplace(key, s);
+    return s;
   }
-  bool insert(uint64_t id) {
-    if (bits_.empty()) return hashed_.insert(id).second;
-    uint64_t& word = bits_[id >> 6];
-    const uint64_t bit = uint64_t(1) << (id & 63);
-    if (word & bit) return false;
-    word |= bit;
-    inserted_.push_back(id);
-    return true;
-  }
-  void clear() {
-    for (uint64_t id : inserted_) bits_[id >> 6] = 0;
-    inserted_.clear();
-    hashed_.clear();
-  }
-  uint64_t size() const { return bits_.empty() ? hashed_.size() : inserted_.size(); }
+  size_t simulations() const { return memo_.size(); }
 
  private:
-  std::vector<uint64_t> bits_;
-  std::vector<uint64_t> inserted_;
-  std::unordered_set<uint64_t> hashed_;
+  static constexpr uint32_t kMaxEntries = 8;
+  static constexpr uint32_t kMaxPorts = 8;
+  static constexpr uint32_t kSamples = 256;  // per pipeline: several rows and hundreds of phase events
+  static constexpr double kQuantum = 32;     // base-change rates are simulated in steps of 1/32 per sample
+  static constexpr int kFrac = 24;           // fixed-point fraction bits of the synthetic positions
+
+  struct Pipe {
+    int64_t pos[3] = {0, 0, 0};
+    int64_t previous_base[3] = {0, 0, 0};
+    uint32_t left_in_row = 0, row = 0, done = 0;
+    bool row_start = true, busy = false;
+    uint8_t pending = 0;
+    uint64_t cache[8][kMaxEntries] = {};  // only for post-caches of more than one entry
+    uint32_t cached[8] = {};
+  };
+
+  // Units whose voxel along an axis changed, by which of the axis's two voxels changed: unit u takes
+  // the even voxel along axis a when bit a of u is 0.
+  static constexpr uint8_t kEvenUnits[3] = {0x55, 0x33, 0x0f}, kOddUnits[3] = {0xaa, 0xcc, 0xf0};
+
+  // Misses of the next sample: with one entry a unit's post-cache holds the previous sample's voxel,
+  // so it misses iff that voxel changed; without post-caches every unit misses.
+  uint8_t misses(Pipe& p, const int64_t base[3]) const {
+    if (entries_ == 0) return 0xff;
+    if (entries_ == 1) {
+      uint8_t m = 0;
+      for (int a = 0; a < 3; ++a) {
+        if (((base[a] + 1) >> 1) != ((p.previous_base[a] + 1) >> 1)) m |= kEvenUnits[a];
+        if ((base[a] >> 1) != (p.previous_base[a] >> 1)) m |= kOddUnits[a];
+      }
+      return p.row_start ? 0xff : m;
+    }
+    uint8_t m = 0;
+    for (uint32_t u = 0; u < 8; ++u) {  // several entries: the post-cache itself, LRU or FIFO
+      const uint64_t id = uint64_t((base[0] + (u & 1 ? 0 : 1)) >> 1) | uint64_t((base[1] + (u & 2 ? 0 : 1)) >> 1) << 21 |
+                          uint64_t((base[2] + (u & 4 ? 0 : 1)) >> 1) << 42;
+      uint64_t* line = p.cache[u];
+      uint32_t& n = p.cached[u];
+      if (p.row_start) n = 0;
+      uint32_t hit = n;
+      for (uint32_t e = 0; e < n; ++e)
+        if (line[e] == id) hit = e;
+      if (hit < n) {
+        if (!fifo_) std::rotate(line, line + hit, line + hit + 1);  // LRU: most recent first
+        continue;
+      }
+      m |= uint8_t(1u << u);
+      if (n < entries_) ++n;
+      std::copy_backward(line, line + n - 1, line + n);
+      line[0] = id;
+    }
+    return m;
+  }
+
+  double simulate(const double step[3], double row_length) const {
+    std::vector<Pipe> pipes(pipelines_);
+    int64_t fixed_step[3];
+    for (int a = 0; a < 3; ++a) fixed_step[a] = int64_t(std::llround(step[a] * double(int64_t(1) << kFrac)));
+    // Row lengths average row_length (a fixed-point accumulator); pipeline k begins part-way through
+    // its first row; row start positions are quasi-random (Weyl sequence) within 8 voxels.
+    const uint64_t row_fixed = uint64_t(std::max(1.0, row_length) * 256);
+    auto start_row = [&](Pipe& p, uint32_t k) {
+      const uint32_t r = p.row++;
+      const uint64_t first = r == 0 ? row_fixed * (128 + (uint64_t(k) * 158) % 128) / 256 : row_fixed;
+      p.left_in_row = std::max<uint32_t>(1, uint32_t((first + 128) >> 8));
+      uint64_t weyl = (uint64_t(r) * 7 + uint64_t(k) * 131 + 1) * 0x9e3779b97f4a7c15ull;
+      for (int a = 0; a < 3; ++a) {
+        weyl += 0x6a09e667f3bcc909ull;
+        p.pos[a] = (int64_t(64) << kFrac) + int64_t(weyl >> (64 - 3 - kFrac));  // 64 + [0, 8) voxels
+      }
+      p.row_start = true;  // a new row starts far from the last: every unit misses
+    };
+    for (uint32_t k = 0; k < pipelines_; ++k) start_row(pipes[k], k);
+    auto take = [&](Pipe& p, uint32_t k) {
+      if (p.left_in_row == 0) start_row(p, k);
+      int64_t base[3];
+      for (int a = 0; a < 3; ++a) {
+        base[a] = p.pos[a] >> kFrac;
+        p.pos[a] += fixed_step[a];
+      }
+      p.pending = misses(p, base);
+      for (int a = 0; a < 3; ++a) p.previous_base[a] = base[a];
+      p.row_start = false;
+      --p.left_in_row;
+      p.busy = true;
+    };
+    const uint32_t ports = std::min(ports_, kMaxPorts);
+    uint64_t cycle = 0;
+    uint32_t finished = 0, first = 0;  // first: the pipeline with priority in this cycle (cycle mod P)
+    while (finished < pipelines_) {
+      for (uint32_t k = 0; k < pipelines_; ++k) {
+        Pipe& p = pipes[k];
+        if (!p.busy && p.done < kSamples) take(p, k);
+      }
+      uint8_t free_port[kMaxPorts];  // per port layer: the units whose r-th port is still free
+      for (uint32_t r = 0; r < ports; ++r) free_port[r] = 0xff;
+      for (uint32_t i = 0, k = first; i < pipelines_; ++i, k = k + 1 == pipelines_ ? 0 : k + 1) {
+        Pipe& p = pipes[k];
+        if (!p.busy) continue;
+        for (uint32_t r = 0; r < ports && p.pending; ++r) {
+          const uint8_t granted = p.pending & free_port[r];
+          p.pending &= uint8_t(~granted);
+          free_port[r] &= uint8_t(~granted);
+        }
+        if (p.pending == 0) {
+          p.busy = false;
+          if (++p.done == kSamples) ++finished;
+        }
+      }
+      ++cycle;
+      first = first + 1 == pipelines_ ? 0 : first + 1;
+    }
+    return std::max(0.0, double(cycle) / kSamples - 1);
+  }
+
+  uint32_t pipelines_, ports_, entries_;
+  bool fifo_;
+  std::unordered_map<uint64_t, double> memo_;
 };
 
-// MODEL §1 work units: slices, or (segment, slice) pairs segment-major. Need(w) is the prefetcher's:
-// ORACLE the touch lists concatenated in first-touch order, GEOMETRIC the engine's scan conversion of
-// the slice plane from the frame geometry (replay::geometric_need, a function of the geometry only).
-std::vector<Unit> units_of(const FrameTrace& t, const pb::MemoryConfig& c, const uint32_t dims[3]) {
-  const uint32_t segment_rows = c.segment_rows();
-  std::vector<std::pair<uint64_t, uint32_t>> keyed;  // (segment << 32 | slice, row)
-  keyed.reserve(t.rows.size());
-  for (uint32_t r = 0; r < t.rows.size(); ++r) {
-    if (t.rows[r].sample_count == 0) continue;
-    uint64_t seg = segment_rows ? t.rows[r].v / segment_rows : 0;
-    keyed.push_back({(seg << 32) | t.rows[r].slice, r});
-  }
-  if (segment_rows) std::stable_sort(keyed.begin(), keyed.end(), [](auto& a, auto& b) { return a.first < b.first; });
-  std::vector<Unit> out;
-  std::vector<uint64_t> keys;
-  uint64_t current = UINT64_MAX;
-  for (auto& [key, r] : keyed) {
-    if (key != current) {
-      out.emplace_back();
-      keys.push_back(key);
-      current = key;
+// The work unit's base-change rate per axis (changes per sample within a run) and its main-cache
+// reads per memory unit (A2), from the summary's parity counts; without them (a trace recorded
+// without the voxel stream) from the touch density.
+struct UnitReads {
+  double step[3] = {0, 0, 0};
+  double reads[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  double total = 0, max_unit = 0, row_length = 1;
+};
+
+UnitReads reads_of(const pb::FrameSummary& s, size_t w, uint32_t n, uint32_t entries) {
+  UnitReads r;
+  const double samples = double(s.unit_samples(int(w))), rows = double(s.unit_rows(int(w)));
+  const bool parity = s.parity_changes_size() > 0;
+  const double runs = parity ? double(s.unit_runs(int(w))) : rows;
+  r.row_length = samples / runs;
+  const double steps = std::max(1.0, samples - runs);  // sample-to-sample steps within runs
+  double change[3][2];
+  if (parity) {
+    for (int a = 0; a < 3; ++a) {
+      for (int p = 0; p < 2; ++p) change[a][p] = std::min(1.0, double(s.parity_changes(int(w * 6 + a * 2 + p))) / steps);
+      r.step[a] = change[a][0] + change[a][1];
     }
-    Unit& u = out.back();
-    const RowRecord& row = t.rows[r];
-    u.samples += row.sample_count;
-    u.rows += 1;
-    u.touches += row.touch_count;
-    u.rows_index.push_back(r);
+  } else {  // A2 of format 1.0: the L1 step from the touch density, all of it on one axis
+    const double k2 = (1 + 1.0 / n) * (1 + 1.0 / n), k3 = k2 * (1 + 1.0 / n);
+    const double l1 = std::max(0.0, n * (double(s.unit_touches(int(w))) - rows * k3) / (k2 * samples));
+    r.step[0] = l1;
+    for (int a = 0; a < 3; ++a) change[a][0] = change[a][1] = std::min(1.0, r.step[a] / 2);
   }
-  const bool geometric = c.prefetch().mode() == pb::PrefetchConfig::GEOMETRIC;
-  GridInfo grid;
-  grid.n = c.subcube_edge();
-  for (int a = 0; a < 3; ++a) {
-    grid.dims[a] = dims[a];
-    grid.grid[a] = (dims[a] + grid.n - 1) / grid.n;
+  for (uint32_t u = 0; u < 8; ++u) {
+    double stay = 1;
+    for (int a = 0; a < 3; ++a) stay *= 1 - change[a][(u >> a) & 1];
+    r.reads[u] = entries == 0 ? samples : runs + (samples - runs) * (1 - stay);
+    r.total += r.reads[u];
+    r.max_unit = std::max(r.max_unit, r.reads[u]);
   }
-  IdSet seen(grid.subcube_count());
-  for (size_t w = 0; w < out.size(); ++w) {
-    Unit& u = out[w];
-    if (geometric) {
-      const uint32_t slice = uint32_t(keys[w] & 0xffffffffu), segment = uint32_t(keys[w] >> 32);
-      const uint32_t height = t.info.geometry().grid_height();
-      const uint32_t v_begin = segment_rows ? segment * segment_rows : 0;
-      const uint32_t v_end = segment_rows ? std::min(height, v_begin + segment_rows) : height;
-      u.need = geometric_need(grid, t.info.geometry(), slice, v_begin, v_end);
-      continue;
-    }
-    seen.clear();
-    for (uint32_t r : u.rows_index) {
-      const RowRecord& row = t.rows[r];
-      for (uint32_t i = 0; i < row.touch_count; ++i) {
-        uint64_t id = t.touches[row.touch_begin + i].id;
-        if (seen.insert(id)) u.need.push_back(id);
-      }
-    }
-  }
-  return out;
+  return r;
 }
 
-double binomial(uint32_t n, uint32_t k) {
-  if (k > n) return 0;
-  double r = 1;
-  for (uint32_t i = 1; i <= k; ++i) r = r * double(n - k + i) / double(i);
-  return r;
+// A4 for a unit of the bank-space or fixed-lead generation rule: the fills of unit w if it belongs to
+// generation g, from its need_age histogram. A need of age a (its run of consecutive needing units
+// began at unit w-a, the last bin standing for K-1) was filled at gen[w-a] and is filled again every
+// `readable` generations while its run lasts (resident while at most readable-1 generations old), so
+// it is filled at w if w is the run's first unit in a generation gen[w-a] + k*readable, k >= 1.
+double fills_in_generation(const pb::FrameSummary& s, size_t w, int64_t g, const std::vector<int64_t>& gen,
+                           int64_t readable) {
+  const uint32_t K = s.age_bins();
+  double f = s.need_age(int(w * K));
+  if (w == 0 || g == gen[w - 1]) return f;
+  for (uint32_t a = 1; a < K; ++a) {
+    const uint32_t count = s.need_age(int(w * K + a));
+    if (count == 0 || a > w) continue;
+    const int64_t age = g - gen[w - a];
+    if (age > 0 && age % std::max<int64_t>(1, readable) == 0) f += count;
+  }
+  return f;
 }
 
 }  // namespace
 
 void describe_analytic_level(pb::ReplayReport* report) {
   report->set_fidelity("analytic");
-  for (const char* m : {"ideal cycles per work unit (exact)", "post-cache reads from the touch density (estimate)",
-                        "port contention from a collision probability (estimate)",
-                        "fills from generation-granular residency (estimate)",
+  for (const char* m : {"ideal cycles per work unit (exact)",
+                        "post-cache reads per memory unit from the recorded sample step (estimate)",
+                        "port contention from a per-step simulation of the port arbitration (estimate)",
+                        "fills from generation-granular residency of need runs (estimate)",
                         "rotation waits from a fluid RDRAM channel (estimate)", "blocking write time (estimate)",
                         "demand misses per sample group (estimate)"}) {
     report->add_models(m);
   }
   for (const char* d : {"hazards (not modelled, reported 0)", "per-sample timing", "exact bank slots and mapper",
-                        "geometric prefetch misses (treated as the oracle)", "row-buffer hit/miss per fill"}) {
+                        "geometric prefetch Need lists (the touched sub-cubes are used)",
+                        "row-buffer hit/miss per fill (estimated from fill address strides)"}) {
     report->add_dropped(d);
   }
 }
 
-pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::MemoryConfig& c, const uint32_t dims[3]) {
+namespace {
+
+pb::FrameStats estimate_with(const pb::FrameInfo& info, const pb::FrameSummary& sum, const pb::MemoryConfig& c,
+                             const uint32_t dims[3], ContentionModel& contention) {
   const uint32_t n = c.subcube_edge();
   const uint32_t P = std::max<uint32_t>(1, c.pipelines());
   const uint32_t ports = std::max<uint32_t>(1, c.read_ports_per_unit());
@@ -244,157 +333,120 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
   const uint32_t lookahead = c.prefetch().lookahead_slices();
   const bool prefetch = c.prefetch().mode() != pb::PrefetchConfig::NONE;
   const bool blocking = c.cache().blocking();
+  const uint32_t entries = c.post_cache().entries();
   Channel ch = channel_of(c);
-  const std::vector<Unit> units = units_of(frame, c, dims);
+  const size_t units = summary_unit_count(sum);
+  const uint32_t K = sum.age_bins();
 
   pb::FrameStats st;
-  st.set_frame(frame.info.frame());
-  st.set_samples(frame.sample_count());
+  st.set_frame(info.frame());
+  st.set_samples(info.sample_count());
 
   // A1-A3: rendering time per unit.
-  const double k2 = (1 + 1.0 / n) * (1 + 1.0 / n), k3 = k2 * (1 + 1.0 / n);
-  std::vector<double> render(units.size());
-  double reads_total = 0, ideal_total = 0, port_total = 0;
-  for (size_t w = 0; w < units.size(); ++w) {
-    const Unit& u = units[w];
-    const double L = std::ceil(double(u.samples) / P);
-    double l1 = std::max(0.0, n * (double(u.touches) - double(u.rows) * k3) / (k2 * double(u.samples)));
-    double miss = c.post_cache().entries() == 0 ? 1.0 : std::min(1.0, l1 / 2);
-    double reads = c.post_cache().entries() == 0 ? 8.0 * u.samples
-                                                 : 8.0 * (double(u.rows) + (double(u.samples) - double(u.rows)) * miss);
+  std::vector<double> render(units);
+  double reads_total = 0, ideal_total = 0, port_total = 0, max_unit_reads = 0;
+  for (size_t w = 0; w < units; ++w) {
+    const double L = std::ceil(double(sum.unit_samples(int(w))) / P);
+    const UnitReads r = reads_of(sum, w, n, entries);
     double t = L;
     if (P > ports) {
-      double row_len = double(u.samples) / double(u.rows);
-      double pc = c.post_cache().entries() == 0 ? 1.0
-                                                : std::min(1.0, 0.75 * l1 * l1 + 2 * l1 / row_len + 1 / (row_len * row_len));
-      double s = binomial(P - 1, ports) * std::pow(pc, double(ports)) / (ports + 1);
-      t = std::max(L * (1 + s), reads / (8.0 * ports));
+      const double s = contention.stall_per_sample(r.step, r.row_length);
+      t = std::max(L * (1 + s), r.max_unit / ports);
     }
     render[w] = t;
-    reads_total += reads;
+    reads_total += r.total;
+    max_unit_reads += r.max_unit;
     ideal_total += L;
     port_total += t - L;
   }
 
   // A4 / A7: fills.
-  std::unordered_map<uint64_t, int64_t> filled_at;  // sub-cube -> generation (prefetch) or fill count (demand)
-  filled_at.reserve(frame.touches.size() / 2 + 16);
-  uint64_t fills = 0;
-  double demand = 0;
-  std::vector<uint64_t> unit_fills(units.size(), 0);
-  std::vector<int64_t> unit_gen(units.size(), 0);
+  double fills = 0, demand = 0;
+  std::vector<double> unit_fills(units, 0);
+  std::vector<int64_t> unit_gen(units, 0);
   int64_t generations = 0;
   if (prefetch) {
     int64_t gen = 0;
     size_t gen_first = 0;
-    uint64_t gen_fills = 0;
-    auto count_new = [&](const Unit& u, int64_t g) {
-      uint64_t k = 0;
-      for (uint64_t id : u.need) {
-        auto it = filled_at.find(id);
-        if (it == filled_at.end() || g - it->second > readable - 1) ++k;
-      }
-      return k;
-    };
-    for (size_t w = 0; w < units.size(); ++w) {
+    double gen_fills = 0;
+    for (size_t w = 0; w < units; ++w) {
       if (fixed_lead && w > 0 && w >= gen_first + lookahead + 1) {
         ++gen;
         gen_first = w;
         gen_fills = 0;
       }
-      uint64_t fresh = count_new(units[w], gen);
-      uint64_t carried = 0;  // bank-space rule: the part of this unit's fills that went into the full bank
-      if (gen_fills > 0 && gen_fills + fresh > slots) {
-        carried = fixed_lead ? 0 : slots - gen_fills;
+      double fresh = fills_in_generation(sum, w, gen, unit_gen, readable);
+      double carried = 0;  // bank-space rule: the part of this unit's fills that went into the full bank
+      if (gen_fills > 0 && gen_fills + fresh > double(slots)) {
+        carried = fixed_lead ? 0 : double(slots) - gen_fills;
         ++gen;
         gen_first = w;
         gen_fills = 0;
-        fresh = count_new(units[w], gen);
+        fresh = fills_in_generation(sum, w, gen, unit_gen, readable);
         carried = std::min(carried, fresh);
-      }
-      for (uint64_t id : units[w].need) {
-        auto it = filled_at.find(id);
-        if (it == filled_at.end() || gen - it->second > readable - 1) {
-          filled_at[id] = gen;
-          ch.next_fill_latency(id);
-        }
       }
       gen_fills += fresh - carried;
       unit_fills[w] = fresh;
       unit_gen[w] = gen;
       fills += fresh;
+      ch.add_fills(sum, w, fresh, fresh - double(sum.need_age(int(w * K))) + 1);
     }
-    generations = units.empty() ? 0 : gen + 1;
+    generations = units == 0 ? 0 : gen + 1;
   } else {
+    // A7: a demand cache of B C slots, round robin: a need is resident while fewer than (B - 1/2) C
+    // fills happened since its run began (its fill); misses of one sample form one group.
     const double capacity = (double(banks) - 0.5) * double(slots);
-    for (size_t w = 0; w < units.size(); ++w) {
-      for (uint32_t r : units[w].rows_index) {
-        const RowRecord& row = frame.rows[r];
-        uint32_t group_ordinal = UINT32_MAX;
-        uint32_t group_size = 0;
-        double group_latency = 0;
-        auto close_group = [&] {
-          if (group_size) demand += group_latency + group_size * ch.xfer + ch.store + ch.restart;
-          group_size = 0;
-        };
-        for (uint32_t i = 0; i < row.touch_count; ++i) {
-          const SubcubeTouch& touch = frame.touches[row.touch_begin + i];
-          auto it = filled_at.find(touch.id);
-          bool miss = it == filled_at.end() || double(fills) - double(it->second) >= capacity;
-          if (!miss) continue;
-          const double lat = ch.next_fill_latency(touch.id);
-          if (touch.ordinal != group_ordinal) {
-            close_group();
-            group_ordinal = touch.ordinal;
-            group_latency = lat;
-          }
-          ++group_size;
-          filled_at[touch.id] = int64_t(fills);
-          ++fills;
-          ++unit_fills[w];
-        }
-        close_group();
+    std::vector<double> fills_before(units + 1, 0);
+    for (size_t w = 0; w < units; ++w) {
+      const double fresh = sum.need_age(int(w * K));
+      double refills = 0;
+      for (uint32_t a = 1; a < K && a <= w; ++a) {
+        const uint32_t count = sum.need_age(int(w * K + a));
+        if (count && fills_before[w] - fills_before[w - a] >= capacity) refills += count;
       }
+      const double groups = double(sum.unit_new_groups(int(w))) + refills;
+      unit_fills[w] = fresh + refills;
+      fills += unit_fills[w];
+      fills_before[w + 1] = fills;
+      ch.add_fills(sum, w, unit_fills[w], refills + 1);
+      const double lat = ch.row_model ? ch.latency_sum / std::max(1.0, ch.latency_count) : ch.latency;
+      demand += groups * (lat + ch.store + ch.restart) + unit_fills[w] * ch.xfer;
     }
   }
 
   ch.settle();
   // A5 / A6: fluid channel and rotation waits.
   double bank_wait = 0, bandwidth = 0, waits = 0;
-  if (prefetch && !units.empty()) {
-    std::vector<double> start(units.size(), 0), done(units.size(), 0), eligible(units.size(), 0);
+  if (prefetch && units > 0) {
+    std::vector<double> done(units, 0), eligible(units, 0);
     std::vector<double> writable_at(size_t(generations) + 1, 0);
+    std::vector<int64_t> last_filling(size_t(generations), -1);  // per generation: its last unit with fills
     double chan_done = 0, t = 0;
     size_t assigned = 0;  // units [0, assigned) have been processed by the prefetcher
     auto assign_through = [&](size_t last, double now) {
-      for (; assigned <= last && assigned < units.size(); ++assigned) {
+      for (; assigned <= last && assigned < units; ++assigned) {
         size_t x = assigned;
         eligible[x] = std::max(now, writable_at[size_t(unit_gen[x])]);
         if (unit_fills[x] > 0) {
-          chan_done = std::max(chan_done, eligible[x] + ch.latency + ch.xfer - ch.per_fill) +
-                      double(unit_fills[x]) * ch.per_fill;
+          chan_done = std::max(chan_done, eligible[x] + ch.latency + ch.xfer - ch.per_fill) + unit_fills[x] * ch.per_fill;
+          last_filling[size_t(unit_gen[x])] = int64_t(x);
         }
         done[x] = chan_done;
       }
     };
     int64_t rotated = -1;
-    for (size_t w = 0; w < units.size(); ++w) {
-      start[w] = t;
+    for (size_t w = 0; w < units; ++w) {
       if (fixed_lead) {
         assign_through(w + lookahead, t);
       } else {  // bank-space rule: through the first unit whose fills reach beyond the writable bank
-        while (assigned < units.size() && (assigned <= w || unit_gen[assigned - 1] <= rotated + 1))
-          assign_through(assigned, t);
+        while (assigned < units && (assigned <= w || unit_gen[assigned - 1] <= rotated + 1)) assign_through(assigned, t);
       }
       if (unit_gen[w] > rotated) {  // first unit reading a new generation: rotate (wait for its fills)
         for (int64_t g = rotated + 1; g <= unit_gen[w]; ++g) {
-          size_t last = 0;
-          bool any = false;
-          for (size_t x = 0; x < assigned; ++x) {
-            if (unit_gen[x] == g && unit_fills[x] > 0) { last = x; any = true; }
-          }
-          double wait = any ? std::max(0.0, done[last] + ch.store - t) : 0.0;
-          double ideal = any ? eligible[last] + ch.latency + ch.xfer + ch.store : t;
+          const int64_t last = last_filling[size_t(g)];
+          const bool any = last >= 0;
+          double wait = any ? std::max(0.0, done[size_t(last)] + ch.store - t) : 0.0;
+          double ideal = any ? eligible[size_t(last)] + ch.latency + ch.xfer + ch.store : t;
           double bw = std::min(wait, std::max(0.0, ideal - t));
           bank_wait += bw;
           bandwidth += wait - bw;
@@ -409,7 +461,7 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
   }
   double write_block = 0;
   if (blocking && prefetch) {
-    write_block = std::max(0.0, double(fills) * ch.write - waits * std::min(1.0, ch.write / ch.per_fill));
+    write_block = std::max(0.0, fills * ch.write - waits * std::min(1.0, ch.write / ch.per_fill));
   }
 
   const double cycles = ideal_total + port_total + waits + write_block + demand;
@@ -427,15 +479,26 @@ pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::Memory
   st.set_fps(cycles > 0 ? hz / cycles : 0);
   st.set_hazards(0);
   st.set_main_cache_reads(u64(reads_total));
-  st.set_post_cache_hits(u64(8.0 * double(frame.sample_count()) - reads_total));
-  st.set_rdram_bytes(fills * ch.fill_bytes_unit * 8);
-  st.set_subcube_fills(fills);
+  st.set_post_cache_hits(u64(8.0 * double(info.sample_count()) - reads_total));
+  st.set_rdram_bytes(u64(fills) * ch.fill_bytes_unit * 8);
+  st.set_subcube_fills(u64(fills));
   st.set_bank_rotations(uint64_t(generations));
-  IdSet distinct(uint64_t((dims[0] + n - 1) / n) * ((dims[1] + n - 1) / n) * ((dims[2] + n - 1) / n));
-  for (const SubcubeTouch& t : frame.touches) distinct.insert(t.id);
-  st.set_subcubes_touched(distinct.size());
-  st.set_max_unit_reads(u64(reads_total / 8));
+  st.set_subcubes_touched(sum.distinct_subcubes());
+  st.set_max_unit_reads(u64(max_unit_reads));
   return st;
+}
+
+}  // namespace
+
+pb::FrameStats estimate_analytic_summary(const pb::FrameInfo& info, const pb::FrameSummary& sum,
+                                         const pb::MemoryConfig& c, const uint32_t dims[3]) {
+  ContentionModel contention(c);
+  return estimate_with(info, sum, c, dims, contention);
+}
+
+pb::FrameStats estimate_analytic_frame(const FrameTrace& frame, const pb::MemoryConfig& config, const uint32_t dims[3]) {
+  const pb::FrameSummary sum = compute_frame_summary(frame, config.segment_rows());
+  return estimate_analytic_summary(frame.info, sum, config, dims);
 }
 
 pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryConfig& config,
@@ -451,6 +514,8 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
   const uint32_t dims[3] = {h.volume().dim_x(), h.volume().dim_y(), h.volume().dim_z()};
   const FrameRange range = resolve_frame_range(options.frames, trace.frame_count(), trace.path());
   const uint32_t first = range.first, end = range.end;
+  bool voxel_level = false;
+  for (const std::string& l : h.levels()) voxel_level |= l == "voxel";
   pb::ReplayReport report;
   describe_analytic_level(&report);
   report.set_frame_first(first);
@@ -458,10 +523,29 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
   pb::FrameStats* tot = report.mutable_totals();
   Progress progress;
   progress.frames_total = end - first;
+  ContentionModel contention(config);  // its memo serves every frame
+  std::string on_the_fly;  // why a summary was computed from the streams (first reason met), else empty
   for (uint32_t f = first; f < end; ++f) {
-    FrameTrace frame = trace.read_frame(f, StreamSelection{true, false});
-    if (!frame.has_subcubes) throw Error(trace.path(), "frame " + std::to_string(f), "no sub-cube stream");
-    pb::FrameStats st = estimate_analytic_frame(frame, config, dims);
+    pb::FrameInfo info = trace.read_frame_info(f);
+    std::string why;
+    if (!info.has_summary()) {
+      why = "the trace has no FRAME_INFO summary (written before format 1.1)";
+    } else if (info.summary().segment_rows() != config.segment_rows()) {
+      why = "the recorded summary is cut for segment_rows " + std::to_string(info.summary().segment_rows()) +
+            ", the config has " + std::to_string(config.segment_rows());
+    } else if (info.summary().parity_changes_size() == 0 && voxel_level) {
+      why = "the recorded summary lacks the sample-step counts";
+    }
+    pb::FrameSummary computed;
+    if (!why.empty()) {
+      FrameTrace frame = trace.read_frame(f, StreamSelection{true, voxel_level});
+      if (!frame.has_subcubes) throw Error(trace.path(), "frame " + std::to_string(f), "no sub-cube stream");
+      computed = compute_frame_summary(frame, config.segment_rows());
+      if (on_the_fly.empty()) on_the_fly = why;
+    } else {
+      validate_frame_summary(info, trace.path());
+    }
+    pb::FrameStats st = estimate_with(info, why.empty() ? info.summary() : computed, config, dims, contention);
     add_frame_stats(tot, st);
     *report.add_frames() = st;
     if (options.progress) {
@@ -471,6 +555,7 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
       options.progress(progress);
     }
   }
+  report.set_analytic_summary(on_the_fly.empty() ? "recorded" : "computed on the fly: " + on_the_fly);
   tot->set_fps(tot->frame_seconds() > 0 ? double(end - first) / tot->frame_seconds() : 0);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   pb::ReplaySpeed* sp = report.mutable_replay_speed();

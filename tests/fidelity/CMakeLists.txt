@@ -15,3 +15,7 @@ if(TARGET fidelity_sparse_large_test)
 endif()
 volmem_gtest(fidelity_study_test LABEL fidelity SOURCES fidelity_study_test.cpp
              LIBS volmem_analysis volmem_reference_sim volmem_replay volmem_formats)
+# The analytic level's FRAME_INFO summary through the CLIs: recorded, absent (format 1.0), other S_z.
+volmem_cli_test(fidelity_analytic_summary_cli analytic_summary_cli_test.sh fidelity 300)
+volmem_gtest(fidelity_analytic_summary_test LABEL fidelity SOURCES analytic_summary_test.cpp
+             LIBS volmem_reference_sim volmem_replay volmem_formats)
