@@ -45,9 +45,9 @@ Bound bound_for(replay::Fidelity level, const pb::MemoryConfig& c) {
     // 76.6 %, walk-through on ddr4-3200/hbm2, where port contention is all there is).
     return post_caches_matter ? Bound{90, 90, 0.99} : Bound{0.5, 0.5, 0.99};
   }
-  // Analytic: measured worst 5.1 % cycles, 5.2 % per cause (non-blocking); blocking 9.3 % cycles, with
-  // the bandwidth / write_block split off by up to 18 %.
-  return c.cache().blocking() ? Bound{12, 22, 0} : Bound{7, 7, 0};
+  // Analytic (from the FRAME_INFO summary, MODEL §8): measured worst 3.46 % cycles and per cause
+  // (bandwidth, paper-segments-128 walk-through); blocking 2.68 % cycles, 1.8 % per cause.
+  return Bound{5, 5, 0};
 }
 
 std::string write_trace(const Scene& s, const fs::path& dir) {
