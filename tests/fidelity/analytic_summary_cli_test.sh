@@ -26,7 +26,7 @@ grep -q '"analytic_summary": "computed on the fly: the trace has no FRAME_INFO s
 grep -q '"analytic_summary": "computed on the fly: the recorded summary is cut for segment_rows 0, the config has 16"' \
   "$work/seg.json" || fail "segments: $(grep analytic_summary "$work/seg.json")"
 
-# the timing level is untouched by the summary and reports no analytic_summary
+# the other levels do not use the summary: their analytic_summary is empty
 "$bin/replay" run "$work/t.trace" --config "$cfg" --fidelity timing --json "$work/timing.json" --quiet || fail "replay timing"
-grep -q analytic_summary "$work/timing.json" && fail "timing report names an analytic summary"
+grep -q '"analytic_summary": ""' "$work/timing.json" || fail "timing: $(grep analytic_summary "$work/timing.json")"
 echo "PASS"
