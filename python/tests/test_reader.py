@@ -74,6 +74,17 @@ class ReaderAgainstTools(unittest.TestCase):
                 self.assertEqual(sum(c.stored_bytes for c in mine), kind["stored_bytes"], kind["kind"])
                 self.assertEqual(sum(c.raw_bytes for c in mine), kind["raw_bytes"], kind["kind"])
             self.assertEqual(t.dims, (32, 32, 32))
+            # format 1.1: the FRAME_INFO summary (FORMAT.md §5), one entry per slice with samples
+            self.assertEqual(t.format_minor, 1)
+            for f in range(t.frame_count):
+                info = t.frame_info(f)
+                s = info.summary
+                self.assertEqual(sum(s.unit_samples), info.sample_count)
+                self.assertEqual(sum(s.unit_touches), info.subcube_touch_count)
+                self.assertEqual(len(s.need_age), s.age_bins * len(s.unit_samples))
+                self.assertEqual(len(s.parity_changes), 6 * len(s.unit_samples))
+                self.assertEqual(len(s.unit_slice), len(s.unit_samples))
+                self.assertGreater(len(s.unit_slice), 0)
             img = t.image(0)
             self.assertEqual(img.shape, (40, 40, 4))
             self.assertGreater(float(img[..., 3].max()), 0.0)
