@@ -15,6 +15,7 @@ packages=(
   libvolpack1-dev                   # brainsmall.den, the real MRI head the tests and docs use
   gnuplot-nox                       # analysis plots
   jq                                # report inspection in scripts and acceptance checks
+  parallel                          # GNU parallel: runs analysis sweep --emit-jobs lines (tests/analysis/sweep_jobs_test.sh)
   python3 python3-protobuf python3-zstandard python3-numpy   # python/ trace reader and its tests
   python3-venv python3-pip python3-setuptools                 # pip install ./python (interop_python_install)
 )

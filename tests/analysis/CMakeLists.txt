@@ -42,3 +42,7 @@ volmem_cli_test(analysis_report_values report_values_cli_test.sh "analysis;repla
 add_test(NAME analysis_report_schema_fresh
          COMMAND python3 ${CMAKE_SOURCE_DIR}/scripts/report_schema.py --check)
 set_tests_properties(analysis_report_schema_fresh PROPERTIES LABELS analysis)
+
+# docs/analysis/cluster.md's examples as written: --emit-jobs through GNU parallel and through the
+# Slurm array script (a stand-in sbatch runs its tasks), each collected and compared with the direct sweep.
+volmem_cli_test(analysis_sweep_jobs sweep_jobs_test.sh analysis 300)
