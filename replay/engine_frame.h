@@ -5,7 +5,8 @@
 // parts live next door: the pipeline state (pipe_state.h), the resolution of a sample's reads and
 // the slot checks (sample_resolution.h), the timing level's generated samples (sample_generator.h,
 // ahead_generator.h) and quiet-cycle counting (quiet_cycles.h). Sub-cube level: lock-step steps
-// with events only at first touches.
+// with an event per distinct sub-cube of a work unit, post-cache reads and port arbitration
+// estimated per unit (subcube_level.h).
 #pragma once
 #include <algorithm>
 #include <array>
@@ -26,6 +27,7 @@
 #include "report.pb.h"
 #include "sample_generator.h"
 #include "sample_resolution.h"
+#include "subcube_level.h"
 #include "volume.h"
 
 namespace volmem::replay {
@@ -132,9 +134,11 @@ class FrameEngine {
       t = run_subcube_unit(w, t);
     }
     finish_stats(t);
-    result_.stats.set_main_cache_reads(8 * samples_);
-    result_.stats.set_post_cache_hits(0);
-    result_.stats.set_max_unit_reads(samples_);
+    // estimated (subcube_level.h): the 8 units are symmetric, so each carries an eighth
+    const uint64_t reads = std::min<uint64_t>(8 * samples_, uint64_t(std::llround(main_reads_)));
+    result_.stats.set_main_cache_reads(reads);
+    result_.stats.set_post_cache_hits(8 * samples_ - reads);
+    result_.stats.set_max_unit_reads((reads + 7) / 8);
     return std::move(result_);
   }
 
@@ -396,12 +400,7 @@ class FrameEngine {
     }
   }
 
-  // ---- sub-cube level (MODEL.md §8, §9.8) ----
-  struct Event {
-    uint64_t step;
-    uint32_t chunk;
-    uint64_t id;
-  };
+  // ---- sub-cube level (MODEL.md §8, §9.8; the per-unit parts: subcube_level.h) ----
   uint64_t work_cycles(uint64_t c, uint64_t cycles, Frozen& fz) {  // `cycles` working cycles from c
     if (!s_.blocking) return c + cycles;
     while (cycles > 0) {
@@ -415,57 +414,43 @@ class FrameEngine {
     return c;
   }
 
+  // One work unit in lock step: the P chunks advance one step per cycles_per_step cycles (the port
+  // estimate); each distinct sub-cube is resolved (demand fetch, rotation) and slot-checked at the
+  // step of its first read.
   uint64_t run_subcube_unit(uint32_t w, uint64_t start) {
     const WorkUnit& u = s_.units[w];
-    const FrameTrace& f = *s_.frame;
     const uint32_t P = s_.pipelines;
     const uint64_t L = (u.samples + P - 1) / P;
-    const uint64_t chunks = (u.samples + L - 1) / L;
-    const uint64_t last_len = u.samples - (chunks - 1) * L;
-    events_.clear();
-    uint64_t ord = 0;
-    for (uint32_t r = u.row_begin; r < u.row_end; ++r) {
-      const RowRecord& row = f.rows[r];
-      for (uint32_t t = row.touch_begin; t < row.touch_begin + row.touch_count; ++t) {
-        const uint64_t o = ord + f.touches[t].ordinal;
-        events_.push_back({o % L, uint32_t(o / L), f.touches[t].id});
-      }
-      ord += row.sample_count;
-    }
-    std::sort(events_.begin(), events_.end(),
-              [](const Event& a, const Event& b) { return a.step != b.step ? a.step < b.step : a.chunk < b.chunk; });
-    auto cost = [&](uint64_t j) {
-      const uint64_t act = j < last_len ? chunks : chunks - 1;
-      return (act + s_.ports - 1) / s_.ports;
-    };
-    auto steps_cycles = [&](uint64_t j0, uint64_t j1) {  // total cycles of steps [j0, j1)
-      const uint64_t full_hi = std::min(j1, last_len);
-      uint64_t total = 0;
-      if (full_hi > j0) total += (full_hi - j0) * cost(j0);
-      const uint64_t lo = std::max(j0, last_len);
-      if (j1 > lo) total += (j1 - lo) * cost(lo);
-      return total;
-    };
+    const uint32_t chunks = uint32_t((u.samples + L - 1) / L);
+    first_touches_.build(*s_.frame, u, L, /*every_touch=*/s_.prefetcher == nullptr, &events_);
+    const UnitReadEstimate est = estimate_unit_reads(step_of_slice(u.slice), have_step_, u.samples,
+                                                     u.row_end - u.row_begin, chunks, s_.ports, s_.post_entries);
+    main_reads_ += est.reads;
+    // render cycles of steps [0, j): rounded once per unit, so the parts add up to the total
+    auto render_cycles = [&](uint64_t j) { return uint64_t(std::llround(double(j) * est.cycles_per_step)); };
     Frozen fz;
     uint64_t c = start, j = 0;
-    for (size_t e = 0; e < events_.size();) {
-      const uint64_t step = events_[e].step;
-      c = work_cycles(c, steps_cycles(j, step), fz);
-      j = step;
-      skip_write_block(c, fz);
-      size_t e1 = e;
-      while (e1 < events_.size() && events_[e1].step == step) ++e1;
-      for (; e < e1; ++e) {
-        Assignment a;
-        res_.resolve(&events_[e].id, 1, w, c, &a, fz);
-        res_.check_read(events_[e].id, mem_.slot_index(a), c, u.slice);
+    for (size_t e = 0; e < events_.size(); ++e) {
+      const SubcubeEvent& ev = events_[e];
+      if (ev.step != j || e == 0) {
+        c = work_cycles(c, render_cycles(ev.step) - render_cycles(j), fz);
+        j = ev.step;
+        skip_write_block(c, fz);
       }
+      Assignment a;
+      res_.resolve(&ev.id, 1, w, c, &a, fz);
+      res_.check_read(ev.id, mem_.slot_index(a), c, u.slice);
     }
-    c = work_cycles(c, steps_cycles(j, L), fz);
+    c = work_cycles(c, render_cycles(L) - render_cycles(j), fz);
     const uint64_t T = c - start;
-    const uint64_t contention = steps_cycles(0, L) - L;
+    const uint64_t contention = render_cycles(L) - L;
     add_unit(u, T, fz, contention, L);
     return c;
+  }
+
+  const double* step_of_slice(uint32_t slice) {
+    have_step_ = column_step(s_.frame->info.geometry(), slice, step_);
+    return step_;
   }
 
   // ---- statistics ----
@@ -540,7 +525,10 @@ class FrameEngine {
   std::vector<PipeT> pipes_;
   std::vector<uint64_t> need_;
   uint32_t prefetched_ = 0;  // bank-space lead: work units [0, prefetched_) processed
-  std::vector<Event> events_;
+  std::vector<SubcubeEvent> events_;  // sub-cube level: the current unit's first reads
+  FirstTouchSteps first_touches_;
+  double main_reads_ = 0, step_[3] = {0, 0, 0};
+  bool have_step_ = false;
   std::vector<uint16_t> slot_data_, box_;
   std::optional<render::Compositor> comp_;
   FrameResult result_;

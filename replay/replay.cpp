@@ -36,10 +36,11 @@ void describe_level(Fidelity f, const pb::MemoryConfig& c, const ChosenModels& m
   r->add_models("hazard detection by slot content (MODEL.md §4)");
   if (c.cache().blocking()) r->add_models("blocking cache writes (MODEL.md §6)");
   if (f == Fidelity::kSubcube) {
-    r->add_models("sub-cube needs at first touches only; port contention estimated per step (MODEL.md §8)");
-    r->add_dropped("post-caches (every sample reads all 8 units)");
+    r->add_models("each work unit's distinct sub-cubes resolved at the step of their first read (MODEL.md §8)");
+    r->add_models("post-cache hits and read-port contention estimated per work unit from the sample step (MODEL.md §8 S2-S3)");
+    r->add_dropped("exact post-cache contents (hits are an estimate; more than one entry counts as one)");
     r->add_dropped("exact per-cycle read-port arbitration");
-    r->add_dropped("sub-cube reads after a row's first touch (rotation/demand checks happen only at first touches)");
+    r->add_dropped("sub-cube reads after a work unit's first read of each (slot checks and hazards only at first reads)");
     r->add_dropped("image (no voxel data)");
   } else {
     r->add_models("every sample's 8 voxel reads, post-cache hits, exact read-port arbitration");
@@ -269,7 +270,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
       s.units = make_work_units(ft, config.segment_rows());
       s.pipelines = config.pipelines();
       s.ports = config.read_ports_per_unit();
-      s.post_entries = subcube_level ? 0 : config.post_cache().entries();
+      s.post_entries = config.post_cache().entries();  // the sub-cube level estimates their hits
       s.fixed_lead = config.prefetch().lead() == pb::PrefetchConfig::FIXED_UNITS;
       s.lookahead = config.prefetch().lookahead_slices();
       s.miss_restart = ns_to_cycles(config.prefetch().miss_restart_ns(), config.clock_mhz());

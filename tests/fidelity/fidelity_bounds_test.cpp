@@ -31,19 +31,18 @@ using Scene = testscene::SceneCase;
 
 // Bounds, in percent of timing's total cycles (MODEL.md §8.1 lists the same numbers and how they were
 // measured). `cycles` bounds |level - timing| / timing of the total; `stall` bounds the same difference
-// for each stall cause; `min_ratio` bounds level / timing from below (the subcube level drops the
-// post-caches, so it must not come out faster than timing).
+// for each stall cause; `min_ratio` bounds level / timing from below.
 struct Bound {
   double cycles, stall, min_ratio;
 };
 
 Bound bound_for(replay::Fidelity level, const pb::MemoryConfig& c) {
-  const bool post_caches_matter = c.post_cache().entries() > 0 && c.pipelines() > c.read_ports_per_unit();
   if (level == replay::Fidelity::kSubcube) {
-    // Exact up to the first-touch approximation when post-caches cannot change the timing; with
-    // post-caches and contending pipelines it over-counts reads and port contention (measured worst
-    // 76.6 %, walk-through on ddr4-3200/hbm2, where port contention is all there is).
-    return post_caches_matter ? Bound{90, 90, 0.99} : Bound{0.5, 0.5, 0.99};
+    // Post-cache reads and port contention are estimated per work unit (MODEL.md §8 S2-S3): measured
+    // worst 2.97 % cycles and per cause with a prefetcher (walk-through on hbm2, port contention).
+    // Demand fetch (no prefetcher) adds the first-touch approximation of the demand-miss groups:
+    // measured worst 5.58 % cycles, 3.72 % demand_miss (walk-through).
+    return c.prefetch().mode() == pb::PrefetchConfig::NONE ? Bound{6.5, 4.5, 0} : Bound{3.5, 3.5, 0};
   }
   // Analytic (from the FRAME_INFO summary, MODEL §8): measured worst 3.46 % cycles and per cause
   // (bandwidth, paper-segments-128 walk-through); blocking 2.68 % cycles, 1.8 % per cause.

@@ -271,8 +271,16 @@ TEST(ReplayFrames, RangeGivesTheSameFrameNumbers) {
 TEST(ReplaySubcube, LevelRunsWithoutVoxelsAndReportsWhatItDrops) {
   const pb::ReplayReport r = run("paper", {}, Fidelity::kSubcube);
   EXPECT_EQ(r.fidelity(), "subcube");
-  EXPECT_EQ(r.totals().post_cache_hits(), 0u);
-  EXPECT_EQ(r.totals().main_cache_reads(), 8 * r.totals().samples());
+  // post-cache hits are estimated (MODEL.md §8 S2), close to the voxel level's exact count
+  const pb::ReplayReport t = run("paper");
+  EXPECT_EQ(r.totals().main_cache_reads() + r.totals().post_cache_hits(), 8 * r.totals().samples());
+  EXPECT_GT(r.totals().post_cache_hits(), 0u);
+  EXPECT_NEAR(double(r.totals().main_cache_reads()), double(t.totals().main_cache_reads()),
+              0.05 * double(t.totals().main_cache_reads()));
+  // without post-caches every sample reads all 8 units
+  const pb::ReplayReport none = run("paper", {"post_cache.entries=0"}, Fidelity::kSubcube);
+  EXPECT_EQ(none.totals().main_cache_reads(), 8 * none.totals().samples());
+  EXPECT_EQ(none.totals().post_cache_hits(), 0u);
   EXPECT_GT(r.dropped_size(), 0);
   EXPECT_EQ(r.totals().samples(), run("paper").totals().samples());
   EXPECT_EQ(r.totals().hazards(), 0u);

@@ -1,0 +1,213 @@
+// The sub-cube fidelity level (MODEL.md §8): what it computes per work unit, without the voxel
+// stream. The engine (engine_frame.h, FrameEngine::run_subcube) keeps the exact memory side — bank
+// assignment, fills, rotations, RDRAM timing, slot checks — and asks this file two things per work
+// unit:
+//   - FirstTouchSteps: the unit's Need list in first-touch order, one event per distinct sub-cube at
+//     the lock-step step at which a pipeline first reads it (a sub-cube resolved once in a work unit
+//     keeps its assignment, MODEL.md §10 fact 3, so later reads change nothing but slot checks);
+//   - estimate_unit_reads: how many of the unit's 8-per-sample reads miss the post-caches and how
+//     much the pipelines lose to read-port arbitration, from the sample step of the slice geometry.
+// Both cost per work unit and per first touch, never per sample.
+#pragma once
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "models.h"
+#include "trace_model.h"
+
+namespace volmem::replay {
+
+struct SubcubeEvent {
+  uint64_t step;   // lock-step step (sample index within every pipeline's chunk) of the first read
+  uint64_t id;     // sub-cube
+  uint32_t chunk;  // the pipeline's chunk (every_touch mode only; 0 for distinct events)
+};
+
+// Per work unit: the distinct sub-cubes of its rows' first touches, each at its smallest step
+// (ordinal within the unit mod the chunk length L), ordered by (step, id). The table is kept across
+// units (stamped per unit, grown to twice the largest unit's touches) so no unit allocates.
+// every_touch: one event per row touch instead, ordered by (step, chunk) — demand fetch without a
+// prefetcher, where a sub-cube evicted from the demand cache within a unit is fetched again at its
+// next touch, so a unit's first read does not settle it.
+class FirstTouchSteps {
+ public:
+  void build(const FrameTrace& f, const WorkUnit& u, uint64_t L, bool every_touch, std::vector<SubcubeEvent>* out) {
+    if (every_touch) return build_every_touch(f, u, L, out);
+    uint64_t touches = 0;
+    for (uint32_t r = u.row_begin; r < u.row_end; ++r) touches += f.rows[r].touch_count;
+    if (slots_.size() < 2 * touches) slots_.assign(std::bit_ceil(std::max<uint64_t>(16, 2 * touches)), Slot{});
+    ++stamp_;
+    const size_t mask = slots_.size() - 1;
+    out->clear();
+    uint64_t ord = 0;
+    for (uint32_t r = u.row_begin; r < u.row_end; ++r) {
+      const RowRecord& row = f.rows[r];
+      for (uint32_t t = row.touch_begin; t < row.touch_begin + row.touch_count; ++t) {
+        const uint64_t id = f.touches[t].id, step = (ord + f.touches[t].ordinal) % L;
+        size_t i = size_t((id * 0x9E3779B97F4A7C15ull) >> 20) & mask;
+        while (slots_[i].stamp == stamp_ && slots_[i].id != id) i = (i + 1) & mask;
+        Slot& s = slots_[i];
+        if (s.stamp != stamp_) {
+          s = {id, stamp_, uint32_t(out->size())};
+          out->push_back({step, id, 0});
+        } else {
+          (*out)[s.index].step = std::min((*out)[s.index].step, step);
+        }
+      }
+      ord += row.sample_count;
+    }
+    std::sort(out->begin(), out->end(),
+              [](const SubcubeEvent& a, const SubcubeEvent& b) { return a.step != b.step ? a.step < b.step : a.id < b.id; });
+  }
+
+ private:
+  void build_every_touch(const FrameTrace& f, const WorkUnit& u, uint64_t L, std::vector<SubcubeEvent>* out) {
+    out->clear();
+    uint64_t ord = 0;
+    for (uint32_t r = u.row_begin; r < u.row_end; ++r) {
+      const RowRecord& row = f.rows[r];
+      for (uint32_t t = row.touch_begin; t < row.touch_begin + row.touch_count; ++t) {
+        const uint64_t o = ord + f.touches[t].ordinal;
+        out->push_back({o % L, f.touches[t].id, uint32_t(o / L)});
+      }
+      ord += row.sample_count;
+    }
+    std::sort(out->begin(), out->end(), [](const SubcubeEvent& a, const SubcubeEvent& b) {
+      return a.step != b.step ? a.step < b.step : a.chunk < b.chunk;
+    });
+  }
+
+  struct Slot {
+    uint64_t id = 0;
+    uint64_t stamp = 0;
+    uint32_t index = 0;
+  };
+  std::vector<Slot> slots_;
+  uint64_t stamp_ = 0;
+};
+
+// The sample step along a scanline of `slice`, in voxels per column, from the slice geometry
+// (tracegen's render_core: column c of slice s lies at eye + d (view_dir + px u + py v) in
+// perspective, eye + d view_dir + px u + py v in parallel, px = ((2c+1)/W - 1) tan_x or half_w;
+// d = first_slice_depth + s spacing). False when the trace lacks the fields.
+inline bool column_step(const pb::SliceGeometry& g, uint32_t slice, double step[3]) {
+  if (g.u_axis_size() != 3 || g.grid_width() == 0 || g.grid_height() == 0) return false;
+  const double aspect = double(g.grid_width()) / double(g.grid_height());
+  double per_column;
+  if (g.perspective()) {
+    const double d = g.first_slice_depth() + double(slice) * g.slice_spacing();
+    per_column = d * 2.0 * g.tan_half_fov() * aspect / g.grid_width();
+  } else {
+    per_column = 2.0 * g.parallel_half_width() / g.grid_width();
+  }
+  if (!(per_column > 0) || !std::isfinite(per_column)) return false;
+  for (int a = 0; a < 3; ++a) step[a] = std::fabs(g.u_axis(a)) * per_column;
+  return true;
+}
+
+// The post-cache and port estimate of one work unit (MODEL.md §8, S2-S3).
+struct UnitReadEstimate {
+  double reads = 0;                // main-cache reads (of 8 per sample)
+  double cycles_per_step = 1;      // render cycles per lock-step step, port arbitration included
+};
+
+// A small stand-in for the unit's samples, replayed through the exact post-cache and port rules of
+// the voxel level (single-entry post-caches: a unit reads the main cache when its voxel differs from
+// the one it read last, a row's first sample reads all 8; rotating-priority arbitration of §2), so
+// that the periodic structure of the miss masks — which an independence estimate gets wrong: two
+// pipelines that collide fall out of phase and then rarely collide again — is what is measured.
+// Each pipeline takes rows of the unit's mean length along the scanline step `step` (voxels per
+// column), each row starting at a fractional position from a fixed low-discrepancy sequence (the
+// rows' true offsets are not in the sub-cube stream); at most kSimSamples samples per pipeline.
+// Deterministic, no per-scene constant; costs O(kSimSamples P) per work unit, never per sample.
+inline UnitReadEstimate estimate_unit_reads(const double step[3], bool have_step, uint64_t samples, uint64_t rows,
+                                            uint32_t pipelines_active, uint32_t ports, uint32_t post_entries) {
+  constexpr uint64_t kSimSamples = 1024;
+  UnitReadEstimate e;
+  if (samples == 0) return e;
+  const uint32_t P = std::max(1u, pipelines_active), R = std::max(1u, ports);
+  const bool all_eight = post_entries == 0 || !have_step;
+  if (all_eight && P <= R) {
+    e.reads = 8.0 * double(samples);
+    return e;
+  }
+  const uint64_t row_len = std::max<uint64_t>(1, samples / std::max<uint64_t>(1, rows));
+  const uint64_t per_pipe = std::min<uint64_t>(kSimSamples, (samples + P - 1) / P);
+  // Unit u reads coordinate (b+1)&~1 along axis a if bit a of u is 0, b|1 if it is 1 (b the base):
+  // its voxel changed iff the candidate of its side changed on some axis.
+  static constexpr uint8_t kHalf[3][2] = {{0x55, 0xAA}, {0x33, 0xCC}, {0x0F, 0xF0}};
+  struct Lane {
+    uint64_t done = 0, in_row = 0, row = 0;
+    double x[3] = {0, 0, 0};
+    int64_t cand[3][2] = {{0, 0}, {0, 0}, {0, 0}};
+    uint8_t rem = 0;
+    bool busy = false;
+  };
+  std::vector<Lane> lanes(P);
+  uint64_t reads = 0, taken_samples = 0;
+  // the next sample of lane k: its main-cache read mask (post-cache misses)
+  auto next_mask = [&](uint32_t k) -> uint8_t {
+    Lane& l = lanes[k];
+    const bool row_start = l.in_row == 0;
+    if (row_start) {
+      const uint64_t r = l.row++ * P + k;  // the lanes take interleaved rows of the sequence
+      constexpr double kGolden[3] = {0.6180339887498949, 0.7548776662466927, 0.5698402909980532};
+      for (int a = 0; a < 3; ++a) l.x[a] = std::fmod(double(r + 1) * kGolden[a], 1.0) + 4;  // floor stays positive
+    } else {
+      for (int a = 0; a < 3; ++a) l.x[a] += step[a];
+    }
+    l.in_row = l.in_row + 1 == row_len ? 0 : l.in_row + 1;
+    uint8_t miss = row_start || all_eight ? 0xFF : 0;
+    for (int a = 0; a < 3; ++a) {
+      const int64_t b = int64_t(l.x[a]);  // x > 0: truncation is floor
+      const int64_t c0 = (b + 1) & ~int64_t{1}, c1 = b | 1;
+      if (c0 != l.cand[a][0]) miss |= kHalf[a][0];
+      if (c1 != l.cand[a][1]) miss |= kHalf[a][1];
+      l.cand[a][0] = c0;
+      l.cand[a][1] = c1;
+    }
+    return miss;
+  };
+  uint64_t cycle = 0, finished = 0, lost = 0;
+  while (finished < P) {
+    for (uint32_t k = 0; k < P; ++k) {
+      Lane& l = lanes[k];
+      if (l.busy || l.done == per_pipe) continue;
+      l.rem = next_mask(k);
+      l.busy = true;
+      reads += uint64_t(std::popcount(l.rem));
+      ++taken_samples;
+    }
+    if (P > R) {
+      const uint32_t first = uint32_t(cycle % P);
+      uint32_t used[8] = {};
+      for (uint32_t i = 0, k = first; i < P; ++i, k = k + 1 == P ? 0 : k + 1) {
+        Lane& l = lanes[k];
+        if (!l.busy) continue;
+        for (uint32_t u = 0; u < 8; ++u)
+          if ((l.rem >> u & 1) && used[u] < R) ++used[u], l.rem &= uint8_t(~(1u << u));
+      }
+    } else {
+      for (Lane& l : lanes) l.rem = 0;
+    }
+    for (Lane& l : lanes) {
+      if (!l.busy) continue;
+      if (l.rem == 0) {
+        l.busy = false;
+        if (++l.done == per_pipe) ++finished;
+      } else {
+        ++lost;
+      }
+    }
+    ++cycle;
+  }
+  e.reads = double(reads) / double(taken_samples) * double(samples);
+  // a pipeline's share of the lost cycles: per step, lost / (P per_pipe) of a cycle
+  e.cycles_per_step = 1 + double(lost) / double(P * per_pipe);
+  return e;
+}
+
+}  // namespace volmem::replay
