@@ -2,6 +2,7 @@
 
 #include <google/protobuf/struct.pb.h>
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <cstdio>
@@ -41,6 +42,40 @@ double cpu_speedup(const FidelityLevelResult& r, const FidelityLevelResult& ref)
   return r.cpu_seconds > 0 ? ref.cpu_seconds / r.cpu_seconds : INFINITY;
 }
 
+// The Pareto table's figures of one level (fidelity.h, ParetoRow).
+std::vector<ParetoRow> pareto_rows_of(const std::vector<FidelityLevelResult>& results) {
+  std::vector<ParetoRow> rows;
+  if (results.empty()) return rows;
+  const pb::FrameStats& rt = results.front().report.totals();
+  const FidelityLevelResult* timing = nullptr;
+  for (const FidelityLevelResult& r : results)
+    if (r.level == replay::Fidelity::kTiming) timing = &r;
+  for (const FidelityLevelResult& r : results) {
+    ParetoRow row;
+    row.level = r.level;
+    const uint32_t frames = std::max<uint32_t>(1, r.report.frame_count());
+    row.cpu_ms_per_frame = r.cpu_seconds * 1000.0 / frames;
+    row.speedup_vs_timing = timing ? cpu_speedup(r, *timing) : NAN;
+    const pb::FrameStats& t = r.report.totals();
+    row.cycles_error_pct = relative_error_pct(double(t.cycles()), double(rt.cycles()));
+    row.error_pct = std::fabs(row.cycles_error_pct);
+    for (size_t i = 0; i < kStallCauses.size(); ++i) {
+      row.stall_error_pct[i] = stall_error_pct(kStallCauses[i].of(t.stall_cycles()), kStallCauses[i].of(rt.stall_cycles()), rt.cycles());
+      row.error_pct = std::max(row.error_pct, std::fabs(row.stall_error_pct[i]));
+    }
+    rows.push_back(row);
+  }
+  // dominated: another level is at least as fast and at least as accurate, and strictly one of them
+  for (ParetoRow& a : rows)
+    for (const ParetoRow& b : rows) {
+      if (&a == &b) continue;
+      const bool no_slower = b.cpu_ms_per_frame <= a.cpu_ms_per_frame, no_worse = b.error_pct <= a.error_pct;
+      const bool better = b.cpu_ms_per_frame < a.cpu_ms_per_frame || b.error_pct < a.error_pct;
+      if (no_slower && no_worse && better && a.dominated_by.empty()) a.dominated_by = replay::fidelity_name(b.level);
+    }
+  return rows;
+}
+
 
 }  // namespace
 
@@ -58,6 +93,33 @@ std::vector<FidelityLevelResult> run_fidelity_study(const TraceReader& trace, co
     out.push_back({level, std::move(report), double(std::clock() - cpu0) / CLOCKS_PER_SEC});
   }
   return out;
+}
+
+std::vector<ParetoRow> fidelity_pareto(const std::vector<FidelityLevelResult>& results) {
+  return pareto_rows_of(results);
+}
+
+std::string fidelity_pareto_text(const std::vector<FidelityLevelResult>& results, bool markdown) {
+  if (results.empty()) return "";
+  TextTable t;
+  t.header = {"level", "cpu ms/frame", "speed-up vs timing", "cycles err"};
+  for (const StallField& f : kStallCauses) t.header.push_back(std::string(f.name) + " err");
+  t.header.push_back("pareto");
+  for (const ParetoRow& r : pareto_rows_of(results)) {
+    std::vector<std::string> row = {replay::fidelity_name(r.level), format_number(r.cpu_ms_per_frame, 4),
+                                    std::isnan(r.speedup_vs_timing) ? "-" : format_number(r.speedup_vs_timing, 4) + "x",
+                                    format_percent(r.cycles_error_pct)};
+    for (double e : r.stall_error_pct) row.push_back(format_percent(e));
+    row.push_back(r.dominated_by.empty() ? "optimal" : "dominated by " + r.dominated_by);
+    t.rows.push_back(row);
+  }
+  const std::string ref = replay::fidelity_name(results.front().level);
+  std::string s = markdown ? "Pareto table: CPU time per frame, speed-up over `timing`, error against `" + ref +
+                                 "` (cycles; each stall cause as a share of its cycles); a level is dominated when "
+                                 "another is at least as fast and at least as accurate (largest of those errors).\n\n"
+                           : "pareto (cpu time per frame; errors vs " + ref +
+                                 ", stall causes as % of its cycles; dominated = another level is no slower and no less accurate)\n";
+  return s + (markdown ? t.to_markdown() : t.to_text());
 }
 
 std::string fidelity_table_text(const std::vector<FidelityLevelResult>& results, bool markdown) {
@@ -92,6 +154,8 @@ std::string fidelity_table_text(const std::vector<FidelityLevelResult>& results,
                 : "stall cycles by cause (error vs " + std::string(replay::fidelity_name(results.front().level)) +
                       ", % of its cycles)\n";
   s += markdown ? stalls.to_markdown() : stalls.to_text();
+  s += "\n";
+  s += fidelity_pareto_text(results, markdown);
   return s;
 }
 
@@ -109,7 +173,9 @@ std::string fidelity_json(const std::vector<FidelityLevelResult>& results, const
     if (std::isfinite(x)) v->set_number_value(x); else v->set_string_value(x > 0 ? "inf" : "-inf");
   };
   const pb::ReplayReport* ref = results.empty() ? nullptr : &results.front().report;
-  for (const FidelityLevelResult& r : results) {
+  const std::vector<ParetoRow> pareto = pareto_rows_of(results);
+  for (size_t li = 0; li < results.size(); ++li) {
+    const FidelityLevelResult& r = results[li];
     const pb::FrameStats& t = r.report.totals();
     const pb::FrameStats& rt = ref->totals();
     Struct lv;
@@ -128,6 +194,11 @@ std::string fidelity_json(const std::vector<FidelityLevelResult>& results, const
     num(&f["hazards"], double(t.hazards()));
     num(&f["main_cache_reads"], double(t.main_cache_reads()));
     num(&f["subcube_fills"], double(t.subcube_fills()));
+    num(&f["cpu_ms_per_frame"], pareto[li].cpu_ms_per_frame);
+    if (!std::isnan(pareto[li].speedup_vs_timing)) num(&f["cpu_speedup_vs_timing"], pareto[li].speedup_vs_timing);
+    num(&f["max_error_pct"], pareto[li].error_pct);
+    f["pareto"].set_string_value(pareto[li].dominated_by.empty() ? "optimal" : "dominated");
+    if (!pareto[li].dominated_by.empty()) f["dominated_by"].set_string_value(pareto[li].dominated_by);
     Struct stall, stall_err;
     for (const StallField& sf : kStallCauses) {
       uint64_t v = sf.of(t.stall_cycles()), rv = sf.of(rt.stall_cycles());

@@ -52,5 +52,50 @@ TEST(FidelityStudy, RunsAllLevelsAndReportsErrorsAgainstData) {
   fs::remove_all(dir);
 }
 
+// A level made of its time and figures (the Pareto rows need nothing else of a report).
+analysis::FidelityLevelResult level_with(replay::Fidelity f, double cpu_seconds, uint64_t cycles, uint64_t contention) {
+  analysis::FidelityLevelResult r;
+  r.level = f;
+  r.cpu_seconds = cpu_seconds;
+  r.report.set_frame_count(2);
+  r.report.mutable_totals()->set_cycles(cycles);
+  r.report.mutable_totals()->mutable_stall_cycles()->set_port_contention(contention);
+  return r;
+}
+
+TEST(FidelityStudy, ParetoTableMarksALevelThatAnotherIsNoSlowerAndNoLessAccurateThan) {
+  // data is the reference; timing exact and faster; subcube slower than timing and wrong (the ladder
+  // of issue 13 before the fix): dominated by timing; analytic faster than timing but wrong: optimal.
+  std::vector<analysis::FidelityLevelResult> results;
+  results.push_back(level_with(replay::Fidelity::kData, 4.0, 1000, 100));
+  results.push_back(level_with(replay::Fidelity::kTiming, 1.0, 1000, 100));
+  results.push_back(level_with(replay::Fidelity::kSubcube, 1.25, 1680, 780));
+  results.push_back(level_with(replay::Fidelity::kAnalytic, 0.5, 1110, 210));
+  const std::vector<analysis::ParetoRow> rows = analysis::fidelity_pareto(results);
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(rows[0].dominated_by, "timing");  // as accurate, 4x slower
+  EXPECT_EQ(rows[1].dominated_by, "");
+  EXPECT_EQ(rows[2].dominated_by, "timing");
+  EXPECT_EQ(rows[3].dominated_by, "");
+  EXPECT_DOUBLE_EQ(rows[1].cpu_ms_per_frame, 500);  // 1 s over 2 frames
+  EXPECT_DOUBLE_EQ(rows[3].speedup_vs_timing, 2);
+  EXPECT_DOUBLE_EQ(rows[2].speedup_vs_timing, 0.8);
+  EXPECT_NEAR(rows[2].cycles_error_pct, 68, 1e-9);
+  EXPECT_NEAR(rows[2].stall_error_pct[4], 68, 1e-9);  // port_contention: (780 - 100) / 1000
+  EXPECT_NEAR(rows[3].error_pct, 11, 1e-9);
+  const std::string text = analysis::fidelity_pareto_text(results, false);
+  EXPECT_NE(text.find("dominated by timing"), std::string::npos) << text;
+  EXPECT_NE(text.find("optimal"), std::string::npos) << text;
+  // subcube made accurate and fast: no longer dominated
+  results[2] = level_with(replay::Fidelity::kSubcube, 0.75, 1003, 103);
+  EXPECT_EQ(analysis::fidelity_pareto(results)[2].dominated_by, "");
+  google::protobuf::Struct json;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(analysis::fidelity_json(results, "t", "paper"), &json).ok());
+  const auto& data = json.fields().at("levels").list_value().values(0).struct_value().fields();
+  EXPECT_EQ(data.at("pareto").string_value(), "dominated");
+  EXPECT_EQ(data.at("dominated_by").string_value(), "timing");
+  EXPECT_DOUBLE_EQ(data.at("cpu_ms_per_frame").number_value(), 2000);
+}
+
 }  // namespace
 }  // namespace volmem
