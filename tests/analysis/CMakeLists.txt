@@ -46,3 +46,6 @@ set_tests_properties(analysis_report_schema_fresh PROPERTIES LABELS analysis)
 # docs/analysis/cluster.md's examples as written: --emit-jobs through GNU parallel and through the
 # Slurm array script (a stand-in sbatch runs its tasks), each collected and compared with the direct sweep.
 volmem_cli_test(analysis_sweep_jobs sweep_jobs_test.sh analysis 300)
+# docs/analysis/analytic-sweep.md's example as written: 1,000 analytic points, 8 of them at timing,
+# the printed comparison compared with the page
+volmem_cli_test(analysis_analytic_sweep_docs analytic_sweep_docs_test.sh analysis 600)
