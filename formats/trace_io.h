@@ -100,6 +100,10 @@ class TraceReader {
   const std::vector<ChunkLocation>& chunks() const;
 
   pb::FrameInfo read_frame_info(uint32_t frame) const;
+  // Checks every chunk of `frame` (header against the index, payload checksum) without decompressing
+  // or decoding it: for a tool that reads only part of a frame (the analytic level reads the
+  // FRAME_INFO summary) and must still refuse a damaged frame. Throws volmem::Error naming the chunk.
+  void verify_frame_chunks(uint32_t frame) const;
   FrameTrace read_frame(uint32_t frame, StreamSelection streams) const;
   // Same, into `out`, reusing its arrays' capacity: a loop that decodes frame after frame into one
   // FrameTrace touches no fresh memory after the first frame (page faults cost as much as decoding).

@@ -86,14 +86,19 @@ Bytes TraceReader::Impl::decompress(const ChunkLocation& c, const ChunkHeader& h
   return Bytes{raw, n};
 }
 
+Bytes TraceReader::Impl::load_stored(const ChunkLocation& c, ChunkHeader* h) const {
+  Bytes stored;
+  if (const char* why = read_chunk_raw(c.offset, h, &stored)) fail_at(c, why);
+  counters.chunks_read[size_t(c.kind)] += 1;
+  if (h->kind != uint8_t(c.kind) || h->ordinal != c.ordinal || h->frame != c.frame || h->stored != c.stored_bytes ||
+      h->raw != c.raw_bytes)
+    fail_at(c, "chunk header disagrees with the index");
+  return stored;
+}
+
 Bytes TraceReader::Impl::load_bytes(const ChunkLocation& c) const {
   ChunkHeader h;
-  Bytes stored;
-  if (const char* why = read_chunk_raw(c.offset, &h, &stored)) fail_at(c, why);
-  counters.chunks_read[size_t(c.kind)] += 1;
-  if (h.kind != uint8_t(c.kind) || h.ordinal != c.ordinal || h.frame != c.frame || h.stored != c.stored_bytes ||
-      h.raw != c.raw_bytes)
-    fail_at(c, "chunk header disagrees with the index");
+  const Bytes stored = load_stored(c, &h);
   return decompress(c, h, stored);
 }
 
@@ -261,6 +266,17 @@ void check_frame_number(const TraceReader::Impl& r, uint32_t frame) {
     r.fail(std::nullopt, frame, "no such frame (trace has " + std::to_string(r.frames.size()) + ")");
 }
 }  // namespace
+
+void TraceReader::verify_frame_chunks(uint32_t frame) const {
+  const Impl& r = *impl_;
+  check_frame_number(r, frame);
+  const auto& f = r.frames[frame];
+  for (const int i : {f.info, f.subcube, f.voxel, f.image}) {
+    if (i < 0) continue;
+    ChunkHeader h;
+    r.load_stored(r.chunks[size_t(i)], &h);
+  }
+}
 
 pb::FrameInfo TraceReader::read_frame_info(uint32_t frame) const {
   const Impl& r = *impl_;

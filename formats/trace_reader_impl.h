@@ -46,6 +46,8 @@ struct TraceReader::Impl {
   Bytes decompress(const ChunkLocation& c, const ChunkHeader& h, Bytes stored) const;
   // Reads, checks and decompresses the chunk c (as listed by the index).
   Bytes load_bytes(const ChunkLocation& c) const;
+  // The chunk's stored payload, its header checked against the index and its checksum verified.
+  Bytes load_stored(const ChunkLocation& c, ChunkHeader* h) const;
   // ... and parses it into msg.
   void load(const ChunkLocation& c, google::protobuf::MessageLite* msg) const;
 

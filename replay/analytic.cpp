@@ -525,6 +525,9 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
   std::string on_the_fly;  // why a summary was computed from the streams (first reason met), else empty
   for (uint32_t f = first; f < end; ++f) {
     pb::FrameInfo info = trace.read_frame_info(f);
+    // The summary is all this level reads, but a frame whose other chunks are damaged is refused as
+    // by every level (checksums only: no decompression, well under the frame's budget).
+    trace.verify_frame_chunks(f);
     std::string why;
     if (!info.has_summary()) {
       why = "the trace has no FRAME_INFO summary (written before format 1.1)";

@@ -229,6 +229,43 @@ TEST(Container, SeekToFrameReadsOnlyThatFramesChunks) {
   EXPECT_THROW((void)d.read_frame(2, StreamSelection{true, true}), Error);
 }
 
+// verify_frame_chunks (the analytic level reads only FRAME_INFO): it checks every chunk of the frame
+// without decompressing any, and refuses a flipped payload byte or a chunk header that disagrees
+// with the index, naming the chunk.
+TEST(Container, VerifyFrameChunksChecksWithoutDecompressing) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("v.trace"), 3, 2);
+  {
+    TraceReader r(path);
+    for (uint32_t f = 0; f < 3; ++f) EXPECT_NO_THROW(r.verify_frame_chunks(f));
+    for (const ChunkKind k : {ChunkKind::kFrameInfo, ChunkKind::kSubcube, ChunkKind::kVoxel, ChunkKind::kImage})
+      EXPECT_EQ(r.counters().chunks_decompressed[size_t(k)], 0u) << int(k);
+    EXPECT_EQ(r.counters().chunks_read[size_t(ChunkKind::kSubcube)], 3u);
+    EXPECT_THROW(r.verify_frame_chunks(3), Error);
+  }
+  std::string bytes = read_bytes(path);
+  const TraceReader intact(path);
+  for (const ChunkLocation& loc : intact.chunks()) {
+    if (loc.frame != 1 || loc.kind != ChunkKind::kSubcube) continue;
+    std::string payload = bytes, length = bytes;
+    payload[loc.offset + kChunkHeaderBytes + loc.stored_bytes / 2] ^= 0x01;
+    length[loc.offset + 16] ^= 0x01;  // stored_length: the header hash fails, or the index disagrees
+    for (const std::string& damaged : {payload, length}) {
+      const std::string file = dir.file("damaged.trace");
+      write_bytes(file, damaged);
+      TraceReader r(file);
+      EXPECT_NO_THROW(r.verify_frame_chunks(0));
+      EXPECT_NO_THROW((void)r.read_frame_info(1));  // FRAME_INFO itself is intact
+      try {
+        r.verify_frame_chunks(1);
+        ADD_FAILURE() << "damaged SUBCUBE chunk of frame 1 not refused";
+      } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("chunk " + std::to_string(loc.ordinal)), std::string::npos) << e.what();
+      }
+    }
+  }
+}
+
 TEST(Container, SubcubeOnlyReadDecompressesNoVoxelChunk) {
   TempDir dir;
   const std::string path = write_trace(dir.file("sub.trace"), 4, 4);
