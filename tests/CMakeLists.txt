@@ -33,6 +33,13 @@ function(volmem_cli_test name script labels timeout)
   set_tests_properties(${name} PROPERTIES LABELS "${labels}" TIMEOUT ${timeout})
 endfunction()
 
+# A docs page's marked example run as written and its shown output compared (tests/common/docs_example_test.sh)
+function(volmem_docs_example_test name page example labels timeout)
+  add_test(NAME ${name} COMMAND sh ${CMAKE_SOURCE_DIR}/tests/common/docs_example_test.sh $<TARGET_FILE_DIR:replay>
+                                   ${CMAKE_SOURCE_DIR} ${page} ${example})
+  set_tests_properties(${name} PROPERTIES LABELS "${labels}" TIMEOUT ${timeout})
+endfunction()
+
 foreach(sub container formats tracegen replay reference fidelity analysis extremes interop paper)
   add_subdirectory(${sub})  # a missing or renamed directory fails the configure step
 endforeach()

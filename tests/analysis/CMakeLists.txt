@@ -16,7 +16,7 @@ volmem_cli_test(analysis_report_reuse report_reuse_test.sh analysis 300)
 # analysis sweep through the CLI: the table, the plots per varied field, a stale directory refused.
 volmem_cli_test(analysis_sweep_cli sweep_cli_test.sh analysis 300)
 # docs/analysis/sweep.md's example run as written, its output compared with the page
-volmem_cli_test(analysis_sweep_docs sweep_docs_test.sh analysis 300)
+volmem_docs_example_test(analysis_sweep_docs docs/analysis/sweep.md sweep analysis 300)
 
 # bank-bound against replay: the worst view's trace replays hazard-free at each criterion's bound
 # and with hazards at half the two-banks bound.
@@ -48,4 +48,4 @@ set_tests_properties(analysis_report_schema_fresh PROPERTIES LABELS analysis)
 volmem_cli_test(analysis_sweep_jobs sweep_jobs_test.sh analysis 300)
 # docs/analysis/analytic-sweep.md's example as written: 1,000 analytic points, 8 of them at timing,
 # the printed comparison compared with the page
-volmem_cli_test(analysis_analytic_sweep_docs analytic_sweep_docs_test.sh analysis 600)
+volmem_docs_example_test(analysis_analytic_sweep_docs docs/analysis/analytic-sweep.md analytic-sweep analysis 600)

@@ -1,13 +1,14 @@
 #!/bin/sh
-# Docs examples must not drift: runs docs/analysis/sweep.md's "example: sweep" block as written, in a
-# scratch directory that looks like the source root (build/bin, tests, configs), and requires every
-# line of the output the page shows to be what the command printed.
-# Usage: sweep_docs_test.sh BIN_DIR SOURCE_DIR
+# Docs examples must not drift: runs the block marked `<!-- example: NAME -->` of a docs page as
+# written, in a scratch directory that looks like the source root (build/bin, tests, configs), and
+# requires every line of the output the page shows after it to be what the commands printed.
+# Usage: docs_example_test.sh BIN_DIR SOURCE_DIR PAGE NAME   (PAGE relative to SOURCE_DIR)
 set -u
-. "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail(), docs_example
-page=$src/docs/analysis/sweep.md
-docs_example "$page" sweep >"$work/example.sh"
-docs_example_output "$page" sweep >"$work/expected"
+. "$(dirname "$0")/cli_test.sh"  # bin, src, work, fail(), docs_example
+page=$src/$3
+name=$4
+docs_example "$page" "$name" >"$work/example.sh"
+docs_example_output "$page" "$name" >"$work/expected"
 [ "$(grep -c . "$work/example.sh")" -ge 1 ] || fail "no example block in $page"
 [ "$(grep -c . "$work/expected")" -ge 3 ] || fail "no output block after the example in $page"
 mkdir -p "$work/root/build" && cd "$work/root" || exit 1
