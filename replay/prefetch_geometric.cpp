@@ -122,75 +122,238 @@ ColumnRange column_range(const GridInfo& grid, const Plane& P, double d, double 
   return r;
 }
 
+// One slice's scan set-up: the plane, the work unit's widened rectangle and the axes.
+struct Scan {
+  Plane P;
+  double d = 0, h = 0, sx = 0, sy = 0, u_lo = 0, u_hi = 0, v_lo = 0, v_hi = 0, scale = 1, slack = 0;
+  int a = 0, b = 1, c = 2;
+  double n = 1;
+  static constexpr double kEps = 1e-3;
+};
+
+struct Keyed {
+  int64_t row, col;  // grid row and column where the sub-cube's centre projects (floored)
+  uint64_t id;
+};
+
+Scan scan_setup(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice, uint32_t v_begin,
+                uint32_t v_end) {
+  Scan s;
+  s.P = plane_from(geometry);
+  const Plane& P = s.P;
+  s.d = P.depth0 + double(slice) * P.spacing;
+  s.h = s.d + dot3(P.eye, P.dir);  // plane: dot(p, dir) = h
+  // Rectangle of sample positions in plane coordinates (U, V) = dot(p - eye, u|v) [/ d in perspective].
+  s.sx = P.perspective ? P.tan_x : P.half_w, s.sy = P.perspective ? P.tan_y : P.half_h;
+  s.u_lo = (1.0 / P.W - 1) * s.sx, s.u_hi = (1 - 1.0 / P.W) * s.sx;
+  s.v_hi = (1 - (2.0 * v_begin + 1) / P.H) * s.sy, s.v_lo = (1 - (2.0 * v_end - 1) / P.H) * s.sy;
+  s.scale = P.perspective ? 1.0 / s.d : 1.0;
+  // The rectangle widened by a bit more than the footprint (one voxel each way, in plane units).
+  s.slack = 1.5 * s.scale + 1e-9;
+  // Dominant axis a of the plane normal; b, c the other two.
+  for (int i = 1; i < 3; ++i)
+    if (std::fabs(P.dir[i]) > std::fabs(P.dir[s.a])) s.a = i;
+  s.b = (s.a + 1) % 3, s.c = (s.a + 2) % 3;
+  s.n = grid.n;
+  return s;
+}
+
+uint64_t subcube_id(const GridInfo& grid, const uint32_t idx[3]) {
+  return idx[0] + uint64_t(grid.grid[0]) * (idx[1] + uint64_t(grid.grid[1]) * idx[2]);
+}
+
+// The grid row and column where sub-cube idx's centre projects: the definition of the Need order.
+Keyed centre_key(const GridInfo& grid, const Scan& s, const uint32_t idx[3]) {
+  double centre[3];
+  for (int i = 0; i < 3; ++i) centre[i] = (idx[i] + 0.5) * s.n - s.P.eye[i];
+  const double U = dot3(centre, s.P.u) * s.scale, V = dot3(centre, s.P.v) * s.scale;
+  const double row = (1 - V / s.sy) * s.P.H / 2, col = (U / s.sx + 1) * s.P.W / 2;
+  return {grid_key(row), grid_key(col), subcube_id(grid, idx)};
+}
+
+// Column (ib, ic) of sub-cubes along the dominant axis a, by definition: the plane's a-range over the
+// column widened by the footprint, kept if the column's piece of plane overlaps the rectangle.
+void exact_column(const GridInfo& grid, const Scan& s, uint32_t ib, uint32_t ic, std::vector<Keyed>& found) {
+  const Plane& P = s.P;
+  const int a = s.a, b = s.b, c = s.c;
+  const double n = s.n, eps = Scan::kEps;
+  // samples whose base floor(p_b) reaches sub-cube ib: p_b in [ib n - 1, (ib+1) n)
+  const double b0 = ib * n - 1 - eps, b1 = (ib + 1) * n + eps;
+  const double c0 = ic * n - 1 - eps, c1 = (ic + 1) * n + eps;
+  double amin = 1e300, amax = -1e300, umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+  for (int k = 0; k < 4; ++k) {
+    double p[3];
+    p[b] = (k & 1) ? b1 : b0;
+    p[c] = (k & 2) ? c1 : c0;
+    p[a] = (s.h - P.dir[b] * p[b] - P.dir[c] * p[c]) / P.dir[a];
+    amin = std::min(amin, p[a]);
+    amax = std::max(amax, p[a]);
+    const double rel[3] = {p[0] - P.eye[0], p[1] - P.eye[1], p[2] - P.eye[2]};
+    const double U = dot3(rel, P.u) * s.scale, V = dot3(rel, P.v) * s.scale;
+    umin = std::min(umin, U);
+    umax = std::max(umax, U);
+    vmin = std::min(vmin, V);
+    vmax = std::max(vmax, V);
+  }
+  if (umax < s.u_lo - s.slack || umin > s.u_hi + s.slack || vmax < s.v_lo - s.slack || vmin > s.v_hi + s.slack) return;
+  // voxel range along a reached by the footprint: floor(amin) .. floor(amax) + 1
+  const double vox_lo = std::floor(amin - eps), vox_hi = std::floor(amax + eps) + 1;
+  const double limit = double(grid.dims[a]) - 1;
+  if (vox_hi < 0 || vox_lo > limit) return;
+  const int64_t s_lo = int64_t(std::max(0.0, vox_lo) / n);
+  const int64_t s_hi = std::min<int64_t>(int64_t(std::min(limit, vox_hi) / n), grid.grid[a] - 1);
+  uint32_t idx[3];
+  for (int64_t ia = s_lo; ia <= s_hi; ++ia) {
+    idx[a] = uint32_t(ia);
+    idx[b] = ib;
+    idx[c] = ic;
+    found.push_back(centre_key(grid, s, idx));
+  }
+}
+
+// q0 + qb p_b + qc p_c: a quantity of the scan as an affine function of the plane point's b and c
+// coordinates (p_a solved from the plane equation).
+struct Affine {
+  double q0 = 0, qb = 0, qc = 0;
+  double at(double pb, double pc) const { return q0 + qb * pb + qc * pc; }
+};
+
+// The same scan as exact_column over a range of columns, with every quantity evaluated as an affine
+// function of (ib, ic, ia) instead of from the four corners and the centre — several times fewer
+// operations. Its results are exact_column's, bit for bit: each decision (the overlap test, the floors
+// of the a-range, the floors of the centre's row and column) is taken from the affine value only when
+// that value lies farther than `tol` from the decision's threshold, tol being far above the rounding
+// difference between the two evaluations (1e-9 of the magnitudes involved against ~1e-15); otherwise
+// the column, or the centre, is evaluated by the definition. tests/replay/replay_test.cpp
+// (RestrictedScanEqualsTheWholeGridScan) compares both on axis-aligned, grazing and random views.
+class AffineScan {
+ public:
+  AffineScan(const GridInfo& grid, const Scan& s) : grid_(grid), s_(s) {
+    const Plane& P = s.P;
+    const int a = s.a, b = s.b, c = s.c;
+    // p_a = h/dir_a - (dir_b/dir_a) p_b - (dir_c/dir_a) p_c
+    pa_ = {s.h / P.dir[a], -P.dir[b] / P.dir[a], -P.dir[c] / P.dir[a]};
+    auto plane_coord = [&](const double* axis) {  // dot(p - eye, axis) * scale
+      return Affine{((pa_.q0 - P.eye[a]) * axis[a] - P.eye[b] * axis[b] - P.eye[c] * axis[c]) * s.scale,
+                    (axis[b] + pa_.qb * axis[a]) * s.scale, (axis[c] + pa_.qc * axis[a]) * s.scale};
+    };
+    U_ = plane_coord(P.u);
+    V_ = plane_coord(P.v);
+    const double n = s.n, eps = Scan::kEps;
+    const double lo = -1 - eps, hi = n + eps;  // the corner offsets from ib n (and ic n)
+    auto corner_range = [&](const Affine& q, double* min_off, double* max_off) {
+      *min_off = std::min(q.qb * lo, q.qb * hi) + std::min(q.qc * lo, q.qc * hi);
+      *max_off = std::max(q.qb * lo, q.qb * hi) + std::max(q.qc * lo, q.qc * hi);
+    };
+    corner_range(pa_, &a_off_[0], &a_off_[1]);
+    corner_range(U_, &u_off_[0], &u_off_[1]);
+    corner_range(V_, &v_off_[0], &v_off_[1]);
+    // Centre of sub-cube (ia, ib, ic): row and column as affine functions of the three indices.
+    double base[3];
+    for (int i = 0; i < 3; ++i) base[i] = 0.5 * n - P.eye[i];
+    const double rs = -double(P.H) / (2 * s.sy) * s.scale, cs = double(P.W) / (2 * s.sx) * s.scale;
+    row0_ = P.H / 2.0 + rs * dot3(base, P.v);
+    col0_ = P.W / 2.0 + cs * dot3(base, P.u);
+    const int axes[3] = {a, b, c};  // row_[k], col_[k]: per unit of the index along axes[k]
+    for (int k = 0; k < 3; ++k) row_[k] = rs * n * P.v[axes[k]], col_[k] = cs * n * P.u[axes[k]];
+    // Tolerances: 1e-9 of the largest magnitude each evaluation meets over the grid.
+    const double span_b = double(grid.grid[b]) * n + n + 2, span_c = double(grid.grid[c]) * n + n + 2;
+    auto tol_of = [&](const Affine& q) {
+      return 1e-9 * (1 + std::fabs(q.q0) + std::fabs(q.qb) * span_b + std::fabs(q.qc) * span_c +
+                     std::fabs(P.eye[0]) + std::fabs(P.eye[1]) + std::fabs(P.eye[2]) + std::fabs(s.h));
+    };
+    a_tol_ = tol_of(pa_);
+    uv_tol_ = std::max(tol_of(U_), tol_of(V_)) + 1e-9 * (std::fabs(s.u_lo) + std::fabs(s.u_hi) + std::fabs(s.v_lo) +
+                                                           std::fabs(s.v_hi) + s.slack);
+    const double span_a = double(grid.grid[a]) * n + n;
+    key_tol_ = 1e-9 * (1 + std::fabs(row0_) + std::fabs(col0_) +
+                       (std::fabs(row_[0]) + std::fabs(col_[0])) * span_a / n +
+                       (std::fabs(row_[1]) + std::fabs(col_[1])) * span_b / n +
+                       (std::fabs(row_[2]) + std::fabs(col_[2])) * span_c / n + P.H + P.W);
+    usable_ = std::isfinite(a_tol_) && std::isfinite(uv_tol_) && std::isfinite(key_tol_) && key_tol_ < 1e-3 &&
+              a_tol_ < 1e-4 && uv_tol_ < 1e-4;
+  }
+  bool usable() const { return usable_; }
+
+  void column(uint32_t ib, uint32_t ic, std::vector<Keyed>& found) const {
+    const double pb = ib * s_.n, pc = ic * s_.n;
+    const double U = U_.at(pb, pc), V = V_.at(pb, pc);
+    const double umin = U + u_off_[0], umax = U + u_off_[1], vmin = V + v_off_[0], vmax = V + v_off_[1];
+    const double t[4] = {umax - (s_.u_lo - s_.slack), (s_.u_hi + s_.slack) - umin, vmax - (s_.v_lo - s_.slack),
+                         (s_.v_hi + s_.slack) - vmin};
+    bool out = false, unsure = false;
+    for (double x : t) out |= x < -uv_tol_, unsure |= std::fabs(x) <= uv_tol_;
+    if (out) return;  // a clear miss: exact_column rejects it too
+    if (unsure) return exact_column(grid_, s_, ib, ic, found);
+    const double A = pa_.at(pb, pc);
+    const double lo_arg = A + a_off_[0] - Scan::kEps, hi_arg = A + a_off_[1] + Scan::kEps;
+    if (!(std::fabs(lo_arg) < 1e14) || !(std::fabs(hi_arg) < 1e14) || near_integer(lo_arg, a_tol_) ||
+        near_integer(hi_arg, a_tol_))
+      return exact_column(grid_, s_, ib, ic, found);
+    const int a = s_.a;
+    const double vox_lo = floor_of(lo_arg), vox_hi = floor_of(hi_arg) + 1;
+    const double limit = double(grid_.dims[a]) - 1;
+    if (vox_hi < 0 || vox_lo > limit) return;
+    const int64_t s_lo = int64_t(std::max(0.0, vox_lo) / s_.n);
+    const int64_t s_hi = std::min<int64_t>(int64_t(std::min(limit, vox_hi) / s_.n), grid_.grid[a] - 1);
+    const double row_bc = row0_ + row_[1] * ib + row_[2] * ic, col_bc = col0_ + col_[1] * ib + col_[2] * ic;
+    uint32_t idx[3];
+    idx[s_.b] = ib;
+    idx[s_.c] = ic;
+    for (int64_t ia = s_lo; ia <= s_hi; ++ia) {
+      idx[a] = uint32_t(ia);
+      const double row = row_bc + row_[0] * double(ia), col = col_bc + col_[0] * double(ia);
+      if (!(std::fabs(row) < 1e14) || !(std::fabs(col) < 1e14) || near_integer(row, key_tol_) ||
+          near_integer(col, key_tol_)) {
+        found.push_back(centre_key(grid_, s_, idx));
+      } else {
+        found.push_back({int64_t(floor_of(row)), int64_t(floor_of(col)), subcube_id(grid_, idx)});
+      }
+    }
+  }
+
+ private:
+  // floor(x) for |x| < 2^62 (every caller checks its range first) without a libm call: the same value
+  // as std::floor, since the truncation of such an x is exact.
+  static double floor_of(double x) {
+    const double t = double(int64_t(x));
+    return t > x ? t - 1 : t;
+  }
+  static bool near_integer(double x, double tol) {
+    const double f = x - floor_of(x);
+    return f <= tol || f >= 1 - tol;
+  }
+
+  const GridInfo& grid_;
+  const Scan& s_;
+  Affine pa_, U_, V_;
+  double a_off_[2] = {0, 0}, u_off_[2] = {0, 0}, v_off_[2] = {0, 0};
+  double row0_ = 0, col0_ = 0, row_[3] = {0, 0, 0}, col_[3] = {0, 0, 0};
+  double a_tol_ = 0, uv_tol_ = 0, key_tol_ = 0;
+  bool usable_ = false;
+};
+
+// whole_grid: the definition over every column (the plain form); otherwise only the columns near the
+// rectangle (column_range), each by AffineScan — the same list, bit for bit.
 std::vector<uint64_t> scan_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
                                 uint32_t v_begin, uint32_t v_end, bool whole_grid) {
   std::vector<uint64_t> out;
   if (v_begin >= v_end) return out;
-  const Plane P = plane_from(geometry);
-  const double d = P.depth0 + double(slice) * P.spacing;
-  const double h = d + dot3(P.eye, P.dir);  // plane: dot(p, dir) = h
-  // Rectangle of sample positions in plane coordinates (U, V) = dot(p - eye, u|v) [/ d in perspective].
-  const double sx = P.perspective ? P.tan_x : P.half_w, sy = P.perspective ? P.tan_y : P.half_h;
-  const double u_lo = (1.0 / P.W - 1) * sx, u_hi = (1 - 1.0 / P.W) * sx;
-  const double v_hi = (1 - (2.0 * v_begin + 1) / P.H) * sy, v_lo = (1 - (2.0 * v_end - 1) / P.H) * sy;
-  const double scale = P.perspective ? 1.0 / d : 1.0;
-  // The rectangle widened by a bit more than the footprint (one voxel each way, in plane units).
-  const double slack = 1.5 * scale + 1e-9;
-  // Dominant axis a of the plane normal; b, c the other two.
-  int a = 0;
-  for (int i = 1; i < 3; ++i)
-    if (std::fabs(P.dir[i]) > std::fabs(P.dir[a])) a = i;
-  const int b = (a + 1) % 3, c = (a + 2) % 3;
-  const double n = grid.n;
-  const double eps = 1e-3;
-  struct Keyed {
-    int64_t row, col;  // grid row and column where the sub-cube's centre projects (floored)
-    uint64_t id;
-  };
+  const Scan s = scan_setup(grid, geometry, slice, v_begin, v_end);
   std::vector<Keyed> found;
-  uint32_t idx[3];
-  ColumnRange cols{{0, 0}, {grid.grid[b], grid.grid[c]}};
-  if (!whole_grid)
-    cols = column_range(grid, P, d, scale, b, c, {u_lo - slack, u_hi + slack}, {v_lo - slack, v_hi + slack});
-  for (uint32_t ib = cols.lo[0]; ib < cols.hi[0]; ++ib) {
-    // samples whose base floor(p_b) reaches sub-cube ib: p_b in [ib n - 1, (ib+1) n)
-    const double b0 = ib * n - 1 - eps, b1 = (ib + 1) * n + eps;
-    for (uint32_t ic = cols.lo[1]; ic < cols.hi[1]; ++ic) {
-      const double c0 = ic * n - 1 - eps, c1 = (ic + 1) * n + eps;
-      double amin = 1e300, amax = -1e300, umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
-      for (int k = 0; k < 4; ++k) {
-        double p[3];
-        p[b] = (k & 1) ? b1 : b0;
-        p[c] = (k & 2) ? c1 : c0;
-        p[a] = (h - P.dir[b] * p[b] - P.dir[c] * p[c]) / P.dir[a];
-        amin = std::min(amin, p[a]);
-        amax = std::max(amax, p[a]);
-        const double rel[3] = {p[0] - P.eye[0], p[1] - P.eye[1], p[2] - P.eye[2]};
-        const double U = dot3(rel, P.u) * scale, V = dot3(rel, P.v) * scale;
-        umin = std::min(umin, U);
-        umax = std::max(umax, U);
-        vmin = std::min(vmin, V);
-        vmax = std::max(vmax, V);
+  ColumnRange cols{{0, 0}, {grid.grid[s.b], grid.grid[s.c]}};
+  if (whole_grid) {
+    for (uint32_t ib = cols.lo[0]; ib < cols.hi[0]; ++ib)
+      for (uint32_t ic = cols.lo[1]; ic < cols.hi[1]; ++ic) exact_column(grid, s, ib, ic, found);
+  } else {
+    cols = column_range(grid, s.P, s.d, s.scale, s.b, s.c, {s.u_lo - s.slack, s.u_hi + s.slack},
+                        {s.v_lo - s.slack, s.v_hi + s.slack});
+    const AffineScan fast(grid, s);
+    for (uint32_t ib = cols.lo[0]; ib < cols.hi[0]; ++ib)
+      for (uint32_t ic = cols.lo[1]; ic < cols.hi[1]; ++ic) {
+        if (fast.usable()) fast.column(ib, ic, found);
+        else exact_column(grid, s, ib, ic, found);
       }
-      if (umax < u_lo - slack || umin > u_hi + slack || vmax < v_lo - slack || vmin > v_hi + slack) continue;
-      // voxel range along a reached by the footprint: floor(amin) .. floor(amax) + 1
-      const double vox_lo = std::floor(amin - eps), vox_hi = std::floor(amax + eps) + 1;
-      const double limit = double(grid.dims[a]) - 1;
-      if (vox_hi < 0 || vox_lo > limit) continue;
-      const int64_t s_lo = int64_t(std::max(0.0, vox_lo) / n);
-      const int64_t s_hi = std::min<int64_t>(int64_t(std::min(limit, vox_hi) / n), grid.grid[a] - 1);
-      for (int64_t ia = s_lo; ia <= s_hi; ++ia) {
-        idx[a] = uint32_t(ia);
-        idx[b] = ib;
-        idx[c] = ic;
-        double centre[3];
-        for (int i = 0; i < 3; ++i) centre[i] = (idx[i] + 0.5) * n - P.eye[i];
-        const double U = dot3(centre, P.u) * scale, V = dot3(centre, P.v) * scale;
-        const double row = (1 - V / sy) * P.H / 2, col = (U / sx + 1) * P.W / 2;
-        found.push_back({grid_key(row), grid_key(col),
-                         idx[0] + uint64_t(grid.grid[0]) * (idx[1] + uint64_t(grid.grid[1]) * idx[2])});
-      }
-    }
   }
   sort_by_row_then_column(found);
   out.reserve(found.size());
