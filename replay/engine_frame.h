@@ -423,8 +423,8 @@ class FrameEngine {
     const uint64_t L = (u.samples + P - 1) / P;
     const uint32_t chunks = uint32_t((u.samples + L - 1) / L);
     first_touches_.build(*s_.frame, u, L, /*every_touch=*/s_.prefetcher == nullptr, &events_);
-    const UnitReadEstimate est = estimate_unit_reads(step_of_slice(u.slice), have_step_, u.samples,
-                                                     u.row_end - u.row_begin, chunks, s_.ports, s_.post_entries);
+    const UnitReadEstimate est = unit_reads_.estimate(step_of_slice(u.slice), have_step_, u.samples,
+                                                      u.row_end - u.row_begin, chunks, s_.ports, s_.post_entries);
     main_reads_ += est.reads;
     // render cycles of steps [0, j): rounded once per unit, so the parts add up to the total
     auto render_cycles = [&](uint64_t j) { return uint64_t(std::llround(double(j) * est.cycles_per_step)); };
@@ -527,6 +527,7 @@ class FrameEngine {
   uint32_t prefetched_ = 0;  // bank-space lead: work units [0, prefetched_) processed
   std::vector<SubcubeEvent> events_;  // sub-cube level: the current unit's first reads
   FirstTouchSteps first_touches_;
+  UnitReadMemo unit_reads_;  // sub-cube level: estimate_unit_reads per distinct input
   double main_reads_ = 0, step_[3] = {0, 0, 0};
   bool have_step_ = false;
   std::vector<uint16_t> slot_data_, box_;

@@ -13,6 +13,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <unordered_map>
 #include <vector>
 
 #include "models.h"
@@ -123,19 +124,19 @@ struct UnitReadEstimate {
 // column), each row starting at a fractional position from a fixed low-discrepancy sequence (the
 // rows' true offsets are not in the sub-cube stream); at most kSimSamples samples per pipeline.
 // Deterministic, no per-scene constant; costs O(kSimSamples P) per work unit, never per sample.
-inline UnitReadEstimate estimate_unit_reads(const double step[3], bool have_step, uint64_t samples, uint64_t rows,
+inline constexpr uint64_t kUnitSimSamples = 1024;
+
+// The simulation for rows of row_len samples, per_pipe samples per pipeline: reads per sample and
+// cycles per step.
+inline UnitReadEstimate simulate_unit_reads(const double step[3], bool have_step, uint64_t row_len, uint64_t per_pipe,
                                             uint32_t pipelines_active, uint32_t ports, uint32_t post_entries) {
-  constexpr uint64_t kSimSamples = 1024;
   UnitReadEstimate e;
-  if (samples == 0) return e;
   const uint32_t P = std::max(1u, pipelines_active), R = std::max(1u, ports);
   const bool all_eight = post_entries == 0 || !have_step;
   if (all_eight && P <= R) {
-    e.reads = 8.0 * double(samples);
+    e.reads = 8.0;
     return e;
   }
-  const uint64_t row_len = std::max<uint64_t>(1, samples / std::max<uint64_t>(1, rows));
-  const uint64_t per_pipe = std::min<uint64_t>(kSimSamples, (samples + P - 1) / P);
   // Unit u reads coordinate (b+1)&~1 along axis a if bit a of u is 0, b|1 if it is 1 (b the base):
   // its voxel changed iff the candidate of its side changed on some axis.
   static constexpr uint8_t kHalf[3][2] = {{0x55, 0xAA}, {0x33, 0xCC}, {0x0F, 0xF0}};
@@ -204,10 +205,65 @@ inline UnitReadEstimate estimate_unit_reads(const double step[3], bool have_step
     }
     ++cycle;
   }
-  e.reads = double(reads) / double(taken_samples) * double(samples);
+  e.reads = double(reads) / double(taken_samples);
   // a pipeline's share of the lost cycles: per step, lost / (P per_pipe) of a cycle
   e.cycles_per_step = 1 + double(lost) / double(P * per_pipe);
   return e;
 }
+
+// The estimate of a unit of `samples` samples in `rows` rows (reads: over the whole unit).
+inline UnitReadEstimate estimate_unit_reads(const double step[3], bool have_step, uint64_t samples, uint64_t rows,
+                                            uint32_t pipelines_active, uint32_t ports, uint32_t post_entries) {
+  if (samples == 0) return {};
+  const uint32_t P = std::max(1u, pipelines_active);
+  const uint64_t row_len = std::max<uint64_t>(1, samples / std::max<uint64_t>(1, rows));
+  const uint64_t per_pipe = std::min<uint64_t>(kUnitSimSamples, (samples + P - 1) / P);
+  UnitReadEstimate e = simulate_unit_reads(step, have_step, row_len, per_pipe, P, ports, post_entries);
+  e.reads *= double(samples);
+  return e;
+}
+
+// estimate_unit_reads memoised on its exact inputs: in parallel projection every slice has the same
+// step and often the same row length, so a frame runs a handful of simulations instead of one per
+// work unit. The result for a key is the function's, so the memo changes no figure.
+class UnitReadMemo {
+ public:
+  UnitReadEstimate estimate(const double step[3], bool have_step, uint64_t samples, uint64_t rows,
+                            uint32_t pipelines_active, uint32_t ports, uint32_t post_entries) {
+    if (samples == 0) return {};
+    // The function depends on samples and rows only through the mean row length, the samples per
+    // pipeline it simulates (capped) and the final scaling of the reads.
+    const uint32_t P = std::max(1u, pipelines_active);
+    const uint64_t row_len = std::max<uint64_t>(1, samples / std::max<uint64_t>(1, rows));
+    const uint64_t per_pipe = std::min<uint64_t>(kUnitSimSamples, (samples + P - 1) / P);
+    Key k{};
+    for (int a = 0; a < 3; ++a) k.step[a] = have_step ? std::bit_cast<uint64_t>(step[a]) : 0;
+    k.row_len = row_len, k.per_pipe = per_pipe, k.P = P, k.ports = ports, k.post = post_entries, k.have = have_step;
+    auto it = memo_.find(k);
+    if (it == memo_.end())
+      it = memo_.emplace(k, simulate_unit_reads(step, have_step, row_len, per_pipe, P, ports, post_entries)).first;
+    UnitReadEstimate e = it->second;
+    e.reads *= double(samples);
+    return e;
+  }
+
+ private:
+  struct Key {
+    uint64_t step[3], row_len, per_pipe;
+    uint32_t P, ports, post;
+    bool have;
+    bool operator==(const Key&) const = default;
+  };
+  struct KeyHash {
+    size_t operator()(const Key& k) const {
+      uint64_t h = 0x9E3779B97F4A7C15ull;
+      for (uint64_t x : {k.step[0], k.step[1], k.step[2], k.row_len, k.per_pipe, uint64_t(k.P) << 32 | k.ports,
+                         uint64_t(k.post) << 1 | k.have})
+        h = (h ^ x) * 0xff51afd7ed558ccdull, h ^= h >> 29;
+      return size_t(h);
+    }
+  };
+  std::unordered_map<Key, UnitReadEstimate, KeyHash> memo_;
+};
 
 }  // namespace volmem::replay
