@@ -137,9 +137,6 @@ class ContentionModel {
     uint32_t cached[8] = {};
   };
 
-  // Units whose voxel along an axis changed, by which of the axis's two voxels changed: unit u takes
-  // the even voxel along axis a when bit a of u is 0.
-  static constexpr uint8_t kEvenUnits[3] = {0x55, 0x33, 0x0f}, kOddUnits[3] = {0xaa, 0xcc, 0xf0};
 
   // Misses of the next sample: with one entry a unit's post-cache holds the previous sample's voxel,
   // so it misses iff that voxel changed; without post-caches every unit misses.
@@ -148,8 +145,8 @@ class ContentionModel {
     if (entries_ == 1) {
       uint8_t m = 0;
       for (int a = 0; a < 3; ++a) {
-        if (((base[a] + 1) >> 1) != ((p.previous_base[a] + 1) >> 1)) m |= kEvenUnits[a];
-        if ((base[a] >> 1) != (p.previous_base[a] >> 1)) m |= kOddUnits[a];
+        if (((base[a] + 1) >> 1) != ((p.previous_base[a] + 1) >> 1)) m |= kUnitsOfCandidate[a][0];
+        if ((base[a] >> 1) != (p.previous_base[a] >> 1)) m |= kUnitsOfCandidate[a][1];
       }
       return p.row_start ? 0xff : m;
     }

@@ -102,6 +102,13 @@ class IPrefetcher {
   virtual void need(const FrameTrace& frame, const WorkUnit& unit, std::vector<uint64_t>* out) = 0;
 };
 
+// Memory unit u = (x&1) | (y&1)<<1 | (z&1)<<2 (DESIGN §2.1) holds, along axis a, the even one of a
+// sample's two candidate voxels (b+1)&~1 when bit a of u is 0 and the odd one b|1 when it is 1 (b the
+// base voxel). kUnitsOfCandidate[a][odd] is the mask of those units: the units whose voxel changes when
+// that candidate changes. Every per-unit miss computation (generator, sub-cube and analytic levels)
+// uses it.
+inline constexpr uint8_t kUnitsOfCandidate[3][2] = {{0x55, 0xAA}, {0x33, 0xCC}, {0x0F, 0xF0}};
+
 struct GridInfo {
   uint32_t dims[3] = {0, 0, 0};
   uint32_t n = 4;

@@ -69,9 +69,10 @@ inline UnitSubcubes unit_subcubes(const GridTables& t, uint32_t bx, uint32_t by,
 // Single-entry post-caches: a unit misses exactly when its voxel coordinate changed on some axis.
 // last[a] holds the even and odd candidate of axis a of the previous sample.
 inline uint8_t single_entry_misses(const uint32_t cand[3][2], const uint32_t last[3][2]) {
-  return uint8_t((cand[0][0] != last[0][0] ? 0x55 : 0) | (cand[0][1] != last[0][1] ? 0xAA : 0) |
-                 (cand[1][0] != last[1][0] ? 0x33 : 0) | (cand[1][1] != last[1][1] ? 0xCC : 0) |
-                 (cand[2][0] != last[2][0] ? 0x0F : 0) | (cand[2][1] != last[2][1] ? 0xF0 : 0));
+  const auto& m = kUnitsOfCandidate;
+  return uint8_t((cand[0][0] != last[0][0] ? m[0][0] : 0) | (cand[0][1] != last[0][1] ? m[0][1] : 0) |
+                 (cand[1][0] != last[1][0] ? m[1][0] : 0) | (cand[1][1] != last[1][1] ? m[1][1] : 0) |
+                 (cand[2][0] != last[2][0] ? m[2][0] : 0) | (cand[2][1] != last[2][1] ? m[2][1] : 0));
 }
 
 // Cursor over one pipeline's chunk of a work unit: row, column run and fixed-point position.
@@ -173,8 +174,9 @@ struct GeneratedBlock {
 // bit 2a+1: its odd one; unit u holds the even candidate of axis a iff bit a of u is clear): the
 // units that hold one of those candidates. Branch-free arithmetic, so that loops over samples vectorise.
 [[gnu::always_inline]] constexpr uint32_t units_of_candidates(uint32_t c) {
-  return ((0u - (c & 1)) & 0x55u) | ((0u - ((c >> 1) & 1)) & 0xAAu) | ((0u - ((c >> 2) & 1)) & 0x33u) |
-         ((0u - ((c >> 3) & 1)) & 0xCCu) | ((0u - ((c >> 4) & 1)) & 0x0Fu) | ((0u - ((c >> 5) & 1)) & 0xF0u);
+  const auto& m = kUnitsOfCandidate;
+  return ((0u - (c & 1)) & m[0][0]) | ((0u - ((c >> 1) & 1)) & m[0][1]) | ((0u - ((c >> 2) & 1)) & m[1][0]) |
+         ((0u - ((c >> 3) & 1)) & m[1][1]) | ((0u - ((c >> 4) & 1)) & m[2][0]) | ((0u - ((c >> 5) & 1)) & m[2][1]);
 }
 
 // A sample's cache work from its generated bits (SampleGenerator::axis_bits: 0-5 candidate changed,

@@ -137,9 +137,7 @@ inline UnitReadEstimate simulate_unit_reads(const double step[3], bool have_step
     e.reads = 8.0;
     return e;
   }
-  // Unit u reads coordinate (b+1)&~1 along axis a if bit a of u is 0, b|1 if it is 1 (b the base):
-  // its voxel changed iff the candidate of its side changed on some axis.
-  static constexpr uint8_t kHalf[3][2] = {{0x55, 0xAA}, {0x33, 0xCC}, {0x0F, 0xF0}};
+  // a unit's voxel changed iff the candidate of its side changed on some axis (kUnitsOfCandidate)
   struct Lane {
     uint64_t done = 0, in_row = 0, row = 0;
     double x[3] = {0, 0, 0};
@@ -165,8 +163,8 @@ inline UnitReadEstimate simulate_unit_reads(const double step[3], bool have_step
     for (int a = 0; a < 3; ++a) {
       const int64_t b = int64_t(l.x[a]);  // x > 0: truncation is floor
       const int64_t c0 = (b + 1) & ~int64_t{1}, c1 = b | 1;
-      if (c0 != l.cand[a][0]) miss |= kHalf[a][0];
-      if (c1 != l.cand[a][1]) miss |= kHalf[a][1];
+      if (c0 != l.cand[a][0]) miss |= kUnitsOfCandidate[a][0];
+      if (c1 != l.cand[a][1]) miss |= kUnitsOfCandidate[a][1];
       l.cand[a][0] = c0;
       l.cand[a][1] = c1;
     }
