@@ -1,13 +1,17 @@
 #!/bin/bash
 # The fast levels against `timing` for every shipped memory preset on scenes that differ from the
-# tests' (issue 13 item 3; MODEL.md §8.1 states the bounds these figures support): one
-# `analysis fidelity --levels timing,subcube,analytic` study per (scene, preset), summarised in
-# docs/fidelity/presets.tsv (one row per scene, preset and fast level: CPU ms per frame, cycles error and
-# each stall cause's error, both in % of timing's cycles) and docs/fidelity/presets.md (the table).
+# tests' (issue 13 item 3; MODEL.md §8.1 states the bounds these figures support). Per (scene, preset)
+# it replays each level with `replay run --fidelity L --json` under /usr/bin/time and writes
+# docs/fidelity/presets.tsv (one row per scene, preset and fast level: process CPU ms per frame, trace
+# opening and checks included, for the level and for timing; cycles error and each stall cause's
+# error, both in % of timing's cycles) and docs/fidelity/presets.md (the table and the worst case per
+# level and cause).
 #   scripts/fidelity_presets.sh [BUILD_DIR] [TRACE_DIR] [THREADS]
-# TRACE_DIR (default: the scratch directory scripts/fidelity_docs.sh uses) keeps the recorded traces;
-# a trace is recorded only if missing. Costs about half an hour of CPU (the 512^3 scene's timing level
-# for nine presets is most of it).
+# TRACE_DIR (default: the scratch directory scripts/fidelity_docs.sh uses) keeps the recorded traces
+# and each timing report (<scene>.<preset>.timing.json, .cpu): a trace is recorded and timing replayed
+# only if missing, so after a change to a fast level only the fast levels run again (delete the
+# .timing.* files after a change to the timing level). A full run costs about half an hour of CPU, most
+# of it the 512^3 scene's timing level for nine presets.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}
@@ -28,10 +32,16 @@ scenes=(
 )
 presets=()
 for f in configs/memory/*.pbtxt; do presets+=("$(basename "$f" .pbtxt)"); done
-tsv=$out/presets.tsv
-printf 'scene\tpreset\tlevel\tcpu_ms_per_frame\ttiming_cpu_ms_per_frame\tcycles_err_pct\tdemand_miss_err_pct\tbank_wait_err_pct\twrite_block_err_pct\tbandwidth_err_pct\tport_contention_err_pct\n' >"$tsv"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+# replay LEVEL TRACE CONFIG JSON CPU_FILE: one replay; its process CPU seconds (user + sys) into CPU_FILE
+replay_level() {
+  /usr/bin/time -f '%U %S' -o "$tmp/time" "$bin/replay" run "$2" --config "$3" --fidelity "$1" \
+    --threads "$threads" --json "$4" >/dev/null 2>"$tmp/stderr" || { cat "$tmp/stderr" >&2; return 1; }
+  awk '{ print $1 + $2 }' "$tmp/time" >"$5"
+}
+tsv=$out/presets.tsv
+printf 'scene\tpreset\tlevel\tcpu_ms_per_frame\ttiming_cpu_ms_per_frame\tcycles_err_pct\tdemand_miss_err_pct\tbank_wait_err_pct\twrite_block_err_pct\tbandwidth_err_pct\tport_contention_err_pct\n' >"$tsv"
 for entry in "${scenes[@]}"; do
   IFS='|' read -r name args <<<"$entry"
   trace=$traces/$name.trace
@@ -40,30 +50,45 @@ for entry in "${scenes[@]}"; do
     "$bin/tracegen" record $args --threads "$threads" --quiet --out "$trace"
   fi
   for preset in "${presets[@]}"; do
-    "$bin/analysis" fidelity "$trace" --config "configs/memory/$preset.pbtxt" --threads "$threads" \
-      --levels timing,subcube,analytic --json "$tmp/study.json" --quiet
-    jq -r --arg s "$name" --arg p "$preset" '
-      (.levels[] | select(.fidelity == "timing") | .cpu_ms_per_frame) as $t |
-      .levels[] | select(.fidelity != "timing") |
-      [$s, $p, .fidelity, .cpu_ms_per_frame, $t, .cycles_error_pct,
-       .stall_error_pct_of_cycles.demand_miss, .stall_error_pct_of_cycles.bank_wait,
-       .stall_error_pct_of_cycles.write_block, .stall_error_pct_of_cycles.bandwidth,
-       .stall_error_pct_of_cycles.port_contention] | @tsv' "$tmp/study.json" >>"$tsv"
+    config=configs/memory/$preset.pbtxt
+    ref=$traces/$name.$preset.timing
+    [ -s "$ref.json" ] && [ -s "$ref.cpu" ] || replay_level timing "$trace" "$config" "$ref.json" "$ref.cpu"
+    for level in subcube analytic; do
+      replay_level "$level" "$trace" "$config" "$tmp/$level.json" "$tmp/$level.cpu"
+      jq -r --arg s "$name" --arg p "$preset" --arg l "$level" \
+         --argjson cpu "$(cat "$tmp/$level.cpu")" --argjson tcpu "$(cat "$ref.cpu")" \
+         --slurpfile t "$ref.json" '
+        ($t[0].totals) as $r | .totals as $x | ($r.cycles) as $c | (.frame_count) as $f |
+        def err(a; b): 100 * ((a // 0) - (b // 0)) / $c;
+        [$s, $p, $l, 1000 * $cpu / $f, 1000 * $tcpu / $f, err($x.cycles; $r.cycles),
+         err($x.stall_cycles.demand_miss; $r.stall_cycles.demand_miss),
+         err($x.stall_cycles.bank_wait; $r.stall_cycles.bank_wait),
+         err($x.stall_cycles.write_block; $r.stall_cycles.write_block),
+         err($x.stall_cycles.bandwidth; $r.stall_cycles.bandwidth),
+         err($x.stall_cycles.port_contention; $r.stall_cycles.port_contention)] | @tsv' "$tmp/$level.json" >>"$tsv"
+    done
     echo "$name $preset done" >&2
   done
 done
-# The Markdown table: one row per (scene, preset, level); the worst row per level last.
+# The Markdown table: one row per (scene, preset, level), then the worst case per level and cause.
 {
   echo "| scene | preset | level | CPU ms/frame | timing CPU ms/frame | speed-up | cycles err % | demand_miss | bank_wait | write_block | bandwidth | port_contention |"
   echo "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
   tail -n +2 "$tsv" | awk -F'\t' '{ printf "| %s | %s | %s | %.3g | %.4g | %.3gx | %+.2f | %+.2f | %+.2f | %+.2f | %+.2f | %+.2f |\n", $1, $2, $3, $4, $5, ($4 > 0 ? $5 / $4 : 0), $6, $7, $8, $9, $10, $11 }'
   echo
-  echo "Largest absolute error per level and cause over every scene and preset (% of timing's cycles):"
+  echo "Largest absolute error per level and cause over every scene and preset (% of timing's cycles), and the CPU time per frame:"
   echo
-  echo "| level | cycles | demand_miss | bank_wait | write_block | bandwidth | port_contention |"
-  echo "|---|---:|---:|---:|---:|---:|---:|"
-  tail -n +2 "$tsv" | awk -F'\t' 'function a(x) { return x < 0 ? -x : x }
-    { for (i = 6; i <= 11; ++i) if (a($i) > m[$3, i]) m[$3, i] = a($i); lv[$3] = 1 }
-    END { for (l in lv) printf "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", l, m[l,6], m[l,7], m[l,8], m[l,9], m[l,10], m[l,11] }' | sort
+  echo "| level | cycles | demand_miss | bank_wait | write_block | bandwidth | port_contention | CPU ms/frame (median / max) | speed-up over timing (min / median) |"
+  echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+  for level in subcube analytic; do
+    tail -n +2 "$tsv" | awk -F'\t' -v l="$level" 'function a(x) { return x < 0 ? -x : x }
+      $3 == l { for (i = 6; i <= 11; ++i) if (a($i) > m[i]) m[i] = a($i); print $4, $5 / ($4 > 0 ? $4 : 1) > "/dev/stderr" }
+      END { printf "| %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |", l, m[6], m[7], m[8], m[9], m[10], m[11] }' 2>"$tmp/times"
+    cpu_med=$(cut -d' ' -f1 "$tmp/times" | sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')
+    cpu_max=$(cut -d' ' -f1 "$tmp/times" | sort -g | tail -1)
+    sp_min=$(cut -d' ' -f2 "$tmp/times" | sort -g | head -1)
+    sp_med=$(cut -d' ' -f2 "$tmp/times" | sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')
+    printf ' %.3g / %.3g | %.3gx / %.3gx |\n' "$cpu_med" "$cpu_max" "$sp_min" "$sp_med"
+  done
 } >"$out/presets.md"
 echo "wrote $tsv and $out/presets.md" >&2
