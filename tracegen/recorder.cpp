@@ -229,6 +229,9 @@ RecordSummary run_recording(const RecordRequest& req) {
     opt.progress = [&](uint32_t done, uint32_t total, uint64_t samples) {
       progress.update(f, done, total, before + samples);
     };
+    // The previous frame's write ends before this frame's merge, so the merge reuses its buffers (one set
+    // of frame buffers, already paged in, for the whole recording) while the write still overlaps rendering.
+    opt.before_merge = finish_write;
     RenderedFrame rf = renderer.render(f, cameras[f], opt);
     sum.samples += rf.trace.info.sample_count();
     sum.touches += rf.trace.info.subcube_touch_count();

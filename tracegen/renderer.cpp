@@ -12,11 +12,21 @@
 namespace volmem::tracegen {
 namespace {
 
+// A first touch as a chunk keeps it when every sub-cube id of the volume fits in 32 bits (any volume up
+// to 6500^3 with 4^3 sub-cubes): half the 16 bytes of a SubcubeTouch. The chunks hold a frame's touches
+// until the merge copies them into the frame's own vector, so this halves the second copy of the
+// largest stream (54 M touches, 870 MB at 16 bytes, per 512^3 paper frame): less fresh memory for the
+// kernel to clear and less to read back in the merge.
+struct NarrowTouch {
+  uint32_t id, ordinal;
+};
+
 // What one row chunk (kRowChunk consecutive rows) produces over the frame, in the order the chunk renders
 // its rows (slice by slice, v ascending within a slice); merged into render order at the end of the frame.
 struct ChunkState {
   std::vector<RowRecord> rows;           // touch_begin/run_begin index the vectors below
-  std::vector<SubcubeTouch> touches;
+  std::vector<NarrowTouch> narrow_touches;  // when the sub-cube ids fit in 32 bits
+  std::vector<SubcubeTouch> touches;        // otherwise
   std::vector<ColumnRun> runs;
   std::vector<size_t> slice_rows_end;    // rows.size() at the end of each slice
   uint64_t sample_total = 0;
@@ -75,12 +85,6 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
 
   if (!scratch_) scratch_ = std::make_unique<RenderScratch>();
   FrameTrace& ft = out.trace;
-  ft.rows = std::move(scratch_->spare.rows);
-  ft.touches = std::move(scratch_->spare.touches);
-  ft.runs = std::move(scratch_->spare.runs);
-  ft.rows.clear();
-  ft.touches.clear();
-  ft.runs.clear();
   ft.subcube_edge = volume_.subcube_edge();
   ft.has_subcubes = opt.record_subcubes;
   ft.has_voxels = opt.record_voxels;
@@ -95,6 +99,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   if (chunk_states.size() < chunks) chunk_states.resize(chunks);
   for (ChunkState& cs : chunk_states) {
     cs.rows.clear();
+    cs.narrow_touches.clear();
     cs.touches.clear();
     cs.runs.clear();
     cs.slice_rows_end.clear();
@@ -107,6 +112,10 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   const bool shade = opt.shade || early;  // early termination needs the opacities
   const bool want_footprint = leap || opt.record_subcubes;
   const uint32_t gx = subcube_grid_[0], gy = subcube_grid_[1];
+  const bool narrow = opt.compact_touches && uint64_t(gx) * gy * subcube_grid_[2] <= (uint64_t{1} << 32);
+  auto touch_count = [narrow](const ChunkState& st) {
+    return narrow ? st.narrow_touches.size() : st.touches.size();
+  };
   const uint32_t* scx = subcube_of_[0].data();
   const uint32_t* scy = subcube_of_[1].data();
   const uint32_t* scz = subcube_of_[2].data();
@@ -144,7 +153,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
       row.step[i] = step[i];
     }
     row.run_begin = uint32_t(st.runs.size());
-    row.touch_begin = uint32_t(st.touches.size());
+    row.touch_begin = uint32_t(touch_count(st));
     // fp_last: the row's last footprint whose sub-cubes were recorded (at first the default, an empty
     // box: x0 > x1)
     Footprint fp_cur, fp_last;
@@ -189,7 +198,8 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
                 sz >= fp_last.z0 && sz <= fp_last.z1)
               continue;
             const uint64_t id = uint64_t(sx) + uint64_t(gx) * (uint64_t(sy) + uint64_t(gy) * sz);
-            st.touches.push_back(SubcubeTouch{id, ordinal});
+            if (narrow) st.narrow_touches.push_back(NarrowTouch{uint32_t(id), ordinal});
+            else st.touches.push_back(SubcubeTouch{id, ordinal});
           }
           fp_inserted = true;
           fp_last = fp;
@@ -237,13 +247,14 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     if (run.length) st.runs.push_back(run);
     if (ordinal == 0) {  // every column terminated or leapt: the row takes no samples and is not recorded
       st.runs.resize(row.run_begin);
-      st.touches.resize(row.touch_begin);
+      if (narrow) st.narrow_touches.resize(row.touch_begin);
+      else st.touches.resize(row.touch_begin);
       return;
     }
     row.sample_count = ordinal;
     st.sample_total += ordinal;
     row.run_count = uint32_t(st.runs.size()) - row.run_begin;
-    row.touch_count = uint32_t(st.touches.size()) - row.touch_begin;
+    row.touch_count = uint32_t(touch_count(st)) - row.touch_begin;
     st.rows.push_back(row);
   };
   auto render_chunk_slice = [&](uint32_t j, uint32_t s, ThreadScratch& ts) {
@@ -255,14 +266,29 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   // Merges the chunks' rows into render order: slice by slice, and within a slice in v order (chunk j
   // holds rows j*kRowChunk.., in slice order). The row records are placed serially (prefix sums); the
   // bulk of the data, the touches and runs, is copied by all threads.
+  // The frame's vectors are a recycled frame's when there is one (their pages are mapped already).
   auto merge_frame = [&]() {
     size_t rows = 0, touches = 0, runs = 0;
     for (uint32_t j = 0; j < chunks; ++j) {
       rows += chunk_states[j].rows.size();
-      touches += chunk_states[j].touches.size();
+      touches += touch_count(chunk_states[j]);
       runs += chunk_states[j].runs.size();
     }
-    ft.rows.reserve(rows);
+    ft.rows = std::move(scratch_->spare.rows);
+    ft.touches = std::move(scratch_->spare.touches);
+    ft.runs = std::move(scratch_->spare.runs);
+    ft.rows.clear();
+    ft.touches.clear();
+    ft.runs.clear();
+    // Room for half as much again: the next frame often takes a few % more (the paper scene's second frame
+    // 11 % more touches) and would otherwise move to fresh memory. The spare room costs no memory until
+    // it is written (a large allocation is its own mapping; untouched pages are never faulted in).
+    auto reserve_with_room = [](auto& v, size_t n) {
+      if (v.capacity() < n) v.reserve(n + n / 2);
+    };
+    reserve_with_room(ft.rows, rows);
+    reserve_with_room(ft.touches, touches);
+    reserve_with_room(ft.runs, runs);
     std::vector<ChunkSource>& sources = scratch_->sources;
     sources.clear();
     sources.reserve(rows);
@@ -292,7 +318,13 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
       for (size_t i = part * kRowsPerPart; i < end; ++i) {
         const RowRecord& r = ft.rows[i];
         const ChunkState& cs = chunk_states[sources[i].chunk];
-        std::copy_n(cs.touches.begin() + sources[i].touch_begin, r.touch_count, ft.touches.begin() + r.touch_begin);
+        SubcubeTouch* to = ft.touches.data() + r.touch_begin;
+        if (narrow) {
+          const NarrowTouch* from = cs.narrow_touches.data() + sources[i].touch_begin;
+          for (uint32_t k = 0; k < r.touch_count; ++k) to[k] = SubcubeTouch{from[k].id, from[k].ordinal};
+        } else {
+          std::copy_n(cs.touches.begin() + sources[i].touch_begin, r.touch_count, to);
+        }
         std::copy_n(cs.runs.begin() + sources[i].run_begin, r.run_count, ft.runs.begin() + r.run_begin);
       }
     });
@@ -363,6 +395,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     });
   }
   if (failure) std::rethrow_exception(failure);
+  if (opt.before_merge) opt.before_merge();
   merge_frame();
 
   ft.info.set_sample_count(frame_samples);

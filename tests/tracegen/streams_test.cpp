@@ -159,6 +159,70 @@ TEST(Streams, ByteIdenticalTraceForAnyThreadCount) {
   std::filesystem::remove_all(dir);
 }
 
+// Two frames' streams and images are the same, field by field.
+void expect_same_frame(const vt::RenderedFrame& a, const vt::RenderedFrame& b, const std::string& what) {
+  ASSERT_EQ(a.trace.rows.size(), b.trace.rows.size()) << what;
+  for (size_t i = 0; i < a.trace.rows.size(); ++i) {
+    const RowRecord &x = a.trace.rows[i], &y = b.trace.rows[i];
+    ASSERT_TRUE(x.slice == y.slice && x.v == y.v && x.sample_count == y.sample_count &&
+                x.sample_begin == y.sample_begin && x.touch_begin == y.touch_begin &&
+                x.touch_count == y.touch_count && x.run_begin == y.run_begin && x.run_count == y.run_count)
+        << what << ": row " << i;
+  }
+  ASSERT_EQ(a.trace.touches.size(), b.trace.touches.size()) << what;
+  for (size_t k = 0; k < a.trace.touches.size(); ++k)
+    ASSERT_TRUE(a.trace.touches[k].id == b.trace.touches[k].id && a.trace.touches[k].ordinal == b.trace.touches[k].ordinal)
+        << what << ": touch " << k;
+  ASSERT_EQ(a.trace.runs.size(), b.trace.runs.size()) << what;
+  for (size_t k = 0; k < a.trace.runs.size(); ++k)
+    ASSERT_TRUE(a.trace.runs[k].begin == b.trace.runs[k].begin && a.trace.runs[k].length == b.trace.runs[k].length)
+        << what << ": run " << k;
+  EXPECT_EQ(a.trace.info.sample_count(), b.trace.info.sample_count()) << what;
+  EXPECT_EQ(a.image.rgba, b.image.rgba) << what;
+}
+
+// The renderer reuses its buffers across frames (the row chunks', and a recycled frame's vectors, handed
+// back the way the recorder does it: before the next frame's merge). Frames rendered one after another
+// by one renderer, in an order where the streams grow and shrink, equal each frame rendered by a fresh
+// renderer: nothing of an earlier frame survives in a later one.
+TEST(Streams, ReusedBuffersLeaveNoTraceOfEarlierFrames) {
+  vt::RecordRequest r = request("marschner-lobb:size=24", "orbit:frames=4,elevation=35", 40, 36);
+  r.early_termination = true;  // rows of different lengths and runs from frame to frame
+  r.termination_alpha = 0.9;
+  const Scene reused(r);
+  std::vector<uint32_t> order = {2, 0, 3, 1, 1};
+  vt::RenderedFrame previous;
+  bool have_previous = false;
+  for (uint32_t threads : {1u, 2u})
+    for (uint32_t f : order) {
+      vt::RenderOptions o;
+      o.threads = threads;
+      o.before_merge = [&] {
+        if (have_previous) reused.renderer->recycle(std::move(previous));
+      };
+      vt::RenderedFrame rf = reused.renderer->render(f, reused.cameras[f], o);
+      const Scene fresh(r);
+      expect_same_frame(fresh.render(f, 1), rf, "frame " + std::to_string(f) + ", " + std::to_string(threads) + " threads");
+      previous = std::move(rf);
+      have_previous = true;
+    }
+}
+
+// The chunks' 8-byte touches (ids that fit in 32 bits) widen to the same stream as 16-byte ones.
+TEST(Streams, CompactChunkTouchesGiveTheSameStreams) {
+  const Scene sc(request("shepp-logan:size=28", "walkthrough", 32, 32));
+  for (uint32_t f : {0u, 12u}) {
+    vt::RenderOptions o;
+    o.threads = 2;
+    o.compact_touches = false;
+    const vt::RenderedFrame wide = sc.renderer->render(f, sc.cameras[f], o);
+    o.compact_touches = true;
+    const vt::RenderedFrame compact = sc.renderer->render(f, sc.cameras[f], o);
+    ASSERT_GT(wide.trace.touches.size(), 100u);
+    expect_same_frame(wide, compact, "frame " + std::to_string(f));
+  }
+}
+
 TEST(Streams, RecordedTraceReadsBackWithMatchingHashes) {
   const auto dir = temp_dir("readback");
   vt::RecordRequest r = request("spheres:size=24", "orbit:frames=2", 32, 32);
