@@ -4,6 +4,7 @@
 #include <atomic>
 #include <barrier>
 #include <exception>
+#include <memory>
 #include <mutex>
 
 #include "parallel_for.h"
@@ -21,13 +22,61 @@ struct NarrowTouch {
   uint32_t id, ordinal;
 };
 
+// An append-only buffer in fixed 256 KiB blocks, kept from frame to frame. Unlike a growing vector it
+// never copies what it holds into a bigger block: a vector doubling from empty to a chunk's ~7 MB of
+// touches writes, and so has the kernel clear, about twice the memory it ends with, and the blocks it
+// leaves behind are not reused by the other chunks' vectors.
+template <class T>
+class BlockBuffer {
+ public:
+  static constexpr size_t kBlock = (size_t{256} << 10) / sizeof(T);
+
+  void push_back(const T& x) {
+    if (cur_ == end_) [[unlikely]] next_block();
+    *cur_++ = x;
+  }
+  size_t size() const { return used_ ? (used_ - 1) * kBlock + size_t(cur_ - blocks_[used_ - 1].get()) : 0; }
+  void clear() {  // keeps the blocks
+    used_ = 0;
+    cur_ = end_ = nullptr;
+  }
+  void truncate(size_t n) {  // n <= size()
+    if (n == 0) return clear();
+    used_ = (n - 1) / kBlock + 1;
+    T* b = blocks_[used_ - 1].get();
+    cur_ = b + (n - (used_ - 1) * kBlock);
+    end_ = b + kBlock;
+  }
+  // f(pointer, count) for the contiguous pieces of elements [begin, begin + count).
+  template <class F>
+  void for_each_span(size_t begin, size_t count, F&& f) const {
+    while (count) {
+      const size_t i = begin % kBlock, n = std::min(count, kBlock - i);
+      f(blocks_[begin / kBlock].get() + i, n);
+      begin += n;
+      count -= n;
+    }
+  }
+
+ private:
+  void next_block() {
+    if (used_ == blocks_.size()) blocks_.push_back(std::make_unique_for_overwrite<T[]>(kBlock));
+    cur_ = blocks_[used_++].get();
+    end_ = cur_ + kBlock;
+  }
+  std::vector<std::unique_ptr<T[]>> blocks_;
+  size_t used_ = 0;  // blocks in use; the last one is filled up to cur_
+  T* cur_ = nullptr;
+  T* end_ = nullptr;
+};
+
 // What one row chunk (kRowChunk consecutive rows) produces over the frame, in the order the chunk renders
 // its rows (slice by slice, v ascending within a slice); merged into render order at the end of the frame.
 struct ChunkState {
   std::vector<RowRecord> rows;           // touch_begin/run_begin index the vectors below
-  std::vector<NarrowTouch> narrow_touches;  // when the sub-cube ids fit in 32 bits
-  std::vector<SubcubeTouch> touches;        // otherwise
-  std::vector<ColumnRun> runs;
+  BlockBuffer<NarrowTouch> narrow_touches;  // when the sub-cube ids fit in 32 bits
+  BlockBuffer<SubcubeTouch> touches;        // otherwise
+  BlockBuffer<ColumnRun> runs;
   std::vector<size_t> slice_rows_end;    // rows.size() at the end of each slice
   uint64_t sample_total = 0;
 };
@@ -246,9 +295,9 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     }
     if (run.length) st.runs.push_back(run);
     if (ordinal == 0) {  // every column terminated or leapt: the row takes no samples and is not recorded
-      st.runs.resize(row.run_begin);
-      if (narrow) st.narrow_touches.resize(row.touch_begin);
-      else st.touches.resize(row.touch_begin);
+      st.runs.truncate(row.run_begin);
+      if (narrow) st.narrow_touches.truncate(row.touch_begin);
+      else st.touches.truncate(row.touch_begin);
       return;
     }
     row.sample_count = ordinal;
@@ -320,12 +369,19 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
         const ChunkState& cs = chunk_states[sources[i].chunk];
         SubcubeTouch* to = ft.touches.data() + r.touch_begin;
         if (narrow) {
-          const NarrowTouch* from = cs.narrow_touches.data() + sources[i].touch_begin;
-          for (uint32_t k = 0; k < r.touch_count; ++k) to[k] = SubcubeTouch{from[k].id, from[k].ordinal};
+          cs.narrow_touches.for_each_span(sources[i].touch_begin, r.touch_count, [&](const NarrowTouch* from, size_t n) {
+            for (size_t k = 0; k < n; ++k) to[k] = SubcubeTouch{from[k].id, from[k].ordinal};
+            to += n;
+          });
         } else {
-          std::copy_n(cs.touches.begin() + sources[i].touch_begin, r.touch_count, to);
+          cs.touches.for_each_span(sources[i].touch_begin, r.touch_count, [&](const SubcubeTouch* from, size_t n) {
+            to = std::copy_n(from, n, to);
+          });
         }
-        std::copy_n(cs.runs.begin() + sources[i].run_begin, r.run_count, ft.runs.begin() + r.run_begin);
+        ColumnRun* run_to = ft.runs.data() + r.run_begin;
+        cs.runs.for_each_span(sources[i].run_begin, r.run_count, [&](const ColumnRun* from, size_t n) {
+          run_to = std::copy_n(from, n, run_to);
+        });
       }
     });
   };
