@@ -326,18 +326,22 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     ft.rows = std::move(scratch_->spare.rows);
     ft.touches = std::move(scratch_->spare.touches);
     ft.runs = std::move(scratch_->spare.runs);
-    ft.rows.clear();
-    ft.touches.clear();
-    ft.runs.clear();
-    // Room for half as much again: the next frame often takes a few % more (the paper scene's second frame
-    // 11 % more touches) and would otherwise move to fresh memory. The spare room costs no memory until
-    // it is written (a large allocation is its own mapping; untouched pages are never faulted in).
-    auto reserve_with_room = [](auto& v, size_t n) {
-      if (v.capacity() < n) v.reserve(n + n / 2);
+    // Sized to n, with room for half as much again when it must grow: the next frame often takes a few %
+    // more (the paper scene's second frame 11 % more touches) and would otherwise move to fresh memory;
+    // the spare room costs nothing until written (a large allocation is its own mapping, untouched pages
+    // are never faulted in). A recycled vector keeps its stale elements: the merge overwrites every one
+    // below n, and resize() then writes only those beyond the old size (not 870 MB of zeros per frame).
+    auto size_with_room = [](auto& v, size_t n) {
+      if (v.capacity() < n) {
+        v.clear();
+        v.reserve(n + n / 2);
+      }
+      v.resize(n);
     };
-    reserve_with_room(ft.rows, rows);
-    reserve_with_room(ft.touches, touches);
-    reserve_with_room(ft.runs, runs);
+    ft.rows.clear();
+    if (ft.rows.capacity() < rows) ft.rows.reserve(rows + rows / 2);
+    size_with_room(ft.touches, touches);
+    size_with_room(ft.runs, runs);
     std::vector<ChunkSource>& sources = scratch_->sources;
     sources.clear();
     sources.reserve(rows);
@@ -358,8 +362,6 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
         }
       }
     }
-    ft.touches.resize(touches);
-    ft.runs.resize(runs);
     constexpr size_t kRowsPerPart = 4096;
     const size_t parts = (ft.rows.size() + kRowsPerPart - 1) / kRowsPerPart;
     parallel_for(parts, threads, [&](size_t part) {
