@@ -23,9 +23,9 @@ struct NarrowTouch {
 };
 
 // An append-only buffer in fixed 256 KiB blocks, kept from frame to frame. Unlike a growing vector it
-// never copies what it holds into a bigger block: a vector doubling from empty to a chunk's ~7 MB of
-// touches writes, and so has the kernel clear, about twice the memory it ends with, and the blocks it
-// leaves behind are not reused by the other chunks' vectors.
+// never copies what it holds into a bigger buffer: a vector doubling from empty to a chunk's ~7 MB of
+// touches copies all of it once more on the way, and a chunk that outgrows last frame's capacity would
+// move to fresh memory twice the size; here it takes one more block.
 template <class T>
 class BlockBuffer {
  public:

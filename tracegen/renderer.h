@@ -62,9 +62,10 @@ class FrameRenderer {
   FrameRenderer(const BrickedVolume& volume, const pb::TraceHeader& header);
   ~FrameRenderer();
   RenderedFrame render(uint32_t frame, const pb::Camera& camera, const RenderOptions& options) const;
-  // Gives a frame's buffers back once the caller is done with it: the next render() reuses their
-  // capacity instead of fresh pages (a 512^3 frame's streams are ~1 GB; fresh memory costs a page fault
-  // per 4 KiB).
+  // Gives a frame's buffers back once the caller is done with it: the next render()'s merge reuses their
+  // capacity instead of fresh pages (a 512^3 frame's streams are ~1 GB; fresh memory costs the kernel a
+  // page fault and a page clear per 4 KiB). Call it before that merge (RenderOptions::before_merge) to
+  // have it reused by the very next frame.
   void recycle(RenderedFrame&& frame) const;
 
  private:
