@@ -1,7 +1,8 @@
 // One frame's replay (MODEL.md §1-§8), templated on the concrete mapper and post-cache types so the
 // per-sample loop makes no virtual call, no allocation and (with the dense mapper) no hash lookup.
 // Voxel level (timing / data): the cycle loop over the P pipelines' chunks (§2-§7: taking samples,
-// write-block freezes, port arbitration, completion) and data mode's values and compositing. Its
+// write-block freezes, port arbitration, completion), the same for both levels, and data mode's
+// values and batched shading after each work unit (MODEL.md §10.3). Its
 // parts live next door: the pipeline state (pipe_state.h), the resolution of a sample's reads and
 // the slot checks (sample_resolution.h), the timing level's generated samples (sample_generator.h,
 // ahead_generator.h) and quiet-cycle counting (quiet_cycles.h). Sub-cube level: lock-step steps
@@ -47,10 +48,10 @@ struct FrameSetup {
   uint64_t fill_bytes_all_units = 0;
   double clock_mhz = 200;
   // data mode
-  const VolumeSource* volume = nullptr;
+  const uint16_t* voxels = nullptr;  // the volume's quantised voxels, x fastest (what the RDRAM stores)
   const render::RenderSetup* render = nullptr;
   bool profile = false;        // one stats.profile entry per work unit (replay run --profile)
-  // Timing level: a second thread generates the pipelines' samples ahead of the cycle loop
+  // Voxel level: a second thread generates the pipelines' samples ahead of the cycle loop
   // (MODEL.md §10.2); same report either way.
   bool generate_ahead = false;
 };
@@ -81,13 +82,12 @@ struct SingleEntryPostCache {
 template <Mapper MapperT, class PostCacheT, bool kData>
 class FrameEngine {
   static constexpr bool kSingle = std::is_same_v<PostCacheT, SingleEntryPostCache>;
-  // Timing level: each pipeline's samples come generated ahead (sample_generator.h, MODEL.md §10):
-  // which units miss their post-cache and whether any missing unit's sub-cube changed depend only on
-  // the pipeline's own sample sequence, never on time, so the cycle loop sees a precomputed mask per
-  // sample and runs the sub-cube resolution only when a unit crossed into another sub-cube. Data mode
-  // takes the plain per-sample path (post-cache values depend on time through hazards); tests hold
-  // the two to the same cycles and stalls.
-  static constexpr bool kFast = !kData;
+  // Each pipeline's samples come generated ahead (sample_generator.h, MODEL.md §10): which units
+  // miss their post-cache and whether any missing unit's sub-cube changed depend only on the
+  // pipeline's own sample sequence, never on time, so the cycle loop sees a precomputed mask per
+  // sample and runs the sub-cube resolution only when a unit crossed into another sub-cube. Data
+  // mode runs the same cycle loop; what its reads returned is settled after each work unit
+  // (MODEL.md §10.3).
   using Inline = InlineStream<PostCacheT, kSingle>;
   using Ahead = AheadStreams<PostCacheT, kSingle>;
 
@@ -98,30 +98,30 @@ class FrameEngine {
     for (uint32_t k = 0; k < s.pipelines; ++k) {
       pipes_[k].run.index = k;
       if constexpr (kData)
-        for (auto& pc : pipes_[k].plain.pc) pc = PostCacheT(std::max<uint32_t>(1, s.post_entries));
+        for (auto& pc : pipes_[k].data.pc) pc = PostCacheT(std::max<uint32_t>(1, s.post_entries));
+    }
+    if constexpr (kData) {
+      batch_ = std::make_unique<render::SampleBatch>();
+      shaded_ = std::make_unique<render::BatchOut>();
     }
   }
 
   FrameResult run_voxel() {
     if constexpr (kData) comp_.emplace(*s_.render);
-    if constexpr (kFast) {
-      const bool prefetch = s_.prefetcher != nullptr;
-      if (s_.generate_ahead) {
-        ahead_ = std::make_unique<Ahead>(*s_.frame, t_, s_.units, s_.pipelines, s_.prefetcher, s_.post_entries);
-      } else {
-        inline_.reserve(s_.pipelines);
-        for (uint32_t k = 0; k < s_.pipelines; ++k) inline_.emplace_back(*s_.frame, t_, prefetch, s_.post_entries);
-      }
+    const bool prefetch = s_.prefetcher != nullptr;
+    if (s_.generate_ahead) {
+      ahead_ = std::make_unique<Ahead>(*s_.frame, t_, s_.units, s_.pipelines, s_.prefetcher, s_.post_entries);
+    } else {
+      inline_.reserve(s_.pipelines);
+      for (uint32_t k = 0; k < s_.pipelines; ++k) inline_.emplace_back(*s_.frame, t_, prefetch, s_.post_entries);
     }
     uint64_t t = 0;
     for (uint32_t w = 0; w < s_.units.size(); ++w) {
       prefetch_at_unit_start(w, t);
       t = run_voxel_unit(w, t);
     }
-    if constexpr (kFast) {
-      if (ahead_) ahead_->add_reads(&reads_);
-      for (const Inline& g : inline_) g.add_reads(&reads_);
-    }
+    if (ahead_) ahead_->add_reads(&reads_);
+    for (const Inline& g : inline_) g.add_reads(&reads_);
     finish_stats(t);
     if constexpr (kData) result_.image = comp_->finish();
     return std::move(result_);
@@ -144,7 +144,7 @@ class FrameEngine {
 
  private:
   using PipeT = Pipe<PostCacheT>;
-  using Resolution = SampleResolution<MapperT, kData, FrameSetup>;
+  using Resolution = SampleResolution<MapperT, FrameSetup>;
 
   // ---- prefetch ----
   void prefetch_at_unit_start(uint32_t w, uint64_t t) {
@@ -177,77 +177,7 @@ class FrameEngine {
     }
   }
 
-  // Data mode: the voxel at offset `off` of whatever the slot holds now (0 if never written).
-  uint16_t read_value(uint32_t slot, uint32_t off) {
-    SlotState& st = mem_.slots[slot];
-    if (st.current == kNoSubcube) return 0;
-    if (slot_data_.size() < (size_t(slot) + 1) * t_.n3)  // grows with the slots actually used
-      slot_data_.resize(std::max(slot_data_.size() * 2, (size_t(slot) + 1) * t_.n3));
-    uint16_t* buf = &slot_data_[size_t(slot) * t_.n3];
-    if (st.loaded != st.current) load_subcube(st.current, buf), st.loaded = st.current;
-    return buf[off];
-  }
-
-  void load_subcube(uint64_t id, uint16_t* buf) {
-    const GridInfo& g = s_.grid;
-    const uint32_t n = g.n;
-    const uint32_t ix = uint32_t(id % g.grid[0]), iy = uint32_t((id / g.grid[0]) % g.grid[1]),
-                   iz = uint32_t(id / (uint64_t(g.grid[0]) * g.grid[1]));
-    const uint32_t x0 = ix * n, y0 = iy * n, z0 = iz * n;
-    const uint32_t sx = std::min(n, g.dims[0] - x0), sy = std::min(n, g.dims[1] - y0), sz = std::min(n, g.dims[2] - z0);
-    box_.resize(size_t(sx) * sy * sz);
-    s_.volume->read_box(x0, y0, z0, sx, sy, sz, box_.data());
-    std::fill(buf, buf + t_.n3, uint16_t(0));
-    for (uint32_t z = 0; z < sz; ++z)
-      for (uint32_t y = 0; y < sy; ++y)
-        for (uint32_t x = 0; x < sx; ++x) buf[x + n * (y + n * z)] = box_[x + sx * (y + size_t(sy) * z)];
-  }
-
-  // ---- voxel level ----
-  // Data level (plain path): which of the 8 units miss their post-cache for the sample with base
-  // (bx, by, bz) (MODEL.md §2, §9.1), with the values of those that hit; the misses are inserted when
-  // the sample completes. The timing level's generator does the same ahead (sample_generator.h).
-  uint8_t post_cache_misses(PipeT& p, uint32_t bx, uint32_t by, uint32_t bz) {
-    PlainPath<PostCacheT>& pl = p.plain;
-    SampleInFlight& s = p.sample;
-    if (pl.have_last && bx == s.bx && by == s.by && bz == s.bz && s_.post_entries > 0)
-      return 0;  // same base: every unit's voxel is its post-cache's newest entry
-    s.bx = bx;
-    s.by = by;
-    s.bz = bz;
-    const uint32_t cand[3][2] = {{(bx + 1) & ~1u, bx | 1u}, {(by + 1) & ~1u, by | 1u}, {(bz + 1) & ~1u, bz | 1u}};
-    uint8_t miss = 0;
-    if constexpr (kSingle) {
-      miss = pl.have_last ? single_entry_misses(cand, pl.cand) : uint8_t(0xFF);
-      for (int a = 0; a < 3; ++a) pl.cand[a][0] = cand[a][0], pl.cand[a][1] = cand[a][1];
-    } else {
-      const uint64_t kx[2] = {cand[0][0], cand[0][1]}, ky[2] = {t_.key[1][cand[1][0]], t_.key[1][cand[1][1]]},
-                     kz[2] = {t_.key[2][cand[2][0]], t_.key[2][cand[2][1]]};
-      for (uint32_t u = 0; u < 8; ++u) {
-        const uint64_t key = kx[u & 1] + ky[(u >> 1) & 1] + kz[u >> 2];
-        pl.key[u] = key;
-        uint16_t v;
-        if (s_.post_entries > 0 && pl.pc[u].lookup(key, &v)) {
-          pl.uval[u] = v;
-          continue;
-        }
-        miss |= uint8_t(1u << u);
-      }
-    }
-    pl.have_last = true;
-    return miss;
-  }
-
-  // Plain path: a sample is about to be processed: find its post-cache misses and resolve them.
-  void take(PipeT& p, uint32_t w, uint64_t& c, Frozen& fz) {
-    const SampleCursor& cur = p.plain.cur;
-    p.run.in_progress = true;
-    p.sample.miss = p.sample.rem = post_cache_misses(p, uint32_t(cur.x >> kFracBits), uint32_t(cur.y >> kFracBits),
-                                                     uint32_t(cur.z >> kFracBits));
-    if (p.sample.miss) res_.resolve_reads(p.sample, p.reads, p.sample.miss, w, c, fz);
-  }
-
-  // Fast path: the pipeline's next generated block (the previous one is fully consumed).
+  // The pipeline's next generated block (the previous one is fully consumed).
   void refill(PipeT& p) {
     BlockCursor& b = p.gen;
     b.blk = ahead_ ? ahead_->next(p.run.index) : inline_[p.run.index].next();
@@ -255,7 +185,7 @@ class FrameEngine {
     b.len = b.blk->len;
   }
 
-  // Fast path: the next generated sample; resolution only if a missing unit changed sub-cube.
+  // The next generated sample; resolution only if a missing unit changed sub-cube.
   void take_generated(PipeT& p, uint32_t w, uint64_t& c, Frozen& fz) {
     if (p.gen.consumed()) refill(p);
     const uint32_t at = p.gen.pos++;
@@ -270,32 +200,16 @@ class FrameEngine {
     }
   }
 
-  // The sample completes in cycle c: its slot checks (hazards), data-mode values and compositing.
+  // The sample completes in cycle c: its slot checks (hazards). Data mode notes the reads that
+  // found another sub-cube in their slot (their voxels come from it, MODEL.md §10.3).
   void complete(PipeT& p, uint64_t c, uint32_t slice) {
-    const uint8_t miss = p.sample.miss;
-    res_.check_reads(miss, p.reads, c, slice);
-    if constexpr (kData) {
-      PlainPath<PostCacheT>& pl = p.plain;
-      for (uint32_t u = 0; u < 8; ++u) {
-        if (!(miss >> u & 1)) continue;
-        const uint16_t v = pl.uval[u] = read_value(p.reads.cached_slot[u], p.reads.read_off[u]);
-        if constexpr (!kSingle)
-          if (s_.post_entries > 0) pl.pc[u].insert(pl.key[u], v);
-      }
-      reads_.add(UnitReadCounter::kSpread[0][miss], UnitReadCounter::kSpread[1][miss]);  // the fast path counts when it generates
-      const RowRecord& row = s_.frame->rows[pl.cur.row];
-      const SampleInFlight& s = p.sample;
-      const uint32_t bp = (s.bx & 1) | (s.by & 1) << 1 | (s.bz & 1) << 2;
-      uint16_t vox[8];
-      for (uint32_t u = 0; u < 8; ++u) vox[u ^ bp] = pl.uval[u];
-      comp_->begin_row(row.slice, row.v);
-      comp_->add_sample(vox, pl.cur.x, pl.cur.y, pl.cur.z, pl.cur.col);
-    }
+    const uint8_t wrong = res_.check_reads(p.sample.miss, p.reads, c, slice);
+    if constexpr (kData)
+      if (wrong) note_wrong_reads(p, wrong);
     p.run.in_progress = false;
     p.run.last_done = c;
     ++p.run.samples;
     --p.run.todo;
-    if constexpr (!kFast) p.plain.cur.skip(*s_.frame, 1);
   }
 
   uint64_t run_voxel_unit(uint32_t w, uint64_t start) {
@@ -313,19 +227,15 @@ class FrameEngine {
       r.last_done = start;
       r.in_progress = false;
       assert(pipes_[k].gen.consumed());  // the previous chunk was consumed to its end
-      if constexpr (kFast) {
-        if (!ahead_) inline_[k].start_unit(u, first, r.todo);
-      } else if (r.todo) {
-        pipes_[k].plain.cur.left = r.todo;
-        pipes_[k].plain.cur.seek(*s_.frame, u, first);
-      }
+      if (!ahead_) inline_[k].start_unit(u, first, r.todo);
+      if constexpr (kData) pipes_[k].data.wrong.clear();
       active += r.todo > 0;
     }
     Frozen fz;
     uint64_t c = start;
     const bool contended = P > 1 && s_.ports < P;
     while (active > 0) {
-      if constexpr (kFast) {
+      {
         // A blocking cache freezes the renderer in write intervals (MODEL.md §6): quiet cycles end
         // before the next one (no fill is timed during them, so the intervals stay as they are).
         const uint64_t writes = s_.blocking ? mem_.next_write_start(c) : UINT64_MAX;
@@ -343,8 +253,7 @@ class FrameEngine {
         PipeT& p = pipes_[k];
         if (p.run.todo == 0 || p.run.in_progress) continue;
         skip_write_block(c, fz);
-        if constexpr (kFast) take_generated(p, w, c, fz);
-        else take(p, w, c, fz);
+        take_generated(p, w, c, fz);
       }
       skip_write_block(c, fz);
       if (contended) arbitrate(c);
@@ -370,7 +279,143 @@ class FrameEngine {
     assert(T == cr.samples + stalls);
     (void)stalls;
     add_unit(u, T, fz, cr.contention, L);
+    if constexpr (kData)
+      for (uint32_t k = 0; k < P; ++k) shade_chunk(pipes_[k], u, k * L, pipes_[k].run.samples);
     return start + T;
+  }
+
+  // ---- data level: values and shading (MODEL.md §10.3) ----
+  void note_wrong_reads(PipeT& p, uint8_t wrong) {
+    WrongRead e;
+    e.ordinal = p.run.samples;
+    e.units = wrong;
+    for (uint32_t m = wrong; m; m &= m - 1) {
+      const uint32_t u = uint32_t(std::countr_zero(m));
+      e.held[u] = mem_.slots[p.reads.cached_slot[u]].current;  // check_reads brought it to cycle c
+    }
+    p.data.wrong.push_back(e);
+  }
+
+  // A wrong read (MODEL.md §10.3): the voxel at offset `off` of the sub-cube `held` its slot held,
+  // 0 where that offset lies outside the volume (an edge sub-cube) or the slot was never filled.
+  uint16_t held_voxel(uint64_t held, uint32_t off) {
+    if (held == kNoSubcube) return 0;
+    const GridInfo& g = s_.grid;
+    const uint32_t n = g.n;
+    const uint32_t x = uint32_t(held % g.grid[0]) * n + off % n, y = uint32_t((held / g.grid[0]) % g.grid[1]) * n + off / n % n,
+                   z = uint32_t(held / (uint64_t(g.grid[0]) * g.grid[1])) * n + off / (n * n);
+    if (x >= g.dims[0] || y >= g.dims[1] || z >= g.dims[2]) return 0;
+    return s_.voxels[x + g.dims[0] * (y + uint64_t(g.dims[1]) * z)];
+  }
+
+  // The values the 8 units deliver for the sample with base (bx, by, bz), into d.uval (MODEL.md §2,
+  // §9.1): a post-cache hit gives the value stored with the entry, a miss reads the voxel from the
+  // sub-cube its slot held when the sample completed (`wrong`'s, or else the sub-cube that contains
+  // the voxel) and inserts it.
+  void unit_values(DataValues<PostCacheT>& d, uint32_t bx, uint32_t by, uint32_t bz, const WrongRead* wrong) {
+    if (d.have_last && bx == d.last_base[0] && by == d.last_base[1] && bz == d.last_base[2] && s_.post_entries > 0)
+      return;  // same base: every unit's voxel is its post-cache's newest entry
+    d.last_base[0] = bx;
+    d.last_base[1] = by;
+    d.last_base[2] = bz;
+    const uint32_t cand[3][2] = {{(bx + 1) & ~1u, bx | 1u}, {(by + 1) & ~1u, by | 1u}, {(bz + 1) & ~1u, bz | 1u}};
+    uint8_t miss = 0xFF;
+    if constexpr (kSingle) {
+      miss = d.have_last ? single_entry_misses(cand, d.cand) : uint8_t(0xFF);
+      for (int a = 0; a < 3; ++a) d.cand[a][0] = cand[a][0], d.cand[a][1] = cand[a][1];
+      d.have_last = true;
+      if (!miss) return;
+    }
+    // per axis and candidate: its term of the voxel's linear index
+    uint64_t key[3][2];
+    for (int a = 0; a < 3; ++a)
+      for (int e = 0; e < 2; ++e) key[a][e] = t_.key[a][cand[a][e]];
+    const uint16_t* voxels = s_.voxels;
+    auto read = [&](uint32_t u) -> uint16_t {
+      const uint32_t ex = u & 1, ey = (u >> 1) & 1, ez = u >> 2;
+      if (wrong && (wrong->units >> u & 1)) [[unlikely]]
+        return held_voxel(wrong->held[u], t_.off[0][cand[0][ex]] + t_.off[1][cand[1][ey]] + t_.off[2][cand[2][ez]]);
+      return voxels[key[0][ex] + key[1][ey] + key[2][ez]];  // the sub-cube that contains the voxel
+    };
+    if constexpr (kSingle) {
+      for (uint32_t m = miss; m; m &= m - 1) {
+        const uint32_t u = uint32_t(std::countr_zero(m));
+        d.uval[u] = read(u);
+      }
+    } else {
+      for (uint32_t u = 0; u < 8; ++u) {
+        // the post-cache key as the generator forms it (sample_generator.h: x unclamped)
+        const uint64_t k = cand[0][u & 1] + key[1][(u >> 1) & 1] + key[2][u >> 2];
+        if (s_.post_entries > 0 && d.pc[u].lookup(k, &d.uval[u])) continue;
+        d.uval[u] = read(u);
+        if (s_.post_entries > 0) d.pc[u].insert(k, d.uval[u]);
+      }
+      d.have_last = true;
+    }
+  }
+
+  // The `count` samples of pipeline p's chunk of work unit u from sample `first` on, in the order
+  // it rendered them: their values (unit_values), then shading in batches of one row through the
+  // shared kernel (render::Compositor::add_batch). A pixel's samples lie in distinct work units,
+  // which complete in order, so compositing a unit after its cycle loop gives the same image.
+  void shade_chunk(PipeT& p, const WorkUnit& u, uint64_t first, uint64_t count) {
+    if (count == 0) return;
+    DataValues<PostCacheT>& d = p.data;
+    const FrameTrace& f = *s_.frame;
+    d.cur.left = count;
+    d.cur.seek(f, u, first);
+    render::SampleBatch& b = *batch_;
+    b.n = 0;
+    uint32_t batch_row = d.cur.row;
+    size_t next_wrong = 0;
+    constexpr float kInvOne = 1.f / float(kFixedOne);
+    for (uint64_t i = 0; i < count;) {
+      const RowRecord& row = f.rows[d.cur.row];
+      if (d.cur.row != batch_row) {
+        flush_batch(f.rows[batch_row]);
+        batch_row = d.cur.row;
+      }
+      const uint32_t run = uint32_t(std::min<uint64_t>(d.cur.run_end - d.cur.col, d.cur.left));
+      int64_t x = d.cur.x, y = d.cur.y, z = d.cur.z;
+      for (uint32_t j = 0; j < run; ++j, ++i, x += row.step[0], y += row.step[1], z += row.step[2]) {
+        const WrongRead* wrong = nullptr;
+        if (next_wrong < d.wrong.size() && d.wrong[next_wrong].ordinal == i) wrong = &d.wrong[next_wrong++];
+        const uint32_t bx = uint32_t(x >> kFracBits), by = uint32_t(y >> kFracBits), bz = uint32_t(z >> kFracBits);
+        unit_values(d, bx, by, bz, wrong);
+        if (b.n == render::kBatch) flush_batch(row);
+        const uint32_t k = b.n++;
+        switch ((bx & 1) | (by & 1) << 1 | (bz & 1) << 2) {  // unit u holds neighbour u ^ (base parity)
+          case 0: put_neighbours<0>(d.uval, b, k); break;
+          case 1: put_neighbours<1>(d.uval, b, k); break;
+          case 2: put_neighbours<2>(d.uval, b, k); break;
+          case 3: put_neighbours<3>(d.uval, b, k); break;
+          case 4: put_neighbours<4>(d.uval, b, k); break;
+          case 5: put_neighbours<5>(d.uval, b, k); break;
+          case 6: put_neighbours<6>(d.uval, b, k); break;
+          default: put_neighbours<7>(d.uval, b, k); break;
+        }
+        b.fx[k] = float(x & (kFixedOne - 1)) * kInvOne;
+        b.fy[k] = float(y & (kFixedOne - 1)) * kInvOne;
+        b.fz[k] = float(z & (kFixedOne - 1)) * kInvOne;
+        b.col[k] = d.cur.col + j;
+      }
+      d.cur.skip(f, run);
+    }
+    flush_batch(f.rows[batch_row]);
+  }
+
+  // Sample k's 8 voxels into the batch: vox[i] is neighbour i = dx | dy<<1 | dz<<2, held by unit
+  // i ^ kParity (constant indices: eight plain stores).
+  template <uint32_t kParity>
+  static void put_neighbours(const uint16_t uval[8], render::SampleBatch& b, uint32_t k) {
+    for (uint32_t i = 0; i < 8; ++i) b.vox[i][k] = float(uval[i ^ kParity]);
+  }
+
+  void flush_batch(const RowRecord& row) {
+    if (batch_->n == 0) return;
+    comp_->begin_row(row.slice, row.v);
+    comp_->add_batch(*batch_, *shaded_, row.v);
+    batch_->n = 0;
   }
 
   void arbitrate(uint64_t c) {
@@ -530,16 +575,18 @@ class FrameEngine {
   UnitReadMemo unit_reads_;  // sub-cube level: estimate_unit_reads per distinct input
   double main_reads_ = 0, step_[3] = {0, 0, 0};
   bool have_step_ = false;
-  std::vector<uint16_t> slot_data_, box_;
+  // data level: the batch being filled and the kernel's output
+  std::unique_ptr<render::SampleBatch> batch_;
+  std::unique_ptr<render::BatchOut> shaded_;
   std::optional<render::Compositor> comp_;
   FrameResult result_;
   struct {
     uint64_t demand_miss = 0, bank_wait = 0, bandwidth = 0, write_block = 0, port_contention = 0;
   } st_;
   uint64_t cycles_ = 0, ideal_ = 0, samples_ = 0;
-  UnitReadCounter reads_;  // main-cache reads per memory unit (fast path: the generators' too)
-  std::vector<Inline> inline_;    // timing level, one thread: each pipeline's generator
-  std::unique_ptr<Ahead> ahead_;  // timing level, generate_ahead: the generator thread
+  UnitReadCounter reads_;  // main-cache reads per memory unit (the generators')
+  std::vector<Inline> inline_;    // one thread: each pipeline's generator
+  std::unique_ptr<Ahead> ahead_;  // generate_ahead: the generator thread
   uint64_t profile_fills_ = 0, profile_rotations_ = 0;  // --profile: counts at the previous unit's end
 };
 

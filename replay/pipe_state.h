@@ -1,9 +1,10 @@
 // One pipeline's state in the voxel-level cycle loop (replay/engine_frame.h), split by who reads and
 // writes each part: the cycle loop (PipeChunk, SampleInFlight), the sub-cube resolution
-// (UnitReads, replay/sample_resolution.h), the timing level's generated stream (BlockCursor,
-// MODEL.md §10) and the data level's plain per-sample path (PlainPath).
+// (UnitReads, replay/sample_resolution.h), the generated stream (BlockCursor, MODEL.md §10) and
+// the data level's voxel values (DataValues, MODEL.md §10.3).
 #pragma once
 #include <cstdint>
+#include <vector>
 
 #include "sample_generator.h"
 
@@ -31,7 +32,6 @@ struct UnitReads {
   uint64_t read_id[8] = {};  // the sub-cube each missing unit reads for the sample in progress
   uint64_t cached_id[8] = {};
   uint32_t cached_slot[8] = {}, cached_gen[8] = {}, cached_epoch[8] = {};
-  uint32_t read_off[8] = {};  // data level: the voxel's offset in its sub-cube
   // Slot checks: unit u's check holds while no fill is timed (verified_timed) and before
   // verified_until. Summary: every unit in ok_mask was verified at timed count ok_timed and stays
   // verified before cycle ok_until, so a sample missing only those units needs no slot check.
@@ -40,7 +40,7 @@ struct UnitReads {
   uint64_t ok_timed = 0, ok_until = 0;
 };
 
-// Timing level: the generated block being consumed (sample_generator.h, MODEL.md §10.1).
+// The generated block being consumed (sample_generator.h, MODEL.md §10.1).
 struct BlockCursor {
   const GeneratedBlock* blk = nullptr;
   uint32_t pos = 0, len = 0;
@@ -53,16 +53,27 @@ struct BlockCursor {
   }
 };
 
-// Data level (plain path, MODEL.md §2, §9.1): the cursor over the chunk, the post-caches and the
-// values the units delivered.
+// Data level (MODEL.md §10.3): a sample whose slot check found another sub-cube in a missing
+// unit's slot. `ordinal` counts the pipeline's samples in its chunk of the work unit; held[u] is what
+// unit u's slot held in the cycle the sample completed (kNoSubcube: nothing yet).
+struct WrongRead {
+  uint64_t ordinal = 0;
+  uint8_t units = 0;
+  uint64_t held[8] = {};
+};
+
+// Data level: the pipeline's cursor over its chunk when its values are read after the work unit,
+// its post-caches with their values, the values the units delivered last, and the wrong reads the
+// cycle loop noted in the current work unit.
 template <class PostCacheT>
-struct PlainPath {
+struct DataValues {
   SampleCursor cur;
   bool have_last = false;
+  uint32_t last_base[3] = {};
   uint32_t cand[3][2] = {{~0u, ~0u}, {~0u, ~0u}, {~0u, ~0u}};  // single-entry post-caches
-  uint64_t key[8] = {};
   uint16_t uval[8] = {};
   PostCacheT pc[8];
+  std::vector<WrongRead> wrong;
 };
 
 template <class PostCacheT>
@@ -71,7 +82,7 @@ struct Pipe {
   SampleInFlight sample;
   UnitReads reads;
   BlockCursor gen;
-  PlainPath<PostCacheT> plain;
+  DataValues<PostCacheT> data;
 };
 
 }  // namespace volmem::replay

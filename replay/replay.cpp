@@ -81,7 +81,7 @@ std::string frame_file(const std::string& dir, uint32_t frame, const char* ext) 
   return frame_file_path(dir, frame, ext);
 }
 
-// How `cores` threads share the frames (MODEL.md §10.2). At the timing level a frame can use two
+// How `cores` threads share the frames (MODEL.md §10.2). At the voxel level a frame can use two
 // threads (the cycle loop and its sample generator), but the generator carries only a quarter to a
 // third of the work, so whole frames in parallel are faster whenever there are enough of them to
 // occupy every core (measured: paper scene, 2 frames, 2 threads: 1.06e9 instructions on the busier
@@ -94,9 +94,9 @@ struct ThreadPlan {
 ThreadPlan plan_threads(unsigned cores, uint32_t frames, EngineLevel level, ReplayOptions::Ahead ahead) {
   ThreadPlan p;
   frames = std::max(frames, 1u);
-  const bool timing = level == EngineLevel::kTiming;
-  p.generate_ahead = timing && (ahead == ReplayOptions::Ahead::kOn ||
-                                (ahead == ReplayOptions::Ahead::kAuto && cores >= 2 * frames));
+  const bool voxel = level == EngineLevel::kTiming || level == EngineLevel::kData;
+  p.generate_ahead = voxel && (ahead == ReplayOptions::Ahead::kOn ||
+                               (ahead == ReplayOptions::Ahead::kAuto && cores >= 2 * frames));
   p.frame_workers = std::max(1u, std::min<unsigned>(p.generate_ahead ? cores / 2 : cores, frames));
   return p;
 }
@@ -250,6 +250,19 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   const ThreadPlan plan = plan_threads(cores, frames, level, options.generate_ahead);
   const unsigned threads = plan.frame_workers;
 
+  // Data fidelity: the volume's voxels as the RDRAM stores them, read once for every frame (a
+  // procedural volume is evaluated once, not once per frame), slabs of z on the run's threads.
+  std::vector<uint16_t> voxels;
+  if (data) {
+    const uint32_t dx = grid.dims[0], dy = grid.dims[1], dz = grid.dims[2];
+    voxels.resize(size_t(dx) * dy * dz);
+    const uint32_t slab = std::max<uint32_t>(1, std::min<uint32_t>(dz, uint32_t((uint64_t{1} << 20) / (uint64_t(dx) * dy) + 1)));
+    parallel_for((dz + slab - 1) / slab, cores, [&](size_t i) {
+      const uint32_t z0 = uint32_t(i) * slab, sz = std::min(slab, dz - z0);
+      volume->read_box(0, 0, z0, dx, dy, sz, &voxels[size_t(z0) * dx * dy]);
+    });
+  }
+
   std::vector<FrameJob> jobs(frames);
   std::atomic<uint64_t> samples_done{0};
   std::atomic<uint32_t> frames_done{0};
@@ -284,7 +297,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
       std::optional<render::RenderSetup> rs;
       if (data) {
         rs.emplace(render::RenderSetup::from_trace(h, ft.info.geometry()));
-        s.volume = volume;
+        s.voxels = voxels.data();
         s.render = &*rs;
       }
       s.profile = options.profile;

@@ -30,7 +30,7 @@ struct ReplayOptions {
   unsigned threads = 0;                  // threads in all (frames in parallel, and at the timing level a
                                          // sample-generator thread per frame: MODEL.md §10.2); 0 = all cores
   enum class Ahead { kAuto, kOff, kOn };
-  Ahead generate_ahead = Ahead::kAuto;   // timing level: the generator thread as the thread plan decides, or
+  Ahead generate_ahead = Ahead::kAuto;   // timing and data levels: the generator thread as the thread plan decides, or
                                          // forced off / on (tests hold the report equal either way)
   std::string image_dir;                 // data fidelity: write replayed frames (PNG + exact form) here
   const VolumeSource* volume = nullptr;  // data fidelity: voxel source; null = open volume_spec or the header's

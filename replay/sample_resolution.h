@@ -25,7 +25,7 @@ struct Frozen {
 inline constexpr size_t kHazardLog = 16;
 
 // SetupT is FrameSetup (engine_frame.h), a template parameter so this header needs only its fields.
-template <Mapper MapperT, bool kData, class SetupT>
+template <Mapper MapperT, class SetupT>
 class SampleResolution {
  public:
   SampleResolution(const SetupT& s, MemorySystem<MapperT>& mem, const GridTables& t) : s_(s), mem_(mem), t_(t) {}
@@ -140,11 +140,6 @@ class SampleResolution {
       const uint32_t u = uint32_t(std::countr_zero(m));
       const uint64_t id = sc.id(u);
       r.read_id[u] = id;
-      if constexpr (kData) {
-        const uint32_t cx[2] = {(s.bx + 1) & ~1u, s.bx | 1u}, cy[2] = {(s.by + 1) & ~1u, s.by | 1u},
-                       cz[2] = {(s.bz + 1) & ~1u, s.bz | 1u};
-        r.read_off[u] = t_.off[0][cx[u & 1]] + t_.off[1][cy[(u >> 1) & 1]] + t_.off[2][cz[u >> 2]];
-      }
       if (r.cached_id[u] == id && r.cached_epoch[u] == epoch_ &&
           (s_.prefetcher || mem_.valid(Assignment{r.cached_gen[u], 0, 0})))
         continue;
@@ -196,23 +191,28 @@ class SampleResolution {
   }
 
   // The slot checks of a sample completing in cycle c with post-cache misses `miss`, unless the
-  // summary says every one is still verified.
-  void check_reads(uint8_t miss, UnitReads& r, uint64_t c, uint32_t slice) {
+  // summary says every one is still verified. Returns the missing units whose slot does not hold
+  // the sub-cube they read (the sample's hazards; what the slot holds instead is
+  // mem.slots[r.cached_slot[u]].current): data mode reads their voxels from that sub-cube.
+  uint8_t check_reads(uint8_t miss, UnitReads& r, uint64_t c, uint32_t slice) {
     if (miss && ((miss & ~r.ok_mask) || r.ok_timed != mem_.timed_count() || c >= r.ok_until))
-      verify_reads(miss, r, c, slice);
+      return verify_reads(miss, r, c, slice);
+    return 0;
   }
 
  private:
   // Slot checks of the sample's reads. A unit's check is cached until a new fill is timed or the
   // content it verified expires; ok_mask / ok_until summarise those caches for check_reads().
-  void verify_reads(uint8_t miss, UnitReads& r, uint64_t c, uint32_t slice) {
+  uint8_t verify_reads(uint8_t miss, UnitReads& r, uint64_t c, uint32_t slice) {
     const uint64_t timed = mem_.timed_count();
+    uint8_t wrong = 0;
     for (uint32_t u = 0; u < 8; ++u) {
       if (!(miss >> u & 1)) continue;
       if (r.verified_timed[u] == timed && c < r.verified_until[u]) continue;
       check_read(r.cached_id[u], r.cached_slot[u], c, slice);
       const SlotState& st = mem_.slots[r.cached_slot[u]];
       const bool holds = st.current == r.cached_id[u];
+      wrong |= uint8_t(!holds) << u;
       r.verified_timed[u] = holds ? timed : ~uint64_t{0};
       r.verified_until[u] = !holds ? 0 : st.pending == kNoSubcube ? UINT64_MAX : st.pending_done;
       if (s_.prefetcher) {
@@ -229,6 +229,7 @@ class SampleResolution {
       r.ok_mask |= uint8_t(1u << u);
       r.ok_until = std::min(r.ok_until, r.verified_until[u]);
     }
+    return wrong;
   }
 
   // Sub-cubes resolved in the current work unit (prefetch mode), a direct-mapped table shared by
