@@ -47,8 +47,10 @@ struct FrameSetup {
   IRdram* rdram = nullptr;
   uint64_t fill_bytes_all_units = 0;
   double clock_mhz = 200;
-  // data mode
-  const uint16_t* voxels = nullptr;  // the volume's quantised voxels, x fastest (what the RDRAM stores)
+  // data mode: the volume's quantised voxels, x fastest (what the RDRAM stores), read once per run;
+  // null for a volume too large to copy, whose sub-cubes are then read from `volume` as needed
+  const uint16_t* voxels = nullptr;
+  const VolumeSource* volume = nullptr;
   const render::RenderSetup* render = nullptr;
   bool profile = false;        // one stats.profile entry per work unit (replay run --profile)
   // Voxel level: a second thread generates the pipelines' samples ahead of the cycle loop
@@ -102,6 +104,13 @@ class FrameEngine {
     }
     if constexpr (kData) {
       batch_ = std::make_unique<render::SampleBatch>();
+      if (!s.voxels) {  // about 8 MiB of sub-cubes, 64 to 4096 of them
+        uint32_t bits = 12;
+        while (bits > 6 && (size_t(1) << bits) * t_.n3 * 2 > (size_t(8) << 20)) --bits;
+        cache_shift_ = 64 - bits;
+        cache_id_.assign(size_t(1) << bits, kNoSubcube);
+        cache_.resize((size_t(1) << bits) * t_.n3);
+      }
       shaded_ = std::make_unique<render::BatchOut>();
     }
   }
@@ -296,10 +305,38 @@ class FrameEngine {
     p.data.wrong.push_back(e);
   }
 
+  // Without the run's copy of the volume (too large): voxel `off` of sub-cube `id`, through a
+  // direct-mapped cache of sub-cubes read from the volume (zero outside it), so that a huge
+  // procedural volume is evaluated only where the frame reads it.
+  uint16_t cached_voxel(uint64_t id, uint32_t off) {
+    const size_t e = size_t((id * 0x9E3779B97F4A7C15ull) >> cache_shift_);
+    if (cache_id_[e] != id) {
+      load_subcube(id, &cache_[e * t_.n3]);
+      cache_id_[e] = id;
+    }
+    return cache_[e * t_.n3 + off];
+  }
+
+  void load_subcube(uint64_t id, uint16_t* buf) {
+    const GridInfo& g = s_.grid;
+    const uint32_t n = g.n;
+    const uint32_t ix = uint32_t(id % g.grid[0]), iy = uint32_t((id / g.grid[0]) % g.grid[1]),
+                   iz = uint32_t(id / (uint64_t(g.grid[0]) * g.grid[1]));
+    const uint32_t x0 = ix * n, y0 = iy * n, z0 = iz * n;
+    const uint32_t sx = std::min(n, g.dims[0] - x0), sy = std::min(n, g.dims[1] - y0), sz = std::min(n, g.dims[2] - z0);
+    box_.resize(size_t(sx) * sy * sz);
+    s_.volume->read_box(x0, y0, z0, sx, sy, sz, box_.data());
+    std::fill(buf, buf + t_.n3, uint16_t(0));
+    for (uint32_t z = 0; z < sz; ++z)
+      for (uint32_t y = 0; y < sy; ++y)
+        for (uint32_t x = 0; x < sx; ++x) buf[x + n * (y + n * z)] = box_[x + sx * (y + size_t(sy) * z)];
+  }
+
   // A wrong read (MODEL.md §10.3): the voxel at offset `off` of the sub-cube `held` its slot held,
   // 0 where that offset lies outside the volume (an edge sub-cube) or the slot was never filled.
   uint16_t held_voxel(uint64_t held, uint32_t off) {
     if (held == kNoSubcube) return 0;
+    if (!s_.voxels) return cached_voxel(held, off);
     const GridInfo& g = s_.grid;
     const uint32_t n = g.n;
     const uint32_t x = uint32_t(held % g.grid[0]) * n + off % n, y = uint32_t((held / g.grid[0]) % g.grid[1]) * n + off / n % n,
@@ -335,7 +372,10 @@ class FrameEngine {
       const uint32_t ex = u & 1, ey = (u >> 1) & 1, ez = u >> 2;
       if (wrong && (wrong->units >> u & 1)) [[unlikely]]
         return held_voxel(wrong->held[u], t_.off[0][cand[0][ex]] + t_.off[1][cand[1][ey]] + t_.off[2][cand[2][ez]]);
-      return voxels[key[0][ex] + key[1][ey] + key[2][ez]];  // the sub-cube that contains the voxel
+      if (!voxels) [[unlikely]]  // the sub-cube that contains the voxel
+        return cached_voxel(t_.sc[0][cand[0][ex]] + t_.sc[1][cand[1][ey]] + t_.sc[2][cand[2][ez]],
+                            t_.off[0][cand[0][ex]] + t_.off[1][cand[1][ey]] + t_.off[2][cand[2][ez]]);
+      return voxels[key[0][ex] + key[1][ey] + key[2][ez]];
     };
     if constexpr (kSingle) {
       for (uint32_t m = miss; m; m &= m - 1) {
@@ -575,7 +615,11 @@ class FrameEngine {
   UnitReadMemo unit_reads_;  // sub-cube level: estimate_unit_reads per distinct input
   double main_reads_ = 0, step_[3] = {0, 0, 0};
   bool have_step_ = false;
-  // data level: the batch being filled and the kernel's output
+  // data level: the sub-cube cache (no copy of the volume), the batch being filled and the
+  // kernel's output
+  uint32_t cache_shift_ = 64;
+  std::vector<uint64_t> cache_id_;
+  std::vector<uint16_t> cache_, box_;
   std::unique_ptr<render::SampleBatch> batch_;
   std::unique_ptr<render::BatchOut> shaded_;
   std::optional<render::Compositor> comp_;

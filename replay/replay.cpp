@@ -251,9 +251,11 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   const unsigned threads = plan.frame_workers;
 
   // Data fidelity: the volume's voxels as the RDRAM stores them, read once for every frame (a
-  // procedural volume is evaluated once, not once per frame), slabs of z on the run's threads.
+  // procedural volume is evaluated once, not once per frame), slabs of z on the run's threads. A
+  // volume above options.volume_copy_voxels (512^3, 256 MiB) is not copied: each frame reads the
+  // sub-cubes it needs (MODEL.md §10.3), so a 2048^3 walk-through never materialises 16 GiB.
   std::vector<uint16_t> voxels;
-  if (data) {
+  if (data && uint64_t(grid.dims[0]) * grid.dims[1] * grid.dims[2] <= options.volume_copy_voxels) {
     const uint32_t dx = grid.dims[0], dy = grid.dims[1], dz = grid.dims[2];
     voxels.resize(size_t(dx) * dy * dz);
     const uint32_t slab = std::max<uint32_t>(1, std::min<uint32_t>(dz, uint32_t((uint64_t{1} << 20) / (uint64_t(dx) * dy) + 1)));
@@ -297,7 +299,8 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
       std::optional<render::RenderSetup> rs;
       if (data) {
         rs.emplace(render::RenderSetup::from_trace(h, ft.info.geometry()));
-        s.voxels = voxels.data();
+        s.voxels = voxels.empty() ? nullptr : voxels.data();
+        s.volume = volume;
         s.render = &*rs;
       }
       s.profile = options.profile;

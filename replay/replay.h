@@ -36,6 +36,9 @@ struct ReplayOptions {
   const VolumeSource* volume = nullptr;  // data fidelity: voxel source; null = open volume_spec or the header's
   std::string volume_spec;               // data fidelity: open this spec instead of the trace header's (replay run
                                          // --volume: a moved file); still checked against the recorded content hash
+  uint64_t volume_copy_voxels = uint64_t{1} << 27;  // data fidelity: a volume of at most this many voxels
+                                         // (512^3) is copied once for all frames, a larger one is read per
+                                         // sub-cube as frames need it (MODEL.md §10.3); same image either way
   bool profile = false;                  // per-work-unit entries in each frame's FrameStats.profile (not analytic)
   bool allow_volume_mismatch = false;    // data fidelity: replay a volume whose content hash differs from the
                                          // recorded one (said in the report's volume_identity) instead of refusing

@@ -19,3 +19,6 @@ volmem_gtest(fidelity_study_test LABEL fidelity SOURCES fidelity_study_test.cpp
 volmem_cli_test(fidelity_analytic_summary_cli analytic_summary_cli_test.sh fidelity 300)
 volmem_gtest(fidelity_analytic_summary_test LABEL fidelity SOURCES analytic_summary_test.cpp
              LIBS volmem_reference_sim volmem_replay volmem_formats)
+# Data fidelity's batched shading: the same image bytes on every SIMD path, exact with the paper's
+# memory, equally corrupted with undersized banks; the same report on 1 and 2 threads.
+volmem_cli_test(fidelity_data_simd_paths_cli data_simd_paths_cli_test.sh fidelity 600)

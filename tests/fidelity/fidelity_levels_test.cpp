@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <map>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -93,6 +95,65 @@ TEST_F(FidelityLevels, UndersizedBanksHazardsAppearInEveryTimedLevel) {
   pb::ReplayReport timing = run(orbit_, c, replay::Fidelity::kTiming);
   EXPECT_GT(timing.totals().hazards(), 0u);
   EXPECT_EQ(data.totals().hazards(), timing.totals().hazards());
+}
+
+std::string file_bytes(const fs::path& p) {
+  std::FILE* f = std::fopen(p.c_str(), "rb");
+  if (!f) return {};
+  std::string out;
+  char buf[65536];
+  for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) out.append(buf, n);
+  std::fclose(f);
+  return out;
+}
+
+// Data mode takes its voxels from the run's copy of the volume, or, for a volume too large to copy,
+// from sub-cubes read as the frame needs them (MODEL.md §10.3): the same image bytes either way,
+// exact with the paper's memory and equally corrupted where undersized banks cause hazards (the
+// wrong reads' values come from the sub-cube the slot held).
+TEST_F(FidelityLevels, DataImageIsTheSameWithAndWithoutTheVolumeCopy) {
+  const std::string paper = (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string();
+  const std::vector<std::vector<std::string>> cases = {
+      {}, {"cache.bank_size_voxels=1024"}, {"post_cache.entries=3", "post_cache.replacement=FIFO", "cache.bank_size_voxels=1024"},
+      {"post_cache.entries=0"}};
+  int n = 0;
+  for (const std::string& trace : {orbit_, walk_}) {
+    std::map<std::string, std::string> correct;  // the paper memory's images (first case)
+    for (const auto& sets : cases) {
+      const pb::MemoryConfig c = replay::load_memory_config(paper, sets);
+      pb::ReplayReport rep[2];
+      fs::path img[2];
+      for (int copy = 0; copy < 2; ++copy) {
+        img[copy] = dir_ / ("copy" + std::to_string(copy) + "_" + std::to_string(n));
+        TraceReader reader(trace);
+        replay::ReplayOptions o;
+        o.fidelity = replay::Fidelity::kData;
+        o.threads = 1;
+        o.image_dir = img[copy].string();
+        o.volume_copy_voxels = copy ? uint64_t{1} << 27 : 0;
+        rep[copy] = replay::run_replay(reader, c, o);
+      }
+      const std::string what = trace + " " + (sets.empty() ? "paper" : sets[0]);
+      EXPECT_EQ(rep[0].totals().hazards(), rep[1].totals().hazards()) << what;
+      EXPECT_EQ(rep[0].image().differing_pixels(), rep[1].image().differing_pixels()) << what;
+      if (rep[1].totals().hazards() == 0) EXPECT_EQ(rep[1].image().differing_pixels(), 0u) << what;
+      const bool hazardous = rep[1].totals().hazards() > 0;
+      if (sets.size() > 1 || (sets.size() == 1 && sets[0].find("bank_size") != std::string::npos))
+        EXPECT_TRUE(hazardous) << what << ": undersized banks without hazards";
+      bool corrupted = false;
+      for (int f = 0; f < rep[1].frames_size(); ++f) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%05u.exact", rep[1].frames(f).frame());
+        const std::string a = file_bytes(img[0] / name), b = file_bytes(img[1] / name);
+        ASSERT_FALSE(b.empty()) << what << " " << name;
+        EXPECT_TRUE(a == b) << what << " " << name << ": the image differs without the volume copy";
+        if (sets.empty()) correct[name] = b;
+        else corrupted |= b != correct[name];
+      }
+      if (hazardous) EXPECT_TRUE(corrupted) << what << ": hazards must corrupt the image";
+      ++n;
+    }
+  }
 }
 
 TEST_F(FidelityLevels, EveryLevelReportsItsSpeedAndWhatItModels) {
