@@ -27,7 +27,7 @@ struct Progress {
 struct ReplayOptions {
   Fidelity fidelity = Fidelity::kTiming;
   FrameRange frames;                     // --frames; a range beyond the trace is refused (resolve_frame_range)
-  unsigned threads = 0;                  // threads in all (frames in parallel, and at the timing level a
+  unsigned threads = 0;                  // threads in all (frames in parallel, and at the timing and data levels a
                                          // sample-generator thread per frame: MODEL.md §10.2); 0 = all cores
   enum class Ahead { kAuto, kOff, kOn };
   Ahead generate_ahead = Ahead::kAuto;   // timing and data levels: the generator thread as the thread plan decides, or
