@@ -49,6 +49,7 @@ add_library(volmem_formats STATIC
   trace_recovery.cpp   # §9 forward scan of a trace without a usable index
   trace_model.cpp
   frame_summary.cpp    # §5 FRAME_INFO summary: per-work-unit counts for replay's analytic level
+  need_lists.cpp       # §5 Need lists: per-work-unit first touches for replay's sub-cube level (1.2)
   trace_info.cpp
   trace_volume.cpp     # the volume a trace header names, opened again (replay data mode)
   # writer helpers for foreign renderers (trace_builder.h, FORMAT.md §15)

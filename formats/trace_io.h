@@ -26,7 +26,7 @@ inline constexpr int kChunkKinds = 7;  // array size for per-kind counters (inde
 const char* chunk_kind_name(ChunkKind k);
 
 inline constexpr uint32_t kFormatMajor = 1;
-inline constexpr uint32_t kFormatMinor = 1;  // 1.1: FrameInfo.summary (FORMAT.md §3)
+inline constexpr uint32_t kFormatMinor = 2;  // 1.1: FrameInfo.summary; 1.2: Need lists (FORMAT.md §3)
 
 // Writes a trace by the output-path rules of output_file.h: a regular file (or a symlink's target) to
 // "<path>.tmp.<pid>", renamed to path in finish(); a FIFO, device or socket directly; "-" to stdout.
@@ -61,6 +61,7 @@ struct ReadCounters {
   std::atomic<uint64_t> bytes_read{0};
   std::array<std::atomic<uint64_t>, kChunkKinds> chunks_read{};
   std::array<std::atomic<uint64_t>, kChunkKinds> chunks_decompressed{};
+  std::atomic<uint64_t> need_lists_decompressed{0};  // read_frame_need_lists (FORMAT.md §5 "Need lists")
 };
 
 // One chunk as listed by the index (or by the recovery scan).
@@ -108,6 +109,13 @@ class TraceReader {
   // Same, into `out`, reusing its arrays' capacity: a loop that decodes frame after frame into one
   // FrameTrace touches no fresh memory after the first frame (page faults cost as much as decoding).
   void read_frame_into(uint32_t frame, StreamSelection streams, FrameTrace& out) const;
+  // The frame's FRAME_INFO and Need lists (format 1.2, FORMAT.md §5 "Need lists") into `out`, without
+  // decompressing or decoding any stream: for replay's sub-cube level. Every other chunk of the frame is
+  // checked as verify_frame_chunks does (a damaged frame is refused whatever the tool reads of it); the
+  // summary and the Need lists are validated (need_lists.h). Returns false, with out.info filled and no
+  // Need lists, when the frame's SUBCUBE chunk carries none (a 1.0/1.1 trace, or a writer that left
+  // them out); the caller then reads the stream.
+  bool read_frame_need_lists(uint32_t frame, FrameTrace& out) const;
   bool has_image(uint32_t frame) const;
   Image read_image(uint32_t frame) const;
 

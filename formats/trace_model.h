@@ -44,6 +44,20 @@ struct RowRecord {
   uint32_t run_begin = 0, run_count = 0;      // into FrameTrace::runs
 };
 
+// Since format 1.2 (FORMAT.md §5 "Need lists", formats/need_lists.h): per work unit (slice, render
+// order) its distinct sub-cubes in first-touch order, each with where its first touch lies and how
+// far its touches reach, so that the sub-cube fidelity level needs no stream decode.
+struct NeedEntry {
+  uint64_t id = 0;
+  uint64_t first = 0;     // unit ordinal of the first touch (earlier rows' samples + touch ordinal)
+  uint64_t last = 0;      // unit ordinal of the first touch in the last touching row, minus first
+  uint32_t row_span = 0;  // last touching row - first touching row (rows with samples; 0: one row)
+};
+struct NeedUnit {
+  uint32_t slice = 0;
+  uint32_t entry_begin = 0, entry_count = 0;  // into FrameTrace::need
+};
+
 struct FrameTrace {
   pb::FrameInfo info;
   uint32_t subcube_edge = 0;
@@ -52,6 +66,9 @@ struct FrameTrace {
   std::vector<RowRecord> rows;          // render order: slice-major, then v ascending
   std::vector<SubcubeTouch> touches;
   std::vector<ColumnRun> runs;
+  bool has_need = false;               // need_units/need hold the frame's Need lists
+  std::vector<NeedUnit> need_units;
+  std::vector<NeedEntry> need;
 
   uint64_t sample_count() const { return info.sample_count(); }
 };

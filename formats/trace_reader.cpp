@@ -15,6 +15,8 @@
 #include <optional>
 
 #include "chunk_format.h"
+#include "frame_summary.h"
+#include "need_lists.h"
 #include "status.h"
 #include "trace_codec.h"
 #include "trace_io.h"
@@ -323,6 +325,51 @@ void TraceReader::read_frame_into(uint32_t frame, StreamSelection streams, Frame
     const int slot = p.where == ChunkKind::kSubcube ? fc.subcube : p.where == ChunkKind::kVoxel ? fc.voxel : fc.info;
     r.fail_at(r.chunks[size_t(slot >= 0 ? slot : fc.info)], p.what);
   }
+}
+
+bool TraceReader::read_frame_need_lists(uint32_t frame, FrameTrace& t) const {
+  const Impl& r = *impl_;
+  t.rows.clear();
+  t.touches.clear();
+  t.runs.clear();
+  t.need_units.clear();
+  t.need.clear();
+  t.has_subcubes = t.has_voxels = t.has_need = false;
+  t.subcube_edge = r.header.renderer().subcube_edge();
+  t.info = read_frame_info(frame);
+  if (t.info.has_summary()) validate_frame_summary(t.info, r.path);
+  const Impl::FrameChunks& fc = r.frames[frame];
+  for (const int i : {fc.voxel, fc.image}) {
+    if (i < 0) continue;
+    ChunkHeader h;
+    r.load_stored(r.chunks[size_t(i)], &h);
+  }
+  if (fc.subcube < 0) return false;
+  const ChunkLocation& c = r.chunks[size_t(fc.subcube)];
+  ChunkHeader h;
+  const Bytes stored = r.load_stored(c, &h);
+  // The stream's zstd frame, then (1.2) the skippable frame holding the Need lists' zstd frame.
+  const size_t stream = ZSTD_findFrameCompressedSize(stored.data, stored.size);
+  if (ZSTD_isError(stream)) r.fail_at(c, std::string("zstd: ") + ZSTD_getErrorName(stream));
+  if (stream == stored.size) return false;
+  const unsigned char* skip = reinterpret_cast<const unsigned char*>(stored.data + stream);
+  const size_t rest = stored.size - stream;
+  if (rest < 8 || get_le(skip, 4) != kNeedSkippableMagic || get_le(skip + 4, 4) != rest - 8)
+    r.fail_at(c, "Need lists: the data after the stream's zstd frame is not one Need-lists skippable frame");
+  const char* inner = stored.data + stream + 8;
+  const unsigned long long raw = ZSTD_getFrameContentSize(inner, rest - 8);
+  if (raw == ZSTD_CONTENTSIZE_ERROR || raw == ZSTD_CONTENTSIZE_UNKNOWN || raw > kMaxRawBytes)
+    r.fail_at(c, "Need lists: zstd frame without a valid content size");
+  char* out = raw_buffer().get(size_t(raw) + 1);
+  const size_t n = ZSTD_decompressDCtx(thread_dctx(), out, size_t(raw), inner, rest - 8);
+  if (ZSTD_isError(n)) r.fail_at(c, std::string("Need lists: zstd: ") + ZSTD_getErrorName(n));
+  if (n != raw) r.fail_at(c, "Need lists: decompressed size differs from the zstd frame header");
+  r.counters.need_lists_decompressed += 1;
+  uint32_t named = 0;
+  if (const char* why = decode_need_lists(Bytes{out, n}, t, &named)) r.fail_at(c, std::string("Need lists: ") + why);
+  if (named != frame) r.fail_at(c, "Need lists name frame " + std::to_string(named));
+  validate_need_lists(t, t.info, subcube_grid_count(r.header, t.subcube_edge), r.path);
+  return true;
 }
 
 bool TraceReader::has_image(uint32_t frame) const {

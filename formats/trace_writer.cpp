@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "chunk_format.h"
+#include "need_lists.h"
 #include "output_file.h"
 #include "status.h"
 #include "trace_codec.h"
@@ -29,6 +30,7 @@ struct TraceWriter::Impl {
   std::vector<ChunkLocation> chunks;
   ZSTD_CCtx* cctx = nullptr;
   std::string raw;       // serialized payload, reused
+  std::string need_raw;  // serialized Need lists of the frame (FORMAT.md §5), reused
   Buffer compressed;     // reused
   bool finished = false;
   bool broken = false;   // a write failed: the temporary file is inconsistent, refuse further work
@@ -56,13 +58,25 @@ struct TraceWriter::Impl {
     if (!msg.SerializeToString(&raw)) fail(chunk_place(next_ordinal, frame), "cannot serialise chunk");
     write_raw_chunk(kind, frame);
   }
-  // Writes `raw` as the next chunk.
-  void write_raw_chunk(ChunkKind kind, uint32_t frame) {
+  // Writes `raw` as the next chunk. `trailer`, when given (the Need lists of a SUBCUBE chunk, FORMAT.md §5
+  // "Need lists"), follows the stream's zstd frame inside a zstd skippable frame: a decompressor skips
+  // it, so the chunk's raw_length and its decompressed bytes are the stream's alone, as for 1.0 readers.
+  void write_raw_chunk(ChunkKind kind, uint32_t frame, const std::string* trailer = nullptr) {
     if (raw.size() > kMaxRawBytes) fail(chunk_place(next_ordinal, frame), "chunk larger than 2 GiB");
+    if (trailer && trailer->size() > kMaxRawBytes) fail(chunk_place(next_ordinal, frame), "Need lists larger than 2 GiB");
     const size_t bound = ZSTD_compressBound(raw.size());
-    char* out = compressed.get(bound);
-    const size_t n = ZSTD_compressCCtx(cctx, out, bound, raw.data(), raw.size(), kZstdLevel);
+    const size_t trailer_bound = trailer ? 8 + ZSTD_compressBound(trailer->size()) : 0;
+    char* out = compressed.get(bound + trailer_bound);
+    size_t n = ZSTD_compressCCtx(cctx, out, bound, raw.data(), raw.size(), kZstdLevel);
     if (ZSTD_isError(n)) fail(chunk_place(next_ordinal, frame), std::string("zstd: ") + ZSTD_getErrorName(n));
+    if (trailer) {
+      const size_t m = ZSTD_compressCCtx(cctx, out + n + 8, trailer_bound - 8, trailer->data(), trailer->size(), kZstdLevel);
+      if (ZSTD_isError(m)) fail(chunk_place(next_ordinal, frame), std::string("zstd: ") + ZSTD_getErrorName(m));
+      unsigned char* skip = reinterpret_cast<unsigned char*>(out + n);
+      put_le(skip, kNeedSkippableMagic, 4);
+      put_le(skip + 4, m, 4);
+      n += 8 + m;
+    }
     ChunkHeader h;
     h.kind = uint8_t(kind);
     h.codec = kCodecZstd;
@@ -127,9 +141,14 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
     if (frame.has_voxels && !info.has_voxel_hash()) info.set_voxel_hash(hash_voxel_stream(frame));
     validate_frame_against(frame, info, w.header, false);
     w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
+    if (frame.has_need) {
+      if (!frame.has_subcubes) w.fail(place, "Need lists without the sub-cube stream (they ride in its chunk)");
+      validate_need_lists(frame, info, subcube_grid_count(w.header, frame.subcube_edge), w.path);
+      encode_need_lists(frame, w.need_raw);
+    }
     if (frame.has_subcubes) {
       encode_subcubes(frame, w.raw);
-      w.write_raw_chunk(ChunkKind::kSubcube, w.frames);
+      w.write_raw_chunk(ChunkKind::kSubcube, w.frames, frame.has_need ? &w.need_raw : nullptr);
     }
     if (frame.has_voxels) {
       encode_voxels(frame, w.raw);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 
+#include "frame_summary.h"
 #include "mapper_dense.h"
 #include "mapper_sparse.h"
 #include "postcache_fifo.h"
@@ -31,6 +32,7 @@ std::vector<WorkUnit> make_work_units(const FrameTrace& frame, uint32_t segment_
     u.v_end = v1;
     u.row_begin = b;
     u.row_end = e;
+    u.rows = e - b;
     for (uint32_t r = b; r < e; ++r) u.samples += frame.rows[r].sample_count;
     if (u.samples > 0) units.push_back(u);
   };
@@ -50,6 +52,20 @@ std::vector<WorkUnit> make_work_units(const FrameTrace& frame, uint32_t segment_
       cursor[i] = e;
       add(slices[i].slice, g, g * segment_rows, v1, b, e);
     }
+  }
+  return units;
+}
+
+std::vector<WorkUnit> make_work_units_from_summary(const FrameTrace& frame) {
+  const pb::FrameSummary& s = frame.info.summary();
+  std::vector<WorkUnit> units(summary_unit_count(s));
+  for (uint32_t w = 0; w < units.size(); ++w) {
+    WorkUnit& u = units[w];
+    u.slice = s.unit_slice(int(w));
+    u.v_end = frame.info.geometry().grid_height();
+    u.rows = s.unit_rows(int(w));
+    u.samples = s.unit_samples(int(w));
+    u.need_unit = w;
   }
   return units;
 }

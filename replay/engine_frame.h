@@ -67,6 +67,9 @@ struct FrameResult {
 
 // Splits a frame's rows into work units (MODEL.md §1): slices, or (segment, slice) pairs.
 std::vector<WorkUnit> make_work_units(const FrameTrace& frame, uint32_t segment_rows);
+// The same slices from the frame's FRAME_INFO summary (cut for slices), for a frame read without its
+// rows (the sub-cube level on recorded Need lists): samples and rows per unit, need_unit = its index.
+std::vector<WorkUnit> make_work_units_from_summary(const FrameTrace& frame);
 
 struct NoPostCache {
   explicit NoPostCache(uint32_t = 0) {}
@@ -507,9 +510,12 @@ class FrameEngine {
     const uint32_t P = s_.pipelines;
     const uint64_t L = (u.samples + P - 1) / P;
     const uint32_t chunks = uint32_t((u.samples + L - 1) / L);
-    first_touches_.build(*s_.frame, u, L, /*every_touch=*/s_.prefetcher == nullptr, &events_);
-    const UnitReadEstimate est = unit_reads_.estimate(step_of_slice(u.slice), have_step_, u.samples,
-                                                      u.row_end - u.row_begin, chunks, s_.ports, s_.post_entries);
+    if (s_.frame->has_need && !s_.frame->has_subcubes)  // recorded Need lists (run_replay: prefetch on)
+      need_steps_.build(*s_.frame, u.need_unit, L, &events_);
+    else
+      first_touches_.build(*s_.frame, u, L, /*every_touch=*/s_.prefetcher == nullptr, &events_);
+    const UnitReadEstimate est = unit_reads_.estimate(step_of_slice(u.slice), have_step_, u.samples, u.rows, chunks,
+                                                      s_.ports, s_.post_entries);
     main_reads_ += est.reads;
     // render cycles of steps [0, j): rounded once per unit, so the parts add up to the total
     auto render_cycles = [&](uint64_t j) { return uint64_t(std::llround(double(j) * est.cycles_per_step)); };
@@ -613,6 +619,7 @@ class FrameEngine {
   std::vector<SubcubeEvent> events_;  // sub-cube level: the current unit's first reads
   FirstTouchSteps first_touches_;
   UnitReadMemo unit_reads_;  // sub-cube level: estimate_unit_reads per distinct input
+  NeedListSteps need_steps_;
   double main_reads_ = 0, step_[3] = {0, 0, 0};
   bool have_step_ = false;
   // data level: the sub-cube cache (no copy of the volume), the batch being filled and the

@@ -1,6 +1,7 @@
 // Oracle prefetcher (MODEL.md §5): Need(w) from the trace's own sub-cube stream, the rows' first
-// touches concatenated in row order with repeats dropped. Exact by construction; the upper bound
-// of what any prefetcher can achieve.
+// touches concatenated in row order with repeats dropped (or the frame's recorded Need list, which is
+// the same list: the sub-cube level reads it instead of the stream). Exact by construction; the upper
+// bound of what any prefetcher can achieve.
 #include <vector>
 
 #include "models.h"
@@ -13,6 +14,11 @@ class OraclePrefetcher final : public IPrefetcher {
  public:
   explicit OraclePrefetcher(const GridInfo&) {}
   void need(const FrameTrace& f, const WorkUnit& u, std::vector<uint64_t>* out) override {
+    if (!f.has_subcubes && f.has_need) {  // the recorded Need list is this very list (FORMAT.md §5 "Need lists")
+      const NeedUnit& n = f.need_units[u.need_unit];
+      for (uint32_t k = 0; k < n.entry_count; ++k) out->push_back(f.need[n.entry_begin + k].id);
+      return;
+    }
     if (!f.has_subcubes)
       throw Error("", "frame " + std::to_string(f.info.frame()), "oracle prefetch needs the sub-cube stream");
     uint64_t touches = 0;

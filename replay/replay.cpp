@@ -55,6 +55,7 @@ void describe_level(Fidelity f, const pb::MemoryConfig& c, const ChosenModels& m
 
 struct FrameJob {
   FrameResult result;
+  bool need_recorded = false;  // subcube level: the frame's work units came from its recorded Need lists
   std::exception_ptr error;
   bool done = false;
   float background[3] = {0, 0, 0};  // the trace's background colour, for the PNGs
@@ -229,6 +230,16 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     }
   }
 
+  // The sub-cube level reads each frame's recorded Need lists (format 1.2) instead of decoding the sub-cube
+  // stream when they can stand for it: work units are whole slices (the lists are cut for slices) and a
+  // prefetcher settles each sub-cube at its first read (demand fetch replays every row touch).
+  std::string need_from_stream;  // why not, when not
+  if (config.segment_rows() > 0)
+    need_from_stream = "segment_rows is " + std::to_string(config.segment_rows()) + " (the recorded Need lists are cut for slices)";
+  else if (config.prefetch().mode() == pb::PrefetchConfig::NONE)
+    need_from_stream = "demand fetch (prefetch NONE) replays every row touch";
+  const bool try_need = subcube_level && need_from_stream.empty();
+
   const FrameRange range = resolve_frame_range(options.frames, trace.frame_count(), path);
   const uint32_t first = range.first;
   const uint32_t frames = range.end - range.first;
@@ -277,12 +288,15 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     FrameJob& job = jobs[i];
     const uint32_t f = first + uint32_t(i);
     try {
-      FrameTrace ft = trace.read_frame(f, sel);
+      FrameTrace ft;
+      job.need_recorded = try_need && trace.read_frame_need_lists(f, ft) && ft.info.has_summary() &&
+                          ft.info.summary().segment_rows() == 0;
+      if (!job.need_recorded) ft = trace.read_frame(f, sel);
       FrameSetup s;
       s.frame = &ft;
       s.grid = grid;
       s.mem = mp;
-      s.units = make_work_units(ft, config.segment_rows());
+      s.units = job.need_recorded ? make_work_units_from_summary(ft) : make_work_units(ft, config.segment_rows());
       s.pipelines = config.pipelines();
       s.ports = config.read_ports_per_unit();
       s.post_entries = config.post_cache().entries();  // the sub-cube level estimates their hits
@@ -357,6 +371,19 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   r.set_fidelity(fidelity_name(options.fidelity));
   r.set_volume_identity(volume_identity);
   describe_level(options.fidelity, config, models, &r);
+  if (subcube_level) {
+    uint32_t recorded = 0;
+    for (const FrameJob& j : jobs) recorded += j.need_recorded;
+    if (recorded == frames)
+      r.set_subcube_need("recorded");
+    else if (!need_from_stream.empty())
+      r.set_subcube_need("computed from the sub-cube stream: " + need_from_stream);
+    else
+      r.set_subcube_need("computed from the sub-cube stream: " +
+                         (recorded == 0 ? std::string("the trace has no Need lists (recorded before format 1.2)")
+                                        : std::to_string(frames - recorded) + " of " + std::to_string(frames) +
+                                              " frames have no Need lists"));
+  }
   r.set_frame_first(first);
   r.set_frame_count(frames);
   pb::FrameStats* tot = r.mutable_totals();

@@ -90,6 +90,118 @@ class FirstTouchSteps {
   uint64_t stamp_ = 0;
 };
 
+// The same events from a work unit's recorded Need list (format 1.2, FORMAT.md §5 "Need lists";
+// MODEL.md §8 S1), without the sub-cube stream. An entry's step is the smallest over the P chunks
+// (boundaries B_k = k L) of its first read in chunk k: in the chunk holding `first`, first - kL; in a
+// later chunk whose boundary lies inside the entry's span (first < B_k <= first + last), the first
+// touch at or after B_k, estimated by spacing the span's rows evenly: period = last / row_span,
+// t = first + ceil(ceil((B_k - first) / period) * period) (the rows between the first and the last
+// touching row are not recorded), taken when t < B_{k+1}. With one pipeline (one chunk) nothing is
+// estimated and the events are exactly the stream path's. Entries come sorted by `first`, so each
+// chunk's entries are a run already in (step, id) order; the few lowered by a later chunk are sorted
+// apart and the P + 1 runs merged, never one full sort (one falls back to it only if a foreign
+// writer's entries tie on `first` out of id order). Scratch kept across units, as FirstTouchSteps.
+class NeedListSteps {
+ public:
+  void build(const FrameTrace& f, uint32_t unit, uint64_t L, std::vector<SubcubeEvent>* out) {
+    const NeedUnit& u = f.need_units[unit];
+    const NeedEntry* e = f.need.data() + u.entry_begin;
+    const uint32_t n = u.entry_count;
+    out->clear();
+    runs_.clear();
+    lowered_.clear();
+    run_end_.clear();
+    bool sorted = true;
+    uint64_t chunk = 0, chunk_end = L;
+    for (uint32_t i = 0; i < n; ++i) {
+      while (e[i].first >= chunk_end) {
+        run_end_.push_back(uint32_t(runs_.size()));
+        ++chunk;
+        chunk_end += L;
+      }
+      const uint64_t own = e[i].first - chunk * L;
+      const uint64_t step = std::min(own, spanned_step(e[i], chunk_end, L));
+      const SubcubeEvent ev{step, e[i].id, 0};
+      if (step < own) {
+        lowered_.push_back(ev);
+      } else {
+        const uint32_t run_start = run_end_.empty() ? 0 : run_end_.back();
+        if (runs_.size() > run_start && !before(runs_.back(), ev)) sorted = false;
+        runs_.push_back(ev);
+      }
+    }
+    run_end_.push_back(uint32_t(runs_.size()));
+    if (!sorted) {  // ties on `first` out of id order: not a tracegen trace; plain sort
+      *out = runs_;
+      out->insert(out->end(), lowered_.begin(), lowered_.end());
+      std::sort(out->begin(), out->end(), before);
+      return;
+    }
+    std::sort(lowered_.begin(), lowered_.end(), before);
+    merge(out);
+  }
+
+ private:
+  static bool before(const SubcubeEvent& a, const SubcubeEvent& b) {
+    return a.step != b.step ? a.step < b.step : a.id < b.id;
+  }
+
+  // The smallest step of the entry's estimated first reads in the chunks after its own (UINT64_MAX:
+  // none). `boundary` is the end of the entry's own chunk.
+  static uint64_t spanned_step(const NeedEntry& e, uint64_t boundary, uint64_t L) {
+    uint64_t best = UINT64_MAX;
+    if (e.row_span == 0) return best;
+    const uint64_t end = e.first + e.last;
+    for (uint64_t b = boundary; b <= end; b += L) {
+      // rows after the first: m = ceil((b - first) row_span / last); its touch at first + ceil(m last / row_span)
+      // (64-bit products: b - first <= last and m <= row_span, so both are at most last row_span)
+      const uint64_t span = e.row_span, last = e.last;
+      uint64_t t;
+      if (last <= UINT32_MAX) {
+        const uint64_t m = ((b - e.first) * span + last - 1) / last;
+        t = e.first + (m * last + span - 1) / span;
+      } else {
+        const unsigned __int128 m = ((unsigned __int128)(b - e.first) * span + last - 1) / last;
+        t = e.first + uint64_t((m * last + span - 1) / span);
+      }
+      if (t < b + L) best = std::min(best, t - b);
+      if (best == 0) break;
+    }
+    return best;
+  }
+
+  // Merges the chunks' runs and the sorted lowered events into out, in (step, id) order.
+  void merge(std::vector<SubcubeEvent>* out) {
+    heads_.clear();
+    uint32_t begin = 0;
+    for (uint32_t end : run_end_) {
+      if (end > begin) heads_.push_back({begin, end});
+      begin = end;
+    }
+    out->reserve(runs_.size() + lowered_.size());
+    size_t low = 0;
+    for (;;) {
+      int best = -1;
+      for (size_t h = 0; h < heads_.size(); ++h)
+        if (heads_[h].first < heads_[h].second &&
+            (best < 0 || before(runs_[heads_[h].first], runs_[heads_[size_t(best)].first])))
+          best = int(h);
+      const bool take_low = low < lowered_.size() && (best < 0 || before(lowered_[low], runs_[heads_[size_t(best)].first]));
+      if (take_low) {
+        out->push_back(lowered_[low++]);
+      } else if (best >= 0) {
+        out->push_back(runs_[heads_[size_t(best)].first++]);
+      } else {
+        break;
+      }
+    }
+  }
+
+  std::vector<SubcubeEvent> runs_, lowered_;
+  std::vector<uint32_t> run_end_;
+  std::vector<std::pair<uint32_t, uint32_t>> heads_;
+};
+
 // The sample step along a scanline of `slice`, in voxels per column, from the slice geometry
 // (tracegen's render_core: column c of slice s lies at eye + d (view_dir + px u + py v) in
 // perspective, eye + d view_dir + px u + py v in parallel, px = ((2c+1)/W - 1) tan_x or half_w;

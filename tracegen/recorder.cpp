@@ -1,6 +1,7 @@
 #include "recorder.h"
 
 #include "frame_summary.h"
+#include "need_lists.h"
 
 #include <unistd.h>
 
@@ -206,6 +207,8 @@ RecordSummary run_recording(const RecordRequest& req) {
       fill_hashes(&rf.trace);
       // The analytic level's per-slice counts (formats/frame_summary.h), so replay needs no stream decode.
       if (rf.trace.has_subcubes) *rf.trace.info.mutable_summary() = compute_frame_summary(rf.trace, 0);
+      // The sub-cube level's per-slice Need lists (formats/need_lists.h), so it needs no stream decode.
+      if (rf.trace.has_subcubes) compute_need_lists(rf.trace);
       writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr);
     }
     if (!req.png_dir.empty()) {

@@ -22,3 +22,7 @@ volmem_gtest(fidelity_analytic_summary_test LABEL fidelity SOURCES analytic_summ
 # Data fidelity's batched shading: the same image bytes on every SIMD path, exact with the paper's
 # memory, equally corrupted with undersized banks; the same report on 1 and 2 threads.
 volmem_cli_test(fidelity_data_simd_paths_cli data_simd_paths_cli_test.sh fidelity 600)
+# The subcube level on recorded Need lists (format 1.2) against the same level on the sub-cube stream.
+volmem_gtest(fidelity_subcube_need_test LABEL fidelity SOURCES subcube_need_test.cpp
+             LIBS volmem_reference_sim volmem_replay volmem_formats)
+volmem_cli_test(fidelity_subcube_need_cli subcube_need_cli_test.sh fidelity 300)

@@ -11,7 +11,7 @@ cfg=$src/configs/memory/paper.pbtxt
 "$bin/tracegen" record --volume marschner-lobb:size=40 --path orbit:frames=2 --image 48x48 --out "$work/t.trace" \
   --quiet || fail "tracegen record"
 "$bin/tracegen" info "$work/t.trace" >"$work/info.txt" || fail "tracegen info"
-grep -q "1\.1" "$work/info.txt" || fail "tracegen info does not show format 1.1: $(head -3 "$work/info.txt")"
+grep -q "1\.2" "$work/info.txt" || fail "tracegen info does not show format 1.2: $(head -3 "$work/info.txt")"
 
 "$bin/replay" run "$work/t.trace" --config "$cfg" --fidelity analytic --json "$work/rec.json" --quiet || fail "replay (recorded)"
 grep -q '"analytic_summary": "recorded"' "$work/rec.json" || fail "recorded summary not used: $(grep analytic_summary "$work/rec.json")"

@@ -49,11 +49,15 @@ Bound bound_for(replay::Fidelity level, const pb::MemoryConfig& c) {
   return Bound{5, 5, 0};
 }
 
+// The scene as tracegen records it: streams, FRAME_INFO summary and Need lists (format 1.2), so the
+// subcube level runs on the recorded Need lists wherever it can (tests/fidelity/subcube_need_test.cpp
+// holds the stream path to them).
 std::string write_trace(const Scene& s, const fs::path& dir) {
-  std::string path = (dir / (s.name + ".vtr")).string();
+  const std::string plain = (dir / (s.name + ".plain.vtr")).string(), path = (dir / (s.name + ".vtr")).string();
   const uint32_t dims[3] = {kEdge, kEdge, kEdge};
-  testscene::write_synthetic_trace(path, "marschner-lobb:size=48", dims, 4,
+  testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
                                    testscene::make_path(s.kind, s.perspective, kEdge, 2, 40));
+  testscene::copy_as_recorded(plain, path);
   return path;
 }
 

@@ -111,7 +111,7 @@ TEST(FrameSummary, SurvivesTheContainer) {
     w.finish();
   }
   TraceReader r(path);
-  EXPECT_EQ(r.header().format_minor(), 1u);
+  EXPECT_EQ(r.header().format_minor(), kFormatMinor);
   const pb::FrameInfo info = r.read_frame_info(0);
   ASSERT_TRUE(info.has_summary());
   EXPECT_EQ(info.summary().SerializeAsString(), t.info.summary().SerializeAsString());

@@ -37,6 +37,8 @@ function(volmem_fuzz_seeds t out)
     set(${out} ${VOLMEM_FUZZ_SEED_OUT}/${t} PARENT_SCOPE)
   elseif(t STREQUAL "text_config")
     set(${out} ${CMAKE_SOURCE_DIR}/configs/memory PARENT_SCOPE)
+  elseif(t STREQUAL "trace_reader")  # the shipped 1.0 trace and a generated one of the current format
+    set(${out} ${CMAKE_SOURCE_DIR}/tests/data/ci ${VOLMEM_FUZZ_SEED_OUT}/trace_reader PARENT_SCOPE)
   else()
     set(${out} ${CMAKE_SOURCE_DIR}/tests/data/ci PARENT_SCOPE)
   endif()
@@ -47,7 +49,7 @@ target_link_libraries(fuzz_make_seeds PRIVATE volmem_formats)
 add_custom_command(OUTPUT ${VOLMEM_FUZZ_SEED_OUT}/stamp
                    COMMAND fuzz_make_seeds ${VOLMEM_FUZZ_SEED_OUT}
                    COMMAND ${CMAKE_COMMAND} -E touch ${VOLMEM_FUZZ_SEED_OUT}/stamp
-                   DEPENDS fuzz_make_seeds COMMENT "fuzz seed corpora for the volume readers")
+                   DEPENDS fuzz_make_seeds COMMENT "fuzz seed corpora for the volume and trace readers")
 add_custom_target(fuzz_seeds ALL DEPENDS ${VOLMEM_FUZZ_SEED_OUT}/stamp)
 
 # The plain driver: each target's entry point renamed volmem_fuzz_<t> (fuzz_regress.cpp has the table).

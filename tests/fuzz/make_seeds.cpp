@@ -1,6 +1,8 @@
 // Writes the seed corpora of the volume fuzz targets (fuzz_volume.cpp) from volmem's own writers:
-// small volumes of every sample type, byte order and encoding each reader accepts.
-//   make_seeds OUT_DIR    creates OUT_DIR/volume_{raw,nrrd,nifti,den}/
+// small volumes of every sample type, byte order and encoding each reader accepts; and a small trace of
+// the current format with what tracegen records beside the streams (FRAME_INFO summary, Need lists),
+// which the shipped CI trace (format 1.0) lacks.
+//   make_seeds OUT_DIR    creates OUT_DIR/volume_{raw,nrrd,nifti,den}/ and OUT_DIR/trace_reader/
 #include <sys/stat.h>
 
 #include <cstdio>
@@ -9,7 +11,11 @@
 #include <string>
 #include <vector>
 
+#include "frame_summary.h"
+#include "need_lists.h"
 #include "status.h"
+#include "trace_builder.h"
+#include "trace_io.h"
 #include "volume_write.h"
 
 namespace {
@@ -25,6 +31,33 @@ void put(const std::string& path, const std::string& bytes) {
   if (!out) throw volmem::Error(path, "", "cannot write seed");
 }
 
+// Two frames of a 16^3 volume, two slices of two short rows each, with summary and Need lists.
+void write_trace_seed(const std::string& path) {
+  const uint32_t dims[3] = {16, 16, 16};
+  volmem::pb::TraceHeader h;
+  h.mutable_volume()->set_dim_x(16);
+  h.mutable_volume()->set_dim_y(16);
+  h.mutable_volume()->set_dim_z(16);
+  h.mutable_renderer()->set_subcube_edge(4);
+  h.add_levels("subcube");
+  h.add_levels("voxel");
+  h.set_frame_count(2);
+  volmem::TraceWriter w(path, h);
+  for (uint32_t f = 0; f < 2; ++f) {
+    volmem::FrameBuilder b(f, dims, 4);
+    for (uint32_t slice = 0; slice < 2; ++slice)
+      for (uint32_t v = 0; v < 2; ++v)
+        for (int64_t c = 0; c < 5; ++c)
+          b.add_sample(slice, v, c, (1 + 2 * c + f) * volmem::kFixedOne, (3 + 4 * int64_t(v)) * volmem::kFixedOne,
+                       (2 + 5 * int64_t(slice)) * volmem::kFixedOne);
+    volmem::FrameTrace t = b.finish();
+    *t.info.mutable_summary() = volmem::compute_frame_summary(t, 0);
+    volmem::compute_need_lists(t);
+    w.add_frame(t, nullptr);
+  }
+  w.finish();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -34,8 +67,9 @@ int main(int argc, char** argv) {
   }
   const std::string out = argv[1];
   try {
-    for (const char* d : {"", "/volume_raw", "/volume_nrrd", "/volume_nifti", "/volume_den"})
+    for (const char* d : {"", "/volume_raw", "/volume_nrrd", "/volume_nifti", "/volume_den", "/trace_reader"})
       ::mkdir((out + d).c_str(), 0755);
+    write_trace_seed(out + "/trace_reader/need_lists.trace");
     const uint32_t dims[3] = {5, 4, 3};
     const size_t n = 5 * 4 * 3;
     std::vector<uint8_t> u8(n);

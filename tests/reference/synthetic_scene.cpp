@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "frame_summary.h"
+#include "need_lists.h"
 #include "trace_builder.h"
 #include "trace_io.h"
 
@@ -194,6 +196,22 @@ const std::vector<SceneCase>& scene_cases() {
       {"walk-through-perspective", PathKind::kWalkThrough, true},
   };
   return cases;
+}
+
+}  // namespace volmem::testscene
+
+namespace volmem::testscene {
+
+void copy_as_recorded(const std::string& from, const std::string& to) {
+  TraceReader r(from);
+  TraceWriter w(to, r.header());
+  for (uint32_t f = 0; f < r.frame_count(); ++f) {
+    FrameTrace t = r.read_frame(f, StreamSelection{true, true});
+    *t.info.mutable_summary() = compute_frame_summary(t, 0);
+    compute_need_lists(t);
+    w.add_frame(t, nullptr);
+  }
+  w.finish();
 }
 
 }  // namespace volmem::testscene

@@ -50,4 +50,8 @@ FrameTrace synthetic_frame(uint32_t frame, const uint32_t dims[3], uint32_t subc
 uint64_t write_synthetic_trace(const std::string& path, const std::string& volume_spec, const uint32_t dims[3],
                                uint32_t subcube_edge, const std::vector<SyntheticCamera>& cameras);
 
+// Copies the trace at `from` to `to` with what tracegen records beside the streams since format 1.2: each
+// frame's FRAME_INFO summary (segment_rows 0) and Need lists.
+void copy_as_recorded(const std::string& from, const std::string& to);
+
 }  // namespace volmem::testscene

@@ -1,0 +1,274 @@
+// Need lists (need_lists.h; byte layout and meaning in FORMAT.md §5 "Need lists" and trace.proto).
+#include "need_lists.h"
+
+#include <limits>
+#include <unordered_map>
+#include <vector>
+
+#include "frame_summary.h"
+#include "status.h"
+#include "trace.pb.h"
+#include "trace_wire.h"
+
+namespace volmem {
+namespace {
+
+// Field numbers of NeedLists, restated because the codec writes tags itself (as trace_codec.cpp does).
+namespace nf {
+constexpr int kFrame = 1, kSegmentRows = 2, kUnitSlice = 3, kUnitEntries = 4, kEntryId = 5, kEntryFirst = 6,
+              kEntryRowSpan = 7, kEntryLast = 8;
+}
+static_assert(nf::kFrame == pb::NeedLists::kFrameFieldNumber);
+static_assert(nf::kSegmentRows == pb::NeedLists::kSegmentRowsFieldNumber);
+static_assert(nf::kUnitSlice == pb::NeedLists::kUnitSliceFieldNumber);
+static_assert(nf::kUnitEntries == pb::NeedLists::kUnitEntriesFieldNumber);
+static_assert(nf::kEntryId == pb::NeedLists::kEntryIdFieldNumber);
+static_assert(nf::kEntryFirst == pb::NeedLists::kEntryFirstFieldNumber);
+static_assert(nf::kEntryRowSpan == pb::NeedLists::kEntryRowSpanFieldNumber);
+static_assert(nf::kEntryLast == pb::NeedLists::kEntryLastFieldNumber);
+static_assert(nf::kEntryLast <= trace_detail::wire::Message::kMaxField);
+
+// Per sub-cube id: the unit that last listed it (stamp) and its entry there. Flat arrays when the grid
+// is small enough (at most 2^26 sub-cubes, 512 MiB), else a hash map (grids far beyond what volmem
+// renders), as frame_summary.cpp's NeedHistory.
+class UnitStamps {
+ public:
+  explicit UnitStamps(uint64_t id_count) {
+    if (id_count <= (uint64_t(1) << 26)) flat_.assign(size_t(id_count), Slot{});
+  }
+  struct Slot {
+    uint32_t stamp = 0;  // unit + 1 that listed the id last (0: none)
+    uint32_t entry = 0;  // index into the frame's entries
+    uint32_t row = 0;    // the unit row of its last touch so far
+  };
+  Slot& at(uint64_t id) { return flat_.empty() ? hashed_[id] : flat_[size_t(id)]; }
+
+ private:
+  std::vector<Slot> flat_;
+  std::unordered_map<uint64_t, Slot> hashed_;
+};
+
+}  // namespace
+
+uint64_t subcube_grid_count(const pb::TraceHeader& header, uint32_t edge) {
+  const uint64_t dims[3] = {header.volume().dim_x(), header.volume().dim_y(), header.volume().dim_z()};
+  if (edge < 2) return 0;
+  uint64_t cells = 1;
+  for (uint64_t d : dims) cells *= (d + edge - 1) / edge;
+  return cells;
+}
+
+void compute_need_lists(FrameTrace& t) {
+  t.need_units.clear();
+  t.need.clear();
+  uint64_t id_count = 0;
+  for (const SubcubeTouch& touch : t.touches) id_count = std::max(id_count, touch.id + 1);
+  UnitStamps stamps(id_count);
+  size_t r = 0;
+  while (r < t.rows.size()) {
+    if (t.rows[r].sample_count == 0) {  // rows without samples belong to no unit (as in the summary)
+      ++r;
+      continue;
+    }
+    const uint32_t slice = t.rows[r].slice, stamp = uint32_t(t.need_units.size()) + 1;
+    NeedUnit unit;
+    unit.slice = slice;
+    unit.entry_begin = uint32_t(t.need.size());
+    uint64_t ord = 0;    // unit ordinal of the row's first sample
+    uint32_t row = 0;    // the row's index among the unit's rows with samples
+    for (; r < t.rows.size() && t.rows[r].slice == slice; ++r) {
+      const RowRecord& rec = t.rows[r];
+      if (rec.sample_count == 0) continue;
+      for (uint32_t k = 0; k < rec.touch_count; ++k) {
+        const SubcubeTouch& touch = t.touches[rec.touch_begin + k];
+        UnitStamps::Slot& s = stamps.at(touch.id);
+        const uint64_t at = ord + touch.ordinal;
+        if (s.stamp != stamp) {
+          s = {stamp, uint32_t(t.need.size()), row};
+          t.need.push_back(NeedEntry{touch.id, at, 0, 0});
+        } else if (s.row != row) {  // a row lists a sub-cube once, at its first touch in the row
+          NeedEntry& e = t.need[s.entry];
+          e.row_span += row - s.row;
+          e.last = at - e.first;
+          s.row = row;
+        }
+      }
+      ord += rec.sample_count;
+      ++row;
+    }
+    unit.entry_count = uint32_t(t.need.size()) - unit.entry_begin;
+    t.need_units.push_back(unit);
+  }
+  t.has_need = true;
+}
+
+void validate_need_lists(const FrameTrace& t, const pb::FrameInfo& info, uint64_t subcube_count,
+                         const std::string& file) {
+  // The place is built only on failure: this runs per entry on every read.
+  int64_t unit = -1, entry = -1;
+  auto fail = [&](const char* field, const std::string& problem) {
+    std::string where;
+    if (unit >= 0) where = " (work unit " + std::to_string(unit) + (entry >= 0 ? ", entry " + std::to_string(entry) : "") + ")";
+    throw Error(file, "frame " + std::to_string(info.frame()) + ": need." + field, problem + where);
+  };
+  const pb::FrameSummary* s = info.has_summary() && info.summary().segment_rows() == 0 ? &info.summary() : nullptr;
+  const uint64_t units = t.need_units.size();
+  if (s && units != summary_unit_count(*s))
+    fail("unit_slice", std::to_string(units) + " work units, the FRAME_INFO summary has " +
+                           std::to_string(summary_unit_count(*s)));
+  std::vector<uint32_t> seen(subcube_count <= (uint64_t(1) << 26) ? size_t(subcube_count) : 0, 0);
+  std::unordered_map<uint64_t, uint32_t> seen_hashed;
+  uint64_t entries = 0;
+  for (uint64_t w = 0; w < units; ++w) {
+    const NeedUnit& u = t.need_units[size_t(w)];
+    unit = int64_t(w);
+    entry = -1;
+    if (w > 0 && u.slice <= t.need_units[size_t(w - 1)].slice)
+      fail("unit_slice", "slice " + std::to_string(u.slice) + " after slice " +
+                             std::to_string(t.need_units[size_t(w - 1)].slice) + ": slices must increase");
+    if (u.entry_begin != entries || uint64_t(u.entry_begin) + u.entry_count > t.need.size())
+      fail("unit_entries", "entries out of range");
+    entries += u.entry_count;
+    // without a summary the bounds are the frame's (a unit has at most all its samples and rows)
+    uint64_t samples = info.sample_count(), rows = info.row_count();
+    if (s) {
+      if (u.slice != s->unit_slice(int(w)))
+        fail("unit_slice", "slice " + std::to_string(u.slice) + ", the FRAME_INFO summary's unit is slice " +
+                               std::to_string(s->unit_slice(int(w))));
+      if (u.entry_count != s->unit_need(int(w)))
+        fail("unit_entries", std::to_string(u.entry_count) + " entries, the FRAME_INFO summary's unit_need is " +
+                                 std::to_string(s->unit_need(int(w))));
+      samples = s->unit_samples(int(w));
+      rows = s->unit_rows(int(w));
+    }
+    uint64_t previous_first = 0;
+    for (uint32_t k = 0; k < u.entry_count; ++k) {
+      const NeedEntry& e = t.need[u.entry_begin + k];
+      const bool ok = e.id < subcube_count && e.first >= previous_first && e.first < samples &&
+                      e.last < samples - e.first && rows > 0 && e.row_span <= rows - 1 &&
+                      (e.last == 0) == (e.row_span == 0) && e.last >= e.row_span;
+      if (ok) {
+        uint32_t& mark = seen.empty() ? seen_hashed[e.id] : seen[size_t(e.id)];
+        if (mark != w + 1) {
+          mark = uint32_t(w + 1);
+          previous_first = e.first;
+          continue;
+        }
+      }
+      entry = k;  // the failing entry: say why, in the documented order of the checks
+      if (e.id >= subcube_count)
+        fail("entry_id", "sub-cube " + std::to_string(e.id) + " outside the grid of " + std::to_string(subcube_count));
+      if (ok) fail("entry_id", "sub-cube " + std::to_string(e.id) + " listed twice");
+      if (e.first < previous_first) fail("entry_first", "decreases");
+      if (e.first >= samples)
+        fail("entry_first", std::to_string(e.first) + " is not below the unit's " + std::to_string(samples) + " samples");
+      if (e.last >= samples - e.first)
+        fail("entry_last", "first + last = " + std::to_string(e.first) + " + " + std::to_string(e.last) +
+                               " is not below the unit's " + std::to_string(samples) + " samples");
+      if (rows == 0 || e.row_span > rows - 1)
+        fail("entry_row_span", std::to_string(e.row_span) + " exceeds the unit's " + std::to_string(rows) + " rows - 1");
+      fail("entry_last", std::to_string(e.last) + " for a row span of " + std::to_string(e.row_span) +
+                             " (0 exactly when the span is 0, else at least one sample per row)");
+    }
+  }
+  unit = entry = -1;
+  if (entries != t.need.size())
+    fail("unit_entries", "sum to " + std::to_string(entries) + ", " + std::to_string(t.need.size()) + " entries are stored");
+}
+
+namespace trace_detail {
+
+void encode_need_lists(const FrameTrace& t, std::string& out) {
+  wire::Encoder e(out);
+  e.scalar(nf::kFrame, t.info.frame());
+  // segment_rows 0 is the default and absent on the wire
+  {
+    std::string& c = e.begin_column();
+    uint32_t previous = 0;
+    for (const NeedUnit& u : t.need_units) wire::put_varint(c, u.slice - previous), previous = u.slice;
+    e.end_column(nf::kUnitSlice);
+  }
+  {
+    std::string& c = e.begin_column();
+    for (const NeedUnit& u : t.need_units) wire::put_varint(c, u.entry_count);
+    e.end_column(nf::kUnitEntries);
+  }
+  {
+    std::string& c = e.begin_column();
+    uint64_t previous = 0;
+    for (const NeedEntry& n : t.need) wire::put_varint(c, wire::zigzag64(int64_t(n.id - previous))), previous = n.id;
+    e.end_column(nf::kEntryId);
+  }
+  {
+    std::string& c = e.begin_column();
+    for (const NeedUnit& u : t.need_units) {
+      uint64_t previous = 0;
+      for (uint32_t k = 0; k < u.entry_count; ++k) {
+        const uint64_t first = t.need[u.entry_begin + k].first;
+        wire::put_varint(c, first - previous);  // first is nondecreasing within a unit
+        previous = first;
+      }
+    }
+    e.end_column(nf::kEntryFirst);
+  }
+  {
+    std::string& c = e.begin_column();
+    for (const NeedEntry& n : t.need) wire::put_varint(c, n.row_span);
+    e.end_column(nf::kEntryRowSpan);
+  }
+  {
+    std::string& c = e.begin_column();
+    for (const NeedEntry& n : t.need) wire::put_varint(c, n.last);
+    e.end_column(nf::kEntryLast);
+  }
+}
+
+const char* decode_need_lists(Bytes bytes, FrameTrace& t, uint32_t* frame) {
+  wire::Message m;
+  const uint8_t* p = reinterpret_cast<const uint8_t*>(bytes.data);
+  if (const char* why = m.parse(p, p + bytes.size)) return why;
+  *frame = uint32_t(m.scalar[nf::kFrame]);
+  if (m.scalar[nf::kSegmentRows] != 0) return "segment_rows is not 0 (this reader reads Need lists cut for slices)";
+  const uint64_t units = m.column[nf::kUnitSlice].count, entries = m.column[nf::kEntryId].count;
+  if (m.column[nf::kUnitEntries].count != units) return "unit columns have different lengths";
+  if (m.column[nf::kEntryFirst].count != entries || m.column[nf::kEntryRowSpan].count != entries ||
+      m.column[nf::kEntryLast].count != entries)
+    return "entry columns have different lengths";
+  if (units > std::numeric_limits<uint32_t>::max() || entries > std::numeric_limits<uint32_t>::max())
+    return "too many units or entries";
+  t.need_units.assign(size_t(units), NeedUnit{});
+  wire::ColumnReader slices(m.column[nf::kUnitSlice]), counts(m.column[nf::kUnitEntries]);
+  uint64_t slice = 0, total = 0;
+  for (NeedUnit& u : t.need_units) {
+    slice += slices.next();
+    const uint64_t n = counts.next();
+    if (slice > std::numeric_limits<uint32_t>::max() || n > entries - total) return "unit slices or entry counts out of range";
+    u.slice = uint32_t(slice);
+    u.entry_begin = uint32_t(total);
+    u.entry_count = uint32_t(n);
+    total += n;
+  }
+  if (total != entries) return "unit entry counts do not sum to the stored entries";
+  t.need.resize(size_t(entries));
+  wire::ColumnReader ids(m.column[nf::kEntryId]), firsts(m.column[nf::kEntryFirst]),
+      spans(m.column[nf::kEntryRowSpan]), lasts(m.column[nf::kEntryLast]);
+  uint64_t id = 0;
+  for (const NeedUnit& u : t.need_units) {
+    uint64_t first = 0;
+    for (uint32_t k = 0; k < u.entry_count; ++k) {
+      NeedEntry& e = t.need[u.entry_begin + k];
+      id += uint64_t(wire::unzigzag64(ids.next()));
+      const uint64_t step = firsts.next();
+      if (step > std::numeric_limits<uint64_t>::max() - first) return "entry_first overflows";
+      first += step;
+      const uint64_t span = spans.next();
+      if (span > std::numeric_limits<uint32_t>::max()) return "entry_row_span out of range";
+      e = NeedEntry{id, first, lasts.next(), uint32_t(span)};
+    }
+  }
+  t.has_need = true;
+  return nullptr;
+}
+
+}  // namespace trace_detail
+}  // namespace volmem

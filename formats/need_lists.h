@@ -1,0 +1,47 @@
+// The per-work-unit Need lists (since format 1.2; trace.proto NeedLists, FORMAT.md §5 "Need lists"):
+// per slice of a frame, its distinct sub-cubes in first-touch order with the unit ordinal of the first
+// touch, the rows the touches span and the ordinal of the first touch in the last of them. replay's
+// sub-cube level (replay/MODEL.md §8) builds its per-unit events from them instead of decoding the
+// sub-cube stream. tracegen computes them at record time (tracegen/recorder.cpp); the writer stores
+// them in the SUBCUBE chunk behind the stream, in a zstd skippable frame, so older readers skip them.
+//
+// compute_need_lists is one pass over the decoded sub-cube stream with two arrays indexed by the
+// sub-cube id (stamped per unit, never cleared), no hash lookup per touch.
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "chunk_format.h"
+#include "trace_model.h"
+
+namespace volmem {
+
+// Fills t.need_units / t.need and sets t.has_need from t's sub-cube stream (requires t.has_subcubes).
+// Work units are the slices with samples, in render order (segment_rows 0), as the FRAME_INFO summary's.
+void compute_need_lists(FrameTrace& t);
+
+// Checks t's Need lists against the frame: unit slices strictly increasing and (when FrameInfo has a
+// summary cut for slices) equal to the summary's units, entries per unit = unit_need, ids below
+// `subcube_count`, ids distinct within a unit, `first` within the unit's samples and nondecreasing,
+// `first + last` within the unit's samples, `row_span` below the unit's rows, `last` = 0 iff
+// `row_span` = 0 and `last` >= `row_span`. Throws volmem::Error(file, "frame F: need.<field>", problem).
+void validate_need_lists(const FrameTrace& t, const pb::FrameInfo& info, uint64_t subcube_count,
+                         const std::string& file);
+
+// gx*gy*gz of the header's volume for sub-cube edge `edge` (0 when the header or edge give none).
+uint64_t subcube_grid_count(const pb::TraceHeader& header, uint32_t edge);
+
+namespace trace_detail {
+// The NeedLists message of t (protobuf wire format, packed columns in field-number order) into out.
+void encode_need_lists(const FrameTrace& t, std::string& out);
+// Decodes a NeedLists message into t.need_units / t.need (sets has_need) and its frame number into
+// *frame. Returns nullptr or the problem (malformed wire bytes, column lengths that disagree).
+const char* decode_need_lists(Bytes bytes, FrameTrace& t, uint32_t* frame);
+
+// The zstd skippable frame (RFC 8878 §3.1.2) that carries the Need lists behind the stream's zstd frame
+// in a SUBCUBE chunk's payload: 4-byte magic, 4-byte content length, then one zstd frame of the
+// NeedLists message. Magic 0x184D2A5E (the skippable range is 0x184D2A50..5F).
+inline constexpr uint32_t kNeedSkippableMagic = 0x184D2A5E;
+}  // namespace trace_detail
+
+}  // namespace volmem

@@ -1,0 +1,137 @@
+// The subcube level on recorded Need lists (format 1.2, replay/MODEL.md §8 S1) against the same level
+// on the sub-cube stream of the same frames: exactly the same report with one pipeline (nothing is
+// estimated: a unit is one chunk), close with more (the first reads in later chunks are interpolated
+// between a sub-cube's first and last touching rows); the report says which source it used, and the
+// configs that need the stream (demand fetch, segment_rows > 0) keep it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "engine_frame.h"
+#include "frame_summary.h"
+#include "need_lists.h"
+#include "replay.h"
+#include "subcube_level.h"
+#include "synthetic_scene.h"
+#include "temp_dir.h"
+#include "trace_io.h"
+
+namespace volmem {
+namespace {
+
+const uint32_t kEdge = 48;
+
+pb::ReplayReport subcube(const std::string& path, const pb::MemoryConfig& config) {
+  TraceReader reader(path);
+  replay::ReplayOptions o;
+  o.threads = 1;
+  o.fidelity = replay::Fidelity::kSubcube;
+  return replay::run_replay(reader, config, o);
+}
+
+pb::MemoryConfig preset(const char* name) {
+  return replay::load_memory_config(std::string(VOLMEM_SOURCE_DIR) + "/configs/memory/" + name + ".pbtxt", {});
+}
+
+TEST(SubcubeNeed, RecordedListsAgreeWithTheStream) {
+  volmem::testing::TempDir tmp;
+  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
+  double worst = 0;
+  for (const testscene::SceneCase& scene : testscene::scene_cases()) {
+    const std::string plain = (tmp.path() / (scene.name + ".plain.vtr")).string(),
+                      with = (tmp.path() / (scene.name + ".vtr")).string();
+    testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
+                                     testscene::make_path(scene.kind, scene.perspective, kEdge, 2, 40));
+    testscene::copy_as_recorded(plain, with);
+    for (const char* name : {"paper-1-pipeline", "paper", "hbm2", "paper-no-postcache", "paper-blocking"}) {
+      const pb::MemoryConfig config = preset(name);
+      const pb::ReplayReport a = subcube(plain, config), b = subcube(with, config);
+      const std::string where = std::string(name) + " on " + scene.name;
+      EXPECT_EQ(a.subcube_need(), "computed from the sub-cube stream: the trace has no Need lists (recorded before format 1.2)")
+          << where;
+      EXPECT_EQ(b.subcube_need(), "recorded") << where;
+      ASSERT_EQ(a.frames_size(), b.frames_size());
+      if (config.pipelines() == 1) {  // no interpolation: the very same replay
+        for (int f = 0; f < a.frames_size(); ++f)
+          EXPECT_EQ(a.frames(f).SerializeAsString(), b.frames(f).SerializeAsString()) << where << " frame " << f;
+        continue;
+      }
+      // same fills' sub-cubes and samples; first reads in later chunks estimated
+      EXPECT_EQ(a.totals().samples(), b.totals().samples()) << where;
+      EXPECT_EQ(a.totals().subcubes_touched(), b.totals().subcubes_touched()) << where;
+      const double e = std::fabs(double(b.totals().cycles()) - double(a.totals().cycles())) / double(a.totals().cycles());
+      worst = std::max(worst, e);
+      EXPECT_LE(e, 0.01) << where << ": recorded " << b.totals().cycles() << ", stream " << a.totals().cycles();
+    }
+  }
+  std::printf("worst cycles difference recorded vs stream, P > 1: %.3f %%\n", 100 * worst);
+}
+
+// The events themselves, unit by unit: identical with one chunk; with two and four chunks, the steps
+// of the sub-cubes whose first read falls in a later chunk are interpolated, and stay close.
+TEST(SubcubeNeed, EventsFromTheListsMatchTheStreamsFirstTouches) {
+  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
+  for (const testscene::SceneCase& scene : testscene::scene_cases()) {
+    FrameTrace t = testscene::synthetic_frame(0, dims, 4, testscene::make_path(scene.kind, scene.perspective, kEdge, 1, 40)[0]);
+    *t.info.mutable_summary() = compute_frame_summary(t, 0);
+    compute_need_lists(t);
+    FrameTrace lists = t;  // the rows dropped, as the reader leaves them
+    lists.rows.clear();
+    lists.touches.clear();
+    lists.has_subcubes = false;
+    const std::vector<replay::WorkUnit> units = replay::make_work_units(t, 0),
+                                        from_summary = replay::make_work_units_from_summary(lists);
+    ASSERT_EQ(units.size(), from_summary.size()) << scene.name;
+    for (uint32_t P : {1u, 2u, 4u}) {
+      replay::FirstTouchSteps stream;
+      replay::NeedListSteps recorded;
+      std::vector<replay::SubcubeEvent> a, b;
+      uint64_t events = 0, same = 0, off = 0;
+      for (size_t w = 0; w < units.size(); ++w) {
+        ASSERT_EQ(units[w].samples, from_summary[w].samples);
+        ASSERT_EQ(units[w].rows, from_summary[w].rows);
+        ASSERT_EQ(units[w].slice, from_summary[w].slice);
+        const uint64_t L = (units[w].samples + P - 1) / P;
+        stream.build(t, units[w], L, false, &a);
+        recorded.build(lists, uint32_t(w), L, &b);
+        ASSERT_EQ(a.size(), b.size()) << scene.name << " unit " << w;
+        std::map<uint64_t, uint64_t> step_of;
+        for (const replay::SubcubeEvent& e : a) step_of[e.id] = e.step;
+        for (size_t i = 0; i < b.size(); ++i) {
+          ASSERT_TRUE(i == 0 || b[i - 1].step < b[i].step || (b[i - 1].step == b[i].step && b[i - 1].id < b[i].id));
+          const uint64_t want = step_of.at(b[i].id);
+          same += want == b[i].step;
+          off += want > b[i].step ? want - b[i].step : b[i].step - want;
+          if (P == 1) EXPECT_EQ(a[i].id, b[i].id) << scene.name << " unit " << w;
+        }
+        events += b.size();
+      }
+      if (P == 1) EXPECT_EQ(same, events) << scene.name;
+      // measured: every step exact on these scenes at P = 2 and 4 but for a few tenths of a percent
+      EXPECT_GE(double(same), 0.99 * double(events)) << scene.name << " P " << P;
+      std::printf("%-28s P %u: %llu events, %llu with the stream's step, mean |step error| %.3f\n", scene.name.c_str(), P,
+                  (unsigned long long)events, (unsigned long long)same, double(off) / double(events));
+    }
+  }
+}
+
+TEST(SubcubeNeed, DemandFetchAndSegmentsKeepTheStream) {
+  volmem::testing::TempDir tmp;
+  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
+  const std::string plain = (tmp.path() / "plain.vtr").string(), with = (tmp.path() / "with.vtr").string();
+  testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
+                                   testscene::make_path(testscene::PathKind::kOrbit, true, kEdge, 1, 40));
+  testscene::copy_as_recorded(plain, with);
+  const pb::ReplayReport none = subcube(with, preset("paper-no-prefetch"));
+  EXPECT_EQ(none.subcube_need(), "computed from the sub-cube stream: demand fetch (prefetch NONE) replays every row touch");
+  EXPECT_EQ(none.totals().SerializeAsString(), subcube(plain, preset("paper-no-prefetch")).totals().SerializeAsString());
+  const pb::ReplayReport seg = subcube(with, preset("paper-segments-128"));
+  EXPECT_EQ(seg.subcube_need().rfind("computed from the sub-cube stream: segment_rows is ", 0), 0u) << seg.subcube_need();
+}
+
+}  // namespace
+}  // namespace volmem

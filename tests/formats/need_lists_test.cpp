@@ -1,0 +1,227 @@
+// Need lists (formats/need_lists.h, FORMAT.md §5 "Need lists", format 1.2): the entries of a hand-made
+// frame whose answer is known, agreement with a brute-force reading of the stream, the round trip
+// through the container (read without decoding any stream, and invisible to the stream reader), a
+// damaged trailer caught, and one clear error per corruption mode.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <functional>
+#include <iterator>
+#include <map>
+#include <string>
+
+#include "frame_summary.h"
+#include "need_lists.h"
+#include "status.h"
+#include "synthetic_scene.h"
+#include "temp_dir.h"
+#include "trace_builder.h"
+#include "trace_io.h"
+
+namespace volmem {
+namespace {
+
+const uint32_t kDims[3] = {32, 32, 32};
+
+// Slice 0: three rows of 4 samples along x (base x = 1..4: sub-cube x 0, then x 1 from sample 2 on,
+// whose footprint 3..4 reaches voxel 4), y base 2 (sub-cube y 0), z base 2 (z 0); row 1 moves to y base 6
+// (footprint 6..7: y 1). Slice 1: one row like slice 0's first.
+FrameTrace known_frame() {
+  FrameBuilder b(0, kDims, 4);
+  const int64_t ys[3] = {2, 6, 2};
+  for (uint32_t v = 0; v < 3; ++v)
+    for (int64_t c = 0; c < 4; ++c) b.add_sample(0, v, c, (1 + c) * kFixedOne, ys[v] * kFixedOne, 2 * kFixedOne);
+  for (int64_t c = 0; c < 4; ++c) b.add_sample(1, 0, c, (1 + c) * kFixedOne, 2 * kFixedOne, 2 * kFixedOne);
+  FrameTrace t = b.finish();
+  *t.info.mutable_summary() = compute_frame_summary(t, 0);
+  return t;
+}
+
+TEST(NeedLists, EntriesOfAKnownFrame) {
+  FrameTrace t = known_frame();
+  compute_need_lists(t);
+  ASSERT_TRUE(t.has_need);
+  ASSERT_EQ(t.need_units.size(), 2u);
+  EXPECT_EQ(t.need_units[0].slice, 0u);
+  EXPECT_EQ(t.need_units[1].slice, 1u);
+  // ids x + 8 (y + 8 z) on the 8^3 grid. Slice 0: sub-cube 0 (x 0, y 0) at ordinal 0 of rows 0 and 2
+  // (unit ordinals 0 and 8), sub-cube 1 (x 1) at sample 2 of rows 0 and 2 (2 and 10); row 1 touches
+  // 8 (y 1) at 4 and 9 at 6.
+  ASSERT_EQ(t.need_units[0].entry_count, 4u);
+  const NeedEntry* e = &t.need[t.need_units[0].entry_begin];
+  const uint64_t id[4] = {0, 1, 8, 9}, first[4] = {0, 2, 4, 6}, last[4] = {8, 8, 0, 0};
+  const uint32_t span[4] = {2, 2, 0, 0};
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(e[k].id, id[k]) << k;
+    EXPECT_EQ(e[k].first, first[k]) << k;
+    EXPECT_EQ(e[k].row_span, span[k]) << k;
+    EXPECT_EQ(e[k].last, last[k]) << k;
+  }
+  ASSERT_EQ(t.need_units[1].entry_count, 2u);
+  EXPECT_EQ(t.need[t.need_units[1].entry_begin + 1].first, 2u);
+  EXPECT_NO_THROW(validate_need_lists(t, t.info, 512, "f.vtr"));
+}
+
+// Brute force from the stream: per (unit, id) the first unit ordinal, and the first and last touching rows.
+void expect_matches_stream(const FrameTrace& t, const FrameTrace& lists) {
+  ASSERT_TRUE(lists.has_need);
+  size_t unit = 0, r = 0;
+  while (r < t.rows.size()) {
+    const uint32_t slice = t.rows[r].slice;
+    struct Seen {
+      uint64_t first, last_first;
+      uint32_t first_row, last_row;
+    };
+    std::map<uint64_t, Seen> seen;
+    std::vector<uint64_t> order;
+    uint64_t ord = 0;
+    uint32_t row = 0;
+    for (; r < t.rows.size() && t.rows[r].slice == slice; ++r, ++row) {
+      const RowRecord& rec = t.rows[r];
+      for (uint32_t k = 0; k < rec.touch_count; ++k) {
+        const SubcubeTouch& touch = t.touches[rec.touch_begin + k];
+        auto [it, fresh] = seen.try_emplace(touch.id, Seen{ord + touch.ordinal, ord + touch.ordinal, row, row});
+        if (fresh) order.push_back(touch.id);
+        if (it->second.last_row != row) it->second.last_row = row, it->second.last_first = ord + touch.ordinal;
+      }
+      ord += rec.sample_count;
+    }
+    ASSERT_LT(unit, lists.need_units.size());
+    const NeedUnit& u = lists.need_units[unit++];
+    EXPECT_EQ(u.slice, slice);
+    ASSERT_EQ(u.entry_count, order.size()) << "slice " << slice;
+    for (uint32_t k = 0; k < u.entry_count; ++k) {
+      const NeedEntry& e = lists.need[u.entry_begin + k];
+      const Seen& s = seen.at(order[k]);
+      EXPECT_EQ(e.id, order[k]);
+      EXPECT_EQ(e.first, s.first);
+      EXPECT_EQ(e.row_span, s.last_row - s.first_row);
+      EXPECT_EQ(e.last, s.last_first - s.first);
+    }
+  }
+  EXPECT_EQ(unit, lists.need_units.size());
+}
+
+pb::TraceHeader header_for(const uint32_t dims[3]) {
+  pb::TraceHeader h;
+  h.mutable_volume()->set_dim_x(dims[0]);
+  h.mutable_volume()->set_dim_y(dims[1]);
+  h.mutable_volume()->set_dim_z(dims[2]);
+  h.mutable_renderer()->set_subcube_edge(4);
+  h.add_levels("subcube");
+  h.add_levels("voxel");
+  return h;
+}
+
+TEST(NeedLists, RecordedListsReadBackWithoutAStreamAndEqualTheStream) {
+  volmem::testing::TempDir tmp;
+  const std::string plain = (tmp.path() / "plain.vtr").string(), path = (tmp.path() / "need.vtr").string();
+  const uint32_t dims[3] = {40, 40, 40};
+  testscene::write_synthetic_trace(plain, "marschner-lobb:size=40", dims, 4,
+                                   testscene::make_path(testscene::PathKind::kFlyThrough, true, 40, 2, 32));
+  testscene::copy_as_recorded(plain, path);
+  TraceReader r(path);
+  EXPECT_EQ(r.header().format_minor(), kFormatMinor);
+  for (uint32_t f = 0; f < r.frame_count(); ++f) {
+    FrameTrace lists;
+    ASSERT_TRUE(r.read_frame_need_lists(f, lists));
+    EXPECT_TRUE(lists.rows.empty());
+    EXPECT_FALSE(lists.has_subcubes);
+    const FrameTrace t = r.read_frame(f, StreamSelection{true, false});  // the stream reader skips the lists
+    EXPECT_FALSE(t.has_need);
+    expect_matches_stream(t, lists);
+  }
+  // read_frame_need_lists decompressed no stream chunk, only the lists (and the FRAME_INFO chunks)
+  TraceReader fresh(path);
+  FrameTrace lists;
+  ASSERT_TRUE(fresh.read_frame_need_lists(0, lists));
+  EXPECT_EQ(fresh.counters().chunks_decompressed[size_t(ChunkKind::kSubcube)].load(), 0u);
+  EXPECT_EQ(fresh.counters().chunks_decompressed[size_t(ChunkKind::kVoxel)].load(), 0u);
+  EXPECT_EQ(fresh.counters().need_lists_decompressed.load(), 1u);
+  // a trace without them: false, the caller reads the stream
+  TraceReader old(plain);
+  EXPECT_FALSE(old.read_frame_need_lists(0, lists));
+  EXPECT_FALSE(lists.has_need);
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST(NeedLists, ADamagedTrailerIsCaughtByThePayloadChecksum) {
+  volmem::testing::TempDir tmp;
+  const std::string path = (tmp.path() / "n.vtr").string();
+  FrameTrace t = known_frame();
+  compute_need_lists(t);
+  {
+    TraceWriter w(path, header_for(kDims));
+    w.add_frame(t, nullptr);
+    w.finish();
+  }
+  uint64_t end = 0;
+  {
+    TraceReader r(path);
+    for (const ChunkLocation& c : r.chunks())
+      if (c.kind == ChunkKind::kSubcube) end = c.offset + kChunkHeaderBytes + c.stored_bytes;
+  }
+  std::string bytes = slurp(path);
+  bytes[size_t(end - 2)] ^= 0x10;  // inside the Need lists' zstd frame, the chunk's last bytes
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), std::streamsize(bytes.size()));
+  TraceReader r(path);
+  FrameTrace lists;
+  try {
+    r.read_frame_need_lists(0, lists);
+    FAIL() << "damage not detected";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("payload checksum mismatch"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(r.read_frame(0, StreamSelection{true, false}), Error);  // every reader refuses the chunk
+}
+
+// One corruption per mode: the writer refuses it (it validates as the reader does), naming the frame
+// and the field.
+TEST(NeedLists, EveryCorruptionIsAClearError) {
+  FrameTrace good = known_frame();
+  compute_need_lists(good);
+  struct Case {
+    const char* field;
+    std::function<void(FrameTrace&)> corrupt;
+  };
+  const Case cases[] = {
+      {"unit_slice", [](FrameTrace& t) { t.need_units[1].slice = 0; }},  // not increasing
+      {"unit_slice", [](FrameTrace& t) { t.need_units[1].slice = 2; }},  // not the summary's
+      {"unit_slice", [](FrameTrace& t) { t.need_units.pop_back(); }},    // unit count differs
+      {"unit_entries", [](FrameTrace& t) { t.need_units[1].entry_count -= 1; t.need.pop_back(); }},
+      {"unit_entries", [](FrameTrace& t) { t.need.push_back(t.need.back()); }},
+      {"entry_id", [](FrameTrace& t) { t.need[0].id = 512; }},            // outside the grid
+      {"entry_id", [](FrameTrace& t) { t.need[1].id = t.need[0].id; }},   // listed twice
+      {"entry_first", [](FrameTrace& t) { t.need[2].first = 1; }},        // below entry 1's 2
+      {"entry_first", [](FrameTrace& t) { t.need[5].first = 4; }},        // unit 1 has 4 samples
+      {"entry_last", [](FrameTrace& t) { t.need[0].last = 12; }},         // first + last beyond the unit
+      {"entry_row_span", [](FrameTrace& t) { t.need[0].row_span = 3; }},  // 3 rows: at most 2
+      {"entry_last", [](FrameTrace& t) { t.need[2].last = 1; }},          // last > 0 in one row
+      {"entry_last", [](FrameTrace& t) { t.need[0].last = 0; }},          // span 2, last 0
+      {"entry_last", [](FrameTrace& t) { t.need[0].last = 1; }},          // 2 rows in 1 sample
+  };
+  volmem::testing::TempDir tmp;
+  for (const Case& c : cases) {
+    FrameTrace t = good;
+    c.corrupt(t);
+    const std::string path = (tmp.path() / "c.vtr").string();
+    try {
+      TraceWriter w(path, header_for(kDims));
+      w.add_frame(t, nullptr);
+      FAIL() << c.field << ": corruption accepted";
+    } catch (const Error& e) {
+      const std::string want = std::string("frame 0: need.") + c.field + ": ";
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << "expected " << want << " in: " << e.what();
+      EXPECT_EQ(e.file(), path);
+    }
+  }
+  TraceWriter w((tmp.path() / "ok.vtr").string(), header_for(kDims));
+  EXPECT_NO_THROW(w.add_frame(good, nullptr));
+}
+
+}  // namespace
+}  // namespace volmem
