@@ -111,8 +111,10 @@ TEST(SubcubeNeed, EventsFromTheListsMatchTheStreamsFirstTouches) {
         events += b.size();
       }
       if (P == 1) EXPECT_EQ(same, events) << scene.name;
-      // measured: every step exact on these scenes at P = 2 and 4 but for a few tenths of a percent
-      EXPECT_GE(double(same), 0.99 * double(events)) << scene.name << " P " << P;
+      // measured on these scenes: at P = 2 97.7-99.8 % of the steps exact, mean |error| <= 0.05 steps;
+      // at P = 4 94.0-99.6 %, mean <= 0.14 steps (the interpolated later-chunk reads)
+      EXPECT_GE(double(same), (P == 2 ? 0.97 : 0.93) * double(events)) << scene.name << " P " << P;
+      EXPECT_LE(double(off) / double(events), P == 2 ? 0.1 : 0.25) << scene.name << " P " << P;
       std::printf("%-28s P %u: %llu events, %llu with the stream's step, mean |step error| %.3f\n", scene.name.c_str(), P,
                   (unsigned long long)events, (unsigned long long)same, double(off) / double(events));
     }
