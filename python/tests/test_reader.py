@@ -74,8 +74,8 @@ class ReaderAgainstTools(unittest.TestCase):
                 self.assertEqual(sum(c.stored_bytes for c in mine), kind["stored_bytes"], kind["kind"])
                 self.assertEqual(sum(c.raw_bytes for c in mine), kind["raw_bytes"], kind["kind"])
             self.assertEqual(t.dims, (32, 32, 32))
-            # format 1.1: the FRAME_INFO summary (FORMAT.md §5), one entry per slice with samples
-            self.assertEqual(t.format_minor, 1)
+            # format 1.2 (1.1: the FRAME_INFO summary, FORMAT.md §5, one entry per slice with samples; 1.2: Need lists)
+            self.assertEqual(t.format_minor, 2)
             for f in range(t.frame_count):
                 info = t.frame_info(f)
                 s = info.summary

@@ -2,7 +2,7 @@
 # replay's subcube level and the recorded Need lists (formats/FORMAT.md §5 "Need lists", replay/MODEL.md
 # §8 S1) through the CLIs: a trace tracegen records carries them and the report says "recorded"; the CI
 # trace (format 1.0) is replayed from its sub-cube stream and the report says why; so are demand fetch
-# and segment_rows > 0. With one pipeline both sources give the same cycles.
+# and segment_rows > 0.
 # Usage: subcube_need_cli_test.sh BIN_DIR SOURCE_DIR
 set -u
 . "$(dirname "$0")/../common/cli_test.sh"  # bin, src, work, fail()
@@ -28,20 +28,11 @@ grep -q '"subcube_need": "computed from the sub-cube stream: demand fetch (prefe
 grep -q '"subcube_need": "computed from the sub-cube stream: segment_rows is 16' "$work/seg.json" ||
   fail "segments: $(field subcube_need "$work/seg.json")"
 
-# one pipeline: the recorded lists and the stream (oracle prefetch reads the stream's Need lists both
-# ways, geometric prefetch the geometry) give the very same cycles, fills and rotations
-one=$src/configs/memory/paper-1-pipeline.pbtxt
-for mode in GEOMETRIC ORACLE; do
-  "$bin/replay" run "$work/t.trace" --config "$one" --set prefetch.mode=$mode --fidelity subcube --json "$work/one-rec.json" \
-    --quiet || fail "replay one pipeline ($mode)"
-  grep -q '"subcube_need": "recorded"' "$work/one-rec.json" || fail "$mode: $(field subcube_need "$work/one-rec.json")"
-  "$bin/replay" run "$work/t.trace" --config "$one" --set prefetch.mode=$mode --set segment_rows=100000 --fidelity subcube \
-    --json "$work/one-stream.json" --quiet || fail "replay one pipeline, stream ($mode)"
-  for f in cycles subcube_fills bank_rotations; do
-    [ "$(field $f "$work/one-rec.json")" = "$(field $f "$work/one-stream.json")" ] ||
-      fail "$mode $f: recorded $(field $f "$work/one-rec.json"), stream $(field $f "$work/one-stream.json")"
-  done
-done
+# the oracle prefetcher takes its Need(w) from the recorded lists too (tests/fidelity/subcube_need_test.cpp
+# holds both prefetchers' reports on the lists to the stream path's: equal with one pipeline)
+"$bin/replay" run "$work/t.trace" --config "$cfg" --set prefetch.mode=ORACLE --fidelity subcube --json "$work/oracle.json" \
+  --quiet || fail "replay (oracle)"
+grep -q '"subcube_need": "recorded"' "$work/oracle.json" || fail "oracle: $(field subcube_need "$work/oracle.json")"
 
 # the other levels do not read the lists: subcube_need is empty
 "$bin/replay" run "$work/t.trace" --config "$cfg" --fidelity analytic --json "$work/an.json" --quiet || fail "replay analytic"

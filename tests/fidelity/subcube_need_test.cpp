@@ -47,8 +47,12 @@ TEST(SubcubeNeed, RecordedListsAgreeWithTheStream) {
     testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
                                      testscene::make_path(scene.kind, scene.perspective, kEdge, 2, 40));
     testscene::copy_as_recorded(plain, with);
-    for (const char* name : {"paper-1-pipeline", "paper", "hbm2", "paper-no-postcache", "paper-blocking"}) {
-      const pb::MemoryConfig config = preset(name);
+    for (const char* preset_name : {"paper-1-pipeline", "paper-1-pipeline+oracle", "paper", "paper+oracle", "hbm2",
+                                    "paper-no-postcache", "paper-blocking"}) {
+      const std::string full = preset_name, base = full.substr(0, full.find('+'));
+      pb::MemoryConfig config = preset(base.c_str());
+      if (base != full) config.mutable_prefetch()->set_mode(pb::PrefetchConfig::ORACLE);  // Need(w) from the lists too
+      const char* name = preset_name;
       const pb::ReplayReport a = subcube(plain, config), b = subcube(with, config);
       const std::string where = std::string(name) + " on " + scene.name;
       EXPECT_EQ(a.subcube_need(), "computed from the sub-cube stream: the trace has no Need lists (recorded before format 1.2)")
