@@ -518,7 +518,7 @@ class FrameEngine {
                                                       s_.ports, s_.post_entries);
     main_reads_ += est.reads;
     // render cycles of steps [0, j): rounded once per unit, so the parts add up to the total
-    auto render_cycles = [&](uint64_t j) { return uint64_t(std::llround(double(j) * est.cycles_per_step)); };
+    auto render_cycles = [&](uint64_t j) { return round_half_up(double(j) * est.cycles_per_step); };
     Frozen fz;
     uint64_t c = start, j = 0;
     for (size_t e = 0; e < events_.size(); ++e) {
@@ -537,6 +537,13 @@ class FrameEngine {
     const uint64_t contention = render_cycles(L) - L;
     add_unit(u, T, fz, contention, L);
     return c;
+  }
+
+  // std::llround for 0 <= x < 2^63 without its libm call (once per event): the truncation and the
+  // difference x - t are exact there, so ties round up as llround's do.
+  static uint64_t round_half_up(double x) {
+    const uint64_t t = uint64_t(x);
+    return x - double(t) >= 0.5 ? t + 1 : t;
   }
 
   const double* step_of_slice(uint32_t slice) {
