@@ -3,7 +3,7 @@
 # tests' (issue 13 item 3; MODEL.md §8.1 states the bounds these figures support). Per (scene, preset)
 # it replays each level with `replay run --fidelity L --json` under /usr/bin/time and writes
 # docs/fidelity/presets.tsv (one row per scene, preset and fast level: process CPU ms per frame, trace
-# opening and checks included, for the level and for timing; cycles error and each stall cause's
+# opening and checks included (/usr/bin/time: 10 ms resolution), for the level and for timing; cycles error and each stall cause's
 # error, both in % of timing's cycles) and docs/fidelity/presets.md (the table and the worst case per
 # level and cause).
 #   scripts/fidelity_presets.sh [BUILD_DIR] [TRACE_DIR] [THREADS]
