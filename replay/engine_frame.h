@@ -625,7 +625,7 @@ class FrameEngine {
   uint32_t prefetched_ = 0;  // bank-space lead: work units [0, prefetched_) processed
   std::vector<SubcubeEvent> events_;  // sub-cube level: the current unit's first reads
   FirstTouchSteps first_touches_;
-  UnitReadMemo unit_reads_;  // sub-cube level: estimate_unit_reads per distinct input
+  UnitReadMemo unit_reads_;  // sub-cube level: the per-unit read estimate, one simulation per distinct input
   NeedListSteps need_steps_;
   double main_reads_ = 0, step_[3] = {0, 0, 0};
   bool have_step_ = false;

@@ -5,7 +5,7 @@
 //   - FirstTouchSteps: the unit's Need list in first-touch order, one event per distinct sub-cube at
 //     the lock-step step at which a pipeline first reads it (a sub-cube resolved once in a work unit
 //     keeps its assignment, MODEL.md §10 fact 3, so later reads change nothing but slot checks);
-//   - estimate_unit_reads: how many of the unit's 8-per-sample reads miss the post-caches and how
+//   - UnitReadMemo::estimate: how many of the unit's 8-per-sample reads miss the post-caches and how
 //     much the pipelines lose to read-port arbitration, from the sample step of the slice geometry.
 // Both cost per work unit and per first touch, never per sample.
 #pragma once
@@ -321,21 +321,9 @@ inline UnitReadEstimate simulate_unit_reads(const double step[3], bool have_step
   return e;
 }
 
-// The estimate of a unit of `samples` samples in `rows` rows (reads: over the whole unit).
-inline UnitReadEstimate estimate_unit_reads(const double step[3], bool have_step, uint64_t samples, uint64_t rows,
-                                            uint32_t pipelines_active, uint32_t ports, uint32_t post_entries) {
-  if (samples == 0) return {};
-  const uint32_t P = std::max(1u, pipelines_active);
-  const uint64_t row_len = std::max<uint64_t>(1, samples / std::max<uint64_t>(1, rows));
-  const uint64_t per_pipe = std::min<uint64_t>(kUnitSimSamples, (samples + P - 1) / P);
-  UnitReadEstimate e = simulate_unit_reads(step, have_step, row_len, per_pipe, P, ports, post_entries);
-  e.reads *= double(samples);
-  return e;
-}
-
-// estimate_unit_reads memoised on its exact inputs: in parallel projection every slice has the same
-// step and often the same row length, so a frame runs a handful of simulations instead of one per
-// work unit. The result for a key is the function's, so the memo changes no figure.
+// The estimate of a unit of `samples` samples in `rows` rows (reads: over the whole unit), memoised on
+// simulate_unit_reads' exact inputs: in parallel projection every slice has the same step and often
+// the same row length, so a frame runs a handful of simulations instead of one per work unit.
 class UnitReadMemo {
  public:
   UnitReadEstimate estimate(const double step[3], bool have_step, uint64_t samples, uint64_t rows,
