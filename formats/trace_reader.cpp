@@ -301,7 +301,9 @@ void TraceReader::read_frame_into(uint32_t frame, StreamSelection streams, Frame
   t.rows.clear();
   t.touches.clear();
   t.runs.clear();
-  t.has_subcubes = t.has_voxels = false;
+  t.need_units.clear();  // this path never reads the Need lists: a reused frame must not keep another's
+  t.need.clear();
+  t.has_subcubes = t.has_voxels = t.has_need = false;
   t.subcube_edge = 0;
   t.info = read_frame_info(frame);
   const Impl::FrameChunks& fc = r.frames[frame];

@@ -130,6 +130,9 @@ TEST(NeedLists, RecordedListsReadBackWithoutAStreamAndEqualTheStream) {
     const FrameTrace t = r.read_frame(f, StreamSelection{true, false});  // the stream reader skips the lists
     EXPECT_FALSE(t.has_need);
     expect_matches_stream(t, lists);
+    r.read_frame_into(f, StreamSelection{true, false}, lists);  // reusing the frame drops its lists
+    EXPECT_FALSE(lists.has_need);
+    EXPECT_TRUE(lists.need.empty() && lists.need_units.empty());
   }
   // read_frame_need_lists decompressed no stream chunk, only the lists (and the FRAME_INFO chunks)
   TraceReader fresh(path);
