@@ -143,7 +143,18 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
     w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
     if (frame.has_need) {
       if (!frame.has_subcubes) w.fail(place, "Need lists without the sub-cube stream (they ride in its chunk)");
-      validate_need_lists(frame, info, subcube_grid_count(w.header, frame.subcube_edge), w.path);
+      // The reader checks the lists' ids against the grid of the header's edge (it reads them without the
+      // stream, so it knows no other): without it, or with another, the file would be refused.
+      const pb::RendererSettings& r = w.header.renderer();
+      if (!r.has_subcube_edge())
+        w.fail(place, "renderer.subcube_edge: the frame carries Need lists but the header gives no sub-cube edge "
+                      "(readers check the lists' ids against it); set it to the frame's " +
+                          std::to_string(frame.subcube_edge));
+      if (r.subcube_edge() != frame.subcube_edge)
+        w.fail(place, "renderer.subcube_edge: the header's " + std::to_string(r.subcube_edge()) +
+                          " differs from the frame's subcube_edge " + std::to_string(frame.subcube_edge) +
+                          " (readers check the Need lists' ids against the header's)");
+      validate_need_lists(frame, info, subcube_grid_count(w.header, r.subcube_edge()), w.path);
       encode_need_lists(frame, w.need_raw);
     }
     if (frame.has_subcubes) {

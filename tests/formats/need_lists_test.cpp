@@ -4,6 +4,7 @@
 // damaged trailer caught, and one clear error per corruption mode.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iterator>
@@ -224,6 +225,51 @@ TEST(NeedLists, EveryCorruptionIsAClearError) {
   }
   TraceWriter w((tmp.path() / "ok.vtr").string(), header_for(kDims));
   EXPECT_NO_THROW(w.add_frame(good, nullptr));
+}
+
+// The reader checks Need-list ids against the header's renderer.subcube_edge, so the writer requires
+// it when a frame carries lists: without it the file would be written and then refused on read.
+TEST(NeedLists, TheWriterRequiresTheHeaderEdgeTheReaderChecksAgainst) {
+  FrameTrace t = known_frame();
+  compute_need_lists(t);
+  pb::TraceHeader no_edge = header_for(kDims);
+  no_edge.mutable_renderer()->clear_subcube_edge();
+  volmem::testing::TempDir tmp;
+  const std::string path = (tmp.path() / "no-edge.vtr").string();
+  try {
+    TraceWriter w(path, no_edge);
+    w.add_frame(t, nullptr);
+    w.finish();
+    FAIL() << "Need lists written under a header without renderer.subcube_edge";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 0: renderer.subcube_edge: "), std::string::npos) << e.what();
+    EXPECT_EQ(e.file(), path);
+  }
+  EXPECT_FALSE(std::filesystem::exists(path));  // nothing half-written is left behind
+  // The same frame without its lists is a valid trace under that header, and reads back.
+  FrameTrace plain = known_frame();
+  {
+    TraceWriter w(path, no_edge);
+    w.add_frame(plain, nullptr);
+    w.finish();
+  }
+  TraceReader r(path);
+  FrameTrace lists;
+  EXPECT_FALSE(r.read_frame_need_lists(0, lists));
+  EXPECT_EQ(r.read_frame(0, StreamSelection{true, false}).touches.size(), plain.touches.size());
+  // A header whose edge differs from the frame's is refused too, naming both edges.
+  pb::TraceHeader other = header_for(kDims);
+  other.mutable_renderer()->set_subcube_edge(8);
+  try {
+    TraceWriter w((tmp.path() / "other-edge.vtr").string(), other);
+    w.add_frame(t, nullptr);
+    FAIL() << "Need lists written under a header with another sub-cube edge";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("frame 0"), std::string::npos) << what;
+    EXPECT_NE(what.find("4"), std::string::npos) << what;
+    EXPECT_NE(what.find("8"), std::string::npos) << what;
+  }
 }
 
 }  // namespace
