@@ -32,8 +32,12 @@ std::vector<WorkUnit> make_work_units(const FrameTrace& frame, uint32_t segment_
     u.v_end = v1;
     u.row_begin = b;
     u.row_end = e;
-    u.rows = e - b;
-    for (uint32_t r = b; r < e; ++r) u.samples += frame.rows[r].sample_count;
+    // rows with samples only, as the FRAME_INFO summary and the Need lists count them (FORMAT.md §5): a
+    // row without samples reads nothing, and must not shorten the row length of the read estimate
+    for (uint32_t r = b; r < e; ++r) {
+      u.samples += frame.rows[r].sample_count;
+      u.rows += frame.rows[r].sample_count > 0;
+    }
     if (u.samples > 0) units.push_back(u);
   };
   if (segment_rows == 0) {

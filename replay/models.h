@@ -90,7 +90,7 @@ struct WorkUnit {
   uint32_t segment = 0;
   uint32_t v_begin = 0, v_end = 0;  // scanlines [v_begin, v_end) of the segment (whole slice: all)
   uint32_t row_begin = 0, row_end = 0;  // into FrameTrace::rows (both 0 when the rows are not decoded)
-  uint32_t rows = 0;                    // scanline rows of the unit (from the FRAME_INFO summary without rows)
+  uint32_t rows = 0;                    // rows with samples (from the FRAME_INFO summary without rows)
   uint64_t samples = 0;
   uint32_t need_unit = 0;               // its entry of FrameTrace::need_units (when the frame has Need lists)
 };

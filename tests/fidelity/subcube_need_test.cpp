@@ -125,6 +125,67 @@ TEST(SubcubeNeed, EventsFromTheListsMatchTheStreamsFirstTouches) {
   }
 }
 
+// The trace at `from` with a row without samples after every third row (same slice and scanline, as a
+// renderer that drops a terminated ray's row part may record it): the counts and hashes refilled by
+// the writer.
+void copy_with_empty_rows(const std::string& from, const std::string& to) {
+  TraceReader r(from);
+  TraceWriter w(to, r.header());
+  for (uint32_t f = 0; f < r.frame_count(); ++f) {
+    FrameTrace t = r.read_frame(f, StreamSelection{true, true});
+    std::vector<RowRecord> rows;
+    for (size_t i = 0; i < t.rows.size(); ++i) {
+      rows.push_back(t.rows[i]);
+      if (i % 3 != 2) continue;
+      RowRecord empty = t.rows[i];
+      empty.sample_count = 0;
+      empty.touch_begin += empty.touch_count;
+      empty.touch_count = 0;
+      empty.run_begin += empty.run_count;
+      empty.run_count = 0;
+      rows.push_back(empty);
+    }
+    t.rows = rows;
+    t.info.clear_row_count();
+    t.info.clear_subcube_hash();
+    t.info.clear_voxel_hash();
+    w.add_frame(t, nullptr);
+  }
+  w.finish();
+}
+
+// A row without samples is no row of a work unit on either path: the units from the stream and from the
+// FRAME_INFO summary agree on the rows (and so on the row length of the read estimate, MODEL.md §8), and
+// the replay is the one of the trace without those rows.
+TEST(SubcubeNeed, RowsWithoutSamplesAreNoRowsOfAUnit) {
+  volmem::testing::TempDir tmp;
+  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
+  const std::string plain = (tmp.path() / "plain.vtr").string(), holes = (tmp.path() / "holes.vtr").string(),
+                    recorded = (tmp.path() / "holes.recorded.vtr").string();
+  testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
+                                   testscene::make_path(testscene::PathKind::kOrbit, true, kEdge, 2, 40));
+  copy_with_empty_rows(plain, holes);
+  testscene::copy_as_recorded(holes, recorded);
+  {
+    TraceReader r(holes);
+    FrameTrace t = r.read_frame(0, StreamSelection{true, false});
+    ASSERT_GT(t.rows.size(), TraceReader(plain).read_frame(0, StreamSelection{true, false}).rows.size());
+    *t.info.mutable_summary() = compute_frame_summary(t, 0);
+    const std::vector<replay::WorkUnit> units = replay::make_work_units(t, 0),
+                                        from_summary = replay::make_work_units_from_summary(t);
+    ASSERT_EQ(units.size(), from_summary.size());
+    for (size_t w = 0; w < units.size(); ++w) EXPECT_EQ(units[w].rows, from_summary[w].rows) << "unit " << w;
+  }
+  for (const char* name : {"paper-1-pipeline", "paper"}) {
+    const pb::MemoryConfig config = preset(name);
+    const pb::ReplayReport base = subcube(plain, config), stream = subcube(holes, config),
+                           lists = subcube(recorded, config);
+    EXPECT_EQ(lists.subcube_need(), "recorded") << name;
+    EXPECT_EQ(stream.totals().SerializeAsString(), base.totals().SerializeAsString()) << name;
+    if (config.pipelines() == 1) EXPECT_EQ(lists.totals().SerializeAsString(), stream.totals().SerializeAsString()) << name;
+  }
+}
+
 TEST(SubcubeNeed, DemandFetchAndSegmentsKeepTheStream) {
   volmem::testing::TempDir tmp;
   const uint32_t dims[3] = {kEdge, kEdge, kEdge};
