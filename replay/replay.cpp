@@ -53,9 +53,54 @@ void describe_level(Fidelity f, const pb::MemoryConfig& c, const ChosenModels& m
   }
 }
 
+// Subcube level: where a frame's work units and Need(w) came from (MODEL.md §8 S1), and if not from the
+// recorded Need lists, why (the report's subcube_need says it).
+enum class NeedSource : uint8_t {
+  kStream,          // the config needs the stream (demand fetch, segments): the lists were not looked at
+  kRecorded,        // the recorded Need lists
+  kBeforeFormat12,  // the file predates the lists
+  kNoSummary,       // the frame has no FRAME_INFO summary, whose units the lists index
+  kSegmentSummary,  // its summary is cut for segments, the lists for slices
+  kNoLists,         // a 1.2 file whose writer left the lists out
+  kCount
+};
+
+// Reads frame f's recorded Need lists into ft when they can stand for its sub-cube stream; else says why
+// not, without reading the SUBCUBE chunk where the answer is known beforehand (the caller then reads the
+// stream through read_frame: the chunk is read and checked once).
+NeedSource read_recorded_need(const TraceReader& trace, uint32_t f, FrameTrace& ft) {
+  if (trace.header().format_minor() < 2) return NeedSource::kBeforeFormat12;  // 1.2: Need lists (FORMAT.md §3)
+  const pb::FrameInfo info = trace.read_frame_info(f);  // a small chunk: the stream's is the cost saved
+  if (!info.has_summary()) return NeedSource::kNoSummary;
+  if (info.summary().segment_rows() != 0) return NeedSource::kSegmentSummary;
+  return trace.read_frame_need_lists(f, ft) ? NeedSource::kRecorded : NeedSource::kNoLists;
+}
+
+// The report's subcube_need for a replay whose frames' sources are counted in `count`.
+std::string describe_need_sources(const uint32_t (&count)[size_t(NeedSource::kCount)], uint32_t frames,
+                                  const std::string& need_from_stream) {
+  auto n = [&](NeedSource s) { return count[size_t(s)]; };
+  if (n(NeedSource::kRecorded) == frames) return "recorded";
+  const std::string prefix = "computed from the sub-cube stream: ";
+  if (!need_from_stream.empty()) return prefix + need_from_stream;
+  if (n(NeedSource::kBeforeFormat12) == frames) return prefix + "the trace has no Need lists (recorded before format 1.2)";
+  std::string why;
+  auto add = [&](NeedSource s, const char* what) {
+    if (n(s) == 0) return;
+    why += (why.empty() ? "" : "; ") +
+           (n(s) == frames ? std::string("the trace has") : std::to_string(n(s)) + " of " + std::to_string(frames) + " frames have") +
+           what;
+  };
+  add(NeedSource::kNoLists, " no Need lists (the writer left them out)");
+  add(NeedSource::kNoSummary, " no FRAME_INFO summary (the Need lists' work units are its units)");
+  add(NeedSource::kSegmentSummary, " a FRAME_INFO summary cut for segments (the Need lists are cut for slices)");
+  return prefix + why;
+}
+
 struct FrameJob {
   FrameResult result;
-  bool need_recorded = false;  // subcube level: the frame's work units came from its recorded Need lists
+  NeedSource need = NeedSource::kStream;
+  bool need_recorded() const { return need == NeedSource::kRecorded; }
   std::exception_ptr error;
   bool done = false;
   float background[3] = {0, 0, 0};  // the trace's background colour, for the PNGs
@@ -289,14 +334,13 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     const uint32_t f = first + uint32_t(i);
     try {
       FrameTrace ft;
-      job.need_recorded = try_need && trace.read_frame_need_lists(f, ft) && ft.info.has_summary() &&
-                          ft.info.summary().segment_rows() == 0;
-      if (!job.need_recorded) ft = trace.read_frame(f, sel);
+      if (try_need) job.need = read_recorded_need(trace, f, ft);
+      if (!job.need_recorded()) trace.read_frame_into(f, sel, ft);
       FrameSetup s;
       s.frame = &ft;
       s.grid = grid;
       s.mem = mp;
-      s.units = job.need_recorded ? make_work_units_from_summary(ft) : make_work_units(ft, config.segment_rows());
+      s.units = job.need_recorded() ? make_work_units_from_summary(ft) : make_work_units(ft, config.segment_rows());
       s.pipelines = config.pipelines();
       s.ports = config.read_ports_per_unit();
       s.post_entries = config.post_cache().entries();  // the sub-cube level estimates their hits
@@ -372,17 +416,9 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
   r.set_volume_identity(volume_identity);
   describe_level(options.fidelity, config, models, &r);
   if (subcube_level) {
-    uint32_t recorded = 0;
-    for (const FrameJob& j : jobs) recorded += j.need_recorded;
-    if (recorded == frames)
-      r.set_subcube_need("recorded");
-    else if (!need_from_stream.empty())
-      r.set_subcube_need("computed from the sub-cube stream: " + need_from_stream);
-    else
-      r.set_subcube_need("computed from the sub-cube stream: " +
-                         (recorded == 0 ? std::string("the trace has no Need lists (recorded before format 1.2)")
-                                        : std::to_string(frames - recorded) + " of " + std::to_string(frames) +
-                                              " frames have no Need lists"));
+    uint32_t count[size_t(NeedSource::kCount)] = {};
+    for (const FrameJob& j : jobs) ++count[size_t(j.need)];
+    r.set_subcube_need(describe_need_sources(count, frames, need_from_stream));
   }
   r.set_frame_first(first);
   r.set_frame_count(frames);

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -55,7 +56,9 @@ TEST(SubcubeNeed, RecordedListsAgreeWithTheStream) {
       const char* name = preset_name;
       const pb::ReplayReport a = subcube(plain, config), b = subcube(with, config);
       const std::string where = std::string(name) + " on " + scene.name;
-      EXPECT_EQ(a.subcube_need(), "computed from the sub-cube stream: the trace has no Need lists (recorded before format 1.2)")
+      // a 1.2 file written without the summary (and without the lists): TheReportSaysWhyTheStreamWasReplayed
+      EXPECT_EQ(a.subcube_need(),
+                "computed from the sub-cube stream: the trace has no FRAME_INFO summary (the Need lists' work units are its units)")
           << where;
       EXPECT_EQ(b.subcube_need(), "recorded") << where;
       ASSERT_EQ(a.frames_size(), b.frames_size());
@@ -183,6 +186,88 @@ TEST(SubcubeNeed, RowsWithoutSamplesAreNoRowsOfAUnit) {
     EXPECT_EQ(lists.subcube_need(), "recorded") << name;
     EXPECT_EQ(stream.totals().SerializeAsString(), base.totals().SerializeAsString()) << name;
     if (config.pipelines() == 1) EXPECT_EQ(lists.totals().SerializeAsString(), stream.totals().SerializeAsString()) << name;
+  }
+}
+
+// The trace at `from` with each frame's summary and Need lists as `edit` leaves them (it receives the
+// frame decoded, without either).
+void copy_edited(const std::string& from, const std::string& to, const std::function<void(uint32_t, FrameTrace&)>& edit) {
+  TraceReader r(from);
+  TraceWriter w(to, r.header());
+  for (uint32_t f = 0; f < r.frame_count(); ++f) {
+    FrameTrace t = r.read_frame(f, StreamSelection{true, true});
+    t.info.clear_summary();
+    edit(f, t);
+    w.add_frame(t, nullptr);
+  }
+  w.finish();
+}
+
+// Why the stream was replayed, per frame: a file before 1.2, a 1.2 file whose writer left the lists out,
+// frames without a FRAME_INFO summary or with one cut for segments; and the SUBCUBE chunk is then read
+// once per frame (the lists are not looked for where the answer is known beforehand).
+TEST(SubcubeNeed, TheReportSaysWhyTheStreamWasReplayed) {
+  const pb::MemoryConfig config = preset("paper");
+  const std::string stream = "computed from the sub-cube stream: ";
+  auto replay = [&](const std::string& path, uint64_t* subcube_chunks_read) {
+    TraceReader reader(path);
+    replay::ReplayOptions o;
+    o.threads = 1;
+    o.fidelity = replay::Fidelity::kSubcube;
+    const pb::ReplayReport rep = replay::run_replay(reader, config, o);
+    *subcube_chunks_read = reader.counters().chunks_read[size_t(ChunkKind::kSubcube)].load();
+    return rep;
+  };
+  uint64_t reads = 0;
+  {
+    const std::string old = std::string(VOLMEM_SOURCE_DIR) + "/tests/data/ci/scene.trace";
+    const TraceReader r(old);
+    ASSERT_LT(r.header().format_minor(), 2u);
+    const pb::ReplayReport rep = replay(old, &reads);
+    EXPECT_EQ(rep.subcube_need(), stream + "the trace has no Need lists (recorded before format 1.2)");
+    EXPECT_EQ(reads, r.frame_count());
+  }
+  volmem::testing::TempDir tmp;
+  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
+  const std::string plain = (tmp.path() / "plain.vtr").string();
+  testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
+                                   testscene::make_path(testscene::PathKind::kOrbit, true, kEdge, 2, 40));
+  struct Case {
+    const char* name;
+    std::function<void(uint32_t, FrameTrace&)> edit;
+    std::string want;
+    uint64_t subcube_reads;  // of the 2 frames' SUBCUBE chunks
+  };
+  const Case cases[] = {
+      {"summary, no lists", [](uint32_t, FrameTrace& t) { *t.info.mutable_summary() = compute_frame_summary(t, 0); },
+       "the trace has no Need lists (the writer left them out)", 4},  // read for the lists, then the stream
+      {"lists, no summary", [](uint32_t, FrameTrace& t) { compute_need_lists(t); },
+       "the trace has no FRAME_INFO summary (the Need lists' work units are its units)", 2},
+      {"lists, summary cut for segments",
+       [](uint32_t, FrameTrace& t) {
+         *t.info.mutable_summary() = compute_frame_summary(t, 8);
+         compute_need_lists(t);
+       },
+       "the trace has a FRAME_INFO summary cut for segments (the Need lists are cut for slices)", 2},
+      {"frame 0 recorded, frame 1 without lists",
+       [](uint32_t f, FrameTrace& t) {
+         *t.info.mutable_summary() = compute_frame_summary(t, 0);
+         if (f == 0) compute_need_lists(t);
+       },
+       "1 of 2 frames have no Need lists (the writer left them out)", 3},
+      {"frame 0 recorded, frame 1 without a summary",
+       [](uint32_t f, FrameTrace& t) {
+         if (f == 0) *t.info.mutable_summary() = compute_frame_summary(t, 0);
+         compute_need_lists(t);
+       },
+       "1 of 2 frames have no FRAME_INFO summary (the Need lists' work units are its units)", 2},
+  };
+  for (const Case& c : cases) {
+    const std::string path = (tmp.path() / "edited.vtr").string();
+    copy_edited(plain, path, c.edit);
+    const pb::ReplayReport rep = replay(path, &reads);
+    EXPECT_EQ(rep.subcube_need(), stream + c.want) << c.name;
+    EXPECT_EQ(reads, c.subcube_reads) << c.name;
   }
 }
 
