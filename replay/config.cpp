@@ -180,10 +180,17 @@ void validate_memory_config(const pb::MemoryConfig& c, const std::string& source
   require(c.segment_rows() <= 1u << 24, source, "segment_rows", "must be <= 2^24");
 }
 
-uint64_t effective_bank_size_voxels(const pb::MemoryConfig& config, const uint32_t dims[3]) {
+uint32_t effective_segment_rows(uint32_t segment_rows, uint32_t slice_rows) {
+  return segment_rows > 0 && slice_rows > 0 && segment_rows >= slice_rows ? 0 : segment_rows;
+}
+
+uint64_t effective_bank_size_voxels(const pb::MemoryConfig& config, const uint32_t dims[3], uint32_t slice_rows) {
   if (config.cache().bank_size_voxels() != 0) return config.cache().bank_size_voxels();
   // Analytic bound (DESIGN §2.4): N^2 * 4n for whole slices, 3n * N * S_z for segments; N is the
-  // largest volume edge, rounded up to whole sub-cubes.
+  // largest volume edge, rounded up to whole sub-cubes. A segment at least as tall as the tallest slice
+  // is the whole slice (MODEL.md §1, §4): the slice rule, not 3n * N * S_z, which grows without bound
+  // with S_z (segment_rows 100000 on a 128^3 trace asked for a 153,600,000-voxel bank).
+  const uint32_t segment_rows_used = effective_segment_rows(config.segment_rows(), slice_rows);
   // Decision: S_z enters the segment bound as at least 2n rows. However few scanlines a segment has,
   // its strip still touches whole sub-cube layers (n voxels tall, plus the interpolation neighbour
   // layer), so 3n * N * S_z undersizes the banks for S_z < 2n: the extremes suite measured hazards at
@@ -191,8 +198,8 @@ uint64_t effective_bank_size_voxels(const pb::MemoryConfig& config, const uint32
   const uint64_t n = config.subcube_edge();
   uint64_t N = std::max({dims[0], dims[1], dims[2]});
   N = (N + n - 1) / n * n;
-  const uint64_t segment_rows = std::max<uint64_t>(config.segment_rows(), 2 * n);
-  uint64_t v = config.segment_rows() > 0 ? 3 * n * N * segment_rows : N * N * 4 * n;
+  const uint64_t segment_rows = std::max<uint64_t>(segment_rows_used, 2 * n);
+  uint64_t v = segment_rows_used > 0 ? 3 * n * N * segment_rows : N * N * 4 * n;
   const uint32_t percent = config.cache().bank_size_percent_of_bound();
   if (percent != 0) v = v * percent / 100;
   const uint64_t n3 = n * n * n;
@@ -207,10 +214,10 @@ uint32_t bits_for(uint64_t count) {  // bits needed to address `count` distinct 
 }
 }  // namespace
 
-pb::SramCost sram_cost(const pb::MemoryConfig& config, const uint32_t dims[3]) {
+pb::SramCost sram_cost(const pb::MemoryConfig& config, const uint32_t dims[3], uint32_t slice_rows) {
   pb::SramCost s;
   const uint64_t n = config.subcube_edge();
-  const uint64_t bank = effective_bank_size_voxels(config, dims);
+  const uint64_t bank = effective_bank_size_voxels(config, dims, slice_rows);
   const uint64_t slots = bank / (n * n * n);
   s.set_bank_voxels_total(bank);
   s.set_bank_voxels_per_unit(bank / 8);

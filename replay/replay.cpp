@@ -165,6 +165,19 @@ void add_frame_stats(pb::FrameStats* total, const pb::FrameStats& f) {
   total->set_max_unit_reads(std::max(total->max_unit_reads(), f.max_unit_reads()));
 }
 
+// Scanlines of the trace's tallest slice: the largest grid height its frames' FRAME_INFO give (small
+// chunks, every frame's whatever --frames selects, so a frame's figures do not depend on the range); 0
+// when a frame gives none (a renderer that records no slice geometry).
+static uint32_t tallest_slice_rows(const TraceReader& trace) {
+  uint32_t tallest = 0;
+  for (uint32_t f = 0; f < trace.frame_count(); ++f) {
+    const uint32_t rows = trace.read_frame_info(f).geometry().grid_height();
+    if (rows == 0) return 0;
+    tallest = std::max(tallest, rows);
+  }
+  return tallest;
+}
+
 void fill_common_report_fields(const TraceReader& trace, const pb::MemoryConfig& config, pb::ReplayReport* r) {
   r->set_tool_version(VOLMEM_VERSION);
   r->set_trace(trace.path());
@@ -187,18 +200,27 @@ void fill_common_report_fields(const TraceReader& trace, const pb::MemoryConfig&
     m->set_bank_filling("bank-space: following work units go into the writable bank until it is full");
 }
 
-pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& config, const ReplayOptions& options) {
+pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& requested, const ReplayOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
-  validate_memory_config(config, config.name().empty() ? "memory config" : "memory config " + config.name());
+  validate_memory_config(requested, requested.name().empty() ? "memory config" : "memory config " + requested.name());
   const pb::TraceHeader& h = trace.header();
   const std::string& path = trace.path();
   trace.require_intact();  // replaying part of a recording would silently report a different scene
+  // Segments at least as tall as the trace's tallest slice are its slices (MODEL.md §1, §4): the replay
+  // is the slice replay in every level (work units, bank, Need lists); the report echoes the config asked for.
+  pb::MemoryConfig config = requested;
+  if (requested.segment_rows() > 0)
+    config.set_segment_rows(effective_segment_rows(requested.segment_rows(), tallest_slice_rows(trace)));
+  auto fill_common = [&](pb::ReplayReport* r) {
+    fill_common_report_fields(trace, config, r);
+    *r->mutable_config() = requested;
+  };
   if (options.fidelity == Fidelity::kAnalytic) {
     if (options.profile)
       throw Error(path, "--profile", "not available at fidelity analytic (it estimates frame totals, not a "
                                      "timeline of work units); use timing, data or subcube");
     pb::ReplayReport r = estimate_analytic(trace, config, options);
-    fill_common_report_fields(trace, config, &r);
+    fill_common(&r);
     return r;
   }
   // The trace must match the machine the config describes.
@@ -411,7 +433,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
     if (j.error) std::rethrow_exception(j.error);
 
   pb::ReplayReport r;
-  fill_common_report_fields(trace, config, &r);
+  fill_common(&r);
   r.set_fidelity(fidelity_name(options.fidelity));
   r.set_volume_identity(volume_identity);
   describe_level(options.fidelity, config, models, &r);

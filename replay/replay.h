@@ -72,10 +72,18 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& co
 // the largest (frame and fps are the caller's: they are not sums).
 void add_frame_stats(pb::FrameStats* total, const pb::FrameStats& frame);
 
-// SRAM cost of a configuration for a volume of the given dimensions (DESIGN §2.4).
-pb::SramCost sram_cost(const pb::MemoryConfig& config, const uint32_t dims[3]);
+// SRAM cost of a configuration for a volume of the given dimensions (DESIGN §2.4); slice_rows as for
+// effective_bank_size_voxels.
+pb::SramCost sram_cost(const pb::MemoryConfig& config, const uint32_t dims[3], uint32_t slice_rows = 0);
 
-// Bank size actually used: cache.bank_size_voxels, or the analytic bound when that is 0.
-uint64_t effective_bank_size_voxels(const pb::MemoryConfig& config, const uint32_t dims[3]);
+// segment_rows as replayed on a trace whose tallest slice has slice_rows scanlines (0 = not known): a
+// segment at least that tall holds every row of its slice, so the work units are the slices (0,
+// MODEL.md §1); otherwise segment_rows itself.
+uint32_t effective_segment_rows(uint32_t segment_rows, uint32_t slice_rows);
+
+// Bank size actually used: cache.bank_size_voxels, or the analytic bound when that is 0 (MODEL.md §4),
+// for the segments effective_segment_rows(segment_rows, slice_rows) leaves (slice_rows: scanlines of the
+// trace's tallest slice, 0 = not known: the segment bound as asked).
+uint64_t effective_bank_size_voxels(const pb::MemoryConfig& config, const uint32_t dims[3], uint32_t slice_rows = 0);
 
 }  // namespace volmem::replay

@@ -44,8 +44,10 @@ TEST(AnalyticSummary, RecordedAndComputedOnTheFlyAgree) {
                                    testscene::make_path(testscene::PathKind::kOrbit, true, kEdge, 2, 40));
   copy_with_summary(plain, with, 0);
   for (const char* preset : {"paper", "paper-no-prefetch", "paper-blocking", "ddr4-3200", "paper-segments-128"}) {
-    const pb::MemoryConfig config = replay::load_memory_config(
+    pb::MemoryConfig config = replay::load_memory_config(
         std::string(VOLMEM_SOURCE_DIR) + "/configs/memory/" + preset + ".pbtxt", {});
+    // 128 rows would be the whole slice of these 40-row grids, which replays as segment_rows 0 (MODEL.md §1)
+    if (config.segment_rows() > 0) config.set_segment_rows(16);
     const pb::ReplayReport a = analytic(plain, config), b = analytic(with, config);
     EXPECT_EQ(a.analytic_summary().rfind("computed on the fly: the trace has no FRAME_INFO summary", 0), 0u)
         << preset << ": " << a.analytic_summary();

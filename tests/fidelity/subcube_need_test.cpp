@@ -281,8 +281,16 @@ TEST(SubcubeNeed, DemandFetchAndSegmentsKeepTheStream) {
   const pb::ReplayReport none = subcube(with, preset("paper-no-prefetch"));
   EXPECT_EQ(none.subcube_need(), "computed from the sub-cube stream: demand fetch (prefetch NONE) replays every row touch");
   EXPECT_EQ(none.totals().SerializeAsString(), subcube(plain, preset("paper-no-prefetch")).totals().SerializeAsString());
-  const pb::ReplayReport seg = subcube(with, preset("paper-segments-128"));
-  EXPECT_EQ(seg.subcube_need().rfind("computed from the sub-cube stream: segment_rows is ", 0), 0u) << seg.subcube_need();
+  pb::MemoryConfig segments = preset("paper-segments-128");
+  segments.set_segment_rows(16);  // these grids are 40 rows tall
+  const pb::ReplayReport seg = subcube(with, segments);
+  EXPECT_EQ(seg.subcube_need().rfind("computed from the sub-cube stream: segment_rows is 16", 0), 0u) << seg.subcube_need();
+  // a segment at least as tall as the slice is the slice (MODEL.md §1): the lists serve, and the replay is
+  // the slice replay
+  const pb::ReplayReport whole = subcube(with, preset("paper-segments-128")), slices = subcube(with, preset("paper"));
+  EXPECT_EQ(whole.subcube_need(), "recorded");
+  EXPECT_EQ(whole.totals().SerializeAsString(), slices.totals().SerializeAsString());
+  EXPECT_EQ(whole.config().segment_rows(), 128u);  // the config asked for is echoed
 }
 
 }  // namespace

@@ -106,6 +106,18 @@ TEST(ReplayConfig, EveryPresetLoadsAndValidates) {
   EXPECT_EQ(replay::effective_bank_size_voxels(paper, d128), 128ull * 128 * 16);
   const pb::MemoryConfig seg = replay::load_memory_config(preset("paper-segments-128"), {});
   EXPECT_EQ(replay::effective_bank_size_voxels(seg, d512), 3ull * 4 * 512 * 128);
+  // A segment at least as tall as the tallest slice is the slice (MODEL.md §4): the slice rule, however
+  // tall the segment; one row shorter it is a segment; an unknown slice height keeps the segment rule.
+  EXPECT_EQ(replay::effective_bank_size_voxels(seg, d128, 128), 128ull * 128 * 16);
+  EXPECT_EQ(replay::effective_bank_size_voxels(seg, d128, 129), 3ull * 4 * 128 * 128);
+  EXPECT_EQ(replay::effective_bank_size_voxels(seg, d128, 0), 3ull * 4 * 128 * 128);
+  pb::MemoryConfig tall = seg;
+  tall.set_segment_rows(100000);
+  EXPECT_EQ(replay::effective_bank_size_voxels(tall, d128, 128), 128ull * 128 * 16);
+  EXPECT_EQ(replay::sram_cost(tall, d128, 128).bank_voxels_total(), 128ull * 128 * 16);
+  EXPECT_EQ(replay::effective_segment_rows(128, 128), 0u);
+  EXPECT_EQ(replay::effective_segment_rows(127, 128), 127u);
+  EXPECT_EQ(replay::effective_segment_rows(128, 0), 128u);
 }
 
 TEST(ReplayConfig, ErrorsNameFileLineAndField) {
