@@ -125,8 +125,17 @@ std::unique_ptr<IPrefetcher> make_prefetch_geometric(const GridInfo& grid, const
 // the sub-cubes the part of slice `slice` with scanlines [v_begin, v_end) can touch, sorted by the
 // grid row, then the grid column where the sub-cube's centre projects. Throws volmem::Error if the
 // geometry is incomplete.
+// How geometric_need() took its decisions (for tests: the fast path must be the one that runs): per
+// sub-cube column near the rectangle, the overlap test and the a-range either from the affine values or
+// by the definition (exact_column: a value too close to its threshold, or a scan whose tolerances are
+// too loose to be usable at all); per listed sub-cube, its centre's grid row and column likewise.
+struct GeometricScanCounts {
+  uint64_t columns_affine = 0, columns_exact = 0;
+  uint64_t keys_affine = 0, keys_exact = 0;  // keys of the affinely decided columns only
+  bool scan_usable = false;                  // the last scan's affine form was usable
+};
 std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
-                                     uint32_t v_begin, uint32_t v_end);
+                                     uint32_t v_begin, uint32_t v_end, GeometricScanCounts* counts = nullptr);
 // The same scan over the whole sub-cube column grid (geometric_need() scans only the columns near the
 // work unit's rectangle): the plain form its fast one is tested against.
 std::vector<uint64_t> geometric_need_whole_grid(const GridInfo& grid, const pb::SliceGeometry& geometry,

@@ -256,15 +256,19 @@ class AffineScan {
     col0_ = P.W / 2.0 + cs * dot3(base, P.u);
     const int axes[3] = {a, b, c};  // row_[k], col_[k]: per unit of the index along axes[k]
     for (int k = 0; k < 3; ++k) row_[k] = rs * n * P.v[axes[k]], col_[k] = cs * n * P.u[axes[k]];
-    // Tolerances: 1e-9 of the largest magnitude each evaluation meets over the grid.
+    // Tolerances: 1e-9 of the largest magnitude each evaluation meets over the grid. p_a never meets the
+    // eye; U and V meet it as p - eye, scaled by `scale` (1/d in perspective) like everything else in
+    // them, so the eye weighs |eye| * scale there: an unscaled |eye| made a far eye (1e5 voxels away) look
+    // unsafe and sent every column to the definition.
     const double span_b = double(grid.grid[b]) * n + n + 2, span_c = double(grid.grid[c]) * n + n + 2;
-    auto tol_of = [&](const Affine& q) {
-      return 1e-9 * (1 + std::fabs(q.q0) + std::fabs(q.qb) * span_b + std::fabs(q.qc) * span_c +
-                     std::fabs(P.eye[0]) + std::fabs(P.eye[1]) + std::fabs(P.eye[2]) + std::fabs(s.h));
+    const double eye = std::fabs(P.eye[0]) + std::fabs(P.eye[1]) + std::fabs(P.eye[2]);
+    auto tol_of = [&](const Affine& q, double eye_weight) {
+      return 1e-9 * (1 + std::fabs(q.q0) + std::fabs(q.qb) * span_b + std::fabs(q.qc) * span_c + eye_weight +
+                     std::fabs(s.h));
     };
-    a_tol_ = tol_of(pa_);
-    uv_tol_ = std::max(tol_of(U_), tol_of(V_)) + 1e-9 * (std::fabs(s.u_lo) + std::fabs(s.u_hi) + std::fabs(s.v_lo) +
-                                                           std::fabs(s.v_hi) + s.slack);
+    a_tol_ = tol_of(pa_, 0);
+    uv_tol_ = std::max(tol_of(U_, eye * s.scale), tol_of(V_, eye * s.scale)) +
+              1e-9 * (std::fabs(s.u_lo) + std::fabs(s.u_hi) + std::fabs(s.v_lo) + std::fabs(s.v_hi) + s.slack);
     const double span_a = double(grid.grid[a]) * n + n;
     key_tol_ = 1e-9 * (1 + std::fabs(row0_) + std::fabs(col0_) +
                        (std::fabs(row_[0]) + std::fabs(col_[0])) * span_a / n +
@@ -275,7 +279,8 @@ class AffineScan {
   }
   bool usable() const { return usable_; }
 
-  void column(uint32_t ib, uint32_t ic, std::vector<Keyed>& found) const {
+  // counts: one increment per decision (GeometricScanCounts, models.h).
+  void column(uint32_t ib, uint32_t ic, std::vector<Keyed>& found, GeometricScanCounts& counts) const {
     const double pb = ib * s_.n, pc = ic * s_.n;
     const double U = U_.at(pb, pc), V = V_.at(pb, pc);
     const double umin = U + u_off_[0], umax = U + u_off_[1], vmin = V + v_off_[0], vmax = V + v_off_[1];
@@ -283,13 +288,22 @@ class AffineScan {
                          (s_.v_hi + s_.slack) - vmin};
     bool out = false, unsure = false;
     for (double x : t) out |= x < -uv_tol_, unsure |= std::fabs(x) <= uv_tol_;
-    if (out) return;  // a clear miss: exact_column rejects it too
-    if (unsure) return exact_column(grid_, s_, ib, ic, found);
+    if (out) {  // a clear miss: exact_column rejects it too
+      ++counts.columns_affine;
+      return;
+    }
+    if (unsure) {
+      ++counts.columns_exact;
+      return exact_column(grid_, s_, ib, ic, found);
+    }
     const double A = pa_.at(pb, pc);
     const double lo_arg = A + a_off_[0] - Scan::kEps, hi_arg = A + a_off_[1] + Scan::kEps;
     if (!(std::fabs(lo_arg) < 1e14) || !(std::fabs(hi_arg) < 1e14) || near_integer(lo_arg, a_tol_) ||
-        near_integer(hi_arg, a_tol_))
+        near_integer(hi_arg, a_tol_)) {
+      ++counts.columns_exact;
       return exact_column(grid_, s_, ib, ic, found);
+    }
+    ++counts.columns_affine;
     const int a = s_.a;
     const double vox_lo = floor_of(lo_arg), vox_hi = floor_of(hi_arg) + 1;
     const double limit = double(grid_.dims[a]) - 1;
@@ -305,8 +319,10 @@ class AffineScan {
       const double row = row_bc + row_[0] * double(ia), col = col_bc + col_[0] * double(ia);
       if (!(std::fabs(row) < 1e14) || !(std::fabs(col) < 1e14) || near_integer(row, key_tol_) ||
           near_integer(col, key_tol_)) {
+        ++counts.keys_exact;
         found.push_back(centre_key(grid_, s_, idx));
       } else {
+        ++counts.keys_affine;
         found.push_back({int64_t(floor_of(row)), int64_t(floor_of(col)), subcube_id(grid_, idx)});
       }
     }
@@ -336,7 +352,7 @@ class AffineScan {
 // whole_grid: the definition over every column (the plain form); otherwise only the columns near the
 // rectangle (column_range), each by AffineScan — the same list, bit for bit.
 std::vector<uint64_t> scan_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
-                                uint32_t v_begin, uint32_t v_end, bool whole_grid) {
+                                uint32_t v_begin, uint32_t v_end, bool whole_grid, GeometricScanCounts& counts) {
   std::vector<uint64_t> out;
   if (v_begin >= v_end) return out;
   const Scan s = scan_setup(grid, geometry, slice, v_begin, v_end);
@@ -349,10 +365,15 @@ std::vector<uint64_t> scan_need(const GridInfo& grid, const pb::SliceGeometry& g
     cols = column_range(grid, s.P, s.d, s.scale, s.b, s.c, {s.u_lo - s.slack, s.u_hi + s.slack},
                         {s.v_lo - s.slack, s.v_hi + s.slack});
     const AffineScan fast(grid, s);
+    counts.scan_usable = fast.usable();
     for (uint32_t ib = cols.lo[0]; ib < cols.hi[0]; ++ib)
       for (uint32_t ic = cols.lo[1]; ic < cols.hi[1]; ++ic) {
-        if (fast.usable()) fast.column(ib, ic, found);
-        else exact_column(grid, s, ib, ic, found);
+        if (fast.usable()) {
+          fast.column(ib, ic, found, counts);
+        } else {
+          ++counts.columns_exact;
+          exact_column(grid, s, ib, ic, found);
+        }
       }
   }
   sort_by_row_then_column(found);
@@ -364,13 +385,23 @@ std::vector<uint64_t> scan_need(const GridInfo& grid, const pb::SliceGeometry& g
 }  // namespace
 
 std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
-                                     uint32_t v_begin, uint32_t v_end) {
-  return scan_need(grid, geometry, slice, v_begin, v_end, false);
+                                     uint32_t v_begin, uint32_t v_end, GeometricScanCounts* counts) {
+  GeometricScanCounts local;  // the caller's, added to at the end: no shared state between threads
+  std::vector<uint64_t> out = scan_need(grid, geometry, slice, v_begin, v_end, false, local);
+  if (counts) {
+    counts->columns_affine += local.columns_affine;
+    counts->columns_exact += local.columns_exact;
+    counts->keys_affine += local.keys_affine;
+    counts->keys_exact += local.keys_exact;
+    counts->scan_usable = local.scan_usable;
+  }
+  return out;
 }
 
 std::vector<uint64_t> geometric_need_whole_grid(const GridInfo& grid, const pb::SliceGeometry& geometry,
                                                 uint32_t slice, uint32_t v_begin, uint32_t v_end) {
-  return scan_need(grid, geometry, slice, v_begin, v_end, true);
+  GeometricScanCounts unused;
+  return scan_need(grid, geometry, slice, v_begin, v_end, true, unused);
 }
 
 namespace {

@@ -471,6 +471,81 @@ TEST(ReplayGeometric, RestrictedScanEqualsTheWholeGridScan) {
   EXPECT_GT(cut, 0u) << "some work units lie outside the volume";
 }
 
+// A geometry looking at the centre of a volume of dims from `distance` voxels away along dir, its
+// field of view just covering the volume's bounding sphere.
+pb::SliceGeometry looking_at(const uint32_t dims[3], const double dir_in[3], double distance, uint32_t grid_edge) {
+  double dir[3] = {dir_in[0], dir_in[1], dir_in[2]}, up[3] = {0, 0, 1};
+  auto normalise = [](double* v) {
+    const double l = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int i = 0; i < 3; ++i) v[i] /= l;
+  };
+  normalise(dir);
+  double u[3] = {dir[1] * up[2] - dir[2] * up[1], dir[2] * up[0] - dir[0] * up[2], dir[0] * up[1] - dir[1] * up[0]};
+  normalise(u);
+  double v[3] = {u[1] * dir[2] - u[2] * dir[1], u[2] * dir[0] - u[0] * dir[2], u[0] * dir[1] - u[1] * dir[0]};
+  normalise(v);
+  const double radius = 0.5 * std::sqrt(double(dims[0]) * dims[0] + double(dims[1]) * dims[1] + double(dims[2]) * dims[2]);
+  pb::SliceGeometry geo;
+  for (int i = 0; i < 3; ++i) {
+    geo.add_eye(0.5 * dims[i] - distance * dir[i]);
+    geo.add_view_dir(dir[i]);
+    geo.add_u_axis(u[i]);
+    geo.add_v_axis(v[i]);
+  }
+  geo.set_grid_width(grid_edge);
+  geo.set_grid_height(grid_edge);
+  geo.set_perspective(true);
+  geo.set_tan_half_fov(radius / distance);
+  geo.set_first_slice_depth(distance - radius);
+  geo.set_slice_spacing(1);
+  return geo;
+}
+
+// The fast path is the one that runs: geometric_need() takes its decisions from the affine values for
+// almost every column and sub-cube centre, on ordinary views and on a large grid seen from far away
+// (where the tolerances, scaled by the coordinates' magnitudes, are largest), and still gives the
+// whole-grid scan's list. RestrictedScanEqualsTheWholeGridScan alone would pass with no fast path.
+TEST(ReplayGeometric, TheAffinePathTakesMostDecisions) {
+  struct Case {
+    const char* name;
+    uint32_t dims[3];
+    double distance;
+    uint32_t grid_edge, slice_step;
+  };
+  const Case cases[] = {{"64^3 at 2 volume edges", {64, 64, 64}, 128, 64, 5},
+                        {"256^3 at 1e5 voxels", {256, 256, 256}, 1e5, 128, 37},
+                        {"256^3 at 1e6 voxels", {256, 256, 256}, 1e6, 128, 37},
+                        {"2048^3 at 2 volume edges", {2048, 2048, 2048}, 4096, 256, 1100},
+                        {"2048^3 at 1e6 voxels", {2048, 2048, 2048}, 1e6, 256, 1100}};
+  const double dirs[3][3] = {{0.3, 0.4, 0.866}, {1, 0.2, 0.1}, {-0.5, 0.7, -0.5}};
+  for (const Case& c : cases) {
+    replay::GridInfo g;
+    g.n = 4;
+    for (int a = 0; a < 3; ++a) g.dims[a] = c.dims[a], g.grid[a] = (g.dims[a] + g.n - 1) / g.n;
+    replay::GeometricScanCounts counts;
+    uint64_t listed = 0;
+    for (const double* dir : dirs) {
+      const pb::SliceGeometry geo = looking_at(c.dims, dir, c.distance, c.grid_edge);
+      const uint32_t slices = uint32_t(std::sqrt(3.0) * c.dims[0]);
+      for (uint32_t slice = c.slice_step / 2; slice < slices; slice += c.slice_step) {
+        const std::vector<uint64_t> fast = replay::geometric_need(g, geo, slice, 0, c.grid_edge, &counts);
+        EXPECT_TRUE(counts.scan_usable) << c.name << " slice " << slice;
+        if (g.grid[0] <= 64)  // the whole-grid scan of a 512^2-column grid is too slow to run per slice
+          ASSERT_EQ(fast, replay::geometric_need_whole_grid(g, geo, slice, 0, c.grid_edge)) << c.name << " slice " << slice;
+        listed += fast.size();
+      }
+    }
+    const double columns = double(counts.columns_affine + counts.columns_exact),
+                 keys = double(counts.keys_affine + counts.keys_exact);
+    std::printf("%s: %llu of %.0f columns and %llu of %.0f centres decided affinely, %llu listed\n", c.name,
+                (unsigned long long)counts.columns_affine, columns, (unsigned long long)counts.keys_affine, keys,
+                (unsigned long long)listed);
+    EXPECT_GT(listed, 1000u) << c.name << ": the views must see the volume";
+    EXPECT_GE(double(counts.columns_affine), 0.95 * columns) << c.name;
+    EXPECT_GE(double(counts.keys_affine), 0.95 * keys) << c.name;
+  }
+}
+
 }  // namespace
 }  // namespace volmem
 
