@@ -29,7 +29,7 @@ static_assert(nf::kEntryLast == pb::NeedLists::kEntryLastFieldNumber);
 static_assert(nf::kEntryLast <= trace_detail::wire::Message::kMaxField);
 
 // Per sub-cube id: the unit that last listed it (stamp) and its entry there. Flat arrays when the grid
-// is small enough (at most 2^26 sub-cubes, 512 MiB), else a hash map (grids far beyond what volmem
+// is small enough (at most 2^26 sub-cubes of 12 bytes, 768 MiB), else a hash map (grids far beyond what volmem
 // renders), as frame_summary.cpp's NeedHistory.
 class UnitStamps {
  public:

@@ -247,7 +247,11 @@ class TraceFile:
 
     def _decompress(self, c: ChunkInfo, stored: bytes) -> bytes:
         try:
-            raw = self._dctx.decompress(stored, max_output_size=c.raw_bytes)
+            # One zstd frame is the payload; a SUBCUBE payload may be followed by the Need lists'
+            # skippable frame (format 1.2, FORMAT.md §5), which this reader does not read: the extra
+            # data is allowed explicitly, since python-zstandard plans to change that default.
+            raw = self._dctx.decompress(stored, max_output_size=c.raw_bytes, read_across_frames=False,
+                                        allow_extra_data=True)
         except zstandard.ZstdError as e:
             self._fail(c.ordinal, c.frame, f"zstd: {e}")
         if len(raw) != c.raw_bytes:

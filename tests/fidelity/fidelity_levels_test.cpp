@@ -136,10 +136,11 @@ TEST_F(FidelityLevels, DataImageIsTheSameWithAndWithoutTheVolumeCopy) {
       const std::string what = trace + " " + (sets.empty() ? "paper" : sets[0]);
       EXPECT_EQ(rep[0].totals().hazards(), rep[1].totals().hazards()) << what;
       EXPECT_EQ(rep[0].image().differing_pixels(), rep[1].image().differing_pixels()) << what;
-      if (rep[1].totals().hazards() == 0) EXPECT_EQ(rep[1].image().differing_pixels(), 0u) << what;
+      if (rep[1].totals().hazards() == 0) { EXPECT_EQ(rep[1].image().differing_pixels(), 0u) << what; }
       const bool hazardous = rep[1].totals().hazards() > 0;
-      if (sets.size() > 1 || (sets.size() == 1 && sets[0].find("bank_size") != std::string::npos))
+      if (sets.size() > 1 || (sets.size() == 1 && sets[0].find("bank_size") != std::string::npos)) {
         EXPECT_TRUE(hazardous) << what << ": undersized banks without hazards";
+      }
       bool corrupted = false;
       for (int f = 0; f < rep[1].frames_size(); ++f) {
         char name[32];
@@ -150,7 +151,7 @@ TEST_F(FidelityLevels, DataImageIsTheSameWithAndWithoutTheVolumeCopy) {
         if (sets.empty()) correct[name] = b;
         else corrupted |= b != correct[name];
       }
-      if (hazardous) EXPECT_TRUE(corrupted) << what << ": hazards must corrupt the image";
+      if (hazardous) { EXPECT_TRUE(corrupted) << what << ": hazards must corrupt the image"; }
       ++n;
     }
   }

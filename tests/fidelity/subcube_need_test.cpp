@@ -113,11 +113,11 @@ TEST(SubcubeNeed, EventsFromTheListsMatchTheStreamsFirstTouches) {
           const uint64_t want = step_of.at(b[i].id);
           same += want == b[i].step;
           off += want > b[i].step ? want - b[i].step : b[i].step - want;
-          if (P == 1) EXPECT_EQ(a[i].id, b[i].id) << scene.name << " unit " << w;
+          if (P == 1) { EXPECT_EQ(a[i].id, b[i].id) << scene.name << " unit " << w; }
         }
         events += b.size();
       }
-      if (P == 1) EXPECT_EQ(same, events) << scene.name;
+      if (P == 1) { EXPECT_EQ(same, events) << scene.name; }
       // measured on these scenes: at P = 2 97.7-99.8 % of the steps exact, mean |error| <= 0.05 steps;
       // at P = 4 94.0-99.6 %, mean <= 0.14 steps (the interpolated later-chunk reads)
       EXPECT_GE(double(same), (P == 2 ? 0.97 : 0.93) * double(events)) << scene.name << " P " << P;
@@ -185,7 +185,9 @@ TEST(SubcubeNeed, RowsWithoutSamplesAreNoRowsOfAUnit) {
                            lists = subcube(recorded, config);
     EXPECT_EQ(lists.subcube_need(), "recorded") << name;
     EXPECT_EQ(stream.totals().SerializeAsString(), base.totals().SerializeAsString()) << name;
-    if (config.pipelines() == 1) EXPECT_EQ(lists.totals().SerializeAsString(), stream.totals().SerializeAsString()) << name;
+    if (config.pipelines() == 1) {
+      EXPECT_EQ(lists.totals().SerializeAsString(), stream.totals().SerializeAsString()) << name;
+    }
   }
 }
 

@@ -370,7 +370,7 @@ TEST(ReplayModels, EveryRowBuildsItsKind) {
     EXPECT_NE(m.chosen, nullptr);
     EXPECT_EQ(m.make_rdram != nullptr, m.kind == replay::ModelKind::kRdram);
     EXPECT_EQ(m.make_prefetcher != nullptr, m.kind == replay::ModelKind::kPrefetcher);
-    if (m.kind == replay::ModelKind::kPostCache) EXPECT_NE(m.post_cache, replay::PostCacheKind::kNone);
+    if (m.kind == replay::ModelKind::kPostCache) { EXPECT_NE(m.post_cache, replay::PostCacheKind::kNone); }
   }
 }
 
@@ -530,8 +530,9 @@ TEST(ReplayGeometric, TheAffinePathTakesMostDecisions) {
       for (uint32_t slice = c.slice_step / 2; slice < slices; slice += c.slice_step) {
         const std::vector<uint64_t> fast = replay::geometric_need(g, geo, slice, 0, c.grid_edge, &counts);
         EXPECT_TRUE(counts.scan_usable) << c.name << " slice " << slice;
-        if (g.grid[0] <= 64)  // the whole-grid scan of a 512^2-column grid is too slow to run per slice
+        if (g.grid[0] <= 64) {  // the whole-grid scan of a 512^2-column grid is too slow to run per slice
           ASSERT_EQ(fast, replay::geometric_need_whole_grid(g, geo, slice, 0, c.grid_edge)) << c.name << " slice " << slice;
+        }
         listed += fast.size();
       }
     }
