@@ -102,6 +102,36 @@ void compute_need_lists(FrameTrace& t) {
   t.has_need = true;
 }
 
+namespace {
+// The FRAME_INFO summary when it is cut for slices (the Need lists' work units), else null.
+const pb::FrameSummary* slice_summary(const pb::FrameInfo& info) {
+  return info.has_summary() && info.summary().segment_rows() == 0 ? &info.summary() : nullptr;
+}
+}  // namespace
+
+void check_need_counts(uint64_t units, uint64_t entries, const pb::FrameInfo& info, const std::string& file) {
+  auto fail = [&](const char* field, const std::string& problem) {
+    throw Error(file, "frame " + std::to_string(info.frame()) + ": need." + field, problem);
+  };
+  if (const pb::FrameSummary* s = slice_summary(info)) {
+    if (units != summary_unit_count(*s))
+      fail("unit_slice", std::to_string(units) + " work units, the FRAME_INFO summary has " +
+                             std::to_string(summary_unit_count(*s)));
+    uint64_t need = 0;
+    for (uint32_t n : s->unit_need()) need += n;
+    if (entries != need)
+      fail("unit_entries", std::to_string(entries) + " entries, the FRAME_INFO summary's unit_need sums to " +
+                               std::to_string(need));
+    return;
+  }
+  // without a summary, the frame's counts bound them: a unit has a row, an entry is a distinct touch of its unit
+  if (units > info.row_count())
+    fail("unit_slice", std::to_string(units) + " work units, the frame has " + std::to_string(info.row_count()) + " rows");
+  if (info.has_subcube_touch_count() && entries > info.subcube_touch_count())
+    fail("unit_entries", std::to_string(entries) + " entries, the frame has " +
+                             std::to_string(info.subcube_touch_count()) + " sub-cube touches");
+}
+
 void validate_need_lists(const FrameTrace& t, const pb::FrameInfo& info, uint64_t subcube_count,
                          const std::string& file) {
   // The place is built only on failure: this runs per entry on every read.
@@ -111,11 +141,9 @@ void validate_need_lists(const FrameTrace& t, const pb::FrameInfo& info, uint64_
     if (unit >= 0) where = " (work unit " + std::to_string(unit) + (entry >= 0 ? ", entry " + std::to_string(entry) : "") + ")";
     throw Error(file, "frame " + std::to_string(info.frame()) + ": need." + field, problem + where);
   };
-  const pb::FrameSummary* s = info.has_summary() && info.summary().segment_rows() == 0 ? &info.summary() : nullptr;
+  const pb::FrameSummary* s = slice_summary(info);
   const uint64_t units = t.need_units.size();
-  if (s && units != summary_unit_count(*s))
-    fail("unit_slice", std::to_string(units) + " work units, the FRAME_INFO summary has " +
-                           std::to_string(summary_unit_count(*s)));
+  check_need_counts(units, t.need.size(), info, file);
   std::vector<uint32_t> seen(subcube_count <= (uint64_t(1) << 26) ? size_t(subcube_count) : 0, 0);
   std::unordered_map<uint64_t, uint32_t> seen_hashed;
   uint64_t entries = 0;
@@ -223,11 +251,40 @@ void encode_need_lists(const FrameTrace& t, std::string& out) {
   }
 }
 
-const char* decode_need_lists(Bytes bytes, FrameTrace& t, uint32_t* frame) {
+namespace {
+
+// Calls f(v) for each varint of a column, in order (one tight loop per column: the four entry
+// columns are decoded one after the other, not interleaved). Message::parse checked the column
+// well-formed: no varint runs past its part's end.
+template <class F>
+void for_each_varint(const wire::Column& c, F&& f) {
+  for (const auto& [begin, end] : c.parts) {
+    const uint8_t* p = begin;
+    while (p < end) {
+      uint64_t v = *p++;
+      if (v >= 0x80) {  // most values of the lists are one byte
+        v &= 0x7f;
+        int shift = 7;
+        uint8_t b;
+        do {
+          b = *p++;
+          if (shift < 64) v |= uint64_t(b & 0x7f) << shift;
+          shift += 7;
+        } while (b & 0x80);
+      }
+      f(v);
+    }
+  }
+}
+
+}  // namespace
+
+const char* decode_need_lists(Bytes bytes, const pb::FrameInfo& info, const std::string& file, FrameTrace& t,
+                              uint64_t* frame) {
   wire::Message m;
   const uint8_t* p = reinterpret_cast<const uint8_t*>(bytes.data);
   if (const char* why = m.parse(p, p + bytes.size)) return why;
-  *frame = uint32_t(m.scalar[nf::kFrame]);
+  *frame = m.scalar[nf::kFrame];
   if (m.scalar[nf::kSegmentRows] != 0) return "segment_rows is not 0 (this reader reads Need lists cut for slices)";
   const uint64_t units = m.column[nf::kUnitSlice].count, entries = m.column[nf::kEntryId].count;
   if (m.column[nf::kUnitEntries].count != units) return "unit columns have different lengths";
@@ -236,35 +293,67 @@ const char* decode_need_lists(Bytes bytes, FrameTrace& t, uint32_t* frame) {
     return "entry columns have different lengths";
   if (units > std::numeric_limits<uint32_t>::max() || entries > std::numeric_limits<uint32_t>::max())
     return "too many units or entries";
-  t.need_units.assign(size_t(units), NeedUnit{});
-  wire::ColumnReader slices(m.column[nf::kUnitSlice]), counts(m.column[nf::kUnitEntries]);
-  uint64_t slice = 0, total = 0;
-  for (NeedUnit& u : t.need_units) {
-    slice += slices.next();
-    const uint64_t n = counts.next();
-    if (slice > std::numeric_limits<uint32_t>::max() || n > entries - total) return "unit slices or entry counts out of range";
-    u.slice = uint32_t(slice);
-    u.entry_begin = uint32_t(total);
-    u.entry_count = uint32_t(n);
-    total += n;
+  // Before anything is sized from the columns: their lengths against what FRAME_INFO declares, so a
+  // payload of zeros that decompresses to 2 GiB cannot make the reader allocate 16 GiB of entries.
+  check_need_counts(units, entries, info, file);
+  t.need_units.resize(size_t(units));
+  {
+    uint64_t slice = 0;
+    NeedUnit* u = t.need_units.data();
+    bool ok = true;
+    for_each_varint(m.column[nf::kUnitSlice], [&](uint64_t d) {
+      slice += d;
+      ok &= slice <= std::numeric_limits<uint32_t>::max() && d <= std::numeric_limits<uint32_t>::max();
+      (u++)->slice = uint32_t(slice);
+    });
+    if (!ok) return "unit slices out of range";
   }
-  if (total != entries) return "unit entry counts do not sum to the stored entries";
+  {
+    uint64_t total = 0;
+    NeedUnit* u = t.need_units.data();
+    bool ok = true;
+    for_each_varint(m.column[nf::kUnitEntries], [&](uint64_t n) {
+      ok &= n <= entries - std::min(total, entries);
+      u->entry_begin = uint32_t(total);
+      (u++)->entry_count = uint32_t(n);
+      total += std::min(n, entries);
+    });
+    if (!ok) return "unit entry counts out of range";
+    if (total != entries) return "unit entry counts do not sum to the stored entries";
+  }
   t.need.resize(size_t(entries));
-  wire::ColumnReader ids(m.column[nf::kEntryId]), firsts(m.column[nf::kEntryFirst]),
-      spans(m.column[nf::kEntryRowSpan]), lasts(m.column[nf::kEntryLast]);
-  uint64_t id = 0;
-  for (const NeedUnit& u : t.need_units) {
-    uint64_t first = 0;
-    for (uint32_t k = 0; k < u.entry_count; ++k) {
-      NeedEntry& e = t.need[u.entry_begin + k];
-      id += uint64_t(wire::unzigzag64(ids.next()));
-      const uint64_t step = firsts.next();
-      if (step > std::numeric_limits<uint64_t>::max() - first) return "entry_first overflows";
-      first += step;
-      const uint64_t span = spans.next();
-      if (span > std::numeric_limits<uint32_t>::max()) return "entry_row_span out of range";
-      e = NeedEntry{id, first, lasts.next(), uint32_t(span)};
-    }
+  NeedEntry* const e = t.need.data();
+  {
+    uint64_t id = 0;
+    NeedEntry* x = e;
+    for_each_varint(m.column[nf::kEntryId], [&](uint64_t z) { (x++)->id = id += uint64_t(wire::unzigzag64(z)); });
+  }
+  {
+    // first is a delta within its unit: restart at each unit's first entry
+    const NeedUnit* u = t.need_units.data();
+    uint64_t first = 0, left = units ? u->entry_count : 0;
+    NeedEntry* x = e;
+    bool ok = true;
+    for_each_varint(m.column[nf::kEntryFirst], [&](uint64_t step) {
+      while (left == 0) first = 0, left = (++u)->entry_count;
+      --left;
+      ok &= step <= std::numeric_limits<uint64_t>::max() - first;
+      (x++)->first = first += step;
+    });
+    if (!ok) return "entry_first overflows";
+  }
+  {
+    NeedEntry* x = e;
+    uint64_t wide = 0;
+    for_each_varint(m.column[nf::kEntryRowSpan], [&](uint64_t span) {
+      wide |= span >> 32;
+      (x++)->row_span = uint32_t(span);
+    });
+    if (wide) return "entry_row_span out of range";
+  }
+  {
+    NeedEntry* x = e;
+    for_each_varint(m.column[nf::kEntryLast], [&](uint64_t last) { (x++)->last = last; });
   }
   t.has_need = true;
   return nullptr;

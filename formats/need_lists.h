@@ -20,8 +20,14 @@ namespace volmem {
 // Work units are the slices with samples, in render order (segment_rows 0), as the FRAME_INFO summary's.
 void compute_need_lists(FrameTrace& t);
 
-// Checks t's Need lists against the frame: unit slices strictly increasing and (when FrameInfo has a
-// summary cut for slices) equal to the summary's units, entries per unit = unit_need, ids below
+// The Need lists' unit and entry counts against FRAME_INFO, before anything is sized from them: with a
+// summary cut for slices, units = its units and entries = the sum of its unit_need; without one, units
+// <= row_count and entries <= subcube_touch_count (when recorded). Throws as validate_need_lists.
+void check_need_counts(uint64_t units, uint64_t entries, const pb::FrameInfo& info, const std::string& file);
+
+// Checks t's Need lists against the frame: check_need_counts, unit slices strictly increasing and
+// (when FrameInfo has a summary cut for slices) equal to the summary's units, entries per unit =
+// unit_need, ids below
 // `subcube_count`, ids distinct within a unit, `first` within the unit's samples and nondecreasing,
 // `first + last` within the unit's samples, `row_span` below the unit's rows, `last` = 0 iff
 // `row_span` = 0 and `last` >= `row_span`. Throws volmem::Error(file, "frame F: need.<field>", problem).
@@ -34,9 +40,12 @@ uint64_t subcube_grid_count(const pb::TraceHeader& header, uint32_t edge);
 namespace trace_detail {
 // The NeedLists message of t (protobuf wire format, packed columns in field-number order) into out.
 void encode_need_lists(const FrameTrace& t, std::string& out);
-// Decodes a NeedLists message into t.need_units / t.need (sets has_need) and its frame number into
-// *frame. Returns nullptr or the problem (malformed wire bytes, column lengths that disagree).
-const char* decode_need_lists(Bytes bytes, FrameTrace& t, uint32_t* frame);
+// Decodes a NeedLists message into t.need_units / t.need (sets has_need) and its frame number, all 64
+// bits of it, into *frame. Returns nullptr or the problem (malformed wire bytes, column lengths that
+// disagree, values out of range); column lengths that disagree with `info` throw (check_need_counts,
+// naming `file`) before anything is allocated. The entries still need validate_need_lists.
+const char* decode_need_lists(Bytes bytes, const pb::FrameInfo& info, const std::string& file, FrameTrace& t,
+                              uint64_t* frame);
 
 // The zstd skippable frame (RFC 8878 §3.1.2) that carries the Need lists behind the stream's zstd frame
 // in a SUBCUBE chunk's payload: 4-byte magic, 4-byte content length, then one zstd frame of the

@@ -40,6 +40,20 @@ ZSTD_DCtx* thread_dctx() {
   return holder.ctx;
 }
 
+// What may follow a stored payload's first zstd frame (FORMAT.md §4): nothing, or in a SUBCUBE chunk
+// (since 1.2) one Need-lists skippable frame that ends the payload. `stream` is the first frame's
+// length. Returns nullptr or the problem. Every zstd decoder skips skippable frames, so without this
+// check a payload could carry any number of them unnoticed.
+const char* trailer_problem(ChunkKind kind, Bytes stored, size_t stream) {
+  if (stream == stored.size) return nullptr;
+  const size_t rest = stored.size - stream;
+  const unsigned char* skip = reinterpret_cast<const unsigned char*>(stored.data + stream);
+  if (kind != ChunkKind::kSubcube) return "data after the payload's zstd frame";
+  if (rest < 8 || get_le(skip, 4) != kNeedSkippableMagic || get_le(skip + 4, 4) != rest - 8)
+    return "Need lists: the data after the stream's zstd frame is not one Need-lists skippable frame";
+  return nullptr;
+}
+
 // Per-thread buffers: read_frame may run on several threads at once.
 Buffer& stored_buffer() {
   thread_local Buffer b;
@@ -84,6 +98,9 @@ Bytes TraceReader::Impl::decompress(const ChunkLocation& c, const ChunkHeader& h
   const size_t n = ZSTD_decompressDCtx(thread_dctx(), raw, size_t(h.raw), stored.data, stored.size);
   if (ZSTD_isError(n)) fail_at(c, std::string("zstd: ") + ZSTD_getErrorName(n));
   if (n != h.raw) fail_at(c, "decompressed size differs from the chunk header");
+  const size_t frame = ZSTD_findFrameCompressedSize(stored.data, stored.size);
+  if (ZSTD_isError(frame)) fail_at(c, std::string("zstd: ") + ZSTD_getErrorName(frame));
+  if (const char* why = trailer_problem(c.kind, stored, frame)) fail_at(c, why);
   counters.chunks_decompressed[size_t(c.kind)] += 1;
   return Bytes{raw, n};
 }
@@ -354,21 +371,24 @@ bool TraceReader::read_frame_need_lists(uint32_t frame, FrameTrace& t) const {
   const size_t stream = ZSTD_findFrameCompressedSize(stored.data, stored.size);
   if (ZSTD_isError(stream)) r.fail_at(c, std::string("zstd: ") + ZSTD_getErrorName(stream));
   if (stream == stored.size) return false;
-  const unsigned char* skip = reinterpret_cast<const unsigned char*>(stored.data + stream);
+  if (const char* why = trailer_problem(c.kind, stored, stream)) r.fail_at(c, why);
   const size_t rest = stored.size - stream;
-  if (rest < 8 || get_le(skip, 4) != kNeedSkippableMagic || get_le(skip + 4, 4) != rest - 8)
-    r.fail_at(c, "Need lists: the data after the stream's zstd frame is not one Need-lists skippable frame");
   const char* inner = stored.data + stream + 8;
   const unsigned long long raw = ZSTD_getFrameContentSize(inner, rest - 8);
   if (raw == ZSTD_CONTENTSIZE_ERROR || raw == ZSTD_CONTENTSIZE_UNKNOWN || raw > kMaxRawBytes)
     r.fail_at(c, "Need lists: zstd frame without a valid content size");
+  // exactly one frame: ZSTD_decompressDCtx would also take (and skip) a skippable frame behind it
+  const size_t inner_frame = ZSTD_findFrameCompressedSize(inner, rest - 8);
+  if (ZSTD_isError(inner_frame) || inner_frame != rest - 8)
+    r.fail_at(c, "Need lists: the skippable frame holds more than one zstd frame");
   char* out = raw_buffer().get(size_t(raw) + 1);
   const size_t n = ZSTD_decompressDCtx(thread_dctx(), out, size_t(raw), inner, rest - 8);
   if (ZSTD_isError(n)) r.fail_at(c, std::string("Need lists: zstd: ") + ZSTD_getErrorName(n));
   if (n != raw) r.fail_at(c, "Need lists: decompressed size differs from the zstd frame header");
   r.counters.need_lists_decompressed += 1;
-  uint32_t named = 0;
-  if (const char* why = decode_need_lists(Bytes{out, n}, t, &named)) r.fail_at(c, std::string("Need lists: ") + why);
+  uint64_t named = 0;
+  if (const char* why = decode_need_lists(Bytes{out, n}, t.info, r.path, t, &named))
+    r.fail_at(c, std::string("Need lists: ") + why);
   if (named != frame) r.fail_at(c, "Need lists name frame " + std::to_string(named));
   validate_need_lists(t, t.info, subcube_grid_count(r.header, t.subcube_edge), r.path);
   return true;

@@ -1,8 +1,11 @@
 // Need lists (formats/need_lists.h, FORMAT.md §5 "Need lists", format 1.2): the entries of a hand-made
 // frame whose answer is known, agreement with a brute-force reading of the stream, the round trip
 // through the container (read without decoding any stream, and invisible to the stream reader), a
-// damaged trailer caught, and one clear error per corruption mode.
+// damaged trailer caught, and one clear error per corruption mode, on the writer's side and on the
+// reader's (files crafted with valid checksums, as a hostile or buggy writer would make them).
 #include <gtest/gtest.h>
+#include <xxhash.h>
+#include <zstd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -11,6 +14,7 @@
 #include <map>
 #include <string>
 
+#include "chunk_format.h"
 #include "frame_summary.h"
 #include "need_lists.h"
 #include "status.h"
@@ -18,6 +22,8 @@
 #include "temp_dir.h"
 #include "trace_builder.h"
 #include "trace_io.h"
+#include "trace.pb.h"
+#include "trace_wire.h"
 
 namespace volmem {
 namespace {
@@ -269,6 +275,308 @@ TEST(NeedLists, TheWriterRequiresTheHeaderEdgeTheReaderChecksAgainst) {
     EXPECT_NE(what.find("frame 0"), std::string::npos) << what;
     EXPECT_NE(what.find("4"), std::string::npos) << what;
     EXPECT_NE(what.find("8"), std::string::npos) << what;
+  }
+}
+
+// ---- reader side: files whose Need lists the writer would refuse, crafted with valid checksums ----
+
+uint64_t le_at(const std::string& b, size_t off, int n) {
+  uint64_t v = 0;
+  for (int i = 0; i < n; ++i) v |= uint64_t(uint8_t(b[off + size_t(i)])) << (8 * i);
+  return v;
+}
+void put_le_at(std::string& b, size_t off, uint64_t v, int n) {
+  for (int i = 0; i < n; ++i) b[off + size_t(i)] = char(uint8_t(v >> (8 * i)));
+}
+std::string zstd_frame(const std::string& raw) {
+  std::string out(ZSTD_compressBound(raw.size()), '\0');
+  out.resize(ZSTD_compress(out.data(), out.size(), raw.data(), raw.size(), 3));
+  return out;
+}
+// A zstd skippable frame (RFC 8878 §3.1.2) of `magic` around `content`.
+std::string skippable(uint32_t magic, const std::string& content) {
+  std::string out(8, '\0');
+  put_le_at(out, 0, magic, 4);
+  put_le_at(out, 4, content.size(), 4);
+  return out + content;
+}
+// The Need lists' trailer as the writer makes it: the skippable frame around the message's zstd frame.
+std::string need_trailer(const std::string& message) {
+  return skippable(trace_detail::kNeedSkippableMagic, zstd_frame(message));
+}
+
+// Rewrites the file's chunk of `kind` for frame 0 so that its stored payload is its first zstd frame
+// followed by `trailer` (FORMAT.md §4-§6: fresh payload and header checksums, later chunks moved, the
+// index and the footer rebuilt).
+void replace_trailer(const std::string& path, ChunkKind kind, const std::string& trailer) {
+  const std::string in = slurp(path);
+  const size_t footer = in.size() - kFooterBytes;
+  const size_t index_at = size_t(le_at(in, footer, 8));
+  std::string out = in.substr(0, kFileHeaderBytes);
+  std::vector<std::pair<uint64_t, uint64_t>> placed;  // (offset, stored bytes) per chunk before the index
+  bool replaced = false;
+  for (size_t pos = kFileHeaderBytes; pos < index_at;) {
+    std::string head = in.substr(pos, kChunkHeaderBytes);
+    const size_t stored_len = size_t(le_at(head, 16, 8));
+    std::string stored = in.substr(pos + kChunkHeaderBytes, stored_len);
+    if (uint8_t(head[4]) == uint8_t(kind) && le_at(head, 12, 4) == 0 && !replaced) {
+      stored.resize(ZSTD_findFrameCompressedSize(stored.data(), stored.size()));
+      stored += trailer;
+      replaced = true;
+    }
+    put_le_at(head, 16, stored.size(), 8);
+    put_le_at(head, 32, XXH3_64bits(stored.data(), stored.size()), 8);
+    put_le_at(head, 40, XXH3_64bits(head.data(), 40), 8);
+    placed.emplace_back(out.size(), stored.size());
+    out += head + stored;
+    pos += kChunkHeaderBytes + stored_len;
+  }
+  ASSERT_TRUE(replaced) << "no " << chunk_kind_name(kind) << " chunk for frame 0";
+  // the index: its entries follow the moved chunks
+  std::string head = in.substr(index_at, kChunkHeaderBytes);
+  const std::string stored = in.substr(index_at + kChunkHeaderBytes, size_t(le_at(head, 16, 8)));
+  std::string raw(size_t(le_at(head, 24, 8)), '\0');
+  ASSERT_EQ(ZSTD_decompress(raw.data(), raw.size(), stored.data(), stored.size()), raw.size());
+  pb::TraceIndex index;
+  ASSERT_TRUE(index.ParseFromString(raw));
+  ASSERT_EQ(size_t(index.chunks_size()), placed.size());
+  for (size_t i = 0; i < placed.size(); ++i) {
+    index.mutable_chunks(int(i))->set_offset(placed[i].first);
+    index.mutable_chunks(int(i))->set_stored_bytes(placed[i].second);
+  }
+  raw = index.SerializeAsString();
+  const std::string index_stored = zstd_frame(raw);
+  put_le_at(head, 16, index_stored.size(), 8);
+  put_le_at(head, 24, raw.size(), 8);
+  put_le_at(head, 32, XXH3_64bits(index_stored.data(), index_stored.size()), 8);
+  put_le_at(head, 40, XXH3_64bits(head.data(), 40), 8);
+  const uint64_t new_index_at = out.size();
+  out += head + index_stored;
+  std::string foot = in.substr(footer);
+  put_le_at(foot, 0, new_index_at, 8);
+  put_le_at(foot, 8, kChunkHeaderBytes + index_stored.size(), 8);
+  put_le_at(foot, 16, XXH3_64bits(foot.data(), 16), 8);
+  out += foot;
+  std::filesystem::remove(path);
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(out.data(), std::streamsize(out.size()));
+}
+
+// The known frame's trace (with its summary unless `summary` is false) with its Need lists replaced by
+// `trailer`; returns the path.
+std::string crafted_trace(const volmem::testing::TempDir& tmp, const std::string& trailer, bool summary = true) {
+  const std::string path = (tmp.path() / "crafted.vtr").string();
+  FrameTrace t = known_frame();
+  if (!summary) t.info.clear_summary();
+  compute_need_lists(t);
+  {
+    TraceWriter w(path, header_for(kDims));
+    w.add_frame(t, nullptr);
+    w.finish();
+  }
+  replace_trailer(path, ChunkKind::kSubcube, trailer);
+  return path;
+}
+
+// Reading the lists fails with `want` in the message, naming the file; returns the frame as left.
+FrameTrace expect_need_error(const std::string& path, const std::string& want) {
+  FrameTrace lists;
+  try {
+    TraceReader r(path);
+    r.read_frame_need_lists(0, lists);
+    ADD_FAILURE() << "accepted; expected " << want;
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << "expected " << want << " in: " << e.what();
+    EXPECT_EQ(e.file(), path);
+  }
+  return lists;
+}
+
+std::string encoded_lists(const FrameTrace& t) {
+  std::string m;
+  trace_detail::encode_need_lists(t, m);
+  return m;
+}
+
+TEST(NeedListsReader, AnUnchangedCraftedTrailerReads) {
+  volmem::testing::TempDir tmp;
+  FrameTrace t = known_frame();
+  compute_need_lists(t);
+  const std::string path = crafted_trace(tmp, need_trailer(encoded_lists(t)));
+  TraceReader r(path);
+  FrameTrace lists;
+  ASSERT_TRUE(r.read_frame_need_lists(0, lists));
+  EXPECT_EQ(lists.need.size(), t.need.size());
+  EXPECT_NO_THROW(r.read_frame(0, StreamSelection{true, true}));
+}
+
+// Every check of validate_need_lists, on the reader's side: the writer's cases of
+// EveryCorruptionIsAClearError, stored anyway.
+TEST(NeedListsReader, EveryEntryCorruptionIsAClearError) {
+  FrameTrace good = known_frame();
+  compute_need_lists(good);
+  struct Case {
+    const char* field;
+    std::function<void(FrameTrace&)> corrupt;
+  };
+  const Case cases[] = {
+      {"unit_slice", [](FrameTrace& t) { t.need_units[1].slice = 0; }},  // encodes as slice 0 twice
+      {"unit_slice", [](FrameTrace& t) { t.need_units[1].slice = 2; }},
+      {"unit_slice", [](FrameTrace& t) { t.need_units.pop_back(), t.need.resize(4); }},
+      {"unit_entries", [](FrameTrace& t) { t.need_units[1].entry_count -= 1; t.need.pop_back(); }},
+      {"unit_entries", [](FrameTrace& t) {  // the same total, unit 0's last entry moved into unit 1
+         t.need_units[0].entry_count -= 1, t.need_units[1].entry_begin -= 1, t.need_units[1].entry_count += 1;
+         t.need[3].first = 0;
+       }},
+      {"entry_id", [](FrameTrace& t) { t.need[0].id = 512; }},
+      {"entry_id", [](FrameTrace& t) { t.need[1].id = t.need[0].id; }},
+      {"entry_first", [](FrameTrace& t) { t.need[5].first = 4; }},
+      {"entry_last", [](FrameTrace& t) { t.need[0].last = 12; }},
+      {"entry_row_span", [](FrameTrace& t) { t.need[0].row_span = 3; }},
+      {"entry_last", [](FrameTrace& t) { t.need[2].last = 1; }},
+      {"entry_last", [](FrameTrace& t) { t.need[0].last = 0; }},
+      {"entry_last", [](FrameTrace& t) { t.need[0].last = 1; }},
+  };
+  volmem::testing::TempDir tmp;
+  for (const Case& c : cases) {
+    FrameTrace t = good;
+    c.corrupt(t);
+    SCOPED_TRACE(c.field);
+    expect_need_error(crafted_trace(tmp, need_trailer(encoded_lists(t))), std::string("frame 0: need.") + c.field + ": ");
+  }
+}
+
+// FORMAT.md §10: column lengths are checked against FRAME_INFO before anything is sized from them. A
+// payload of zeros decompresses to millions of entries from a few hundred stored bytes; the reader
+// must refuse it without allocating them (the frame object it filled keeps no capacity).
+TEST(NeedListsReader, HostileCountsAreRefusedBeforeAllocation) {
+  volmem::testing::TempDir tmp;
+  auto message = [](uint64_t units, uint64_t entries) {
+    std::string m;
+    trace_detail::wire::Encoder e(m);
+    e.scalar(1, 0);  // frame 0
+    for (int field = 3; field <= 8; ++field) {  // zeros, but unit 0's entry count: the counts add up
+      std::string& c = e.begin_column();
+      if (field == 4) trace_detail::wire::put_varint(c, entries);
+      c.append(size_t(field <= 4 ? units - (field == 4) : entries), '\0');
+      e.end_column(field);
+    }
+    return m;
+  };
+  const uint64_t kMany = uint64_t(1) << 22;
+  {  // summary: 2 units, 6 entries
+    const FrameTrace left = expect_need_error(crafted_trace(tmp, need_trailer(message(2, kMany))),
+                                              "frame 0: need.unit_entries: 4194304 entries, the FRAME_INFO summary's "
+                                              "unit_need sums to 6");
+    EXPECT_EQ(left.need.capacity(), 0u);
+    const FrameTrace units = expect_need_error(crafted_trace(tmp, need_trailer(message(kMany, 6))),
+                                               "frame 0: need.unit_slice: 4194304 work units, the FRAME_INFO summary has 2");
+    EXPECT_EQ(units.need_units.capacity(), 0u);
+  }
+  {  // no summary: the frame's 4 rows and its touches bound them
+    const FrameTrace left = expect_need_error(crafted_trace(tmp, need_trailer(message(2, kMany)), false),
+                                              "frame 0: need.unit_entries: 4194304 entries, the frame has ");
+    EXPECT_EQ(left.need.capacity(), 0u);
+    const FrameTrace units = expect_need_error(crafted_trace(tmp, need_trailer(message(kMany, 6)), false),
+                                               "frame 0: need.unit_slice: 4194304 work units, the frame has 4 rows");
+    EXPECT_EQ(units.need_units.capacity(), 0u);
+  }
+}
+
+// Wire-level problems of the message and of the frames around it: chunk-level errors.
+TEST(NeedListsReader, MalformedTrailersAreClearErrors) {
+  volmem::testing::TempDir tmp;
+  FrameTrace t = known_frame();
+  compute_need_lists(t);
+  const std::string good = encoded_lists(t);
+  const std::string place = "chunk 2 (frame 0): Need lists: ";
+  // the frame number is 64 bits on the wire's varint: 2^32 must not read as frame 0
+  {
+    std::string m;
+    trace_detail::wire::put_varint(m, 1 << 3);
+    trace_detail::wire::put_varint(m, uint64_t(1) << 32);
+    expect_need_error(crafted_trace(tmp, need_trailer(m + good.substr(2))), "chunk 2 (frame 0): Need lists name frame 4294967296");
+  }
+  // a second frame inside the Need lists' skippable frame: a skippable one would be skipped silently
+  expect_need_error(crafted_trace(tmp, skippable(trace_detail::kNeedSkippableMagic,
+                                                 zstd_frame(good) + skippable(0x184D2A50, "junk"))),
+                    place + "the skippable frame holds more than one zstd frame");
+  expect_need_error(crafted_trace(tmp, skippable(trace_detail::kNeedSkippableMagic, zstd_frame(good) + zstd_frame(good))),
+                    place + "the skippable frame holds more than one zstd frame");
+  // a second skippable frame behind the Need lists' one, on either read path
+  {
+    const std::string path = crafted_trace(tmp, need_trailer(good) + skippable(0x184D2A50, "junk"));
+    expect_need_error(path, place + "the data after the stream's zstd frame is not one Need-lists skippable frame");
+    TraceReader r(path);
+    EXPECT_THROW(r.read_frame(0, StreamSelection{true, false}), Error);
+  }
+  expect_need_error(crafted_trace(tmp, skippable(0x184D2A50, zstd_frame(good))),
+                    place + "the data after the stream's zstd frame is not one Need-lists skippable frame");
+  expect_need_error(crafted_trace(tmp, std::string(need_trailer(good)).substr(0, 20)),
+                    place + "the data after the stream's zstd frame is not one Need-lists skippable frame");
+  expect_need_error(crafted_trace(tmp, skippable(trace_detail::kNeedSkippableMagic, "not a zstd frame")),
+                    place + "zstd frame without a valid content size");
+  expect_need_error(crafted_trace(tmp, need_trailer(std::string("\x07\x01", 2))), place + "malformed field tag");
+  {
+    std::string m = good;
+    trace_detail::wire::put_varint(m, 2 << 3);  // segment_rows 128
+    trace_detail::wire::put_varint(m, 128);
+    expect_need_error(crafted_trace(tmp, need_trailer(m)), place + "segment_rows is not 0");
+  }
+  {
+    std::string m = good;
+    trace_detail::wire::put_varint(m, 8 << 3 | 0);  // entry_last: one more value, unpacked
+    trace_detail::wire::put_varint(m, 0);
+    expect_need_error(crafted_trace(tmp, need_trailer(m)), place + "entry columns have different lengths");
+  }
+  {
+    std::string m = good;
+    trace_detail::wire::put_varint(m, 3 << 3 | 0);  // one more unit_slice value, unpacked
+    trace_detail::wire::put_varint(m, 1);
+    expect_need_error(crafted_trace(tmp, need_trailer(m)), place + "unit columns have different lengths");
+  }
+  {
+    pb::NeedLists lists;
+    ASSERT_TRUE(lists.ParseFromString(good));
+    lists.set_entry_first(1, ~uint64_t{0});  // the second entry's delta: first overflows 64 bits
+    expect_need_error(crafted_trace(tmp, need_trailer(lists.SerializeAsString())), place + "entry_first overflows");
+  }
+  {
+    // entry_row_span beyond 32 bits (trace.proto declares it uint32; the wire carries any varint)
+    pb::NeedLists lists;
+    ASSERT_TRUE(lists.ParseFromString(good));
+    lists.clear_entry_row_span();
+    std::string m = lists.SerializeAsString(), col;
+    for (int k = 0; k < lists.entry_id_size(); ++k) trace_detail::wire::put_varint(col, k == 0 ? uint64_t(1) << 32 : 0);
+    trace_detail::wire::put_varint(m, 7 << 3 | 2);
+    trace_detail::wire::put_varint(m, col.size());
+    m += col;
+    expect_need_error(crafted_trace(tmp, need_trailer(m)), place + "entry_row_span out of range");
+  }
+  {
+    pb::NeedLists lists;
+    ASSERT_TRUE(lists.ParseFromString(good));
+    lists.set_unit_entries(0, 7);  // more than the 6 stored
+    expect_need_error(crafted_trace(tmp, need_trailer(lists.SerializeAsString())), place + "unit entry counts out of range");
+    lists.set_unit_entries(0, 1);  // 1 + 2 of 6
+    expect_need_error(crafted_trace(tmp, need_trailer(lists.SerializeAsString())),
+                      place + "unit entry counts do not sum to the stored entries");
+  }
+  // a skippable frame behind any other chunk's payload is refused too (FORMAT.md §4: one zstd frame)
+  {
+    const std::string path = (tmp.path() / "info.vtr").string();
+    {
+      TraceWriter w(path, header_for(kDims));
+      w.add_frame(t, nullptr);
+      w.finish();
+    }
+    replace_trailer(path, ChunkKind::kFrameInfo, skippable(0x184D2A50, "junk"));
+    try {
+      TraceReader r(path);
+      (void)r.read_frame(0, StreamSelection{true, true});
+      ADD_FAILURE() << "a skippable frame behind FRAME_INFO accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("data after the payload's zstd frame"), std::string::npos) << e.what();
+    }
   }
 }
 
