@@ -107,38 +107,47 @@ class NeedListSteps {
     const NeedUnit& u = f.need_units[unit];
     const NeedEntry* e = f.need.data() + u.entry_begin;
     const uint32_t n = u.entry_count;
-    out->clear();
-    runs_.clear();
-    lowered_.clear();
+    // Sized once per unit, written through pointers: no capacity check per entry.
+    if (runs_.size() < n) runs_.resize(n), lowered_.resize(n);
+    SubcubeEvent* const runs = runs_.data();
+    SubcubeEvent* const lowered = lowered_.data();
+    uint32_t nruns = 0, nlowered = 0;
     run_end_.clear();
     bool sorted = true;
-    uint64_t chunk = 0, chunk_end = L;
+    uint64_t chunk_begin = 0, chunk_end = L;
+    uint32_t run_begin = 0;
     for (uint32_t i = 0; i < n; ++i) {
-      while (e[i].first >= chunk_end) {
-        run_end_.push_back(uint32_t(runs_.size()));
-        ++chunk;
+      const NeedEntry& x = e[i];
+      while (x.first >= chunk_end) {
+        run_end_.push_back(nruns);
+        run_begin = nruns;
+        chunk_begin = chunk_end;
         chunk_end += L;
       }
-      const uint64_t own = e[i].first - chunk * L;
-      const uint64_t step = std::min(own, spanned_step(e[i], chunk_end, L));
-      const SubcubeEvent ev{step, e[i].id, 0};
-      if (step < own) {
-        lowered_.push_back(ev);
+      const uint64_t own = x.first - chunk_begin;
+      // a later chunk can read it first only if the span reaches that chunk's boundary
+      const uint64_t spanned = x.row_span != 0 && x.last >= chunk_end - x.first ? spanned_step(x, chunk_end, L) : UINT64_MAX;
+      if (spanned < own) {
+        lowered[nlowered++] = SubcubeEvent{spanned, x.id, 0};
       } else {
-        const uint32_t run_start = run_end_.empty() ? 0 : run_end_.back();
-        if (runs_.size() > run_start && !before(runs_.back(), ev)) sorted = false;
-        runs_.push_back(ev);
+        const SubcubeEvent ev{own, x.id, 0};
+        if (nruns > run_begin && !before(runs[nruns - 1], ev)) sorted = false;
+        runs[nruns++] = ev;
       }
     }
-    run_end_.push_back(uint32_t(runs_.size()));
+    run_end_.push_back(nruns);
+    out->resize(size_t(nruns) + nlowered);
     if (!sorted) {  // ties on `first` out of id order: not a tracegen trace; plain sort
-      *out = runs_;
-      out->insert(out->end(), lowered_.begin(), lowered_.end());
+      std::copy(runs, runs + nruns, out->begin());
+      std::copy(lowered, lowered + nlowered, out->begin() + nruns);
       std::sort(out->begin(), out->end(), before);
       return;
     }
-    std::sort(lowered_.begin(), lowered_.end(), before);
-    merge(out);
+    // the lowered events, sorted, become the last sequence behind the runs (nruns + nlowered = n)
+    std::sort(lowered, lowered + nlowered, before);
+    std::copy(lowered, lowered + nlowered, runs + nruns);
+    run_end_.push_back(nruns + nlowered);
+    merge_runs(out);
   }
 
  private:
@@ -170,36 +179,38 @@ class NeedListSteps {
     return best;
   }
 
-  // Merges the chunks' runs and the sorted lowered events into out, in (step, id) order.
-  void merge(std::vector<SubcubeEvent>* out) {
-    heads_.clear();
-    uint32_t begin = 0;
-    for (uint32_t end : run_end_) {
-      if (end > begin) heads_.push_back({begin, end});
-      begin = end;
-    }
-    out->reserve(runs_.size() + lowered_.size());
-    size_t low = 0;
-    for (;;) {
-      int best = -1;
-      for (size_t h = 0; h < heads_.size(); ++h)
-        if (heads_[h].first < heads_[h].second &&
-            (best < 0 || before(runs_[heads_[h].first], runs_[heads_[size_t(best)].first])))
-          best = int(h);
-      const bool take_low = low < lowered_.size() && (best < 0 || before(lowered_[low], runs_[heads_[size_t(best)].first]));
-      if (take_low) {
-        out->push_back(lowered_[low++]);
-      } else if (best >= 0) {
-        out->push_back(runs_[heads_[size_t(best)].first++]);
-      } else {
-        break;
+  // Merges the sorted sequences [run_end_[k-1], run_end_[k]) of runs_ — the chunks' runs, then the
+  // lowered events — into out, in (step, id) order: pairwise rounds of std::merge between runs_ and a
+  // scratch buffer, the last round into out; O(n log(P + 1)).
+  void merge_runs(std::vector<SubcubeEvent>* out) {
+    const size_t total = out->size();
+    bounds_.assign(1, 0);  // the non-empty sequences' bounds
+    for (uint32_t end : run_end_)
+      if (end > bounds_.back()) bounds_.push_back(end);
+    if (scratch_.size() < total) scratch_.resize(total);
+    SubcubeEvent* a = runs_.data();
+    SubcubeEvent* b = scratch_.data();
+    while (bounds_.size() > 3) {
+      size_t k = 0, kept = 1;
+      for (; k + 2 < bounds_.size(); k += 2) {
+        std::merge(a + bounds_[k], a + bounds_[k + 1], a + bounds_[k + 1], a + bounds_[k + 2], b + bounds_[k], before);
+        bounds_[kept++] = bounds_[k + 2];
       }
+      if (k + 1 < bounds_.size()) {  // an odd sequence out: carried over
+        std::copy(a + bounds_[k], a + bounds_[k + 1], b + bounds_[k]);
+        bounds_[kept++] = bounds_[k + 1];
+      }
+      bounds_.resize(kept);
+      std::swap(a, b);
     }
+    if (bounds_.size() == 3)
+      std::merge(a, a + bounds_[1], a + bounds_[1], a + bounds_[2], out->data(), before);
+    else
+      std::copy(a, a + total, out->data());
   }
 
-  std::vector<SubcubeEvent> runs_, lowered_;
-  std::vector<uint32_t> run_end_;
-  std::vector<std::pair<uint32_t, uint32_t>> heads_;
+  std::vector<SubcubeEvent> runs_, lowered_, scratch_;
+  std::vector<uint32_t> run_end_, bounds_;
 };
 
 // The sample step along a scanline of `slice`, in voxels per column, from the slice geometry
