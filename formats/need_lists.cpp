@@ -170,15 +170,19 @@ void validate_need_lists(const FrameTrace& t, const pb::FrameInfo& info, uint64_
       rows = s->unit_rows(int(w));
     }
     uint64_t previous_first = 0;
+    const NeedEntry* const x = t.need.data() + u.entry_begin;
+    const uint32_t stamp = uint32_t(w + 1);
     for (uint32_t k = 0; k < u.entry_count; ++k) {
-      const NeedEntry& e = t.need[u.entry_begin + k];
-      const bool ok = e.id < subcube_count && e.first >= previous_first && e.first < samples &&
-                      e.last < samples - e.first && rows > 0 && e.row_span <= rows - 1 &&
-                      (e.last == 0) == (e.row_span == 0) && e.last >= e.row_span;
+      const NeedEntry& e = x[k];
+      // every condition evaluated (& not &&: no branch per condition); samples - first may wrap when
+      // first >= samples, which the condition before it already fails
+      const bool ok = (e.id < subcube_count) & (e.first >= previous_first) & (e.first < samples) &
+                      (e.last < samples - e.first) & (uint64_t(e.row_span) < rows) &
+                      ((e.last == 0) == (e.row_span == 0)) & (e.last >= e.row_span);
       if (ok) {
         uint32_t& mark = seen.empty() ? seen_hashed[e.id] : seen[size_t(e.id)];
-        if (mark != w + 1) {
-          mark = uint32_t(w + 1);
+        if (mark != stamp) {
+          mark = stamp;
           previous_first = e.first;
           continue;
         }
@@ -262,15 +266,17 @@ void for_each_varint(const wire::Column& c, F&& f) {
     const uint8_t* p = begin;
     while (p < end) {
       uint64_t v = *p++;
-      if (v >= 0x80) {  // most values of the lists are one byte
-        v &= 0x7f;
-        int shift = 7;
-        uint8_t b;
-        do {
-          b = *p++;
-          if (shift < 64) v |= uint64_t(b & 0x7f) << shift;
-          shift += 7;
-        } while (b & 0x80);
+      if (v >= 0x80) {  // most values of the lists take one or two bytes
+        v = (v & 0x7f) | uint64_t(*p & 0x7f) << 7;
+        if (*p++ >= 0x80) {
+          int shift = 14;
+          uint8_t b;
+          do {
+            b = *p++;
+            if (shift < 64) v |= uint64_t(b & 0x7f) << shift;
+            shift += 7;
+          } while (b & 0x80);
+        }
       }
       f(v);
     }

@@ -93,23 +93,30 @@ class MemorySystem {
     if (need.empty()) return;
     bool any_new = false;
     uint32_t newest_resident = 0;
+    // The listed sub-cubes with a valid assignment, counted by its generation: a valid generation lies
+    // within the last B (open_gen_ - gen < B), so the residency test of any window M below is a pass
+    // over B counters instead of over the list (the state does not change until the fills below).
+    gen_count_.assign(p_.banks, 0);
     for (uint64_t id : need) {
       const MapperEntry* e = mapper.find(id);
-      if (!e || e->count == 0 || !valid(e->newest)) any_new = true;
-      else newest_resident = std::max(newest_resident, e->newest.gen);
+      if (!e || e->count == 0 || !valid(e->newest)) {
+        any_new = true;
+      } else {
+        newest_resident = std::max(newest_resident, e->newest.gen);
+        ++gen_count_[open_gen_ - e->newest.gen];
+      }
     }
     // The renderer's rotations only move forward: when w is rendered, every unit processed before it
     // has been rendered, so w reads no older window than theirs (newest_read_floor_).
     uint32_t M = std::max(any_new ? next_fill_gen() : newest_resident, newest_read_floor_);
     for (int guard = 0; guard < 1 << 20; ++guard) {
-      uint64_t resident = 0;
+      uint64_t resident = 0;  // is_resident(e, M) over the list
       uint32_t max_gen = 0;
-      for (uint64_t id : need) {
-        const MapperEntry* e = mapper.find(id);
-        if (is_resident(e, M)) {
-          ++resident;
-          max_gen = std::max(max_gen, e->newest.gen);
-        }
+      for (uint32_t back = 0; back < p_.banks; ++back) {
+        const uint32_t gen = open_gen_ - back;
+        if (gen_count_[back] == 0 || uint64_t(gen) + R_ < uint64_t(M) + 1) continue;
+        resident += gen_count_[back];
+        max_gen = std::max(max_gen, gen);
       }
       const uint64_t fresh = need.size() - resident;
       uint32_t M2 = max_gen;
@@ -266,6 +273,7 @@ class MemorySystem {
   std::vector<uint64_t> writable_time_;
   std::vector<size_t> gen_last_fill_;
   std::vector<Fill> fills_;
+  std::vector<uint64_t> gen_count_;  // process(): listed sub-cubes per valid generation (open_gen_ - gen)
   size_t fill_base_ = 0;
   size_t timed_ = 0, block_next_ = 0;
   Ticks last_issue_ = 0, last_bus_done_ = 0, first_data_start_ = 0;

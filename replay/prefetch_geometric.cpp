@@ -65,7 +65,8 @@ int64_t grid_key(double x) {
 // row followed by small per-row sorts replaces one large comparison sort (this runs per work unit
 // over tens of thousands of sub-cubes on a 512^3 volume).
 template <class Keyed>
-void sort_by_row_then_column(std::vector<Keyed>& v) {
+void sort_by_row_then_column(std::vector<Keyed>& v, std::vector<Keyed>& sorted, std::vector<uint32_t>& start,
+                             std::vector<uint32_t>& next) {
   if (v.empty()) return;
   int64_t lo = v[0].row, hi = v[0].row;
   for (const Keyed& k : v) lo = std::min(lo, k.row), hi = std::max(hi, k.row);
@@ -74,11 +75,11 @@ void sort_by_row_then_column(std::vector<Keyed>& v) {
     std::sort(v.begin(), v.end(), [&](const Keyed& x, const Keyed& y) { return x.row != y.row ? x.row < y.row : by_col(x, y); });
     return;
   }
-  std::vector<uint32_t> start(size_t(hi - lo) + 2, 0);
+  start.assign(size_t(hi - lo) + 2, 0);
   for (const Keyed& k : v) ++start[size_t(k.row - lo) + 1];
   for (size_t r = 1; r < start.size(); ++r) start[r] += start[r - 1];
-  std::vector<Keyed> sorted(v.size());
-  std::vector<uint32_t> next(start.begin(), start.end() - 1);
+  sorted.resize(v.size());
+  next.assign(start.begin(), start.end() - 1);
   for (const Keyed& k : v) sorted[next[size_t(k.row - lo)]++] = k;
   for (size_t r = 0; r + 1 < start.size(); ++r) std::sort(sorted.begin() + start[r], sorted.begin() + start[r + 1], by_col);
   v.swap(sorted);
@@ -349,14 +350,22 @@ class AffineScan {
   bool usable_ = false;
 };
 
+// The scan's buffers, kept from call to call by each thread (the prefetcher runs per work unit, on
+// the cycle-loop thread or the generator thread): no allocation per work unit once they have grown.
+struct ScanScratch {
+  std::vector<Keyed> found, sorted;
+  std::vector<uint32_t> start, next;
+};
+
 // whole_grid: the definition over every column (the plain form); otherwise only the columns near the
-// rectangle (column_range), each by AffineScan — the same list, bit for bit.
-std::vector<uint64_t> scan_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
-                                uint32_t v_begin, uint32_t v_end, bool whole_grid, GeometricScanCounts& counts) {
-  std::vector<uint64_t> out;
-  if (v_begin >= v_end) return out;
+// rectangle (column_range), each by AffineScan — the same list, bit for bit. Appends it to *out.
+void scan_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice, uint32_t v_begin,
+               uint32_t v_end, bool whole_grid, GeometricScanCounts& counts, std::vector<uint64_t>* out) {
+  if (v_begin >= v_end) return;
   const Scan s = scan_setup(grid, geometry, slice, v_begin, v_end);
-  std::vector<Keyed> found;
+  thread_local ScanScratch scratch;
+  std::vector<Keyed>& found = scratch.found;
+  found.clear();
   ColumnRange cols{{0, 0}, {grid.grid[s.b], grid.grid[s.c]}};
   if (whole_grid) {
     for (uint32_t ib = cols.lo[0]; ib < cols.hi[0]; ++ib)
@@ -376,10 +385,11 @@ std::vector<uint64_t> scan_need(const GridInfo& grid, const pb::SliceGeometry& g
         }
       }
   }
-  sort_by_row_then_column(found);
-  out.reserve(found.size());
-  for (const Keyed& k : found) out.push_back(k.id);
-  return out;
+  sort_by_row_then_column(found, scratch.sorted, scratch.start, scratch.next);
+  const size_t at = out->size();
+  out->resize(at + found.size());
+  uint64_t* ids = out->data() + at;
+  for (const Keyed& k : found) *ids++ = k.id;
 }
 
 }  // namespace
@@ -387,7 +397,8 @@ std::vector<uint64_t> scan_need(const GridInfo& grid, const pb::SliceGeometry& g
 std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t slice,
                                      uint32_t v_begin, uint32_t v_end, GeometricScanCounts* counts) {
   GeometricScanCounts local;  // the caller's, added to at the end: no shared state between threads
-  std::vector<uint64_t> out = scan_need(grid, geometry, slice, v_begin, v_end, false, local);
+  std::vector<uint64_t> out;
+  scan_need(grid, geometry, slice, v_begin, v_end, false, local, &out);
   if (counts) {
     counts->columns_affine += local.columns_affine;
     counts->columns_exact += local.columns_exact;
@@ -401,7 +412,9 @@ std::vector<uint64_t> geometric_need(const GridInfo& grid, const pb::SliceGeomet
 std::vector<uint64_t> geometric_need_whole_grid(const GridInfo& grid, const pb::SliceGeometry& geometry,
                                                 uint32_t slice, uint32_t v_begin, uint32_t v_end) {
   GeometricScanCounts unused;
-  return scan_need(grid, geometry, slice, v_begin, v_end, true, unused);
+  std::vector<uint64_t> out;
+  scan_need(grid, geometry, slice, v_begin, v_end, true, unused, &out);
+  return out;
 }
 
 namespace {
@@ -411,8 +424,8 @@ class GeometricPrefetcher final : public IPrefetcher {
     plane_from(g);  // fail early on incomplete geometry
   }
   void need(const FrameTrace&, const WorkUnit& u, std::vector<uint64_t>* out) override {
-    std::vector<uint64_t> ids = geometric_need(grid_, geometry_, u.slice, u.v_begin, u.v_end);
-    out->insert(out->end(), ids.begin(), ids.end());
+    GeometricScanCounts unused;
+    scan_need(grid_, geometry_, u.slice, u.v_begin, u.v_end, false, unused, out);  // appended, no copy
   }
 
  private:

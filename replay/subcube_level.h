@@ -143,11 +143,8 @@ class NeedListSteps {
       std::sort(out->begin(), out->end(), before);
       return;
     }
-    // the lowered events, sorted, become the last sequence behind the runs (nruns + nlowered = n)
     std::sort(lowered, lowered + nlowered, before);
-    std::copy(lowered, lowered + nlowered, runs + nruns);
-    run_end_.push_back(nruns + nlowered);
-    merge_runs(out);
+    merge_runs(nlowered, out);
   }
 
  private:
@@ -179,34 +176,37 @@ class NeedListSteps {
     return best;
   }
 
-  // Merges the sorted sequences [run_end_[k-1], run_end_[k]) of runs_ — the chunks' runs, then the
-  // lowered events — into out, in (step, id) order: pairwise rounds of std::merge between runs_ and a
-  // scratch buffer, the last round into out; O(n log(P + 1)).
-  void merge_runs(std::vector<SubcubeEvent>* out) {
-    const size_t total = out->size();
-    bounds_.assign(1, 0);  // the non-empty sequences' bounds
+  // Merges the chunks' runs [run_end_[k-1], run_end_[k]) of runs_ and the nlowered sorted events of
+  // lowered_ into out, in (step, id) order: the runs in pairwise rounds of std::merge between runs_
+  // and a scratch buffer, the last merge (with the lowered events) into out; O(n log(P + 1)).
+  void merge_runs(uint32_t nlowered, std::vector<SubcubeEvent>* out) {
+    bounds_.assign(1, 0);  // the non-empty runs' bounds
     for (uint32_t end : run_end_)
       if (end > bounds_.back()) bounds_.push_back(end);
-    if (scratch_.size() < total) scratch_.resize(total);
+    const uint32_t nruns = bounds_.back();
+    if (scratch_.size() < nruns) scratch_.resize(nruns);
     SubcubeEvent* a = runs_.data();
     SubcubeEvent* b = scratch_.data();
-    while (bounds_.size() > 3) {
+    while (bounds_.size() > 2 + (nlowered == 0)) {  // more than one run (two: the last merge is into out)
       size_t k = 0, kept = 1;
       for (; k + 2 < bounds_.size(); k += 2) {
         std::merge(a + bounds_[k], a + bounds_[k + 1], a + bounds_[k + 1], a + bounds_[k + 2], b + bounds_[k], before);
         bounds_[kept++] = bounds_[k + 2];
       }
-      if (k + 1 < bounds_.size()) {  // an odd sequence out: carried over
+      if (k + 1 < bounds_.size()) {  // an odd run out: carried over
         std::copy(a + bounds_[k], a + bounds_[k + 1], b + bounds_[k]);
         bounds_[kept++] = bounds_[k + 1];
       }
       bounds_.resize(kept);
       std::swap(a, b);
     }
-    if (bounds_.size() == 3)
-      std::merge(a, a + bounds_[1], a + bounds_[1], a + bounds_[2], out->data(), before);
+    SubcubeEvent* o = out->data();
+    if (nlowered > 0)
+      std::merge(a, a + nruns, lowered_.data(), lowered_.data() + nlowered, o, before);
+    else if (bounds_.size() == 3)
+      std::merge(a, a + bounds_[1], a + bounds_[1], a + bounds_[2], o, before);
     else
-      std::copy(a, a + total, out->data());
+      std::copy(a, a + nruns, o);
   }
 
   std::vector<SubcubeEvent> runs_, lowered_, scratch_;
