@@ -10,8 +10,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "recorder.h"
+#include "analytic.h"
 #include "replay.h"
 #include "trace_io.h"
 
@@ -68,6 +70,74 @@ void BM_ReplayTimingOneFrame(benchmark::State& state) { replay_speed(state, volm
 BENCHMARK(BM_ReplayTiming)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.1);
 BENCHMARK(BM_ReplayTimingOneFrame)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.1);
 BENCHMARK(BM_ReplaySubcube)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(0.1);
+
+// The analytic level per frame (at most about 1 ms; items/s = frames/s). Two scenes: the bench scene above (512^3
+// orbit) and a 256^3 Marschner-Lobb fly-through (perspective slices from inside the volume: a distinct
+// sample step per slice, the analytic level's worst case), recorded once and cached at
+// $VOLMEM_BENCH_FLY_TRACE (default /tmp/volmem-bench-fly256.trace).
+const std::string& fly_trace() {
+  static const std::string path = [] {
+    const char* env = std::getenv("VOLMEM_BENCH_FLY_TRACE");
+    std::string p = env ? env : "/tmp/volmem-bench-fly256.trace";
+    if (!std::filesystem::exists(p)) {
+      volmem::tracegen::RecordRequest req;
+      req.volume_spec = "marschner-lobb:size=256";
+      req.path_spec = "flythrough:frames=2";
+      req.width = req.height = 256;
+      req.threads = 2;
+      req.out = p;
+      req.quiet = true;
+      volmem::tracegen::run_recording(req);
+    }
+    return p;
+  }();
+  return path;
+}
+
+const std::string& analytic_scene(int64_t which) { return which == 0 ? scene_trace() : fly_trace(); }
+
+// A cached trace recorded before format 1.1 has no FRAME_INFO summary: the analytic figures would be
+// those of the on-the-fly path (or of an empty summary), so the benchmark refuses to run on it.
+bool has_recorded_summaries(const volmem::TraceReader& trace, benchmark::State& state) {
+  for (uint32_t f = 0; f < trace.frame_count(); ++f) {
+    if (!trace.read_frame_info(f).has_summary()) {
+      state.SkipWithError((trace.path() + ": no FRAME_INFO summary (recorded before format 1.1): delete it to re-record").c_str());
+      return false;
+    }
+  }
+  return true;
+}
+
+// The estimate alone, from each frame's recorded FRAME_INFO summary (read before timing), with a fresh
+// port-contention memo per frame as a frame replayed alone has: time per frame in ms.
+void BM_AnalyticEstimate(benchmark::State& state) {
+  volmem::TraceReader trace(analytic_scene(state.range(0)));
+  const volmem::pb::MemoryConfig config = volmem::replay::load_memory_config(preset("paper"), {});
+  const volmem::pb::TraceHeader& h = trace.header();
+  const uint32_t dims[3] = {h.volume().dim_x(), h.volume().dim_y(), h.volume().dim_z()};
+  if (!has_recorded_summaries(trace, state)) return;
+  std::vector<volmem::pb::FrameInfo> infos;
+  for (uint32_t f = 0; f < trace.frame_count(); ++f) infos.push_back(trace.read_frame_info(f));
+  for (auto _ : state) {
+    for (const volmem::pb::FrameInfo& info : infos) {
+      const volmem::pb::FrameStats st = volmem::replay::estimate_analytic_summary(info, info.summary(), config, dims);
+      benchmark::DoNotOptimize(st.cycles());
+    }
+  }
+  state.SetItemsProcessed(int64_t(infos.size()) * int64_t(state.iterations()));  // frames/s from wall time
+}
+// The whole level as `replay run --fidelity analytic` runs it: read and check each frame's chunks, estimate.
+void BM_AnalyticReplay(benchmark::State& state) {
+  volmem::TraceReader trace(analytic_scene(state.range(0)));
+  const volmem::pb::MemoryConfig config = volmem::replay::load_memory_config(preset("paper"), {});
+  volmem::replay::ReplayOptions o;
+  o.fidelity = volmem::replay::Fidelity::kAnalytic;
+  if (!has_recorded_summaries(trace, state)) return;
+  for (auto _ : state) benchmark::DoNotOptimize(volmem::replay::run_replay(trace, config, o).totals().cycles());
+  state.SetItemsProcessed(int64_t(trace.frame_count()) * int64_t(state.iterations()));  // frames/s from wall time
+}
+BENCHMARK(BM_AnalyticEstimate)->Arg(0)->Arg(1)->ArgName("fly")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_AnalyticReplay)->Arg(0)->Arg(1)->ArgName("fly")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One run per preset: fps and the share of cycles of each stall cause.
 void BM_Preset(benchmark::State& state, const std::string& name) {

@@ -105,6 +105,11 @@ class TraceReader {
   // or decoding it: for a tool that reads only part of a frame (the analytic level reads the
   // FRAME_INFO summary) and must still refuse a damaged frame. Throws volmem::Error naming the chunk.
   void verify_frame_chunks(uint32_t frame) const;
+  // Checks the 48-byte header of every chunk of `frame` (magic, header checksum, payload within the
+  // file, agreement with the index) without reading any payload: the framing check of a tool whose
+  // work must not grow with the frame's size (the analytic level). A damaged payload of a chunk the
+  // tool does not read goes unnoticed; verify_frame_chunks finds it. Throws volmem::Error naming the chunk.
+  void verify_frame_chunk_headers(uint32_t frame) const;
   FrameTrace read_frame(uint32_t frame, StreamSelection streams) const;
   // Same, into `out`, reusing its arrays' capacity: a loop that decodes frame after frame into one
   // FrameTrace touches no fresh memory after the first frame (page faults cost as much as decoding).

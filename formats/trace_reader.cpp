@@ -80,11 +80,16 @@ bool TraceReader::Impl::read_at(uint64_t off, void* buf, size_t n) const {
   return done == n;
 }
 
-const char* TraceReader::Impl::read_chunk_raw(uint64_t off, ChunkHeader* h, Bytes* stored) const {
+const char* TraceReader::Impl::read_chunk_header(uint64_t off, ChunkHeader* h) const {
   unsigned char head[kChunkHeaderBytes];
   if (off + kChunkHeaderBytes > file_size || !read_at(off, head, sizeof head)) return "truncated: chunk header cut off";
   if (const char* why = decode_chunk_header(head, h)) return why;
   if (h->stored > file_size - off - kChunkHeaderBytes) return "truncated: chunk payload runs past the end of the file";
+  return nullptr;
+}
+
+const char* TraceReader::Impl::read_chunk_raw(uint64_t off, ChunkHeader* h, Bytes* stored) const {
+  if (const char* why = read_chunk_header(off, h)) return why;
   char* buf = stored_buffer().get(size_t(h->stored) + 1);
   if (!read_at(off + kChunkHeaderBytes, buf, size_t(h->stored)))
     return "truncated: chunk payload runs past the end of the file";
@@ -105,13 +110,17 @@ Bytes TraceReader::Impl::decompress(const ChunkLocation& c, const ChunkHeader& h
   return Bytes{raw, n};
 }
 
+void TraceReader::Impl::check_against_index(const ChunkLocation& c, const ChunkHeader& h) const {
+  if (h.kind != uint8_t(c.kind) || h.ordinal != c.ordinal || h.frame != c.frame || h.stored != c.stored_bytes ||
+      h.raw != c.raw_bytes)
+    fail_at(c, "chunk header disagrees with the index");
+}
+
 Bytes TraceReader::Impl::load_stored(const ChunkLocation& c, ChunkHeader* h) const {
   Bytes stored;
   if (const char* why = read_chunk_raw(c.offset, h, &stored)) fail_at(c, why);
   counters.chunks_read[size_t(c.kind)] += 1;
-  if (h->kind != uint8_t(c.kind) || h->ordinal != c.ordinal || h->frame != c.frame || h->stored != c.stored_bytes ||
-      h->raw != c.raw_bytes)
-    fail_at(c, "chunk header disagrees with the index");
+  check_against_index(c, *h);
   return stored;
 }
 
@@ -294,6 +303,19 @@ void TraceReader::verify_frame_chunks(uint32_t frame) const {
     if (i < 0) continue;
     ChunkHeader h;
     r.load_stored(r.chunks[size_t(i)], &h);
+  }
+}
+
+void TraceReader::verify_frame_chunk_headers(uint32_t frame) const {
+  const Impl& r = *impl_;
+  check_frame_number(r, frame);
+  const auto& f = r.frames[frame];
+  for (const int i : {f.info, f.subcube, f.voxel, f.image}) {
+    if (i < 0) continue;
+    const ChunkLocation& c = r.chunks[size_t(i)];
+    ChunkHeader h;
+    if (const char* why = r.read_chunk_header(c.offset, &h)) r.fail_at(c, why);
+    r.check_against_index(c, h);
   }
 }
 

@@ -39,6 +39,11 @@ struct TraceReader::Impl {
 
   // Reads exactly n bytes at off; false if the file ends first.
   bool read_at(uint64_t off, void* buf, size_t n) const;
+  // Reads and checks (magic, header checksum, payload within the file) the chunk header at off;
+  // nullptr or the reason it is bad.
+  const char* read_chunk_header(uint64_t off, ChunkHeader* h) const;
+  // Fails unless the chunk header read for c agrees with the index's entry for it.
+  void check_against_index(const ChunkLocation& c, const ChunkHeader& h) const;
   // Reads the chunk header at off and its stored payload (into the thread's stored buffer); nullptr
   // or the reason it is bad.
   const char* read_chunk_raw(uint64_t off, ChunkHeader* h, Bytes* stored) const;

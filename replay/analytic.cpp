@@ -127,29 +127,21 @@ class ContentionModel {
   static constexpr double kQuantum = 32;     // base-change rates are simulated in steps of 1/32 per sample
   static constexpr int kFrac = 24;           // fixed-point fraction bits of the synthetic positions
 
+  // One pipeline's walk for `miss_masks`: its position, rows so far and, for post-caches of more than
+  // one entry, their contents.
   struct Pipe {
     int64_t pos[3] = {0, 0, 0};
-    int64_t previous_base[3] = {0, 0, 0};
-    uint32_t left_in_row = 0, row = 0, done = 0;
-    bool row_start = true, busy = false;
-    uint8_t pending = 0;
-    uint64_t cache[8][kMaxEntries] = {};  // only for post-caches of more than one entry
+    uint32_t row = 0;
+    bool row_start = true;
+    uint64_t cache[8][kMaxEntries] = {};
     uint32_t cached[8] = {};
   };
 
 
-  // Misses of the next sample: with one entry a unit's post-cache holds the previous sample's voxel,
-  // so it misses iff that voxel changed; without post-caches every unit misses.
+  // Misses of the next sample with no post-caches (every unit misses) or with post-caches of several
+  // entries (single-entry ones: `single_entry_row`).
   uint8_t misses(Pipe& p, const int64_t base[3]) const {
     if (entries_ == 0) return 0xff;
-    if (entries_ == 1) {
-      uint8_t m = 0;
-      for (int a = 0; a < 3; ++a) {
-        if (((base[a] + 1) >> 1) != ((p.previous_base[a] + 1) >> 1)) m |= kUnitsOfCandidate[a][0];
-        if ((base[a] >> 1) != (p.previous_base[a] >> 1)) m |= kUnitsOfCandidate[a][1];
-      }
-      return p.row_start ? 0xff : m;
-    }
     uint8_t m = 0;
     for (uint32_t u = 0; u < 8; ++u) {  // several entries: the post-cache itself, LRU or FIFO
       const uint64_t id = uint64_t((base[0] + (u & 1 ? 0 : 1)) >> 1) | uint64_t((base[1] + (u & 2 ? 0 : 1)) >> 1) << 21 |
@@ -172,65 +164,151 @@ class ContentionModel {
     return m;
   }
 
+  // The simulation in two passes. A pipeline's misses do not depend on time (its post-caches see only
+  // its own samples, in order), so each pipeline's kSamples miss masks are made first (`miss_masks`),
+  // then the ports are arbitrated over them cycle by cycle (`arbitrate`, or `arbitrate_pair` for the
+  // common two pipelines on one port).
   double simulate(const double step[3], double row_length) const {
-    std::vector<Pipe> pipes(pipelines_);
+    std::vector<uint8_t> masks(size_t(pipelines_) * kSamples);
+    for (uint32_t k = 0; k < pipelines_; ++k) miss_masks(step, row_length, k, &masks[size_t(k) * kSamples]);
+    const uint64_t cycles = pipelines_ == 2 && ports_ == 1 ? arbitrate_pair(masks.data()) : arbitrate(masks.data());
+    return std::max(0.0, double(cycles) / kSamples - 1);
+  }
+
+  // Pipeline k's walk: row lengths average row_length (a fixed-point accumulator); pipeline k begins
+  // part-way through its first row; row start positions are quasi-random (Weyl sequence) within 8
+  // voxels, and a new row starts far from the last, so every unit misses at a row's first sample.
+  void miss_masks(const double step[3], double row_length, uint32_t k, uint8_t* out) const {
     int64_t fixed_step[3];
-    for (int a = 0; a < 3; ++a) fixed_step[a] = int64_t(std::llround(step[a] * double(int64_t(1) << kFrac)));
-    // Row lengths average row_length (a fixed-point accumulator); pipeline k begins part-way through
-    // its first row; row start positions are quasi-random (Weyl sequence) within 8 voxels.
+    for (int a = 0; a < 3; ++a) {  // 0 <= step <= 4 (stall_per_sample), so a step fits single_entry_row's counters
+      fixed_step[a] = int64_t(std::llround(std::clamp(step[a], 0.0, 4.0) * double(int64_t(1) << kFrac)));
+    }
     const uint64_t row_fixed = uint64_t(std::max(1.0, row_length) * 256);
-    auto start_row = [&](Pipe& p, uint32_t k) {
+    Pipe p;
+    for (uint32_t i = 0; i < kSamples;) {
       const uint32_t r = p.row++;
       const uint64_t first = r == 0 ? row_fixed * (128 + (uint64_t(k) * 158) % 128) / 256 : row_fixed;
-      p.left_in_row = std::max<uint32_t>(1, uint32_t((first + 128) >> 8));
+      const uint32_t length = std::min(kSamples - i, std::max<uint32_t>(1, uint32_t((first + 128) >> 8)));
       uint64_t weyl = (uint64_t(r) * 7 + uint64_t(k) * 131 + 1) * 0x9e3779b97f4a7c15ull;
       for (int a = 0; a < 3; ++a) {
         weyl += 0x6a09e667f3bcc909ull;
         p.pos[a] = (int64_t(64) << kFrac) + int64_t(weyl >> (64 - 3 - kFrac));  // 64 + [0, 8) voxels
       }
-      p.row_start = true;  // a new row starts far from the last: every unit misses
-    };
-    for (uint32_t k = 0; k < pipelines_; ++k) start_row(pipes[k], k);
-    auto take = [&](Pipe& p, uint32_t k) {
-      if (p.left_in_row == 0) start_row(p, k);
-      int64_t base[3];
-      for (int a = 0; a < 3; ++a) {
-        base[a] = p.pos[a] >> kFrac;
-        p.pos[a] += fixed_step[a];
+      if (entries_ == 1) {
+        single_entry_row(p.pos, fixed_step, length, out + i);
+      } else {
+        p.row_start = true;
+        for (uint32_t j = 0; j < length; ++j) {
+          int64_t base[3];
+          for (int a = 0; a < 3; ++a) {
+            base[a] = p.pos[a] >> kFrac;
+            p.pos[a] += fixed_step[a];
+          }
+          out[i + j] = misses(p, base);
+          p.row_start = false;
+        }
       }
-      p.pending = misses(p, base);
-      for (int a = 0; a < 3; ++a) p.previous_base[a] = base[a];
-      p.row_start = false;
-      --p.left_in_row;
-      p.busy = true;
-    };
+      i += length;
+    }
+  }
+
+  // One row with single-entry post-caches: a unit misses iff its voxel changed since the previous
+  // sample, i.e. per axis the even candidate (b+1)>>1 or the odd one b>>1 changed (kUnitsOfCandidate),
+  // with b = pos >> kFrac. A candidate is 2 voxels wide, so it changes iff its position within its
+  // cell plus the step reaches the next cell: six 32-bit counters (steps are at most 4 voxels), no
+  // 64-bit shifts or compares per sample.
+  static void single_entry_row(const int64_t pos[3], const int64_t fixed_step[3], uint32_t length, uint8_t* out) {
+    constexpr uint32_t kCell = uint32_t(1) << (kFrac + 1);
+    uint32_t within[6], step[6];
+    uint8_t units[6];
+    for (int a = 0; a < 3; ++a) {
+      within[2 * a] = uint32_t((pos[a] + (int64_t(1) << kFrac)) & (kCell - 1));  // even candidate
+      within[2 * a + 1] = uint32_t(pos[a] & (kCell - 1));                         // odd candidate
+      step[2 * a] = step[2 * a + 1] = uint32_t(fixed_step[a]);
+      units[2 * a] = kUnitsOfCandidate[a][0];
+      units[2 * a + 1] = kUnitsOfCandidate[a][1];
+    }
+    out[0] = 0xff;
+    for (uint32_t j = 1; j < length; ++j) {
+      uint8_t m = 0;
+      for (int c = 0; c < 6; ++c) {
+        const uint32_t next = within[c] + step[c];
+        m |= next >= kCell ? units[c] : uint8_t(0);
+        within[c] = next & (kCell - 1);
+      }
+      out[j] = m;
+    }
+  }
+
+  // MODEL §2 port arbitration over the pipelines' masks: in each cycle every idle pipeline takes its
+  // next sample; pipelines are served in rotating priority (pipeline cycle mod P first), each taking
+  // the free ports of the units it still needs; a sample completes when it holds all its reads (kept
+  // grants). Returns the cycles until every pipeline completed kSamples.
+  uint64_t arbitrate(const uint8_t* masks) const {
     const uint32_t ports = std::min(ports_, kMaxPorts);
+    std::vector<uint32_t> done(pipelines_, 0);
+    std::vector<uint8_t> pending(pipelines_, 0), busy(pipelines_, 0);
     uint64_t cycle = 0;
     uint32_t finished = 0, first = 0;  // first: the pipeline with priority in this cycle (cycle mod P)
     while (finished < pipelines_) {
       for (uint32_t k = 0; k < pipelines_; ++k) {
-        Pipe& p = pipes[k];
-        if (!p.busy && p.done < kSamples) take(p, k);
+        if (!busy[k] && done[k] < kSamples) {
+          pending[k] = masks[size_t(k) * kSamples + done[k]];
+          busy[k] = 1;
+        }
       }
       uint8_t free_port[kMaxPorts];  // per port layer: the units whose r-th port is still free
       for (uint32_t r = 0; r < ports; ++r) free_port[r] = 0xff;
       for (uint32_t i = 0, k = first; i < pipelines_; ++i, k = k + 1 == pipelines_ ? 0 : k + 1) {
-        Pipe& p = pipes[k];
-        if (!p.busy) continue;
-        for (uint32_t r = 0; r < ports && p.pending; ++r) {
-          const uint8_t granted = p.pending & free_port[r];
-          p.pending &= uint8_t(~granted);
+        if (!busy[k]) continue;
+        for (uint32_t r = 0; r < ports && pending[k]; ++r) {
+          const uint8_t granted = pending[k] & free_port[r];
+          pending[k] &= uint8_t(~granted);
           free_port[r] &= uint8_t(~granted);
         }
-        if (p.pending == 0) {
-          p.busy = false;
-          if (++p.done == kSamples) ++finished;
+        if (pending[k] == 0) {
+          busy[k] = 0;
+          if (++done[k] == kSamples) ++finished;
         }
       }
       ++cycle;
       first = first + 1 == pipelines_ ? 0 : first + 1;
     }
-    return std::max(0.0, double(cycle) / kSamples - 1);
+    return cycle;
+  }
+
+  // `arbitrate` for two pipelines and one port per unit, with the same result: the pipeline with
+  // priority gets every unit it needs and completes; the other gets the units the first does not need
+  // and completes unless they share one.
+  static uint64_t arbitrate_pair(const uint8_t* masks) {
+    const uint8_t* m[2] = {masks, masks + kSamples};
+    uint32_t done[2] = {0, 0};
+    uint8_t pending[2] = {0, 0};
+    bool busy[2] = {false, false};
+    uint64_t cycle = 0;
+    while (done[0] < kSamples || done[1] < kSamples) {
+      for (int k = 0; k < 2; ++k) {
+        if (!busy[k] && done[k] < kSamples) {
+          pending[k] = m[k][done[k]];
+          busy[k] = true;
+        }
+      }
+      const int high = int(cycle & 1), low = 1 - high;
+      const uint8_t taken = busy[high] ? pending[high] : 0;
+      if (busy[high]) {
+        busy[high] = false;
+        ++done[high];
+      }
+      if (busy[low]) {
+        pending[low] &= taken;
+        if (pending[low] == 0) {
+          busy[low] = false;
+          ++done[low];
+        }
+      }
+      ++cycle;
+    }
+    return cycle;
   }
 
   uint32_t pipelines_, ports_, entries_;
@@ -522,9 +600,11 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
   std::string on_the_fly;  // why a summary was computed from the streams (first reason met), else empty
   for (uint32_t f = first; f < end; ++f) {
     pb::FrameInfo info = trace.read_frame_info(f);
-    // The summary is all this level reads, but a frame whose other chunks are damaged is refused as
-    // by every level (checksums only: no decompression, well under the frame's budget).
-    trace.verify_frame_chunks(f);
+    // The summary is all this level reads. The frame's other chunks are checked by their headers only
+    // (framing, header checksums, the index): hashing their payloads would cost time in proportion to
+    // the frame's samples (about 4 ms per frame on a 256^3 fly-through, against a budget of 1 ms); a
+    // damaged payload this level never reads cannot change its estimate, and every other level refuses it.
+    trace.verify_frame_chunk_headers(f);
     std::string why;
     if (!info.has_summary()) {
       why = "the trace has no FRAME_INFO summary (written before format 1.1)";

@@ -266,6 +266,45 @@ TEST(Container, VerifyFrameChunksChecksWithoutDecompressing) {
   }
 }
 
+// verify_frame_chunk_headers (what the analytic level checks, so that its work does not grow with the
+// frame): it reads no payload, refuses a chunk header that is damaged or disagrees with the index,
+// naming the chunk, and lets a flipped payload byte pass (verify_frame_chunks finds that).
+TEST(Container, VerifyFrameChunkHeadersReadsNoPayload) {
+  TempDir dir;
+  const std::string path = write_trace(dir.file("h.trace"), 3, 2);
+  {
+    TraceReader r(path);
+    const uint64_t before = r.counters().bytes_read;
+    for (uint32_t f = 0; f < 3; ++f) EXPECT_NO_THROW(r.verify_frame_chunk_headers(f));
+    EXPECT_EQ(r.counters().bytes_read - before, 3u * 4u * kChunkHeaderBytes);  // 4 chunks per frame, headers only
+    EXPECT_THROW(r.verify_frame_chunk_headers(3), Error);
+  }
+  const std::string bytes = read_bytes(path);
+  const TraceReader intact(path);
+  for (const ChunkLocation& loc : intact.chunks()) {
+    if (loc.frame != 1 || loc.kind != ChunkKind::kSubcube) continue;
+    std::string payload = bytes, length = bytes, kind = bytes;
+    payload[loc.offset + kChunkHeaderBytes + loc.stored_bytes / 2] ^= 0x01;
+    length[loc.offset + 16] ^= 0x01;  // stored_length: the header hash fails
+    kind[loc.offset + 4] ^= 0x01;     // kind: the header hash fails
+    const std::string file = dir.file("damaged.trace");
+    write_bytes(file, payload);
+    EXPECT_NO_THROW(TraceReader(file).verify_frame_chunk_headers(1));
+    EXPECT_THROW(TraceReader(file).verify_frame_chunks(1), Error);
+    for (const std::string& damaged : {length, kind}) {
+      write_bytes(file, damaged);
+      TraceReader r(file);
+      EXPECT_NO_THROW(r.verify_frame_chunk_headers(0));
+      try {
+        r.verify_frame_chunk_headers(1);
+        ADD_FAILURE() << "damaged SUBCUBE chunk header of frame 1 not refused";
+      } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("chunk " + std::to_string(loc.ordinal)), std::string::npos) << e.what();
+      }
+    }
+  }
+}
+
 TEST(Container, SubcubeOnlyReadDecompressesNoVoxelChunk) {
   TempDir dir;
   const std::string path = write_trace(dir.file("sub.trace"), 4, 4);

@@ -10,6 +10,7 @@
 
 #include "extremes_util.h"
 #include "json_io.h"
+#include "report.pb.h"
 #include "volume_write.h"
 
 namespace extremes {
@@ -165,9 +166,28 @@ TEST_P(BadTrace, EveryToolRefusesIt) {
                          path, mention);
   }
   {
-    SCOPED_TRACE("replay run --fidelity analytic");  // reads only the sub-cube stream, refuses a damaged index too
-    expect_clean_refusal({kReplay, "run", path, "--config", memory_config("paper"), "--fidelity", "analytic", "--quiet"},
-                         path, mention);
+    SCOPED_TRACE("replay run --fidelity analytic");
+    const std::vector<std::string> analytic = {kReplay, "run", path, "--config", memory_config("paper"), "--fidelity",
+                                               "analytic", "--quiet"};
+    if (GetParam().name == "flipped_subcube_payload_byte") {
+      // The analytic level reads only FRAME_INFO and checks the other chunks by their headers, not
+      // their payloads (its work must not grow with the frame's samples): a damaged stream payload
+      // cannot change its estimate, which must equal the intact trace's.
+      std::vector<std::string> damaged = analytic, intact = analytic;
+      damaged.insert(damaged.end(), {"--json", d.file("damaged.json")});
+      intact[2] = Fixture::get().trace;
+      intact.insert(intact.end(), {"--json", d.file("intact.json")});
+      ASSERT_EQ(run_cli(damaged).exit_code, 0);
+      ASSERT_EQ(run_cli(intact).exit_code, 0);
+      volmem::pb::ReplayReport a, b;
+      volmem::read_json_file(d.file("damaged.json"), &a);
+      volmem::read_json_file(d.file("intact.json"), &b);
+      EXPECT_EQ(a.totals().cycles(), b.totals().cycles());
+      EXPECT_EQ(a.totals().subcube_fills(), b.totals().subcube_fills());
+      EXPECT_GT(a.totals().cycles(), 0u);
+    } else {
+      expect_clean_refusal(analytic, path, mention);
+    }
   }
   {
     SCOPED_TRACE("tracegen export");
