@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -126,6 +127,7 @@ class ContentionModel {
   static constexpr uint32_t kSamples = 256;  // per pipeline: several rows and hundreds of phase events
   static constexpr double kQuantum = 32;     // base-change rates are simulated in steps of 1/32 per sample
   static constexpr int kFrac = 24;           // fixed-point fraction bits of the synthetic positions
+  static constexpr uint32_t kMaskSlack = 3;  // masks single_entry_row may write past a row's end
 
   // One pipeline's walk for `miss_masks`: its position, rows so far and, for post-caches of more than
   // one entry, their contents.
@@ -169,7 +171,7 @@ class ContentionModel {
   // then the ports are arbitrated over them cycle by cycle (`arbitrate`, or `arbitrate_pair` for the
   // common two pipelines on one port).
   double simulate(const double step[3], double row_length) const {
-    std::vector<uint8_t> masks(size_t(pipelines_) * kSamples);
+    std::vector<uint32_t> masks(size_t(pipelines_) * kSamples + kMaskSlack);
     for (uint32_t k = 0; k < pipelines_; ++k) miss_masks(step, row_length, k, &masks[size_t(k) * kSamples]);
     const uint64_t cycles = pipelines_ == 2 && ports_ == 1 ? arbitrate_pair(masks.data()) : arbitrate(masks.data());
     return std::max(0.0, double(cycles) / kSamples - 1);
@@ -178,7 +180,7 @@ class ContentionModel {
   // Pipeline k's walk: row lengths average row_length (a fixed-point accumulator); pipeline k begins
   // part-way through its first row; row start positions are quasi-random (Weyl sequence) within 8
   // voxels, and a new row starts far from the last, so every unit misses at a row's first sample.
-  void miss_masks(const double step[3], double row_length, uint32_t k, uint8_t* out) const {
+  void miss_masks(const double step[3], double row_length, uint32_t k, uint32_t* out) const {
     int64_t fixed_step[3];
     for (int a = 0; a < 3; ++a) {  // 0 <= step <= 4 (stall_per_sample), so a step fits single_entry_row's counters
       fixed_step[a] = int64_t(std::llround(std::clamp(step[a], 0.0, 4.0) * double(int64_t(1) << kFrac)));
@@ -214,29 +216,36 @@ class ContentionModel {
 
   // One row with single-entry post-caches: a unit misses iff its voxel changed since the previous
   // sample, i.e. per axis the even candidate (b+1)>>1 or the odd one b>>1 changed (kUnitsOfCandidate),
-  // with b = pos >> kFrac. A candidate is 2 voxels wide, so it changes iff its position within its
-  // cell plus the step reaches the next cell: six 32-bit counters (steps are at most 4 voxels), no
-  // 64-bit shifts or compares per sample.
-  static void single_entry_row(const int64_t pos[3], const int64_t fixed_step[3], uint32_t length, uint8_t* out) {
-    constexpr uint32_t kCell = uint32_t(1) << (kFrac + 1);
+  // with b = pos >> kFrac. A candidate is 2 voxels wide: with w its position within its cell
+  // (< 2^(kFrac+1)) and s the step (<= 4 voxels), it changes at the k-th next sample iff
+  // (w + k s) and (w + (k-1) s) lie in different cells, which four lanes compute for four samples at
+  // once in 32 bits (w + 4 s < 2^32). Writes length masks, and up to 3 more past them (the caller's
+  // buffer has room; the next row overwrites them).
+  static void single_entry_row(const int64_t pos[3], const int64_t fixed_step[3], uint32_t length, uint32_t* out) {
+    using Lanes = uint32_t __attribute__((vector_size(16)));
+    constexpr uint32_t kCellBits = kFrac + 1, kCell = uint32_t(1) << kCellBits;
     uint32_t within[6], step[6];
-    uint8_t units[6];
+    Lanes ahead[6], behind[6], units[6];  // per counter: k s and (k-1) s for k = 1..4, and its units
     for (int a = 0; a < 3; ++a) {
       within[2 * a] = uint32_t((pos[a] + (int64_t(1) << kFrac)) & (kCell - 1));  // even candidate
       within[2 * a + 1] = uint32_t(pos[a] & (kCell - 1));                         // odd candidate
-      step[2 * a] = step[2 * a + 1] = uint32_t(fixed_step[a]);
-      units[2 * a] = kUnitsOfCandidate[a][0];
-      units[2 * a + 1] = kUnitsOfCandidate[a][1];
-    }
-    out[0] = 0xff;
-    for (uint32_t j = 1; j < length; ++j) {
-      uint8_t m = 0;
-      for (int c = 0; c < 6; ++c) {
-        const uint32_t next = within[c] + step[c];
-        m |= next >= kCell ? units[c] : uint8_t(0);
-        within[c] = next & (kCell - 1);
+      for (int odd = 0; odd < 2; ++odd) {
+        const uint32_t s = uint32_t(fixed_step[a]);
+        step[2 * a + odd] = s;
+        ahead[2 * a + odd] = Lanes{s, 2 * s, 3 * s, 4 * s};
+        behind[2 * a + odd] = Lanes{0, s, 2 * s, 3 * s};
+        units[2 * a + odd] = Lanes{0, 0, 0, 0} + uint32_t(kUnitsOfCandidate[a][odd]);
       }
-      out[j] = m;
+    }
+    out[0] = 0xff;  // a row's first sample: every unit misses
+    for (uint32_t j = 1; j < length; j += 4) {
+      Lanes m = {0, 0, 0, 0};
+      for (int c = 0; c < 6; ++c) {
+        const Lanes now = within[c] + ahead[c], before = within[c] + behind[c];
+        m |= Lanes((now >> kCellBits) != (before >> kCellBits)) & units[c];
+        within[c] = (within[c] + 4 * step[c]) & (kCell - 1);
+      }
+      std::memcpy(out + j, &m, sizeof m);
     }
   }
 
@@ -244,7 +253,7 @@ class ContentionModel {
   // next sample; pipelines are served in rotating priority (pipeline cycle mod P first), each taking
   // the free ports of the units it still needs; a sample completes when it holds all its reads (kept
   // grants). Returns the cycles until every pipeline completed kSamples.
-  uint64_t arbitrate(const uint8_t* masks) const {
+  uint64_t arbitrate(const uint32_t* masks) const {
     const uint32_t ports = std::min(ports_, kMaxPorts);
     std::vector<uint32_t> done(pipelines_, 0);
     std::vector<uint8_t> pending(pipelines_, 0), busy(pipelines_, 0);
@@ -253,7 +262,7 @@ class ContentionModel {
     while (finished < pipelines_) {
       for (uint32_t k = 0; k < pipelines_; ++k) {
         if (!busy[k] && done[k] < kSamples) {
-          pending[k] = masks[size_t(k) * kSamples + done[k]];
+          pending[k] = uint8_t(masks[size_t(k) * kSamples + done[k]]);
           busy[k] = 1;
         }
       }
@@ -277,38 +286,28 @@ class ContentionModel {
     return cycle;
   }
 
-  // `arbitrate` for two pipelines and one port per unit, with the same result: the pipeline with
-  // priority gets every unit it needs and completes; the other gets the units the first does not need
-  // and completes unless they share one.
-  static uint64_t arbitrate_pair(const uint8_t* masks) {
-    const uint8_t* m[2] = {masks, masks + kSamples};
-    uint32_t done[2] = {0, 0};
-    uint8_t pending[2] = {0, 0};
-    bool busy[2] = {false, false};
+  // `arbitrate` for two pipelines and one port per unit, with the same result. Both pipelines are busy
+  // in every cycle until one has completed all its samples: the one with priority completes; the other
+  // keeps the units both need (rem) and completes too if there are none. Once one pipeline is done the
+  // other completes a sample per cycle. (Reading one mask past a pipeline's last is harmless: the
+  // buffer has kMaskSlack more.)
+  static uint64_t arbitrate_pair(const uint32_t* masks) {
+    const uint32_t* a = masks;
+    const uint32_t* b = masks + kSamples;
+    uint32_t i = 0, j = 0, pa = a[0], pb = b[0];
     uint64_t cycle = 0;
-    while (done[0] < kSamples || done[1] < kSamples) {
-      for (int k = 0; k < 2; ++k) {
-        if (!busy[k] && done[k] < kSamples) {
-          pending[k] = m[k][done[k]];
-          busy[k] = true;
-        }
-      }
-      const int high = int(cycle & 1), low = 1 - high;
-      const uint8_t taken = busy[high] ? pending[high] : 0;
-      if (busy[high]) {
-        busy[high] = false;
-        ++done[high];
-      }
-      if (busy[low]) {
-        pending[low] &= taken;
-        if (pending[low] == 0) {
-          busy[low] = false;
-          ++done[low];
-        }
+    while (i < kSamples && j < kSamples) {
+      const uint32_t rem = pa & pb;
+      if ((cycle & 1) == 0) {  // pipeline 0 has priority
+        pa = a[++i];
+        pb = rem ? rem : b[++j];
+      } else {
+        pb = b[++j];
+        pa = rem ? rem : a[++i];
       }
       ++cycle;
     }
-    return cycle;
+    return cycle + (kSamples - i) + (kSamples - j);
   }
 
   uint32_t pipelines_, ports_, entries_;
