@@ -153,9 +153,9 @@ pb::FrameSummary compute_frame_summary(const FrameTrace& t, uint32_t segment_row
   return s;
 }
 
-void validate_frame_summary(const pb::FrameInfo& info, const std::string& file) {
-  const pb::FrameSummary& s = info.summary();
-  const std::string frame = "frame " + std::to_string(info.frame()) + ": summary.";
+namespace {
+void validate_summary(const pb::FrameInfo& info, const pb::FrameSummary& s, const std::string& frame,
+                      const std::string& file) {
   auto fail = [&](const std::string& field, const std::string& problem) { throw Error(file, frame + field, problem); };
   const uint64_t units = summary_unit_count(s);
   if (s.age_bins() < 1 || s.age_bins() > 64) fail("age_bins", std::to_string(s.age_bins()) + " is not in 1..64");
@@ -223,6 +223,36 @@ void validate_frame_summary(const pb::FrameInfo& info, const std::string& file) 
   if (s.distinct_subcubes() > need)
     fail("distinct_subcubes", std::to_string(s.distinct_subcubes()) + " exceeds the units' needs (" +
                                   std::to_string(need) + ")");
+}
+}  // namespace
+
+bool segments_cut_slices(const pb::FrameInfo& info, uint32_t segment_rows) {
+  return segment_rows > 0 && segment_rows < info.geometry().grid_height();
+}
+
+void validate_frame_summary(const pb::FrameInfo& info, const std::string& file) {
+  const std::string frame = "frame " + std::to_string(info.frame()) + ": ";
+  if (info.has_summary()) validate_summary(info, info.summary(), frame + "summary.", file);
+  for (int i = 0; i < info.segment_summaries_size(); ++i) {
+    const pb::FrameSummary& s = info.segment_summaries(i);
+    const std::string place = frame + "segment_summaries[" + std::to_string(i) + "].";
+    if (!segments_cut_slices(info, s.segment_rows()))
+      throw Error(file, place + "segment_rows", std::to_string(s.segment_rows()) + " is not in 1.." +
+                                                    std::to_string(info.geometry().grid_height()) +
+                                                    "-1 (the slice grid's height; taller segments are slices)");
+    for (int k = 0; k < i; ++k)
+      if (info.segment_summaries(k).segment_rows() == s.segment_rows())
+        throw Error(file, place + "segment_rows", std::to_string(s.segment_rows()) + " repeats segment_summaries[" +
+                                                      std::to_string(k) + "]");
+    validate_summary(info, s, place, file);
+  }
+}
+
+const pb::FrameSummary* recorded_summary_for(const pb::FrameInfo& info, uint32_t segment_rows) {
+  if (!segments_cut_slices(info, segment_rows)) return info.has_summary() ? &info.summary() : nullptr;
+  for (const pb::FrameSummary& s : info.segment_summaries())
+    if (s.segment_rows() == segment_rows) return &s;
+  return nullptr;
 }
 
 }  // namespace volmem

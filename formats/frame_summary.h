@@ -1,7 +1,8 @@
 // The per-frame summary of FRAME_INFO (trace.proto FrameSummary, FORMAT.md §5 "FRAME_INFO summary"):
 // per work unit the counts replay's analytic level needs (replay/MODEL.md §8), so that it never
 // decodes the sub-cube or voxel streams. tracegen computes it at record time (tracegen/recorder.cpp);
-// replay computes it on the fly for traces written before format 1.1 and for segment_rows > 0.
+// tracegen also records it cut for the segment heights asked for (FrameInfo.segment_summaries); replay
+// computes it on the fly for traces written before format 1.1 and for other segment_rows.
 //
 // compute_frame_summary is one pass over the decoded sub-cube stream (and the voxel stream's rows and
 // runs when present, never its samples): per touch one array read and write indexed by the sub-cube
@@ -23,10 +24,20 @@ inline constexpr uint32_t kSummaryParityCounts = 6; // parity_changes per unit
 // Requires frame.has_subcubes; uses the voxel rows (p0, step, runs) when frame.has_voxels.
 pb::FrameSummary compute_frame_summary(const FrameTrace& frame, uint32_t segment_rows);
 
-// Checks a recorded summary against its frame's counts (sample_count, row_count, subcube_touch_count)
-// and its own shape. Throws volmem::Error(file, "frame F: summary.<field>", problem) on the first
-// inconsistency; a summary that passes is safe to index as documented in trace.proto.
+// Checks the recorded summaries (`summary` and each of `segment_summaries`) against their frame's counts
+// (sample_count, row_count, subcube_touch_count) and their own shape, and that the segment summaries
+// have distinct segment_rows in 1..grid_height-1. Throws volmem::Error(file, "frame F: summary.<field>"
+// or "frame F: segment_summaries[i].<field>", problem) on the first inconsistency; a summary that
+// passes is safe to index as documented in trace.proto.
 void validate_frame_summary(const pb::FrameInfo& info, const std::string& file);
+
+// The recorded summary cut for segment_rows, or nullptr: `summary` for 0 and for segments at least as
+// tall as the slice grid (one segment holds every row: the units are the slices), else the segment
+// summary with that segment_rows.
+const pb::FrameSummary* recorded_summary_for(const pb::FrameInfo& info, uint32_t segment_rows);
+
+// Whether segment_rows cuts this frame's slices at all (a segment shorter than the slice grid).
+bool segments_cut_slices(const pb::FrameInfo& info, uint32_t segment_rows);
 
 // Unit count of a summary (its unit_samples length).
 inline uint32_t summary_unit_count(const pb::FrameSummary& s) { return uint32_t(s.unit_samples_size()); }

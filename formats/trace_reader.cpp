@@ -378,7 +378,7 @@ bool TraceReader::read_frame_need_lists(uint32_t frame, FrameTrace& t) const {
   t.has_subcubes = t.has_voxels = t.has_need = false;
   t.subcube_edge = r.header.renderer().subcube_edge();
   t.info = read_frame_info(frame);
-  if (t.info.has_summary()) validate_frame_summary(t.info, r.path);
+  if (t.info.has_summary() || t.info.segment_summaries_size() > 0) validate_frame_summary(t.info, r.path);
   const Impl::FrameChunks& fc = r.frames[frame];
   for (const int i : {fc.voxel, fc.image}) {
     if (i < 0) continue;

@@ -139,7 +139,7 @@ void validate_frame_against(const FrameTrace& t, const pb::FrameInfo& info, cons
   if (t.has_subcubes) validate_subcubes(t, info, lim, header_edge);
   if (t.has_voxels) validate_voxels(t, info, lim);
   validate_hashes(t, info);
-  if (info.has_summary()) {  // shape and sums only: a recomputation would cost a pass per read
+  if (info.has_summary() || info.segment_summaries_size() > 0) {  // shape and sums only: a recomputation would cost a pass per read
     try {
       validate_frame_summary(info, "");
     } catch (const Error& e) {

@@ -605,12 +605,15 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
     // damaged payload this level never reads cannot change its estimate, and every other level refuses it.
     trace.verify_frame_chunk_headers(f);
     std::string why;
+    const pb::FrameSummary* recorded = recorded_summary_for(info, config.segment_rows());
     if (!info.has_summary()) {
       why = "the trace has no FRAME_INFO summary (written before format 1.1)";
-    } else if (info.summary().segment_rows() != config.segment_rows()) {
-      why = "the recorded summary is cut for segment_rows " + std::to_string(info.summary().segment_rows()) +
-            ", the config has " + std::to_string(config.segment_rows());
-    } else if (info.summary().parity_changes_size() == 0 && voxel_level) {
+    } else if (recorded == nullptr) {
+      std::string cuts = "0";
+      for (const pb::FrameSummary& s : info.segment_summaries()) cuts += ", " + std::to_string(s.segment_rows());
+      why = "no recorded summary is cut for segment_rows " + std::to_string(config.segment_rows()) + " (recorded: " +
+            cuts + ")";
+    } else if (recorded->parity_changes_size() == 0 && voxel_level) {
       why = "the recorded summary lacks the sample-step counts";
     }
     pb::FrameSummary computed;
@@ -622,7 +625,7 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
     } else {
       validate_frame_summary(info, trace.path());
     }
-    pb::FrameStats st = estimate_with(info, why.empty() ? info.summary() : computed, config, dims, contention);
+    pb::FrameStats st = estimate_with(info, why.empty() ? *recorded : computed, config, dims, contention);
     add_frame_stats(tot, st);
     *report.add_frames() = st;
     if (options.progress) {

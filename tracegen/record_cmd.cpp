@@ -1,6 +1,7 @@
 // `tracegen record`: render along a camera path and write the trace.
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include "output_file.h"
 #include "commands.h"
@@ -23,8 +24,23 @@ void register_record_command(CLI::App& app) {
   cmd->add_flag("--no-image", [st](int64_t) { st->req.reference_image = false; },
                 "store no reference image (data-mode replay then has nothing to compare with); without "
                 "--early-termination or --png-dir nothing is shaded, only the access streams are recorded");
+  cmd->add_option("--segment-summaries", st->req.segment_summaries,
+                  "segment_rows values (comma-separated, each > 0) to record the analytic level's FRAME_INFO summary "
+                  "for, besides whole slices; a value at least the slice grid's height needs none (its segments are "
+                  "the slices). Default 128, the paper's S_z (configs/memory/paper-segments-128.pbtxt)")
+      ->delimiter(',')
+      ->default_str("128");
+  cmd->add_flag("--no-segment-summaries", [st](int64_t) { st->req.segment_summaries.clear(); },
+                "record the summary for whole slices only (replay computes segmented ones on the fly)");
   cmd->callback([st] {
     finish_scene_options(st->text, &st->req);
+    for (size_t i = 0; i < st->req.segment_summaries.size(); ++i) {
+      const uint32_t rows = st->req.segment_summaries[i];
+      if (rows == 0) throw Error("", "--segment-summaries", "0 is not a segment height (whole slices are always recorded)");
+      for (size_t k = 0; k < i; ++k)
+        if (st->req.segment_summaries[k] == rows)
+          throw Error("", "--segment-summaries", std::to_string(rows) + " is given twice");
+    }
     const RecordSummary s = run_recording(st->req);
     if (!st->req.quiet)
       std::fprintf(volmem::output_is_stdout(st->req.out) ? stderr : stdout, "recorded %u frames, %llu samples, %llu sub-cube touches to %s in %.2f s (%.1f M samples/s)\n",

@@ -206,7 +206,12 @@ RecordSummary run_recording(const RecordRequest& req) {
     if (writer) {
       fill_hashes(&rf.trace);
       // The analytic level's per-slice counts (formats/frame_summary.h), so replay needs no stream decode.
-      if (rf.trace.has_subcubes) *rf.trace.info.mutable_summary() = compute_frame_summary(rf.trace, 0);
+      if (rf.trace.has_subcubes) {
+        *rf.trace.info.mutable_summary() = compute_frame_summary(rf.trace, 0);
+        for (const uint32_t rows : req.segment_summaries)
+          if (segments_cut_slices(rf.trace.info, rows))
+            *rf.trace.info.add_segment_summaries() = compute_frame_summary(rf.trace, rows);
+      }
       // The sub-cube level's per-slice Need lists (formats/need_lists.h), so it needs no stream decode.
       if (rf.trace.has_subcubes) compute_need_lists(rf.trace);
       writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr);

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "trace.pb.h"
 #include "volume.h"
@@ -38,6 +39,9 @@ struct RecordRequest {
   double slice_spacing = 1.0;
   double max_rear_spacing = 1.0;
   bool quiet = false;
+  // segment_rows values whose FRAME_INFO summary is recorded besides the slices' (FrameInfo
+  // segment_summaries; values at least the slice grid's height are skipped: their units are the slices).
+  std::vector<uint32_t> segment_summaries = {128};
 };
 
 // The embedded default scene (scripts/demo.sh): a 128^3 Marschner-Lobb volume, an 8-frame orbit, 320x320.

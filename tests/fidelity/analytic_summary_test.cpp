@@ -1,9 +1,11 @@
 // The analytic level from a recorded FRAME_INFO summary equals the same level on the same trace written
 // without it (format 1.0: the summary computed on the fly), frame by frame and field by field; the
-// report says which source it used; a recorded summary cut for another segment_rows is not used.
+// report says which source it used; a segmented config uses the segment summary recorded for its
+// segment_rows (or the slices' when a segment holds the whole grid), and computes one it lacks.
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 #include "frame_summary.h"
 #include "replay.h"
@@ -16,13 +18,14 @@ namespace {
 
 const uint32_t kEdge = 48;
 
-// A copy of `from` whose frames carry the summary for segment_rows.
-void copy_with_summary(const std::string& from, const std::string& to, uint32_t segment_rows) {
+// A copy of `from` whose frames carry the slices' summary and the segment summaries for `segments`.
+void copy_with_summary(const std::string& from, const std::string& to, const std::vector<uint32_t>& segments = {}) {
   TraceReader r(from);
   TraceWriter w(to, r.header());
   for (uint32_t f = 0; f < r.frame_count(); ++f) {
     FrameTrace t = r.read_frame(f, StreamSelection{true, true});
-    *t.info.mutable_summary() = compute_frame_summary(t, segment_rows);
+    *t.info.mutable_summary() = compute_frame_summary(t, 0);
+    for (const uint32_t rows : segments) *t.info.add_segment_summaries() = compute_frame_summary(t, rows);
     w.add_frame(t, nullptr);
   }
   w.finish();
@@ -42,20 +45,34 @@ TEST(AnalyticSummary, RecordedAndComputedOnTheFlyAgree) {
   const uint32_t dims[3] = {kEdge, kEdge, kEdge};
   testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
                                    testscene::make_path(testscene::PathKind::kOrbit, true, kEdge, 2, 40));
-  copy_with_summary(plain, with, 0);
-  for (const char* preset : {"paper", "paper-no-prefetch", "paper-blocking", "ddr4-3200", "paper-segments-128"}) {
-    pb::MemoryConfig config = replay::load_memory_config(
-        std::string(VOLMEM_SOURCE_DIR) + "/configs/memory/" + preset + ".pbtxt", {});
-    // 128 rows would be the whole slice of these 40-row grids, which replays as segment_rows 0 (MODEL.md §1)
-    if (config.segment_rows() > 0) config.set_segment_rows(16);
+  copy_with_summary(plain, with, {16});
+  const uint32_t grid_height = TraceReader(plain).read_frame_info(0).geometry().grid_height();
+  ASSERT_GT(grid_height, 16u);
+  struct Run {
+    const char* preset;
+    std::vector<std::string> set;
+  };
+  const Run runs[] = {{"paper", {}},
+                      {"paper-no-prefetch", {}},
+                      {"paper-blocking", {}},
+                      {"ddr4-3200", {}},
+                      {"paper-segments-128", {}},                                        // >= grid height: slices
+                      {"paper", {"segment_rows=16"}},                                    // a recorded segment summary
+                      {"paper", {"segment_rows=8"}},                                     // none recorded: on the fly
+                      {"paper", {"segment_rows=" + std::to_string(grid_height)}}};       // one segment: slices
+  for (const Run& run : runs) {
+    const std::string preset = run.preset + (run.set.empty() ? "" : " " + run.set[0]);
+    const pb::MemoryConfig config = replay::load_memory_config(
+        std::string(VOLMEM_SOURCE_DIR) + "/configs/memory/" + run.preset + ".pbtxt", run.set);
     const pb::ReplayReport a = analytic(plain, config), b = analytic(with, config);
     EXPECT_EQ(a.analytic_summary().rfind("computed on the fly: the trace has no FRAME_INFO summary", 0), 0u)
         << preset << ": " << a.analytic_summary();
-    if (config.segment_rows() == 0) {
-      EXPECT_EQ(b.analytic_summary(), "recorded") << preset;
+    if (config.segment_rows() == 8) {
+      EXPECT_EQ(b.analytic_summary(),
+                "computed on the fly: no recorded summary is cut for segment_rows 8 (recorded: 0, 16)")
+          << preset;
     } else {
-      EXPECT_EQ(b.analytic_summary().rfind("computed on the fly: the recorded summary is cut for segment_rows 0", 0), 0u)
-          << preset << ": " << b.analytic_summary();
+      EXPECT_EQ(b.analytic_summary(), "recorded") << preset;
     }
     ASSERT_EQ(a.frames_size(), b.frames_size());
     for (int f = 0; f < a.frames_size(); ++f)

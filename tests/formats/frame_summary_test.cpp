@@ -92,6 +92,53 @@ TEST(FrameSummary, SegmentsCutUnitsSegmentMajor) {
   }
 }
 
+// FrameInfo.segment_summaries: the summary for a segment_rows is chosen by height (the slices' for 0 and
+// for segments as tall as the grid), and a segment summary is validated like the slices', with errors
+// naming it; its segment_rows must cut the slices and appear once.
+TEST(FrameSummary, SegmentSummariesAreChosenByHeightAndValidated) {
+  FrameBuilder b(0, kDims, 4);
+  for (uint32_t slice = 0; slice < 2; ++slice)
+    for (uint32_t v = 0; v < 4; ++v) b.add_sample(slice, v, 0, 3 * kFixedOne, (2 + 4 * int64_t(v)) * kFixedOne, 3 * kFixedOne);
+  const FrameTrace t = b.finish();
+  pb::FrameInfo good = t.info;
+  good.mutable_geometry()->set_grid_height(4);
+  *good.mutable_summary() = compute_frame_summary(t, 0);
+  *good.add_segment_summaries() = compute_frame_summary(t, 2);
+  EXPECT_NO_THROW(validate_frame_summary(good, "f.vtr"));
+  EXPECT_EQ(recorded_summary_for(good, 0), &good.summary());
+  EXPECT_EQ(recorded_summary_for(good, 2), &good.segment_summaries(0));
+  EXPECT_EQ(recorded_summary_for(good, 4), &good.summary());  // one segment holds every row
+  EXPECT_EQ(recorded_summary_for(good, 100), &good.summary());
+  EXPECT_EQ(recorded_summary_for(good, 1), nullptr);
+  EXPECT_EQ(recorded_summary_for(good, 3), nullptr);
+  EXPECT_FALSE(segments_cut_slices(good, 0));
+  EXPECT_TRUE(segments_cut_slices(good, 3));
+  EXPECT_FALSE(segments_cut_slices(good, 4));
+
+  struct Case {
+    const char* place;
+    std::function<void(pb::FrameInfo&)> corrupt;
+  };
+  const Case cases[] = {
+      {"segment_summaries[0].segment_rows", [&](pb::FrameInfo& i) { i.mutable_segment_summaries(0)->set_segment_rows(4); }},
+      {"segment_summaries[0].segment_rows", [&](pb::FrameInfo& i) { i.mutable_segment_summaries(0)->set_segment_rows(0); }},
+      {"segment_summaries[1].segment_rows", [&](pb::FrameInfo& i) { *i.add_segment_summaries() = i.segment_summaries(0); }},
+      {"segment_summaries[0].unit_rows", [&](pb::FrameInfo& i) { i.mutable_segment_summaries(0)->mutable_unit_rows()->RemoveLast(); }},
+      {"segment_summaries[0].unit_segment", [&](pb::FrameInfo& i) { i.mutable_segment_summaries(0)->clear_unit_segment(); }},
+      {"segment_summaries[0].unit_samples", [&](pb::FrameInfo& i) { i.mutable_segment_summaries(0)->set_unit_samples(0, 9); }},
+  };
+  for (const Case& c : cases) {
+    pb::FrameInfo bad = good;
+    c.corrupt(bad);
+    try {
+      validate_frame_summary(bad, "f.vtr");
+      ADD_FAILURE() << c.place << ": corruption not detected";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.place(), std::string("frame 0: ") + c.place) << e.what();
+    }
+  }
+}
+
 TEST(FrameSummary, SurvivesTheContainer) {
   volmem::testing::TempDir tmp;
   const std::string path = (tmp.path() / "s.vtr").string();
