@@ -214,45 +214,33 @@ void encode_need_lists(const FrameTrace& t, std::string& out) {
   wire::Encoder e(out);
   e.scalar(nf::kFrame, t.info.frame());
   // segment_rows 0 is the default and absent on the wire
-  {
-    std::string& c = e.begin_column();
+  e.column(nf::kUnitSlice, [&](wire::VarintWriter& c) {
     uint32_t previous = 0;
-    for (const NeedUnit& u : t.need_units) wire::put_varint(c, u.slice - previous), previous = u.slice;
-    e.end_column(nf::kUnitSlice);
-  }
-  {
-    std::string& c = e.begin_column();
-    for (const NeedUnit& u : t.need_units) wire::put_varint(c, u.entry_count);
-    e.end_column(nf::kUnitEntries);
-  }
-  {
-    std::string& c = e.begin_column();
+    for (const NeedUnit& u : t.need_units) c.put(u.slice - previous), previous = u.slice;
+  });
+  e.column(nf::kUnitEntries, [&](wire::VarintWriter& c) {
+    for (const NeedUnit& u : t.need_units) c.put(u.entry_count);
+  });
+  e.column(nf::kEntryId, [&](wire::VarintWriter& c) {
     uint64_t previous = 0;
-    for (const NeedEntry& n : t.need) wire::put_varint(c, wire::zigzag64(int64_t(n.id - previous))), previous = n.id;
-    e.end_column(nf::kEntryId);
-  }
-  {
-    std::string& c = e.begin_column();
+    for (const NeedEntry& n : t.need) c.put(wire::zigzag64(int64_t(n.id - previous))), previous = n.id;
+  });
+  e.column(nf::kEntryFirst, [&](wire::VarintWriter& c) {
     for (const NeedUnit& u : t.need_units) {
       uint64_t previous = 0;
+      const NeedEntry* entry = t.need.data() + u.entry_begin;
       for (uint32_t k = 0; k < u.entry_count; ++k) {
-        const uint64_t first = t.need[u.entry_begin + k].first;
-        wire::put_varint(c, first - previous);  // first is nondecreasing within a unit
-        previous = first;
+        c.put(entry[k].first - previous);  // first is nondecreasing within a unit
+        previous = entry[k].first;
       }
     }
-    e.end_column(nf::kEntryFirst);
-  }
-  {
-    std::string& c = e.begin_column();
-    for (const NeedEntry& n : t.need) wire::put_varint(c, n.row_span);
-    e.end_column(nf::kEntryRowSpan);
-  }
-  {
-    std::string& c = e.begin_column();
-    for (const NeedEntry& n : t.need) wire::put_varint(c, n.last);
-    e.end_column(nf::kEntryLast);
-  }
+  });
+  e.column(nf::kEntryRowSpan, [&](wire::VarintWriter& c) {
+    for (const NeedEntry& n : t.need) c.put(n.row_span);
+  });
+  e.column(nf::kEntryLast, [&](wire::VarintWriter& c) {
+    for (const NeedEntry& n : t.need) c.put(n.last);
+  });
 }
 
 namespace {

@@ -70,27 +70,27 @@ static_assert(all_in({sf::kRowSlice, sf::kRowV, sf::kRowSamples, sf::kRowTouches
 
 // Row slice/v columns shared by both streams.
 void encode_row_order(const FrameTrace& t, wire::Encoder& e, int slice_field, int v_field, ChunkKind kind) {
-  std::string& slices = e.begin_column();
-  uint32_t prev_slice = 0;
-  for (size_t i = 0; i < t.rows.size(); ++i) {
-    const RowRecord& r = t.rows[i];
-    if (r.slice < prev_slice) problem(kind, "row " + num(i) + ": slice decreases (rows must be in render order)");
-    wire::put_varint(slices, r.slice - prev_slice);
-    prev_slice = r.slice;
-  }
-  e.end_column(slice_field);
-  std::string& vs = e.begin_column();
-  prev_slice = 0;
-  int64_t prev_v = 0;
-  for (size_t i = 0; i < t.rows.size(); ++i) {
-    const RowRecord& r = t.rows[i];
-    if (r.v > uint32_t(std::numeric_limits<int32_t>::max())) problem(kind, "row " + num(i) + ": v out of range");
-    if (r.slice != prev_slice) prev_v = 0;
-    wire::put_varint(vs, zigzag32(int64_t(r.v) - prev_v));
-    prev_slice = r.slice;
-    prev_v = r.v;
-  }
-  e.end_column(v_field);
+  e.column(slice_field, [&](wire::VarintWriter& slices) {
+    uint32_t prev_slice = 0;
+    for (size_t i = 0; i < t.rows.size(); ++i) {
+      const RowRecord& r = t.rows[i];
+      if (r.slice < prev_slice) problem(kind, "row " + num(i) + ": slice decreases (rows must be in render order)");
+      slices.put(r.slice - prev_slice);
+      prev_slice = r.slice;
+    }
+  });
+  e.column(v_field, [&](wire::VarintWriter& vs) {
+    uint32_t prev_slice = 0;
+    int64_t prev_v = 0;
+    for (size_t i = 0; i < t.rows.size(); ++i) {
+      const RowRecord& r = t.rows[i];
+      if (r.v > uint32_t(std::numeric_limits<int32_t>::max())) problem(kind, "row " + num(i) + ": v out of range");
+      if (r.slice != prev_slice) prev_v = 0;
+      vs.put(zigzag32(int64_t(r.v) - prev_v));
+      prev_slice = r.slice;
+      prev_v = r.v;
+    }
+  });
 }
 
 void decode_row_order(const wire::Column& slice_col, const wire::Column& v_col, std::vector<RowRecord>& rows,
@@ -130,31 +130,34 @@ void encode_subcubes(const FrameTrace& t, std::string& out) {
   e.scalar(sf::kFrame, t.info.frame());
   e.scalar(sf::kEdge, t.subcube_edge);
   encode_row_order(t, e, sf::kRowSlice, sf::kRowV, ChunkKind::kSubcube);
-  std::string* c = &e.begin_column();
-  for (const RowRecord& r : t.rows) wire::put_varint(*c, r.sample_count);
-  e.end_column(sf::kRowSamples);
-  c = &e.begin_column();
-  for (const RowRecord& r : t.rows) wire::put_varint(*c, r.touch_count);
-  e.end_column(sf::kRowTouches);
-  c = &e.begin_column();
-  uint64_t prev_id = 0;
-  for (const RowRecord& r : t.rows)
-    for (uint32_t k = 0; k < r.touch_count; ++k) {
-      const uint64_t id = t.touches[r.touch_begin + k].id;
-      wire::put_varint(*c, wire::zigzag64(int64_t(id - prev_id)));
-      prev_id = id;
+  e.column(sf::kRowSamples, [&](wire::VarintWriter& c) {
+    for (const RowRecord& r : t.rows) c.put(r.sample_count);
+  });
+  e.column(sf::kRowTouches, [&](wire::VarintWriter& c) {
+    for (const RowRecord& r : t.rows) c.put(r.touch_count);
+  });
+  e.column(sf::kTouchId, [&](wire::VarintWriter& c) {
+    uint64_t prev_id = 0;
+    for (const RowRecord& r : t.rows) {
+      const SubcubeTouch* touch = t.touches.data() + r.touch_begin;
+      for (uint32_t k = 0; k < r.touch_count; ++k) {
+        const uint64_t id = touch[k].id;
+        c.put(wire::zigzag64(int64_t(id - prev_id)));
+        prev_id = id;
+      }
     }
-  e.end_column(sf::kTouchId);
-  c = &e.begin_column();
-  for (const RowRecord& r : t.rows) {
-    uint32_t prev = 0;
-    for (uint32_t k = 0; k < r.touch_count; ++k) {
-      const uint32_t ordinal = t.touches[r.touch_begin + k].ordinal;
-      wire::put_varint(*c, ordinal - prev);  // validated non-decreasing before encoding
-      prev = ordinal;
+  });
+  e.column(sf::kTouchOrdinal, [&](wire::VarintWriter& c) {
+    for (const RowRecord& r : t.rows) {
+      const SubcubeTouch* touch = t.touches.data() + r.touch_begin;
+      uint32_t prev = 0;
+      for (uint32_t k = 0; k < r.touch_count; ++k) {
+        const uint32_t ordinal = touch[k].ordinal;
+        c.put(ordinal - prev);  // validated non-decreasing before encoding
+        prev = ordinal;
+      }
     }
-  }
-  e.end_column(sf::kTouchOrdinal);
+  });
 }
 
 // Decodes the stream's frame number into *frame and the rows/touches into t.
@@ -205,35 +208,33 @@ void encode_voxels(const FrameTrace& t, std::string& out) {
   wire::Encoder e(out);
   e.scalar(vf::kFrame, t.info.frame());
   e.scalar(vf::kFracBits, kFracBits);
-  for (int a = 0; a < 3; ++a) {
-    std::string& c = e.begin_column();
-    for (size_t i = 0; i < t.rows.size(); ++i)
-      wire::put_varint(c, wire::zigzag64(wrap_sub(t.rows[i].p0[a], predict_p0(t.rows, i, a))));
-    e.end_column(vf::kP0 + a);
-  }
-  for (int a = 0; a < 3; ++a) {
-    std::string& c = e.begin_column();
-    for (size_t i = 0; i < t.rows.size(); ++i)
-      wire::put_varint(c, wire::zigzag64(wrap_sub(t.rows[i].step[a], i ? t.rows[i - 1].step[a] : 0)));
-    e.end_column(vf::kStep + a);
-  }
-  std::string* c = &e.begin_column();
-  for (const RowRecord& r : t.rows) wire::put_varint(*c, r.run_count);
-  e.end_column(vf::kRowRuns);
-  c = &e.begin_column();
-  for (const RowRecord& r : t.rows) {
-    uint32_t prev_end = 0;
-    for (uint32_t k = 0; k < r.run_count; ++k) {
-      const ColumnRun& run = t.runs[r.run_begin + k];
-      wire::put_varint(*c, run.begin - prev_end);  // validated sorted before encoding
-      prev_end = run.begin + run.length;
+  for (int a = 0; a < 3; ++a)
+    e.column(vf::kP0 + a, [&](wire::VarintWriter& c) {
+      for (size_t i = 0; i < t.rows.size(); ++i)
+        c.put(wire::zigzag64(wrap_sub(t.rows[i].p0[a], predict_p0(t.rows, i, a))));
+    });
+  for (int a = 0; a < 3; ++a)
+    e.column(vf::kStep + a, [&](wire::VarintWriter& c) {
+      for (size_t i = 0; i < t.rows.size(); ++i)
+        c.put(wire::zigzag64(wrap_sub(t.rows[i].step[a], i ? t.rows[i - 1].step[a] : 0)));
+    });
+  e.column(vf::kRowRuns, [&](wire::VarintWriter& c) {
+    for (const RowRecord& r : t.rows) c.put(r.run_count);
+  });
+  e.column(vf::kRunSkip, [&](wire::VarintWriter& c) {
+    for (const RowRecord& r : t.rows) {
+      uint32_t prev_end = 0;
+      for (uint32_t k = 0; k < r.run_count; ++k) {
+        const ColumnRun& run = t.runs[r.run_begin + k];
+        c.put(run.begin - prev_end);  // validated sorted before encoding
+        prev_end = run.begin + run.length;
+      }
     }
-  }
-  e.end_column(vf::kRunSkip);
-  c = &e.begin_column();
-  for (const RowRecord& r : t.rows)
-    for (uint32_t k = 0; k < r.run_count; ++k) wire::put_varint(*c, t.runs[r.run_begin + k].length);
-  e.end_column(vf::kRunLength);
+  });
+  e.column(vf::kRunLength, [&](wire::VarintWriter& c) {
+    for (const RowRecord& r : t.rows)
+      for (uint32_t k = 0; k < r.run_count; ++k) c.put(t.runs[r.run_begin + k].length);
+  });
   encode_row_order(t, e, vf::kRowSlice, vf::kRowV, ChunkKind::kVoxel);
 }
 

@@ -38,8 +38,42 @@ inline void put_varint(std::string& out, uint64_t v) {
 inline uint64_t zigzag64(int64_t v) { return (uint64_t(v) << 1) ^ uint64_t(v >> 63); }
 inline int64_t unzigzag64(uint64_t z) { return int64_t(z >> 1) ^ -int64_t(z & 1); }
 
-// Builds one message: scalar fields and packed columns, each column assembled in `scratch` first so
-// its length prefix can be written.
+inline int varint_size(uint64_t v) {
+  int n = 1;
+  while (v >= 0x80) v >>= 7, ++n;
+  return n;
+}
+
+// Appends varints to a string through a small staging buffer: put_varint on the string itself pays a
+// capacity check, a size update and a terminator store per value, with the string's fields reloaded
+// after every store (they may alias the bytes written). The owner calls flush() when done.
+class VarintWriter {
+ public:
+  explicit VarintWriter(std::string& out) : out_(out) {}
+  VarintWriter(const VarintWriter&) = delete;
+  VarintWriter& operator=(const VarintWriter&) = delete;
+  void put(uint64_t v) {
+    if (p_ > buf_ + kBuf - 10) [[unlikely]] flush();
+    while (v >= 0x80) {
+      *p_++ = char(uint8_t(v) | 0x80);
+      v >>= 7;
+    }
+    *p_++ = char(uint8_t(v));
+  }
+  void flush() {
+    out_.append(buf_, size_t(p_ - buf_));
+    p_ = buf_;
+  }
+
+ private:
+  static constexpr size_t kBuf = 8192;
+  std::string& out_;
+  char buf_[kBuf];
+  char* p_ = buf_;
+};
+
+// Builds one message: scalar fields and packed columns, each column's values written straight into the
+// message after room for its tag and length, which are filled in when the column ends.
 class Encoder {
  public:
   explicit Encoder(std::string& out) : out_(out) { out_.clear(); }
@@ -47,26 +81,42 @@ class Encoder {
     put_varint(out_, uint64_t(field) << 3 | kVarint);
     put_varint(out_, v);
   }
-  // Starts a packed column: its values are appended to the returned string (the message itself) until
-  // end_column(), which slides them up behind the column's tag and length. No separate column buffer:
-  // the message buffer is the caller's, reused from frame to frame, while a fresh buffer would grow
-  // (and page-fault) anew for each 512^3 frame's column of hundreds of MB.
-  std::string& begin_column() {
-    column_begin_ = out_.size();
-    return out_;
-  }
-  void end_column(int field) {
-    const size_t length = out_.size() - column_begin_;
-    if (length == 0) return;  // an empty repeated field is absent on the wire
-    std::string prefix;
-    put_varint(prefix, uint64_t(field) << 3 | kLengthDelimited);
-    put_varint(prefix, length);
-    out_.insert(column_begin_, prefix);
+  // One packed column: fill(VarintWriter&) appends its values. No separate column buffer: the message
+  // buffer is the caller's, reused from frame to frame, while a fresh buffer would grow (and page-fault)
+  // anew for each 512^3 frame's column of hundreds of MB. The values go behind a gap sized for the tag
+  // and a length of 2 MiB..256 MiB (the columns that matter), so a big column is not moved when its
+  // prefix is written; a column whose prefix has another size slides by the difference.
+  template <class Fill>
+  void column(int field, Fill&& fill) {
+    const uint64_t tag = uint64_t(field) << 3 | kLengthDelimited;
+    const size_t gap = size_t(varint_size(tag)) + kGuessedLengthBytes;
+    const size_t gap_begin = out_.size();
+    out_.append(gap, '\0');
+    VarintWriter w(out_);
+    fill(w);
+    w.flush();
+    const size_t length = out_.size() - gap_begin - gap;
+    if (length == 0) {  // an empty repeated field is absent on the wire
+      out_.resize(gap_begin);
+      return;
+    }
+    char prefix[20];
+    size_t n = 0;
+    for (uint64_t v : {tag, uint64_t(length)})
+      for (;; v >>= 7) {
+        if (v < 0x80) {
+          prefix[n++] = char(uint8_t(v));
+          break;
+        }
+        prefix[n++] = char(uint8_t(v) | 0x80);
+      }
+    if (n != gap) out_.replace(gap_begin, gap, prefix, n);  // slides the column by n - gap
+    else out_.replace(gap_begin, n, prefix, n);             // same size: overwrites the gap in place
   }
 
  private:
+  static constexpr size_t kGuessedLengthBytes = 4;  // varint_size of 2^21..2^28-1
   std::string& out_;
-  size_t column_begin_ = 0;
 };
 
 // Byte ranges holding a column's varints (one per packed occurrence or unpacked value, in order).
