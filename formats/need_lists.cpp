@@ -1,7 +1,9 @@
 // Need lists (need_lists.h; byte layout and meaning in FORMAT.md §5 "Need lists" and trace.proto).
 #include "need_lists.h"
 
+#include <algorithm>
 #include <limits>
+#include <memory>
 #include <unordered_map>
 #include <vector>
 
@@ -28,26 +30,50 @@ static_assert(nf::kEntryRowSpan == pb::NeedLists::kEntryRowSpanFieldNumber);
 static_assert(nf::kEntryLast == pb::NeedLists::kEntryLastFieldNumber);
 static_assert(nf::kEntryLast <= trace_detail::wire::Message::kMaxField);
 
-// Per sub-cube id: the unit that last listed it (stamp) and its entry there. Flat arrays when the grid
-// is small enough (at most 2^26 sub-cubes of 12 bytes, 768 MiB), else a hash map (grids far beyond what volmem
-// renders), as frame_summary.cpp's NeedHistory.
-class UnitStamps {
+}  // namespace
+
+// Per sub-cube id: the unit that last listed it (stamp) and its entry there. A flat array over the ids
+// seen so far while they stay below 2^26 (slots of 12 bytes: 768 MiB), else a hash map (grids far beyond what volmem
+// renders), as frame_summary.cpp's NeedHistory. The array grows to the largest id on its first touch,
+// so no pass over the touches sizes it; stamps only increase (stamp_base), so a kept array needs no
+// clearing between frames.
+class NeedListsScratch::Stamps {
  public:
-  explicit UnitStamps(uint64_t id_count) {
-    if (id_count <= (uint64_t(1) << 26)) flat_.assign(size_t(id_count), Slot{});
-  }
   struct Slot {
-    uint32_t stamp = 0;  // unit + 1 that listed the id last (0: none)
+    uint32_t stamp = 0;  // stamp_base + unit + 1 of the unit that listed the id last (<= stamp_base: none)
     uint32_t entry = 0;  // index into the frame's entries
     uint32_t row = 0;    // the unit row of its last touch so far
   };
-  Slot& at(uint64_t id) { return flat_.empty() ? hashed_[id] : flat_[size_t(id)]; }
+  Slot& at(uint64_t id) {
+    if (id < flat_.size()) [[likely]] return flat_[size_t(id)];
+    if (id < (uint64_t(1) << 26)) {
+      flat_.resize(size_t(id) + 1 + size_t(id) / 2 > (size_t(1) << 26) ? (size_t(1) << 26) : size_t(id) + 1 + size_t(id) / 2);
+      return flat_[size_t(id)];
+    }
+    return hashed_[id];
+  }
+  // The stamp base for a frame of `units` units: above every stamp stored so far.
+  uint32_t begin_frame(size_t units) {
+    if (units >= std::numeric_limits<uint32_t>::max() - next_base_) {  // after ~4e9 units: start over
+      std::fill(flat_.begin(), flat_.end(), Slot{});
+      hashed_.clear();
+      next_base_ = 0;
+    }
+    const uint32_t base = next_base_;
+    next_base_ += uint32_t(units);
+    return base;
+  }
 
  private:
   std::vector<Slot> flat_;
   std::unordered_map<uint64_t, Slot> hashed_;
+  uint32_t next_base_ = 0;
 };
 
+NeedListsScratch::NeedListsScratch() : stamps_(std::make_unique<Stamps>()) {}
+NeedListsScratch::~NeedListsScratch() = default;
+
+namespace {
 }  // namespace
 
 uint64_t subcube_grid_count(const pb::TraceHeader& header, uint32_t edge) {
@@ -58,19 +84,30 @@ uint64_t subcube_grid_count(const pb::TraceHeader& header, uint32_t edge) {
   return cells;
 }
 
-void compute_need_lists(FrameTrace& t) {
+void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch) {
+  NeedListsScratch local;
+  NeedListsScratch::Stamps& stamps = *(scratch ? scratch : &local)->stamps_;
   t.need_units.clear();
   t.need.clear();
-  uint64_t id_count = 0;
-  for (const SubcubeTouch& touch : t.touches) id_count = std::max(id_count, touch.id + 1);
-  UnitStamps stamps(id_count);
+  // The summary cut for slices (when the frame has one) counts the lists' units and entries exactly:
+  // the vectors are sized once instead of growing (and copying) through the frame.
+  if (t.info.has_summary() && t.info.summary().segment_rows() == 0) {
+    const pb::FrameSummary& s = t.info.summary();
+    uint64_t entries = 0;
+    for (uint32_t n : s.unit_need()) entries += n;
+    t.need_units.reserve(size_t(summary_unit_count(s)));
+    t.need.reserve(size_t(entries));
+  }
+  // Units are the slices with samples; the rows' slices never decrease, so a frame has at most as
+  // many units as distinct slices, and at most as many as rows.
+  const uint32_t base = stamps.begin_frame(t.rows.size());
   size_t r = 0;
   while (r < t.rows.size()) {
     if (t.rows[r].sample_count == 0) {  // rows without samples belong to no unit (as in the summary)
       ++r;
       continue;
     }
-    const uint32_t slice = t.rows[r].slice, stamp = uint32_t(t.need_units.size()) + 1;
+    const uint32_t slice = t.rows[r].slice, stamp = base + uint32_t(t.need_units.size()) + 1;
     NeedUnit unit;
     unit.slice = slice;
     unit.entry_begin = uint32_t(t.need.size());
@@ -79,13 +116,13 @@ void compute_need_lists(FrameTrace& t) {
     for (; r < t.rows.size() && t.rows[r].slice == slice; ++r) {
       const RowRecord& rec = t.rows[r];
       if (rec.sample_count == 0) continue;
+      const SubcubeTouch* touch = t.touches.data() + rec.touch_begin;
       for (uint32_t k = 0; k < rec.touch_count; ++k) {
-        const SubcubeTouch& touch = t.touches[rec.touch_begin + k];
-        UnitStamps::Slot& s = stamps.at(touch.id);
-        const uint64_t at = ord + touch.ordinal;
+        NeedListsScratch::Stamps::Slot& s = stamps.at(touch[k].id);
+        const uint64_t at = ord + touch[k].ordinal;
         if (s.stamp != stamp) {
           s = {stamp, uint32_t(t.need.size()), row};
-          t.need.push_back(NeedEntry{touch.id, at, 0, 0});
+          t.need.push_back(NeedEntry{touch[k].id, at, 0, 0});
         } else if (s.row != row) {  // a row lists a sub-cube once, at its first touch in the row
           NeedEntry& e = t.need[s.entry];
           e.row_span += row - s.row;

@@ -9,6 +9,7 @@
 // sub-cube id (stamped per unit, never cleared), no hash lookup per touch.
 #pragma once
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "chunk_format.h"
@@ -16,9 +17,26 @@
 
 namespace volmem {
 
+// What compute_need_lists keeps from frame to frame: its per-sub-cube array (for a 512^3 volume 2 M
+// sub-cubes, 25 MB), so that a recording allocates and clears it once, not per frame.
+class NeedListsScratch {
+ public:
+  NeedListsScratch();
+  ~NeedListsScratch();
+  NeedListsScratch(const NeedListsScratch&) = delete;
+  NeedListsScratch& operator=(const NeedListsScratch&) = delete;
+  class Stamps;
+
+ private:
+  friend void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch);
+  std::unique_ptr<Stamps> stamps_;
+};
+
 // Fills t.need_units / t.need and sets t.has_need from t's sub-cube stream (requires t.has_subcubes).
 // Work units are the slices with samples, in render order (segment_rows 0), as the FRAME_INFO summary's.
-void compute_need_lists(FrameTrace& t);
+// The vectors keep their capacity (a recycled frame's); with a summary cut for slices in t.info they
+// are reserved to its exact unit and entry counts. scratch: kept by callers that compute many frames.
+void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch = nullptr);
 
 // The Need lists' unit and entry counts against FRAME_INFO, before anything is sized from them: with a
 // summary cut for slices, units = its units and entries = the sum of its unit_need; without one, units

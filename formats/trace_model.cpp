@@ -5,6 +5,7 @@
 
 #include <xxhash.h>
 
+#include <algorithm>
 #include <cstring>
 #include <string>
 
@@ -24,6 +25,7 @@ class BlockHasher {
   BlockHasher(const BlockHasher&) = delete;
   BlockHasher& operator=(const BlockHasher&) = delete;
 
+  static constexpr size_t kMaxRecord = 4096;
   // Makes room for `bytes` more bytes (at most kMaxRecord) and returns where to write them.
   unsigned char* reserve(size_t bytes) {
     if (fill_ + bytes > kBlock) flush();
@@ -74,10 +76,15 @@ uint64_t hash_subcube_stream(const FrameTrace& t) {
     p = put_u32(p, r.sample_count);
     put_u32(p, r.touch_count);
     const SubcubeTouch* touch = t.touches.data() + r.touch_begin;
-    for (uint32_t k = 0; k < r.touch_count; ++k) {
-      unsigned char* q = h.reserve(12);
-      q = put_u64(q, touch[k].id);
-      put_u32(q, touch[k].ordinal);
+    for (uint32_t left = r.touch_count; left;) {  // a row's touches in as few reservations as fit a block
+      const uint32_t n = std::min<uint32_t>(left, BlockHasher::kMaxRecord / 12);
+      unsigned char* q = h.reserve(12 * size_t(n));
+      for (uint32_t k = 0; k < n; ++k) {
+        q = put_u64(q, touch[k].id);
+        q = put_u32(q, touch[k].ordinal);
+      }
+      touch += n;
+      left -= n;
     }
   }
   return h.digest();
@@ -96,10 +103,15 @@ uint64_t hash_voxel_stream(const FrameTrace& t) {
     p = put_u32(p, r.v);
     put_u32(p, r.run_count);
     const ColumnRun* run = t.runs.data() + r.run_begin;
-    for (uint32_t k = 0; k < r.run_count; ++k) {
-      unsigned char* q = h.reserve(8);
-      q = put_u32(q, run[k].begin);
-      put_u32(q, run[k].length);
+    for (uint32_t left = r.run_count; left;) {
+      const uint32_t n = std::min<uint32_t>(left, BlockHasher::kMaxRecord / 8);
+      unsigned char* q = h.reserve(8 * size_t(n));
+      for (uint32_t k = 0; k < n; ++k) {
+        q = put_u32(q, run[k].begin);
+        q = put_u32(q, run[k].length);
+      }
+      run += n;
+      left -= n;
     }
   }
   return h.digest();

@@ -95,6 +95,19 @@ struct TraceWriter::Impl {
   }
 };
 
+namespace {
+// Gives a reused message buffer room for about `bytes` (an estimate, generous: the encoders still grow it
+// if they must) before a frame's stream is encoded into it. Growing from the last frame's size instead
+// would copy the message (and fault in fresh pages) at every doubling through a 512^3 frame's ~170 MB;
+// room reserved and never written costs nothing (a large allocation is its own mapping, its untouched
+// pages are never faulted in). The half extra spares the next, slightly larger frame a move.
+void reserve_room(std::string& buffer, size_t bytes) {
+  if (buffer.capacity() >= bytes) return;
+  buffer.clear();  // nothing to copy into the new buffer
+  buffer.reserve(bytes + bytes / 2);
+}
+}  // namespace
+
 TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl_(std::make_unique<Impl>()) {
   Impl& w = *impl_;
   w.path = std::move(path);
@@ -119,7 +132,7 @@ TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl
 
 TraceWriter::~TraceWriter() = default;  // Impl::~Impl removes an unfinished temporary file
 
-void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
+void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference, NeedListsFrom need_lists) {
   Impl& w = *impl_;
   const std::string place = "frame " + std::to_string(w.frames);
   if (w.finished || !w.out) w.fail(place, "add_frame after finish");
@@ -154,10 +167,18 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference) {
         w.fail(place, "renderer.subcube_edge: the header's " + std::to_string(r.subcube_edge()) +
                           " differs from the frame's subcube_edge " + std::to_string(frame.subcube_edge) +
                           " (readers check the Need lists' ids against the header's)");
-      validate_need_lists(frame, info, subcube_grid_count(w.header, r.subcube_edge()), w.path);
+#ifdef NDEBUG
+      constexpr bool kCheckComputed = false;
+#else
+      constexpr bool kCheckComputed = true;
+#endif
+      if (need_lists == NeedListsFrom::kGiven || kCheckComputed)
+        validate_need_lists(frame, info, subcube_grid_count(w.header, r.subcube_edge()), w.path);
+      reserve_room(w.need_raw, 8 * frame.need.size() + 8 * frame.need_units.size());
       encode_need_lists(frame, w.need_raw);
     }
     if (frame.has_subcubes) {
+      reserve_room(w.raw, 6 * frame.touches.size() + 16 * frame.rows.size());
       encode_subcubes(frame, w.raw);
       w.write_raw_chunk(ChunkKind::kSubcube, w.frames, frame.has_need ? &w.need_raw : nullptr);
     }

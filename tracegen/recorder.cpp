@@ -199,6 +199,7 @@ RecordSummary run_recording(const RecordRequest& req) {
   const auto start = std::chrono::steady_clock::now();
   const float background[3] = {float(header.renderer().background().x()), float(header.renderer().background().y()),
                                float(header.renderer().background().z())};
+  NeedListsScratch need_scratch;  // write_frame's, one frame at a time
   // Writes one rendered frame (hashes, trace chunks, PNG). It runs on its own thread while the next
   // frame renders, so the encoding (one thread per frame, the trace being one ordered stream) overlaps
   // rendering instead of leaving the other cores idle; frames are still written in order.
@@ -213,8 +214,8 @@ RecordSummary run_recording(const RecordRequest& req) {
             *rf.trace.info.add_segment_summaries() = compute_frame_summary(rf.trace, rows);
       }
       // The sub-cube level's per-slice Need lists (formats/need_lists.h), so it needs no stream decode.
-      if (rf.trace.has_subcubes) compute_need_lists(rf.trace);
-      writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr);
+      if (rf.trace.has_subcubes) compute_need_lists(rf.trace, &need_scratch);
+      writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr, TraceWriter::NeedListsFrom::kComputed);
     }
     if (!req.png_dir.empty()) {
       write_png(frame_file_path(req.png_dir, rf.trace.info.frame(), "png"), render::flatten_over(rf.image, background));

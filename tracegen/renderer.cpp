@@ -326,6 +326,11 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     ft.rows = std::move(scratch_->spare.rows);
     ft.touches = std::move(scratch_->spare.touches);
     ft.runs = std::move(scratch_->spare.runs);
+    // Empty, with a recycled frame's capacity for the writer's compute_need_lists (need_lists.h).
+    ft.need_units = std::move(scratch_->spare.need_units);
+    ft.need = std::move(scratch_->spare.need);
+    ft.need_units.clear();
+    ft.need.clear();
     // Sized to n, with room for half as much again when it must grow: the next frame often takes a few %
     // more (the paper scene's second frame 11 % more touches) and would otherwise move to fresh memory;
     // the spare room costs nothing until written (a large allocation is its own mapping, untouched pages
@@ -468,6 +473,8 @@ void FrameRenderer::recycle(RenderedFrame&& frame) const {
   scratch_->spare.rows = std::move(frame.trace.rows);
   scratch_->spare.touches = std::move(frame.trace.touches);
   scratch_->spare.runs = std::move(frame.trace.runs);
+  scratch_->spare.need_units = std::move(frame.trace.need_units);
+  scratch_->spare.need = std::move(frame.trace.need);
 }
 
 void fill_hashes(FrameTrace* t) {

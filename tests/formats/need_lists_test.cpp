@@ -154,6 +154,69 @@ TEST(NeedLists, RecordedListsReadBackWithoutAStreamAndEqualTheStream) {
   EXPECT_FALSE(lists.has_need);
 }
 
+// One scratch kept across frames of different sizes (its per-sub-cube array grows inside a frame, its
+// stamps from earlier frames must not count as this frame's), and frames whose Need vectors hold a
+// recycled frame's stale entries: each frame gets exactly its stream's lists.
+TEST(NeedLists, AKeptScratchAndRecycledVectorsGiveEachFrameItsOwnLists) {
+  volmem::testing::TempDir tmp;
+  const std::string path = (tmp.path() / "plain.vtr").string();
+  const uint32_t dims[3] = {40, 40, 40};
+  testscene::write_synthetic_trace(path, "marschner-lobb:size=40", dims, 4,
+                                   testscene::make_path(testscene::PathKind::kFlyThrough, true, 40, 3, 32));
+  TraceReader r(path);
+  ASSERT_GE(r.frame_count(), 3u);
+  NeedListsScratch scratch;
+  FrameTrace small = known_frame();  // ids below 10: the array starts small and grows in later frames
+  compute_need_lists(small, &scratch);
+  std::vector<NeedEntry> stale(5000, NeedEntry{7, 7, 7, 7});
+  for (uint32_t pass = 0; pass < 2; ++pass)
+    for (uint32_t f = 0; f < r.frame_count(); ++f) {
+      FrameTrace t = r.read_frame(f, StreamSelection{true, false});
+      t.need = stale;  // as a recycled frame's vectors
+      t.need_units.assign(3, NeedUnit{9, 9, 9});
+      compute_need_lists(t, &scratch);
+      expect_matches_stream(t, t);
+      FrameTrace fresh = r.read_frame(f, StreamSelection{true, false});
+      compute_need_lists(fresh);
+      ASSERT_EQ(t.need.size(), fresh.need.size());
+    }
+  FrameTrace again = known_frame();
+  compute_need_lists(again, &scratch);
+  expect_matches_stream(again, again);
+}
+
+// Lists handed over as computed (NeedListsFrom::kComputed) skip the writer's check in release builds
+// only; a damaged list still never gets past a reader.
+TEST(NeedLists, ComputedListsAreStillCheckedByEveryReader) {
+  FrameTrace t = known_frame();
+  compute_need_lists(t);
+  t.need[0].id = 512;  // outside the 8^3 grid
+  volmem::testing::TempDir tmp;
+  const std::string path = (tmp.path() / "c.vtr").string();
+  bool written = false;
+  try {
+    TraceWriter w(path, header_for(kDims));
+    w.add_frame(t, nullptr, TraceWriter::NeedListsFrom::kComputed);
+    w.finish();
+    written = true;
+  } catch (const Error& e) {  // a debug build checks computed lists too
+    EXPECT_NE(std::string(e.what()).find("frame 0: need.entry_id"), std::string::npos) << e.what();
+  }
+#ifdef NDEBUG
+  EXPECT_TRUE(written);
+#endif
+  if (written) {
+    TraceReader r(path);
+    FrameTrace lists;
+    try {
+      r.read_frame_need_lists(0, lists);
+      FAIL() << "the reader accepted a sub-cube outside the grid";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("frame 0: need.entry_id"), std::string::npos) << e.what();
+    }
+  }
+}
+
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(in), {});
