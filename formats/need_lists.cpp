@@ -45,12 +45,8 @@ class NeedListsScratch::Stamps {
     uint32_t row = 0;    // the unit row of its last touch so far
   };
   Slot& at(uint64_t id) {
-    if (id < flat_.size()) [[likely]] return flat_[size_t(id)];
-    if (id < (uint64_t(1) << 26)) {
-      flat_.resize(size_t(id) + 1 + size_t(id) / 2 > (size_t(1) << 26) ? (size_t(1) << 26) : size_t(id) + 1 + size_t(id) / 2);
-      return flat_[size_t(id)];
-    }
-    return hashed_[id];
+    if (id < flat_size_) [[likely]] return flat_data_[size_t(id)];
+    return grow_to(id);
   }
   // The stamp base for a frame of `units` units: above every stamp stored so far.
   uint32_t begin_frame(size_t units) {
@@ -65,6 +61,16 @@ class NeedListsScratch::Stamps {
   }
 
  private:
+  // Slow path of at(): ids beyond the array so far.
+  Slot& grow_to(uint64_t id) {
+    if (id >= (uint64_t(1) << 26)) return hashed_[id];
+    flat_.resize(std::min(size_t(id) + 1 + size_t(id) / 2, size_t(1) << 26));
+    flat_data_ = flat_.data();  // the hot path reads these, not the vector's own fields
+    flat_size_ = flat_.size();
+    return flat_[size_t(id)];
+  }
+  Slot* flat_data_ = nullptr;
+  size_t flat_size_ = 0;
   std::vector<Slot> flat_;
   std::unordered_map<uint64_t, Slot> hashed_;
   uint32_t next_base_ = 0;
@@ -72,9 +78,6 @@ class NeedListsScratch::Stamps {
 
 NeedListsScratch::NeedListsScratch() : stamps_(std::make_unique<Stamps>()) {}
 NeedListsScratch::~NeedListsScratch() = default;
-
-namespace {
-}  // namespace
 
 uint64_t subcube_grid_count(const pb::TraceHeader& header, uint32_t edge) {
   const uint64_t dims[3] = {header.volume().dim_x(), header.volume().dim_y(), header.volume().dim_z()};
