@@ -12,6 +12,8 @@
 #include <filesystem>
 #include <string>
 
+#include "frame_summary.h"
+#include "need_lists.h"
 #include "trace_io.h"
 #include "trace_model.h"
 #include "volume.h"
@@ -175,6 +177,22 @@ void BM_HashSubcube(benchmark::State& state) {
   state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(frame.sample_count()));
 }
 
+// The record path's Need lists (need_lists.h) of one frame: the summary's counts, compute_need_lists
+// with a scratch kept across frames (as the recorder keeps it) and the NeedLists encoding. arg: slices.
+void BM_NeedLists(benchmark::State& state) {
+  FrameTrace frame = bench_frame(uint32_t(state.range(0)), true);
+  *frame.info.mutable_summary() = compute_frame_summary(frame, 0);
+  NeedListsScratch scratch;
+  std::string bytes;
+  for (auto _ : state) {
+    compute_need_lists(frame, &scratch);
+    trace_detail::encode_need_lists(frame, bytes);
+    benchmark::DoNotOptimize(bytes.data());
+  }
+  state.SetItemsProcessed(int64_t(state.iterations()) * int64_t(frame.touches.size()));
+  state.counters["entries"] = double(frame.need.size());
+}
+
 // A file volume as open_volume holds it (quantised 16-bit voxels in memory), for volume_content_hash.
 class BenchVolume final : public VolumeSource {
  public:
@@ -214,6 +232,7 @@ BENCHMARK(BM_Encode)->Args({64, 1})->Unit(benchmark::kMillisecond)->UseRealTime(
 BENCHMARK(BM_Decode)->Args({64, 1, 1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Decode)->Args({64, 1, 1, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_HashSubcube)->Arg(64)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_NeedLists)->Arg(64)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
