@@ -518,10 +518,11 @@ TEST(NeedListsReader, HostileCountsAreRefusedBeforeAllocation) {
     trace_detail::wire::Encoder e(m);
     e.scalar(1, 0);  // frame 0
     for (int field = 3; field <= 8; ++field) {  // zeros, but unit 0's entry count: the counts add up
-      std::string& c = e.begin_column();
-      if (field == 4) trace_detail::wire::put_varint(c, entries);
-      c.append(size_t(field <= 4 ? units - (field == 4) : entries), '\0');
-      e.end_column(field);
+      e.column(field, [&](trace_detail::wire::VarintWriter& c) {
+        if (field == 4) c.put(entries);
+        const uint64_t zeros = field <= 4 ? units - (field == 4) : entries;
+        for (uint64_t i = 0; i < zeros; ++i) c.put(0);
+      });
     }
     return m;
   };
