@@ -24,22 +24,28 @@ uint32_t edge() {
   return e ? uint32_t(std::atoi(e)) : 512;
 }
 
+// The trace at $env (default: default_path), recorded once (2 threads) if the file does not exist.
+std::string recorded_once(const char* env, const std::string& default_path, const std::string& volume,
+                          const std::string& camera_path, uint32_t image_edge) {
+  const char* given = std::getenv(env);
+  std::string p = given ? given : default_path;
+  if (!std::filesystem::exists(p)) {
+    volmem::tracegen::RecordRequest req;
+    req.volume_spec = volume;
+    req.path_spec = camera_path;
+    req.width = req.height = image_edge;
+    req.threads = 2;
+    req.out = p;
+    req.quiet = true;
+    volmem::tracegen::run_recording(req);
+  }
+  return p;
+}
+
 const std::string& scene_trace() {
-  static const std::string path = [] {
-    const char* env = std::getenv("VOLMEM_BENCH_TRACE");
-    std::string p = env ? env : "/tmp/volmem-bench-" + std::to_string(edge()) + "-4f.trace";
-    if (!std::filesystem::exists(p)) {
-      volmem::tracegen::RecordRequest req;
-      req.volume_spec = "shepp-logan:size=" + std::to_string(edge());
-      req.path_spec = "orbit:frames=4";
-      req.width = req.height = edge();
-      req.threads = 2;
-      req.out = p;
-      req.quiet = true;
-      volmem::tracegen::run_recording(req);
-    }
-    return p;
-  }();
+  static const std::string path =
+      recorded_once("VOLMEM_BENCH_TRACE", "/tmp/volmem-bench-" + std::to_string(edge()) + "-4f.trace",
+                    "shepp-logan:size=" + std::to_string(edge()), "orbit:frames=4", edge());
   return path;
 }
 
@@ -76,21 +82,8 @@ BENCHMARK(BM_ReplaySubcube)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime(
 // sample step per slice, the analytic level's worst case), recorded once and cached at
 // $VOLMEM_BENCH_FLY_TRACE (default /tmp/volmem-bench-fly256.trace).
 const std::string& fly_trace() {
-  static const std::string path = [] {
-    const char* env = std::getenv("VOLMEM_BENCH_FLY_TRACE");
-    std::string p = env ? env : "/tmp/volmem-bench-fly256.trace";
-    if (!std::filesystem::exists(p)) {
-      volmem::tracegen::RecordRequest req;
-      req.volume_spec = "marschner-lobb:size=256";
-      req.path_spec = "flythrough:frames=2";
-      req.width = req.height = 256;
-      req.threads = 2;
-      req.out = p;
-      req.quiet = true;
-      volmem::tracegen::run_recording(req);
-    }
-    return p;
-  }();
+  static const std::string path = recorded_once("VOLMEM_BENCH_FLY_TRACE", "/tmp/volmem-bench-fly256.trace",
+                                                "marschner-lobb:size=256", "flythrough:frames=2", 256);
   return path;
 }
 
