@@ -248,6 +248,22 @@ void validate_frame_summary(const pb::FrameInfo& info, const std::string& file) 
   }
 }
 
+void validate_frame_summary(const pb::FrameInfo& info, const pb::FrameSummary& summary, const std::string& file) {
+  if (&summary == &info.summary()) {
+    validate_summary(info, summary, "frame " + std::to_string(info.frame()) + ": summary.", file);
+    return;
+  }
+  for (int i = 0; i < info.segment_summaries_size(); ++i) {
+    if (&summary != &info.segment_summaries(i)) continue;
+    const std::string place = "frame " + std::to_string(info.frame()) + ": segment_summaries[" + std::to_string(i) + "].";
+    if (!segments_cut_slices(info, summary.segment_rows()))
+      throw Error(file, place + "segment_rows", std::to_string(summary.segment_rows()) + " does not cut the slices");
+    validate_summary(info, summary, place, file);
+    return;
+  }
+  throw Error(file, "frame " + std::to_string(info.frame()), "internal: the summary to validate is not the frame's");
+}
+
 const pb::FrameSummary* recorded_summary_for(const pb::FrameInfo& info, uint32_t segment_rows) {
   if (!segments_cut_slices(info, segment_rows)) return info.has_summary() ? &info.summary() : nullptr;
   for (const pb::FrameSummary& s : info.segment_summaries())

@@ -30,6 +30,8 @@ pb::FrameSummary compute_frame_summary(const FrameTrace& frame, uint32_t segment
 // or "frame F: segment_summaries[i].<field>", problem) on the first inconsistency; a summary that
 // passes is safe to index as documented in trace.proto.
 void validate_frame_summary(const pb::FrameInfo& info, const std::string& file);
+// The same checks of one of info's recorded summaries (`summary` or one of `segment_summaries`).
+void validate_frame_summary(const pb::FrameInfo& info, const pb::FrameSummary& summary, const std::string& file);
 
 // The recorded summary cut for segment_rows, or nullptr: `summary` for 0 and for segments at least as
 // tall as the slice grid (one segment holds every row: the units are the slices), else the segment

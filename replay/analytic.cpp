@@ -623,7 +623,7 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
       computed = compute_frame_summary(frame, config.segment_rows());
       if (on_the_fly.empty()) on_the_fly = why;
     } else {
-      validate_frame_summary(info, trace.path());
+      validate_frame_summary(info, *recorded, trace.path());  // the cut it uses, not every recorded one
     }
     pb::FrameStats st = estimate_with(info, why.empty() ? *recorded : computed, config, dims, contention);
     add_frame_stats(tot, st);

@@ -25,13 +25,11 @@ void register_record_command(CLI::App& app) {
                 "store no reference image (data-mode replay then has nothing to compare with); without "
                 "--early-termination or --png-dir nothing is shaded, only the access streams are recorded");
   cmd->add_option("--segment-summaries", st->req.segment_summaries,
-                  "segment_rows values (comma-separated, each > 0) to record the analytic level's FRAME_INFO summary "
-                  "for, besides whole slices; a value at least the slice grid's height needs none (its segments are "
-                  "the slices). Default 128, the paper's S_z (configs/memory/paper-segments-128.pbtxt)")
-      ->delimiter(',')
-      ->default_str("128");
-  cmd->add_flag("--no-segment-summaries", [st](int64_t) { st->req.segment_summaries.clear(); },
-                "record the summary for whole slices only (replay computes segmented ones on the fly)");
+                  "segment_rows values (comma-separated, each > 0) to also record the analytic level's FRAME_INFO "
+                  "summary for, e.g. 128 (the paper's S_z, configs/memory/paper-segments-128.pbtxt); a value at least "
+                  "the slice grid's height needs none (its segments are the slices). Default: none (whole slices "
+                  "only: each cut adds to every frame's FRAME_INFO, which every replay reads)")
+      ->delimiter(',');
   cmd->callback([st] {
     finish_scene_options(st->text, &st->req);
     for (size_t i = 0; i < st->req.segment_summaries.size(); ++i) {

@@ -41,7 +41,8 @@ struct RecordRequest {
   bool quiet = false;
   // segment_rows values whose FRAME_INFO summary is recorded besides the slices' (FrameInfo
   // segment_summaries; values at least the slice grid's height are skipped: their units are the slices).
-  std::vector<uint32_t> segment_summaries = {128};
+  // Default none: a cut of a 512^3 frame into 128-row segments adds ~2,000 units to FRAME_INFO.
+  std::vector<uint32_t> segment_summaries;
 };
 
 // The embedded default scene (scripts/demo.sh): a 128^3 Marschner-Lobb volume, an 8-frame orbit, 320x320.
