@@ -230,21 +230,29 @@ bool segments_cut_slices(const pb::FrameInfo& info, uint32_t segment_rows) {
   return segment_rows > 0 && segment_rows < info.geometry().grid_height();
 }
 
+namespace {
+// Segment summary i of info: its segment_rows must cut the slices; then the checks of any summary.
+void validate_segment_summary(const pb::FrameInfo& info, int i, const std::string& file) {
+  const pb::FrameSummary& s = info.segment_summaries(i);
+  const std::string place = "frame " + std::to_string(info.frame()) + ": segment_summaries[" + std::to_string(i) + "].";
+  if (!segments_cut_slices(info, s.segment_rows()))
+    throw Error(file, place + "segment_rows", std::to_string(s.segment_rows()) + " is not in 1.." +
+                                                  std::to_string(info.geometry().grid_height()) +
+                                                  "-1 (the slice grid's height; taller segments are slices)");
+  validate_summary(info, s, place, file);
+}
+}  // namespace
+
 void validate_frame_summary(const pb::FrameInfo& info, const std::string& file) {
   const std::string frame = "frame " + std::to_string(info.frame()) + ": ";
   if (info.has_summary()) validate_summary(info, info.summary(), frame + "summary.", file);
   for (int i = 0; i < info.segment_summaries_size(); ++i) {
-    const pb::FrameSummary& s = info.segment_summaries(i);
-    const std::string place = frame + "segment_summaries[" + std::to_string(i) + "].";
-    if (!segments_cut_slices(info, s.segment_rows()))
-      throw Error(file, place + "segment_rows", std::to_string(s.segment_rows()) + " is not in 1.." +
-                                                    std::to_string(info.geometry().grid_height()) +
-                                                    "-1 (the slice grid's height; taller segments are slices)");
+    const uint32_t rows = info.segment_summaries(i).segment_rows();
     for (int k = 0; k < i; ++k)
-      if (info.segment_summaries(k).segment_rows() == s.segment_rows())
-        throw Error(file, place + "segment_rows", std::to_string(s.segment_rows()) + " repeats segment_summaries[" +
-                                                      std::to_string(k) + "]");
-    validate_summary(info, s, place, file);
+      if (info.segment_summaries(k).segment_rows() == rows)
+        throw Error(file, frame + "segment_summaries[" + std::to_string(i) + "].segment_rows",
+                    std::to_string(rows) + " repeats segment_summaries[" + std::to_string(k) + "]");
+    validate_segment_summary(info, i, file);
   }
 }
 
@@ -254,12 +262,10 @@ void validate_frame_summary(const pb::FrameInfo& info, const pb::FrameSummary& s
     return;
   }
   for (int i = 0; i < info.segment_summaries_size(); ++i) {
-    if (&summary != &info.segment_summaries(i)) continue;
-    const std::string place = "frame " + std::to_string(info.frame()) + ": segment_summaries[" + std::to_string(i) + "].";
-    if (!segments_cut_slices(info, summary.segment_rows()))
-      throw Error(file, place + "segment_rows", std::to_string(summary.segment_rows()) + " does not cut the slices");
-    validate_summary(info, summary, place, file);
-    return;
+    if (&summary == &info.segment_summaries(i)) {
+      validate_segment_summary(info, i, file);
+      return;
+    }
   }
   throw Error(file, "frame " + std::to_string(info.frame()), "internal: the summary to validate is not the frame's");
 }
