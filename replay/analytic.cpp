@@ -126,8 +126,12 @@ class ContentionModel {
   static constexpr uint32_t kMaxPorts = 8;
   static constexpr uint32_t kSamples = 256;  // per pipeline: several rows and hundreds of phase events
   static constexpr double kQuantum = 32;     // base-change rates are simulated in steps of 1/32 per sample
-  static constexpr int kFrac = 24;           // fixed-point fraction bits of the synthetic positions
-  static constexpr uint32_t kMaskSlack = 3;  // masks single_entry_row may write past a row's end
+  // Fixed-point fraction bits of the synthetic positions. Any kFrac >= 5 gives the same masks: the
+  // steps are multiples of 1/kQuantum = 2^-5 voxel and the cell boundaries whole voxels, so a start
+  // position truncated to 2^-kFrac lies past a boundary minus k steps iff the exact one does. 10 bits
+  // let single_entry_row count in 16-bit lanes, eight samples at once.
+  static constexpr int kFrac = 10;
+  static constexpr uint32_t kMaskSlack = 7;  // masks single_entry_row may write past a row's end
 
   // One pipeline's walk for `miss_masks`: its position, rows so far and, for post-caches of more than
   // one entry, their contents.
@@ -135,7 +139,7 @@ class ContentionModel {
     int64_t pos[3] = {0, 0, 0};
     uint32_t row = 0;
     bool row_start = true;
-    uint64_t cache[8][kMaxEntries] = {};
+    uint64_t cache[8][kMaxEntries];  // entry e of unit u is read only once written (e < cached[u])
     uint32_t cached[8] = {};
   };
 
@@ -170,22 +174,23 @@ class ContentionModel {
   // its own samples, in order), so each pipeline's kSamples miss masks are made first (`miss_masks`),
   // then the ports are arbitrated over them cycle by cycle (`arbitrate`, or `arbitrate_pair` for the
   // common two pipelines on one port).
-  double simulate(const double step[3], double row_length) const {
-    std::vector<uint32_t> masks(size_t(pipelines_) * kSamples + kMaskSlack);
-    for (uint32_t k = 0; k < pipelines_; ++k) miss_masks(step, row_length, k, &masks[size_t(k) * kSamples]);
-    const uint64_t cycles = pipelines_ == 2 && ports_ == 1 ? arbitrate_pair(masks.data()) : arbitrate(masks.data());
+  double simulate(const double step[3], double row_length) {
+    masks_.resize(size_t(pipelines_) * kSamples + kMaskSlack);  // no clearing: every mask read is written first
+    for (uint32_t k = 0; k < pipelines_; ++k) miss_masks(step, row_length, k, &masks_[size_t(k) * kSamples]);
+    const uint64_t cycles = pipelines_ == 2 && ports_ == 1 ? arbitrate_pair(masks_.data()) : arbitrate(masks_.data());
     return std::max(0.0, double(cycles) / kSamples - 1);
   }
 
   // Pipeline k's walk: row lengths average row_length (a fixed-point accumulator); pipeline k begins
   // part-way through its first row; row start positions are quasi-random (Weyl sequence) within 8
   // voxels, and a new row starts far from the last, so every unit misses at a row's first sample.
-  void miss_masks(const double step[3], double row_length, uint32_t k, uint32_t* out) const {
+  void miss_masks(const double step[3], double row_length, uint32_t k, uint8_t* out) const {
     int64_t fixed_step[3];
     for (int a = 0; a < 3; ++a) {  // 0 <= step <= 4 (stall_per_sample), so a step fits single_entry_row's counters
       fixed_step[a] = int64_t(std::llround(std::clamp(step[a], 0.0, 4.0) * double(int64_t(1) << kFrac)));
     }
     const uint64_t row_fixed = uint64_t(std::max(1.0, row_length) * 256);
+    const SingleEntryCounters counters = single_entry_counters(fixed_step);
     Pipe p;
     for (uint32_t i = 0; i < kSamples;) {
       const uint32_t r = p.row++;
@@ -197,7 +202,7 @@ class ContentionModel {
         p.pos[a] = (int64_t(64) << kFrac) + int64_t(weyl >> (64 - 3 - kFrac));  // 64 + [0, 8) voxels
       }
       if (entries_ == 1) {
-        single_entry_row(p.pos, fixed_step, length, out + i);
+        single_entry_row(counters, p.pos, length, out + i);
       } else {
         p.row_start = true;
         for (uint32_t j = 0; j < length; ++j) {
@@ -214,38 +219,67 @@ class ContentionModel {
     }
   }
 
-  // One row with single-entry post-caches: a unit misses iff its voxel changed since the previous
+  // Rows with single-entry post-caches: a unit misses iff its voxel changed since the previous
   // sample, i.e. per axis the even candidate (b+1)>>1 or the odd one b>>1 changed (kUnitsOfCandidate),
-  // with b = pos >> kFrac. A candidate is 2 voxels wide: with w its position within its cell
-  // (< 2^(kFrac+1)) and s the step (<= 4 voxels), it changes at the k-th next sample iff
-  // (w + k s) and (w + (k-1) s) lie in different cells, which four lanes compute for four samples at
-  // once in 32 bits (w + 4 s < 2^32). Writes length masks, and up to 3 more past them (the caller's
-  // buffer has room; the next row overwrites them).
-  static void single_entry_row(const int64_t pos[3], const int64_t fixed_step[3], uint32_t length, uint32_t* out) {
-    using Lanes = uint32_t __attribute__((vector_size(16)));
-    constexpr uint32_t kCellBits = kFrac + 1, kCell = uint32_t(1) << kCellBits;
-    uint32_t within[6], step[6];
-    Lanes ahead[6], behind[6], units[6];  // per counter: k s and (k-1) s for k = 1..4, and its units
+  // with b = pos >> kFrac. A candidate is a cell of C = 2 voxels: with w its position within its cell
+  // and s the step (<= 4 voxels), it changes between two samples iff s >= C or w >= C - s. Eight
+  // 16-bit lanes hold w for eight consecutive samples (w + 8 s < 9 C < 2^15). What depends on the
+  // step alone is set up once per walk; a row adds its start positions.
+  using Lanes = int16_t __attribute__((vector_size(16)));
+  static constexpr int kCellBits = kFrac + 1;
+  static constexpr int16_t kCell = int16_t(1 << kCellBits);
+  static_assert(9 * int(kCell) < (1 << 15), "w < C plus 8 steps s < C fit a signed 16-bit lane");
+
+  struct SingleEntryCounters {
+    int count = 0;                    // candidates that change now and then (0 < s < C)
+    int axis[6];                      // per counter: its axis,
+    int64_t offset[6];                // its offset (the even candidate is one voxel off),
+    Lanes steps[6], threshold[6], units[6];  // {0, s, .., 7 s}, C - 1 - s, its units,
+    int16_t advance[6];               // and 8 s, the eight samples' advance
+    Lanes always = Lanes{} + int16_t(0);  // units of candidates that change at every sample (s >= C)
+  };
+
+  static SingleEntryCounters single_entry_counters(const int64_t fixed_step[3]) {
+    SingleEntryCounters k;
     for (int a = 0; a < 3; ++a) {
-      within[2 * a] = uint32_t((pos[a] + (int64_t(1) << kFrac)) & (kCell - 1));  // even candidate
-      within[2 * a + 1] = uint32_t(pos[a] & (kCell - 1));                         // odd candidate
+      const int16_t s = int16_t(fixed_step[a]);
+      if (s == 0) continue;  // a candidate that never changes
       for (int odd = 0; odd < 2; ++odd) {
-        const uint32_t s = uint32_t(fixed_step[a]);
-        step[2 * a + odd] = s;
-        ahead[2 * a + odd] = Lanes{s, 2 * s, 3 * s, 4 * s};
-        behind[2 * a + odd] = Lanes{0, s, 2 * s, 3 * s};
-        units[2 * a + odd] = Lanes{0, 0, 0, 0} + uint32_t(kUnitsOfCandidate[a][odd]);
+        const int16_t unit_mask = int16_t(kUnitsOfCandidate[a][odd]);
+        if (s >= kCell) {
+          k.always |= unit_mask;
+          continue;
+        }
+        const int c = k.count++;
+        k.axis[c] = a;
+        k.offset[c] = odd ? 0 : int64_t(1) << kFrac;
+        for (int lane = 0; lane < 8; ++lane) k.steps[c][lane] = int16_t(lane * s);
+        k.threshold[c] = Lanes{} + int16_t(kCell - 1 - s);
+        k.units[c] = Lanes{} + unit_mask;
+        k.advance[c] = int16_t(8 * s);
       }
     }
+    return k;
+  }
+
+  // One row from pos: writes length masks, and up to 7 more past them (the caller's buffer has room;
+  // the next row overwrites them).
+  static void single_entry_row(const SingleEntryCounters& k, const int64_t pos[3], uint32_t length, uint8_t* out) {
+    using Bytes = uint8_t __attribute__((vector_size(8)));
+    Lanes within[6];
+    for (int c = 0; c < k.count; ++c) {
+      const int16_t w = int16_t((pos[k.axis[c]] + k.offset[c]) & (kCell - 1));
+      within[c] = (k.steps[c] + w) & int16_t(kCell - 1);
+    }
     out[0] = 0xff;  // a row's first sample: every unit misses
-    for (uint32_t j = 1; j < length; j += 4) {
-      Lanes m = {0, 0, 0, 0};
-      for (int c = 0; c < 6; ++c) {
-        const Lanes now = within[c] + ahead[c], before = within[c] + behind[c];
-        m |= Lanes((now >> kCellBits) != (before >> kCellBits)) & units[c];
-        within[c] = (within[c] + 4 * step[c]) & (kCell - 1);
+    for (uint32_t j = 1; j < length; j += 8) {
+      Lanes m = k.always;
+      for (int c = 0; c < k.count; ++c) {
+        m |= (within[c] > k.threshold[c]) & k.units[c];
+        within[c] = (within[c] + k.advance[c]) & int16_t(kCell - 1);
       }
-      std::memcpy(out + j, &m, sizeof m);
+      const Bytes b = __builtin_convertvector(m, Bytes);
+      std::memcpy(out + j, &b, sizeof b);
     }
   }
 
@@ -253,7 +287,7 @@ class ContentionModel {
   // next sample; pipelines are served in rotating priority (pipeline cycle mod P first), each taking
   // the free ports of the units it still needs; a sample completes when it holds all its reads (kept
   // grants). Returns the cycles until every pipeline completed kSamples.
-  uint64_t arbitrate(const uint32_t* masks) const {
+  uint64_t arbitrate(const uint8_t* masks) const {
     const uint32_t ports = std::min(ports_, kMaxPorts);
     std::vector<uint32_t> done(pipelines_, 0);
     std::vector<uint8_t> pending(pipelines_, 0), busy(pipelines_, 0);
@@ -262,7 +296,7 @@ class ContentionModel {
     while (finished < pipelines_) {
       for (uint32_t k = 0; k < pipelines_; ++k) {
         if (!busy[k] && done[k] < kSamples) {
-          pending[k] = uint8_t(masks[size_t(k) * kSamples + done[k]]);
+          pending[k] = masks[size_t(k) * kSamples + done[k]];
           busy[k] = 1;
         }
       }
@@ -291,11 +325,22 @@ class ContentionModel {
   // keeps the units both need (rem) and completes too if there are none. Once one pipeline is done the
   // other completes a sample per cycle. (Reading one mask past a pipeline's last is harmless: the
   // buffer has kMaskSlack more.)
-  static uint64_t arbitrate_pair(const uint32_t* masks) {
-    const uint32_t* a = masks;
-    const uint32_t* b = masks + kSamples;
+  static uint64_t arbitrate_pair(const uint8_t* masks) {
+    const uint8_t* a = masks;
+    const uint8_t* b = masks + kSamples;
     uint32_t i = 0, j = 0, pa = a[0], pb = b[0];
     uint64_t cycle = 0;
+    // Two cycles per turn (pipeline 0's priority, then pipeline 1's) while neither can finish within it:
+    // a cycle advances each pipeline by at most one sample.
+    while (i + 2 < kSamples && j + 2 < kSamples) {
+      uint32_t rem = pa & pb;
+      pa = a[++i];
+      pb = rem ? rem : b[++j];
+      rem = pa & pb;
+      pb = b[++j];
+      pa = rem ? rem : a[++i];
+      cycle += 2;
+    }
     while (i < kSamples && j < kSamples) {
       const uint32_t rem = pa & pb;
       if ((cycle & 1) == 0) {  // pipeline 0 has priority
@@ -313,6 +358,7 @@ class ContentionModel {
   uint32_t pipelines_, ports_, entries_;
   bool fifo_;
   std::unordered_map<uint64_t, double> memo_;
+  std::vector<uint8_t> masks_;  // simulate's scratch: P pipelines' kSamples miss masks each
 };
 
 // The work unit's base-change rate per axis (changes per sample within a run) and its main-cache
