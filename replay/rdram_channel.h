@@ -36,7 +36,8 @@ inline uint64_t ticks_to_cycles_ceil(Ticks t) { return uint64_t((t + kTicksPerCy
 // What a saturating stream of random fills achieves on this channel, in MB/s per channel, measured by
 // timing `fills` fills (all eligible at time 0, sub-cube ids spread over the address space so a row
 // model sees random rows) through the same code the engines use. From the first fill's first byte to
-// the last fill's last byte.
-double measured_saturated_bandwidth_mbs(const pb::MemoryConfig& c, uint32_t fills = 4096);
+// the last fill's last byte. The stream is periodic after its first fills, so 512 give the figure
+// 4096 do on every shipped preset, at an eighth of the cost (every replay, analytic ones too, pays it).
+double measured_saturated_bandwidth_mbs(const pb::MemoryConfig& c, uint32_t fills = 512);
 
 }  // namespace volmem::replay
