@@ -24,6 +24,14 @@ inline uint32_t zigzag32(int64_t d) {  // d fits int32 for v (v < 2^31 is checke
 }
 inline int64_t unzigzag32(uint32_t z) { return int64_t(z >> 1) ^ -int64_t(z & 1); }
 
+// A stored value of a 32-bit field: a larger varint is damage, not a value to truncate (a truncated
+// count could still add up and decode as a different, valid-looking frame).
+inline uint32_t u32(uint64_t v, ChunkKind kind, const char* what) {
+  if (v > std::numeric_limits<uint32_t>::max()) [[unlikely]]
+    problem(kind, std::string(what) + " " + num(v) + " does not fit 32 bits");
+  return uint32_t(v);
+}
+
 // Field numbers of trace.proto, restated because the codec writes tags itself. FORMAT.md fixes them
 // for major 1: a renumbered field in trace.proto must fail the build here rather than write traces
 // that other protobuf readers decode differently.
@@ -99,11 +107,11 @@ void decode_row_order(const wire::Column& slice_col, const wire::Column& v_col, 
   uint64_t slice = 0;
   int64_t v = 0;
   for (size_t i = 0; i < rows.size(); ++i) {
-    const uint64_t next_slice = slice + uint32_t(slices.next());
+    const uint64_t next_slice = slice + u32(slices.next(), kind, "slice delta");
     if (next_slice > std::numeric_limits<uint32_t>::max()) problem(kind, "row " + num(i) + ": slice out of range");
     if (next_slice != slice) v = 0;
     slice = next_slice;
-    v += unzigzag32(uint32_t(vs.next()));
+    v += unzigzag32(u32(vs.next(), kind, "scanline delta"));
     if (v < 0 || v > int64_t(std::numeric_limits<uint32_t>::max())) problem(kind, "row " + num(i) + ": v out of range");
     if (compare) {
       if (rows[i].slice != slice || rows[i].v != uint32_t(v))
@@ -166,7 +174,7 @@ void decode_subcubes(Bytes bytes, FrameTrace& t, uint32_t* frame) {
   wire::Message m;
   const uint8_t* p = reinterpret_cast<const uint8_t*>(bytes.data);
   if (const char* why = m.parse(p, p + bytes.size)) problem(K, std::string("payload is not a valid sub-cube stream: ") + why);
-  *frame = uint32_t(m.scalar[sf::kFrame]);
+  *frame = u32(m.scalar[sf::kFrame], K, "frame number");
   const uint64_t rows = m.column[sf::kRowSlice].count;
   if (m.column[sf::kRowV].count != rows || m.column[sf::kRowSamples].count != rows ||
       m.column[sf::kRowTouches].count != rows)
@@ -175,15 +183,15 @@ void decode_subcubes(Bytes bytes, FrameTrace& t, uint32_t* frame) {
   if (m.column[sf::kTouchOrdinal].count != touches) problem(K, "touch columns have different lengths");
   if (rows > std::numeric_limits<uint32_t>::max() || touches > std::numeric_limits<uint32_t>::max())
     problem(K, "too many rows or touches");
-  t.subcube_edge = uint32_t(m.scalar[sf::kEdge]);
+  t.subcube_edge = u32(m.scalar[sf::kEdge], K, "sub-cube edge");
   t.rows.assign(size_t(rows), RowRecord{});
   decode_row_order(m.column[sf::kRowSlice], m.column[sf::kRowV], t.rows, false, K);
   wire::ColumnReader samples(m.column[sf::kRowSamples]), counts(m.column[sf::kRowTouches]);
   uint64_t touch_total = 0;
   for (RowRecord& r : t.rows) {
-    r.sample_count = uint32_t(samples.next());
+    r.sample_count = u32(samples.next(), K, "row sample count");
     r.touch_begin = uint32_t(touch_total);
-    r.touch_count = uint32_t(counts.next());
+    r.touch_count = u32(counts.next(), K, "row touch count");
     touch_total += r.touch_count;
   }
   if (touch_total != touches)
@@ -196,7 +204,7 @@ void decode_subcubes(Bytes bytes, FrameTrace& t, uint32_t* frame) {
     uint64_t ordinal = 0;
     for (uint32_t k = 0; k < t.rows[i].touch_count; ++k, ++out) {
       id += uint64_t(wire::unzigzag64(ids.next()));
-      ordinal += uint32_t(ordinals.next());
+      ordinal += u32(ordinals.next(), K, "touch ordinal delta");
       if (ordinal > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": touch ordinal out of range");
       *out = SubcubeTouch{id, uint32_t(ordinal)};
     }
@@ -245,7 +253,7 @@ void decode_voxels(Bytes bytes, FrameTrace& t, bool rows_known, uint32_t* frame)
   wire::Message m;
   const uint8_t* p = reinterpret_cast<const uint8_t*>(bytes.data);
   if (const char* why = m.parse(p, p + bytes.size)) problem(K, std::string("payload is not a valid voxel stream: ") + why);
-  *frame = uint32_t(m.scalar[vf::kFrame]);
+  *frame = u32(m.scalar[vf::kFrame], K, "frame number");
   if (m.scalar[vf::kFracBits] != uint64_t(kFracBits))
     problem(K, "unsupported fixed-point fraction bits " + num(m.scalar[vf::kFracBits]) + " (reader supports " +
                    num(kFracBits) + ")");
@@ -266,7 +274,7 @@ void decode_voxels(Bytes bytes, FrameTrace& t, bool rows_known, uint32_t* frame)
   uint64_t run_total = 0;
   for (RowRecord& r : t.rows) {
     r.run_begin = uint32_t(run_total);
-    r.run_count = uint32_t(run_counts.next());
+    r.run_count = u32(run_counts.next(), K, "row run count");
     run_total += r.run_count;
   }
   if (run_total != runs) problem(K, "row run counts sum to " + num(run_total) + " but " + num(runs) + " runs are stored");
@@ -285,8 +293,8 @@ void decode_voxels(Bytes bytes, FrameTrace& t, bool rows_known, uint32_t* frame)
     RowRecord& r = t.rows[i];
     uint64_t end = 0, samples = 0;
     for (uint32_t k = 0; k < r.run_count; ++k, ++out) {
-      const uint64_t begin = end + uint32_t(skips.next());
-      const uint32_t length = uint32_t(lengths.next());
+      const uint64_t begin = end + u32(skips.next(), K, "run skip");
+      const uint32_t length = u32(lengths.next(), K, "run length");
       end = begin + length;
       if (end > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": run column out of range");
       *out = ColumnRun{uint32_t(begin), length};

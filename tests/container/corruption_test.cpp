@@ -449,6 +449,21 @@ TEST_F(ImpossibleValues, CountsInconsistent) {
   }
 }
 
+// A 32-bit field stored as a longer varint (a protobuf reader would truncate it): the frame number
+// 2^32 + 1 appended to frame 1's stream (the last value of a field wins) would truncate to a matching
+// 1 and read as a valid frame; the reader refuses it instead.
+TEST_F(ImpossibleValues, OversizedThirtyTwoBitValue) {
+  for (ChunkKind kind : {ChunkKind::kSubcube, ChunkKind::kVoxel}) {
+    RawTrace r = *raw_;
+    const size_t i = r.find(kind, 1);
+    r.chunks[i].raw += std::string("\x08\x81\x80\x80\x80\x10", 6);  // field 1, varint 2^32 + 1
+    const Outcome o = rewrite(r);
+    expect_clear_error(o, bad_, chunk_kind_name(kind));
+    EXPECT_EQ(o.place, place(kind, 1));
+    EXPECT_NE(o.problem.find("frame number 4294967297 does not fit 32 bits"), std::string::npos) << o.problem;
+  }
+}
+
 // Thousands of random mutations (bit flips, byte overwrites, truncations, insertions, deletions) of
 // small traces, plus mutations of chunk payloads re-sealed with valid checksums so the decoders and
 // validators see hostile data too. The reader must throw volmem::Error or succeed; anything else
