@@ -471,7 +471,10 @@ ViewBound bound_for_view(const BankBoundOptions& o, const WorkUnitSets& sets, co
 }
 
 uint64_t analytic_bank_voxels(uint32_t N, uint32_t n, uint32_t S) {
-  return S ? uint64_t(3) * n * N * S : uint64_t(N) * N * 4 * n;
+  const uint64_t slice = uint64_t(N) * N * 4 * n;
+  // A segment is part of a slice, so its bound never exceeds the slice's: 3nNS passes 4nN^2 once
+  // S > 4N/3 (segments taller than the volume, i.e. whole slices).
+  return S ? std::min(uint64_t(3) * n * N * S, slice) : slice;
 }
 
 BankBoundResult find_bank_bound(const BankBoundOptions& o) {

@@ -143,6 +143,7 @@ std::string fill_rule_name(const BankBoundOptions& o);
 ViewBound bound_for_view(const BankBoundOptions& o, const WorkUnitSets& sets, const ViewCase& view);
 BankBoundResult find_bank_bound(const BankBoundOptions& o);
 
+// The closed form: 4 n N^2 for slices (DESIGN §2.4), 3 n N S_z for segments of S_z rows (at most the slice's).
 uint64_t analytic_bank_voxels(uint32_t volume_edge, uint32_t subcube_edge, uint32_t segment_rows);
 
 // The result as the command's table and as JSON (bank_bound_format.cpp).

@@ -191,6 +191,13 @@ TEST(BankBoundTest, SegmentsNeedSmallerBanksThanWholeSlices) {
   EXPECT_GT(seg.bound_voxels, 0u);
 }
 
+TEST(BankBoundTest, AnalyticSegmentBoundNeverExceedsTheSliceBound) {
+  EXPECT_EQ(analytic_bank_voxels(64, 4, 8), 3u * 4 * 64 * 8);
+  EXPECT_EQ(analytic_bank_voxels(64, 4, 85), 3u * 4 * 64 * 85);  // 85 <= 4N/3: still the segment form
+  EXPECT_EQ(analytic_bank_voxels(64, 4, 86), 4u * 4 * 64 * 64);  // taller: the slice's
+  EXPECT_EQ(analytic_bank_voxels(64, 4, 100000), analytic_bank_voxels(64, 4, 0));
+}
+
 TEST(BankBoundTest, PerspectiveOnlyRemovesSubcubes) {
   BankBoundOptions o = small(32, 4);
   ViewCase ortho{"d", {0.6, 0.0, 0.8}}, persp = ortho;
