@@ -56,6 +56,7 @@ struct FrameSetup {
   // Voxel level: a second thread generates the pipelines' samples ahead of the cycle loop
   // (MODEL.md §10.2); same report either way.
   bool generate_ahead = false;
+  bool exact_data_values = false;  // data mode: no straight-from-the-volume values (ReplayOptions::exact_data_values)
 };
 
 struct FrameResult {
@@ -401,9 +402,25 @@ class FrameEngine {
   // it rendered them: their values (unit_values), then shading in batches of one row through the
   // shared kernel (render::Compositor::add_batch). A pixel's samples lie in distinct work units,
   // which complete in order, so compositing a unit after its cycle loop gives the same image.
+  //
+  // While no read of the pipeline's frame has been wrong, every value its post-caches hold is the
+  // volume's own voxel, so a chunk without wrong reads gets the values unit_values would give
+  // straight from the volume (`kFromVolume`): eight loads per sample, no post-cache bookkeeping. It
+  // needs the run's copy of the volume and post-caches of at most one entry (whose state the exact
+  // path can rebuild by reading every unit once).
   void shade_chunk(PipeT& p, const WorkUnit& u, uint64_t first, uint64_t count) {
     if (count == 0) return;
     DataValues<PostCacheT>& d = p.data;
+    const bool clean = d.wrong.empty();
+    if (!clean && s_.post_entries > 0) d.exact = false;  // a wrong value may stay in a post-cache
+    if (clean && d.exact && s_.voxels && (kSingle || s_.post_entries == 0) && !s_.exact_data_values)
+      shade_samples<true>(d, u, first, count);
+    else
+      shade_samples<false>(d, u, first, count);
+  }
+
+  template <bool kFromVolume>
+  void shade_samples(DataValues<PostCacheT>& d, const WorkUnit& u, uint64_t first, uint64_t count) {
     const FrameTrace& f = *s_.frame;
     d.cur.left = count;
     d.cur.seek(f, u, first);
@@ -421,21 +438,25 @@ class FrameEngine {
       const uint32_t run = uint32_t(std::min<uint64_t>(d.cur.run_end - d.cur.col, d.cur.left));
       int64_t x = d.cur.x, y = d.cur.y, z = d.cur.z;
       for (uint32_t j = 0; j < run; ++j, ++i, x += row.step[0], y += row.step[1], z += row.step[2]) {
-        const WrongRead* wrong = nullptr;
-        if (next_wrong < d.wrong.size() && d.wrong[next_wrong].ordinal == i) wrong = &d.wrong[next_wrong++];
         const uint32_t bx = uint32_t(x >> kFracBits), by = uint32_t(y >> kFracBits), bz = uint32_t(z >> kFracBits);
-        unit_values(d, bx, by, bz, wrong);
         if (b.n == render::kBatch) flush_batch(row);
         const uint32_t k = b.n++;
-        switch ((bx & 1) | (by & 1) << 1 | (bz & 1) << 2) {  // unit u holds neighbour u ^ (base parity)
-          case 0: put_neighbours<0>(d.uval, b, k); break;
-          case 1: put_neighbours<1>(d.uval, b, k); break;
-          case 2: put_neighbours<2>(d.uval, b, k); break;
-          case 3: put_neighbours<3>(d.uval, b, k); break;
-          case 4: put_neighbours<4>(d.uval, b, k); break;
-          case 5: put_neighbours<5>(d.uval, b, k); break;
-          case 6: put_neighbours<6>(d.uval, b, k); break;
-          default: put_neighbours<7>(d.uval, b, k); break;
+        if constexpr (kFromVolume) {
+          volume_neighbours(bx, by, bz, b, k);
+        } else {
+          const WrongRead* wrong = nullptr;
+          if (next_wrong < d.wrong.size() && d.wrong[next_wrong].ordinal == i) wrong = &d.wrong[next_wrong++];
+          unit_values(d, bx, by, bz, wrong);
+          switch ((bx & 1) | (by & 1) << 1 | (bz & 1) << 2) {  // unit u holds neighbour u ^ (base parity)
+            case 0: put_neighbours<0>(d.uval, b, k); break;
+            case 1: put_neighbours<1>(d.uval, b, k); break;
+            case 2: put_neighbours<2>(d.uval, b, k); break;
+            case 3: put_neighbours<3>(d.uval, b, k); break;
+            case 4: put_neighbours<4>(d.uval, b, k); break;
+            case 5: put_neighbours<5>(d.uval, b, k); break;
+            case 6: put_neighbours<6>(d.uval, b, k); break;
+            default: put_neighbours<7>(d.uval, b, k); break;
+          }
         }
         b.fx[k] = float(x & (kFixedOne - 1)) * kInvOne;
         b.fy[k] = float(y & (kFixedOne - 1)) * kInvOne;
@@ -445,6 +466,26 @@ class FrameEngine {
       d.cur.skip(f, run);
     }
     flush_batch(f.rows[batch_row]);
+    // The exact path after this chunk starts with every unit missing its post-cache: it reads the
+    // volume's voxels (or a wrong read's), which are what the post-caches held.
+    if constexpr (kFromVolume) d.have_last = false;
+  }
+
+  // Sample k's 8 voxels straight from the run's copy of the volume: neighbour i = dx | dy<<1 | dz<<2
+  // of base (bx, by, bz).
+  void volume_neighbours(uint32_t bx, uint32_t by, uint32_t bz, render::SampleBatch& b, uint32_t k) const {
+    const uint16_t* v = s_.voxels;
+    const uint64_t x0 = t_.key[0][bx], x1 = t_.key[0][bx + 1];
+    const uint64_t y0z0 = t_.key[1][by] + t_.key[2][bz], y1z0 = t_.key[1][by + 1] + t_.key[2][bz];
+    const uint64_t y0z1 = t_.key[1][by] + t_.key[2][bz + 1], y1z1 = t_.key[1][by + 1] + t_.key[2][bz + 1];
+    b.vox[0][k] = float(v[x0 + y0z0]);
+    b.vox[1][k] = float(v[x1 + y0z0]);
+    b.vox[2][k] = float(v[x0 + y1z0]);
+    b.vox[3][k] = float(v[x1 + y1z0]);
+    b.vox[4][k] = float(v[x0 + y0z1]);
+    b.vox[5][k] = float(v[x1 + y0z1]);
+    b.vox[6][k] = float(v[x0 + y1z1]);
+    b.vox[7][k] = float(v[x1 + y1z1]);
   }
 
   // Sample k's 8 voxels into the batch: vox[i] is neighbour i = dx | dy<<1 | dz<<2, held by unit

@@ -69,6 +69,7 @@ template <class PostCacheT>
 struct DataValues {
   SampleCursor cur;
   bool have_last = false;
+  bool exact = true;  // no wrong read yet this frame: every post-cache value is the volume's voxel
   uint32_t last_base[3] = {};
   uint32_t cand[3][2] = {{~0u, ~0u}, {~0u, ~0u}, {~0u, ~0u}};  // single-entry post-caches
   uint16_t uval[8] = {};

@@ -385,6 +385,7 @@ pb::ReplayReport run_replay(const TraceReader& trace, const pb::MemoryConfig& re
       }
       s.profile = options.profile;
       s.generate_ahead = plan.generate_ahead;
+      s.exact_data_values = options.exact_data_values;
       job.result = run_frame(s, level, models.mapper(), models.post_cache());
       if (options.profile && config.segment_rows() == 0)  // work units are whole slices: no segment
         for (pb::WorkUnitProfile& e : *job.result.stats.mutable_profile()->mutable_units()) e.clear_segment();

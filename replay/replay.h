@@ -40,6 +40,9 @@ struct ReplayOptions {
                                          // (512^3) is copied once for all frames, a larger one is read per
                                          // sub-cube as frames need it (MODEL.md §10.3); same image either way
   bool profile = false;                  // per-work-unit entries in each frame's FrameStats.profile (not analytic)
+  bool exact_data_values = false;        // data fidelity: every sample's values through the post-cache model, also
+                                         // where no read was wrong (the volume's voxels then; tests hold the image
+                                         // equal either way, MODEL.md §10.3)
   bool allow_volume_mismatch = false;    // data fidelity: replay a volume whose content hash differs from the
                                          // recorded one (said in the report's volume_identity) instead of refusing
   std::function<void(const Progress&)> progress;  // called from the coordinating thread, may be empty

@@ -110,7 +110,9 @@ std::string file_bytes(const fs::path& p) {
 // Data mode takes its voxels from the run's copy of the volume, or, for a volume too large to copy,
 // from sub-cubes read as the frame needs them (MODEL.md §10.3): the same image bytes either way,
 // exact with the paper's memory and equally corrupted where undersized banks cause hazards (the
-// wrong reads' values come from the sub-cube the slot held).
+// wrong reads' values come from the sub-cube the slot held). With the copy, a work unit without wrong
+// reads takes its values straight from it unless exact_data_values sends every sample through the
+// post-cache model: the same bytes again.
 TEST_F(FidelityLevels, DataImageIsTheSameWithAndWithoutTheVolumeCopy) {
   const std::string paper = (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string();
   const std::vector<std::vector<std::string>> cases = {
@@ -121,9 +123,9 @@ TEST_F(FidelityLevels, DataImageIsTheSameWithAndWithoutTheVolumeCopy) {
     std::map<std::string, std::string> correct;  // the paper memory's images (first case)
     for (const auto& sets : cases) {
       const pb::MemoryConfig c = replay::load_memory_config(paper, sets);
-      pb::ReplayReport rep[2];
-      fs::path img[2];
-      for (int copy = 0; copy < 2; ++copy) {
+      pb::ReplayReport rep[3];
+      fs::path img[3];
+      for (int copy = 0; copy < 3; ++copy) {  // no copy; the copy; the copy, every value through the model
         img[copy] = dir_ / ("copy" + std::to_string(copy) + "_" + std::to_string(n));
         TraceReader reader(trace);
         replay::ReplayOptions o;
@@ -131,11 +133,14 @@ TEST_F(FidelityLevels, DataImageIsTheSameWithAndWithoutTheVolumeCopy) {
         o.threads = 1;
         o.image_dir = img[copy].string();
         o.volume_copy_voxels = copy ? uint64_t{1} << 27 : 0;
+        o.exact_data_values = copy == 2;
         rep[copy] = replay::run_replay(reader, c, o);
       }
       const std::string what = trace + " " + (sets.empty() ? "paper" : sets[0]);
       EXPECT_EQ(rep[0].totals().hazards(), rep[1].totals().hazards()) << what;
       EXPECT_EQ(rep[0].image().differing_pixels(), rep[1].image().differing_pixels()) << what;
+      EXPECT_EQ(rep[2].totals().hazards(), rep[1].totals().hazards()) << what;
+      EXPECT_EQ(rep[2].image().differing_pixels(), rep[1].image().differing_pixels()) << what;
       if (rep[1].totals().hazards() == 0) { EXPECT_EQ(rep[1].image().differing_pixels(), 0u) << what; }
       const bool hazardous = rep[1].totals().hazards() > 0;
       if (sets.size() > 1 || (sets.size() == 1 && sets[0].find("bank_size") != std::string::npos)) {
@@ -148,6 +153,7 @@ TEST_F(FidelityLevels, DataImageIsTheSameWithAndWithoutTheVolumeCopy) {
         const std::string a = file_bytes(img[0] / name), b = file_bytes(img[1] / name);
         ASSERT_FALSE(b.empty()) << what << " " << name;
         EXPECT_TRUE(a == b) << what << " " << name << ": the image differs without the volume copy";
+        EXPECT_TRUE(file_bytes(img[2] / name) == b) << what << " " << name << ": values straight from the copy differ";
         if (sets.empty()) correct[name] = b;
         else corrupted |= b != correct[name];
       }
