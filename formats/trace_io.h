@@ -107,6 +107,12 @@ class TraceReader {
   const std::vector<ChunkLocation>& chunks() const;
 
   pb::FrameInfo read_frame_info(uint32_t frame) const;
+  // FRAME_INFO with only the summaries a reader uses parsed (they are most of its bytes: a 512^3
+  // frame's 128-row cut is ~2,000 units): `summary` only if with_summary, and of segment_summaries
+  // only the cut of height segment_rows in full; every other cut keeps its place and its
+  // segment_rows, nothing else (so indices and the recorded heights stay as in the file). Other
+  // fields as read_frame_info.
+  pb::FrameInfo read_frame_info(uint32_t frame, bool with_summary, uint32_t segment_rows) const;
   // Checks every chunk of `frame` (header against the index, payload checksum) without decompressing
   // or decoding it: for a tool that reads only part of a frame (the analytic level reads the
   // FRAME_INFO summary) and must still refuse a damaged frame. Throws volmem::Error naming the chunk.

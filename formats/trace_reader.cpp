@@ -8,6 +8,9 @@
 #include <xxhash.h>
 #include <zstd.h>
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/wire_format_lite.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
@@ -325,6 +328,83 @@ pb::FrameInfo TraceReader::read_frame_info(uint32_t frame) const {
   const ChunkLocation& c = r.chunks[size_t(r.frames[frame].info)];
   pb::FrameInfo info;
   r.load(c, &info);
+  if (info.frame() != frame) r.fail_at(c, "frame info names frame " + std::to_string(info.frame()));
+  return info;
+}
+
+namespace {
+void put_varint(std::string* out, uint64_t v) {
+  for (; v >= 0x80; v >>= 7) out->push_back(char(uint8_t(v) | 0x80));
+  out->push_back(char(v));
+}
+
+// FRAME_INFO's payload without the summaries the caller does not want: its top-level fields copied
+// as they are, a field 9 (summary) only if with_summary, a field 10 (a segment cut) whole only if its
+// segment_rows (FrameSummary field 1) is `keep_rows`, else reduced to that segment_rows. False if the
+// payload does not parse as protobuf fields (the caller then reports it as an invalid message).
+bool frame_info_without_summaries(Bytes raw, bool with_summary, uint32_t keep_rows, std::string* out) {
+  namespace wfl = google::protobuf::internal;
+  using google::protobuf::io::CodedInputStream;
+  constexpr int kSummary = pb::FrameInfo::kSummaryFieldNumber, kCut = pb::FrameInfo::kSegmentSummariesFieldNumber;
+  const auto* data = reinterpret_cast<const uint8_t*>(raw.data);
+  CodedInputStream in(data, int(raw.size));
+  out->clear();
+  for (;;) {
+    const int start = in.CurrentPosition();
+    const uint32_t tag = in.ReadTag();
+    if (tag == 0) return start == int(raw.size);
+    const int field = int(wfl::WireFormatLite::GetTagFieldNumber(tag));
+    const bool summary_field = (field == kSummary || field == kCut) &&
+                               wfl::WireFormatLite::GetTagWireType(tag) == wfl::WireFormatLite::WIRETYPE_LENGTH_DELIMITED;
+    bool keep = true;
+    if (summary_field) {
+      uint32_t length = 0;
+      if (!in.ReadVarint32(&length) || length > raw.size - size_t(in.CurrentPosition())) return false;
+      const int body = in.CurrentPosition();
+      if (field == kSummary) {
+        keep = with_summary;
+      } else {
+        uint32_t rows = 0;  // FrameSummary.segment_rows, 0 when absent
+        CodedInputStream cut(data + body, int(length));
+        for (uint32_t t; (t = cut.ReadTag()) != 0;) {
+          if (t == wfl::WireFormatLite::MakeTag(pb::FrameSummary::kSegmentRowsFieldNumber, wfl::WireFormatLite::WIRETYPE_VARINT)) {
+            if (!cut.ReadVarint32(&rows)) return false;
+          } else if (!wfl::WireFormatLite::SkipField(&cut, t)) {
+            return false;
+          }
+        }
+        keep = rows != 0 && rows == keep_rows;
+        if (!keep) {  // the cut's place and height only
+          std::string stub;
+          if (rows != 0) {
+            put_varint(&stub, wfl::WireFormatLite::MakeTag(pb::FrameSummary::kSegmentRowsFieldNumber,
+                                                            wfl::WireFormatLite::WIRETYPE_VARINT));
+            put_varint(&stub, rows);
+          }
+          put_varint(out, tag);
+          put_varint(out, stub.size());
+          *out += stub;
+        }
+      }
+      if (!in.Skip(int(length))) return false;
+    } else if (!wfl::WireFormatLite::SkipField(&in, tag)) {
+      return false;
+    }
+    if (keep) out->append(raw.data + start, size_t(in.CurrentPosition() - start));
+  }
+}
+}  // namespace
+
+pb::FrameInfo TraceReader::read_frame_info(uint32_t frame, bool with_summary, uint32_t segment_rows) const {
+  const Impl& r = *impl_;
+  check_frame_number(r, frame);
+  const ChunkLocation& c = r.chunks[size_t(r.frames[frame].info)];
+  const Bytes raw = r.load_bytes(c);
+  thread_local std::string kept;
+  pb::FrameInfo info;
+  if (!frame_info_without_summaries(raw, with_summary, segment_rows, &kept) ||
+      !info.ParseFromString(kept))
+    r.fail_at(c, std::string("payload is not a valid ") + chunk_kind_name(c.kind) + " message");
   if (info.frame() != frame) r.fail_at(c, "frame info names frame " + std::to_string(info.frame()));
   return info;
 }

@@ -644,7 +644,8 @@ pb::ReplayReport estimate_analytic(const TraceReader& trace, const pb::MemoryCon
   ContentionModel contention(config);  // its memo serves every frame
   std::string on_the_fly;  // why a summary was computed from the streams (first reason met), else empty
   for (uint32_t f = first; f < end; ++f) {
-    pb::FrameInfo info = trace.read_frame_info(f);
+    // only the summary this config uses is parsed (a 512^3 frame's 128-row cut is most of the chunk)
+    pb::FrameInfo info = trace.read_frame_info(f, /*with_summary=*/true, config.segment_rows());
     // The summary is all this level reads. The frame's other chunks are checked by their headers only
     // (framing, header checksums, the index): hashing their payloads would cost time in proportion to
     // the frame's samples (about 4 ms per frame on a 256^3 fly-through, against a budget of 1 ms); a

@@ -171,7 +171,7 @@ void add_frame_stats(pb::FrameStats* total, const pb::FrameStats& f) {
 static uint32_t tallest_slice_rows(const TraceReader& trace) {
   uint32_t tallest = 0;
   for (uint32_t f = 0; f < trace.frame_count(); ++f) {
-    const uint32_t rows = trace.read_frame_info(f).geometry().grid_height();
+    const uint32_t rows = trace.read_frame_info(f, /*with_summary=*/false, /*segment_rows=*/0).geometry().grid_height();
     if (rows == 0) return 0;
     tallest = std::max(tallest, rows);
   }

@@ -81,5 +81,46 @@ TEST(AnalyticSummary, RecordedAndComputedOnTheFlyAgree) {
   }
 }
 
+// read_frame_info(frame, with_summary, segment_rows) parses only the summaries asked for; the other
+// cuts keep their place and height, and the chosen one is the whole recorded cut.
+TEST(AnalyticSummary, FrameInfoReadsOnlyTheSummariesAskedFor) {
+  volmem::testing::TempDir tmp;
+  const std::string plain = (tmp.path() / "plain.vtr").string(), with = (tmp.path() / "with.vtr").string();
+  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
+  testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
+                                   testscene::make_path(testscene::PathKind::kOrbit, true, kEdge, 1, 40));
+  copy_with_summary(plain, with, {16, 8});
+  TraceReader r(with);
+  const pb::FrameInfo full = r.read_frame_info(0);
+  ASSERT_EQ(full.segment_summaries_size(), 2);
+  ASSERT_GT(full.segment_summaries(1).unit_samples_size(), 0);
+  for (const uint32_t rows : {0u, 8u, 16u, 32u}) {
+    for (const bool with_summary : {false, true}) {
+      SCOPED_TRACE("segment_rows " + std::to_string(rows) + (with_summary ? " with summary" : ""));
+      const pb::FrameInfo part = r.read_frame_info(0, with_summary, rows);
+      EXPECT_EQ(part.has_summary(), with_summary);
+      if (with_summary) { EXPECT_EQ(part.summary().SerializeAsString(), full.summary().SerializeAsString()); }
+      EXPECT_EQ(part.geometry().SerializeAsString(), full.geometry().SerializeAsString());
+      EXPECT_EQ(part.sample_count(), full.sample_count());
+      EXPECT_EQ(part.subcube_hash(), full.subcube_hash());
+      ASSERT_EQ(part.segment_summaries_size(), 2);
+      for (int i = 0; i < 2; ++i) {
+        const pb::FrameSummary& cut = part.segment_summaries(i);
+        EXPECT_EQ(cut.segment_rows(), full.segment_summaries(i).segment_rows());
+        if (cut.segment_rows() == rows) {
+          EXPECT_EQ(cut.SerializeAsString(), full.segment_summaries(i).SerializeAsString());
+        } else {
+          EXPECT_EQ(cut.unit_samples_size(), 0);
+        }
+      }
+      if (rows == 8 || rows == 16) {  // what the analytic level picks for that config is the whole cut
+        const pb::FrameSummary* picked = recorded_summary_for(part, rows);
+        ASSERT_NE(picked, nullptr);
+        EXPECT_EQ(picked->SerializeAsString(), recorded_summary_for(full, rows)->SerializeAsString());
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace volmem
