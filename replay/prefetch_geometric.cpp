@@ -11,6 +11,7 @@
 // footprint) gives the sub-cubes of that column; the column is kept if its piece of plane overlaps
 // the work unit's rectangle of samples.
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <vector>
 
@@ -61,28 +62,69 @@ int64_t grid_key(double x) {
   return x > -kLimit ? (x < kLimit ? int64_t(std::floor(x)) : int64_t(kLimit)) : -int64_t(kLimit);
 }
 
-// Orders by (row, col, id). Rows span little more than the image height, so a counting sort by
-// row followed by small per-row sorts replaces one large comparison sort (this runs per work unit
-// over tens of thousands of sub-cubes on a 512^3 volume).
+// Appends the ids of v to *out in (row, col, id) order. Rows span little more than the image height,
+// so a counting sort by row followed by small per-row sorts replaces one large comparison sort (this
+// runs per work unit over tens of thousands of sub-cubes on a 512^3 volume). Within a row the sort key
+// (col, id) is packed into one integer, (col - col_lo) << id_bits | id, when it fits in 64 bits (it
+// always does for a grid of fewer than 2^40 sub-cubes and an image narrower than 2^24 columns), so the
+// per-row sorts compare and move 8-byte integers (insertion sort for the short rows a slice has)
+// instead of 24-byte records through a two-field comparator; otherwise the records are sorted as such.
 template <class Keyed>
-void sort_by_row_then_column(std::vector<Keyed>& v, std::vector<Keyed>& sorted, std::vector<uint32_t>& start,
-                             std::vector<uint32_t>& next) {
+void append_sorted_ids(std::vector<Keyed>& v, std::vector<Keyed>& sorted, std::vector<uint64_t>& packed,
+                       std::vector<uint32_t>& start, std::vector<uint32_t>& next, std::vector<uint64_t>* out) {
   if (v.empty()) return;
-  int64_t lo = v[0].row, hi = v[0].row;
-  for (const Keyed& k : v) lo = std::min(lo, k.row), hi = std::max(hi, k.row);
+  int64_t lo = v[0].row, hi = v[0].row, col_lo = v[0].col, col_hi = v[0].col;
+  uint64_t id_max = 0;
+  for (const Keyed& k : v) {
+    lo = std::min(lo, k.row), hi = std::max(hi, k.row);
+    col_lo = std::min(col_lo, k.col), col_hi = std::max(col_hi, k.col);
+    id_max = std::max(id_max, k.id);
+  }
   const auto by_col = [](const Keyed& x, const Keyed& y) { return x.col != y.col ? x.col < y.col : x.id < y.id; };
+  auto append = [&](const std::vector<Keyed>& in) {
+    const size_t at = out->size();
+    out->resize(at + in.size());
+    uint64_t* ids = out->data() + at;
+    for (const Keyed& k : in) *ids++ = k.id;
+  };
   if (uint64_t(hi - lo) >= 4 * v.size() + 1024) {  // far-spread rows (extreme geometry): plain sort
     std::sort(v.begin(), v.end(), [&](const Keyed& x, const Keyed& y) { return x.row != y.row ? x.row < y.row : by_col(x, y); });
-    return;
+    return append(v);
   }
   start.assign(size_t(hi - lo) + 2, 0);
   for (const Keyed& k : v) ++start[size_t(k.row - lo) + 1];
   for (size_t r = 1; r < start.size(); ++r) start[r] += start[r - 1];
-  sorted.resize(v.size());
   next.assign(start.begin(), start.end() - 1);
-  for (const Keyed& k : v) sorted[next[size_t(k.row - lo)]++] = k;
-  for (size_t r = 0; r + 1 < start.size(); ++r) std::sort(sorted.begin() + start[r], sorted.begin() + start[r + 1], by_col);
-  v.swap(sorted);
+  const uint32_t id_bits = uint32_t(std::bit_width(id_max));
+  const uint64_t col_span = uint64_t(col_hi - col_lo);  // col_hi >= col_lo; saturated keys stay below 2^51
+  if (id_bits >= 64 || std::bit_width(col_span) > 64 - id_bits) {
+    sorted.resize(v.size());
+    for (const Keyed& k : v) sorted[next[size_t(k.row - lo)]++] = k;
+    for (size_t r = 0; r + 1 < start.size(); ++r) std::sort(sorted.begin() + start[r], sorted.begin() + start[r + 1], by_col);
+    return append(sorted);
+  }
+  packed.resize(v.size());
+  uint64_t* const pk = packed.data();
+  for (const Keyed& k : v) pk[next[size_t(k.row - lo)]++] = uint64_t(k.col - col_lo) << id_bits | k.id;
+  for (size_t r = 0; r + 1 < start.size(); ++r) {
+    uint64_t* const b = pk + start[r];
+    const size_t n = start[r + 1] - start[r];
+    if (n > 32) {
+      std::sort(b, b + n);
+      continue;
+    }
+    for (size_t i = 1; i < n; ++i) {
+      const uint64_t x = b[i];
+      size_t j = i;
+      for (; j > 0 && b[j - 1] > x; --j) b[j] = b[j - 1];
+      b[j] = x;
+    }
+  }
+  const uint64_t id_mask = id_bits == 0 ? 0 : ~uint64_t{0} >> (64 - id_bits);
+  const size_t at = out->size();
+  out->resize(at + v.size());
+  uint64_t* ids = out->data() + at;
+  for (size_t i = 0; i < v.size(); ++i) ids[i] = pk[i] & id_mask;
 }
 
 // The columns [lo, hi) per plane axis (b, c) that can pass the overlap test of geometric_need():
@@ -280,53 +322,74 @@ class AffineScan {
   }
   bool usable() const { return usable_; }
 
-  // counts: one increment per decision (GeometricScanCounts, models.h).
-  void column(uint32_t ib, uint32_t ic, std::vector<Keyed>& found, GeometricScanCounts& counts) const {
-    const double pb = ib * s_.n, pc = ic * s_.n;
-    const double U = U_.at(pb, pc), V = V_.at(pb, pc);
-    const double umin = U + u_off_[0], umax = U + u_off_[1], vmin = V + v_off_[0], vmax = V + v_off_[1];
-    const double t[4] = {umax - (s_.u_lo - s_.slack), (s_.u_hi + s_.slack) - umin, vmax - (s_.v_lo - s_.slack),
-                         (s_.v_hi + s_.slack) - vmin};
-    bool out = false, unsure = false;
-    for (double x : t) out |= x < -uv_tol_, unsure |= std::fabs(x) <= uv_tol_;
-    if (out) {  // a clear miss: exact_column rejects it too
-      ++counts.columns_affine;
-      return;
-    }
-    if (unsure) {
-      ++counts.columns_exact;
-      return exact_column(grid_, s_, ib, ic, found);
-    }
-    const double A = pa_.at(pb, pc);
-    const double lo_arg = A + a_off_[0] - Scan::kEps, hi_arg = A + a_off_[1] + Scan::kEps;
-    if (!(std::fabs(lo_arg) < 1e14) || !(std::fabs(hi_arg) < 1e14) || near_integer(lo_arg, a_tol_) ||
-        near_integer(hi_arg, a_tol_)) {
-      ++counts.columns_exact;
-      return exact_column(grid_, s_, ib, ic, found);
-    }
-    ++counts.columns_affine;
+  // Columns (ib, ic), ic in [ic_lo, ic_hi): per column the overlap test and the a-range from the
+  // affine values (a clear miss is rejected, an unsure decision goes to exact_column), then per
+  // sub-cube of the range its centre's row and column (an unsure floor goes to centre_key). Each
+  // quantity is Affine::at's expression in its order, q0 + qb pb being the left operand of + qc pc, so
+  // computing it once per ib changes no bit (-ffp-contract=off); the scan's fields are held in locals
+  // (per column they were reloaded after every push_back, whose stores the compiler cannot tell apart
+  // from them). counts: one increment per decision (GeometricScanCounts, models.h).
+  void columns(uint32_t ib, uint32_t ic_lo, uint32_t ic_hi, std::vector<Keyed>& found, GeometricScanCounts& counts) const {
+    const double n = s_.n, pb = ib * n;
+    const double U_b = U_.q0 + U_.qb * pb, V_b = V_.q0 + V_.qb * pb, A_b = pa_.q0 + pa_.qb * pb;
+    const double Uc = U_.qc, Vc = V_.qc, Ac = pa_.qc;
+    const double u0 = u_off_[0], u1 = u_off_[1], v0 = v_off_[0], v1 = v_off_[1], a0 = a_off_[0], a1 = a_off_[1];
+    const double t0 = s_.u_lo - s_.slack, t1 = s_.u_hi + s_.slack, t2 = s_.v_lo - s_.slack, t3 = s_.v_hi + s_.slack;
+    const double uv_tol = uv_tol_, a_tol = a_tol_, key_tol = key_tol_, eps = Scan::kEps;
     const int a = s_.a;
-    const double vox_lo = floor_of(lo_arg), vox_hi = floor_of(hi_arg) + 1;
     const double limit = double(grid_.dims[a]) - 1;
-    if (vox_hi < 0 || vox_lo > limit) return;
-    const int64_t s_lo = int64_t(std::max(0.0, vox_lo) / s_.n);
-    const int64_t s_hi = std::min<int64_t>(int64_t(std::min(limit, vox_hi) / s_.n), grid_.grid[a] - 1);
-    const double row_bc = row0_ + row_[1] * ib + row_[2] * ic, col_bc = col0_ + col_[1] * ib + col_[2] * ic;
-    uint32_t idx[3];
-    idx[s_.b] = ib;
-    idx[s_.c] = ic;
-    for (int64_t ia = s_lo; ia <= s_hi; ++ia) {
-      idx[a] = uint32_t(ia);
-      const double row = row_bc + row_[0] * double(ia), col = col_bc + col_[0] * double(ia);
-      if (!(std::fabs(row) < 1e14) || !(std::fabs(col) < 1e14) || near_integer(row, key_tol_) ||
-          near_integer(col, key_tol_)) {
-        ++counts.keys_exact;
-        found.push_back(centre_key(grid_, s_, idx));
-      } else {
-        ++counts.keys_affine;
-        found.push_back({int64_t(floor_of(row)), int64_t(floor_of(col)), subcube_id(grid_, idx)});
+    const int64_t last_a = int64_t(uint32_t(grid_.grid[a] - 1));
+    const double row_b = row0_ + row_[1] * ib, col_b = col0_ + col_[1] * ib;
+    const double row_c = row_[2], col_c = col_[2], row_a = row_[0], col_a = col_[0];
+    const uint64_t stride[3] = {1, uint64_t(grid_.grid[0]), uint64_t(grid_.grid[0]) * grid_.grid[1]};
+    uint64_t aff = 0, exact = 0, k_aff = 0, k_exact = 0;
+    for (uint32_t ic = ic_lo; ic < ic_hi; ++ic) {
+      const double pc = ic * n;
+      const double U = U_b + Uc * pc, V = V_b + Vc * pc;
+      const double umin = U + u0, umax = U + u1, vmin = V + v0, vmax = V + v1;
+      const double t[4] = {umax - t0, t1 - umin, vmax - t2, t3 - vmin};
+      bool out = false, unsure = false;
+      for (double x : t) out |= x < -uv_tol, unsure |= std::fabs(x) <= uv_tol;
+      if (out) {
+        ++aff;
+        continue;
+      }
+      const double A = A_b + Ac * pc;
+      const double lo_arg = A + a0 - eps, hi_arg = A + a1 + eps;
+      if (unsure || !(std::fabs(lo_arg) < 1e14) || !(std::fabs(hi_arg) < 1e14) || near_integer(lo_arg, a_tol) ||
+          near_integer(hi_arg, a_tol)) {
+        ++exact;
+        exact_column(grid_, s_, ib, ic, found);
+        continue;
+      }
+      ++aff;
+      const double vox_lo = floor_of(lo_arg), vox_hi = floor_of(hi_arg) + 1;
+      if (vox_hi < 0 || vox_lo > limit) continue;
+      const int64_t s_lo = int64_t(std::max(0.0, vox_lo) / n);
+      const int64_t s_hi = std::min<int64_t>(int64_t(std::min(limit, vox_hi) / n), last_a);
+      const double row_bc = row_b + row_c * ic, col_bc = col_b + col_c * ic;
+      uint32_t idx[3];
+      idx[s_.b] = ib;
+      idx[s_.c] = ic;
+      idx[a] = 0;
+      const uint64_t id_bc = subcube_id(grid_, idx);
+      for (int64_t ia = s_lo; ia <= s_hi; ++ia) {
+        const double row = row_bc + row_a * double(ia), col = col_bc + col_a * double(ia);
+        if (!(std::fabs(row) < 1e14) || !(std::fabs(col) < 1e14) || near_integer(row, key_tol) ||
+            near_integer(col, key_tol)) {
+          ++k_exact;
+          idx[a] = uint32_t(ia);
+          found.push_back(centre_key(grid_, s_, idx));
+        } else {
+          ++k_aff;
+          found.push_back({int64_t(floor_of(row)), int64_t(floor_of(col)), id_bc + uint64_t(ia) * stride[a]});
+        }
       }
     }
+    counts.columns_affine += aff;
+    counts.columns_exact += exact;
+    counts.keys_affine += k_aff;
+    counts.keys_exact += k_exact;
   }
 
  private:
@@ -354,6 +417,7 @@ class AffineScan {
 // the cycle-loop thread or the generator thread): no allocation per work unit once they have grown.
 struct ScanScratch {
   std::vector<Keyed> found, sorted;
+  std::vector<uint64_t> packed;
   std::vector<uint32_t> start, next;
 };
 
@@ -375,21 +439,18 @@ void scan_need(const GridInfo& grid, const pb::SliceGeometry& geometry, uint32_t
                         {s.v_lo - s.slack, s.v_hi + s.slack});
     const AffineScan fast(grid, s);
     counts.scan_usable = fast.usable();
-    for (uint32_t ib = cols.lo[0]; ib < cols.hi[0]; ++ib)
-      for (uint32_t ic = cols.lo[1]; ic < cols.hi[1]; ++ic) {
-        if (fast.usable()) {
-          fast.column(ib, ic, found, counts);
-        } else {
-          ++counts.columns_exact;
-          exact_column(grid, s, ib, ic, found);
-        }
+    for (uint32_t ib = cols.lo[0]; ib < cols.hi[0]; ++ib) {
+      if (fast.usable()) {
+        fast.columns(ib, cols.lo[1], cols.hi[1], found, counts);
+        continue;
       }
+      for (uint32_t ic = cols.lo[1]; ic < cols.hi[1]; ++ic) {
+        ++counts.columns_exact;
+        exact_column(grid, s, ib, ic, found);
+      }
+    }
   }
-  sort_by_row_then_column(found, scratch.sorted, scratch.start, scratch.next);
-  const size_t at = out->size();
-  out->resize(at + found.size());
-  uint64_t* ids = out->data() + at;
-  for (const Keyed& k : found) *ids++ = k.id;
+  append_sorted_ids(found, scratch.sorted, scratch.packed, scratch.start, scratch.next, out);
 }
 
 }  // namespace
