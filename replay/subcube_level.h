@@ -10,6 +10,7 @@
 // Both cost per work unit and per first touch, never per sample.
 #pragma once
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -249,6 +250,14 @@ struct UnitReadEstimate {
 // Deterministic, no per-scene constant; costs O(kSimSamples P) per work unit, never per sample.
 inline constexpr uint64_t kUnitSimSamples = 1024;
 
+// Set bits of a byte, by table: std::popcount compiles to a libgcc call without -mpopcnt (once per
+// simulated sample).
+inline constexpr auto kPopcount8 = [] {
+  std::array<uint8_t, 256> t{};
+  for (int i = 0; i < 256; ++i) t[size_t(i)] = uint8_t(std::popcount(unsigned(i)));
+  return t;
+}();
+
 // The simulation for rows of row_len samples, per_pipe samples per pipeline: reads per sample and
 // cycles per step.
 inline UnitReadEstimate simulate_unit_reads(const double step[3], bool have_step, uint64_t row_len, uint64_t per_pipe,
@@ -300,17 +309,28 @@ inline UnitReadEstimate simulate_unit_reads(const double step[3], bool have_step
       if (l.busy || l.done == per_pipe) continue;
       l.rem = next_mask(k);
       l.busy = true;
-      reads += uint64_t(std::popcount(l.rem));
+      reads += kPopcount8[l.rem];
       ++taken_samples;
     }
     if (P > R) {
-      const uint32_t first = uint32_t(cycle % P);
-      uint32_t used[8] = {};
-      for (uint32_t i = 0, k = first; i < P; ++i, k = k + 1 == P ? 0 : k + 1) {
-        Lane& l = lanes[k];
-        if (!l.busy) continue;
-        for (uint32_t u = 0; u < 8; ++u)
-          if ((l.rem >> u & 1) && used[u] < R) ++used[u], l.rem &= uint8_t(~(1u << u));
+      const uint32_t first = P == 2 ? uint32_t(cycle & 1) : uint32_t(cycle % P);
+      if (R == 1) {  // each unit to the first lane asking for it: the counters below with R = 1, as masks
+        uint8_t taken = 0;
+        for (uint32_t i = 0, k = first; i < P; ++i, k = k + 1 == P ? 0 : k + 1) {
+          Lane& l = lanes[k];
+          if (!l.busy) continue;
+          const uint8_t g = uint8_t(l.rem & ~taken);
+          l.rem = uint8_t(l.rem & ~g);
+          taken = uint8_t(taken | g);
+        }
+      } else {
+        uint32_t used[8] = {};
+        for (uint32_t i = 0, k = first; i < P; ++i, k = k + 1 == P ? 0 : k + 1) {
+          Lane& l = lanes[k];
+          if (!l.busy) continue;
+          for (uint32_t u = 0; u < 8; ++u)
+            if ((l.rem >> u & 1) && used[u] < R) ++used[u], l.rem &= uint8_t(~(1u << u));
+        }
       }
     } else {
       for (Lane& l : lanes) l.rem = 0;
