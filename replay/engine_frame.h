@@ -561,21 +561,24 @@ class FrameEngine {
     // render cycles of steps [0, j): rounded once per unit, so the parts add up to the total
     auto render_cycles = [&](uint64_t j) { return round_half_up(double(j) * est.cycles_per_step); };
     Frozen fz;
-    uint64_t c = start, j = 0;
+    uint64_t c = start, j = 0, rc_j = 0;  // rc_j = render_cycles(j), kept from step to step
     for (size_t e = 0; e < events_.size(); ++e) {
       const SubcubeEvent& ev = events_[e];
       if (ev.step != j || e == 0) {
-        c = work_cycles(c, render_cycles(ev.step) - render_cycles(j), fz);
+        const uint64_t rc = render_cycles(ev.step);
+        c = work_cycles(c, rc - rc_j, fz);
         j = ev.step;
+        rc_j = rc;
         skip_write_block(c, fz);
       }
       Assignment a;
       res_.resolve(&ev.id, 1, w, c, &a, fz);
       res_.check_read(ev.id, mem_.slot_index(a), c, u.slice);
     }
-    c = work_cycles(c, render_cycles(L) - render_cycles(j), fz);
+    const uint64_t rc_L = render_cycles(L);
+    c = work_cycles(c, rc_L - rc_j, fz);
     const uint64_t T = c - start;
-    const uint64_t contention = render_cycles(L) - L;
+    const uint64_t contention = rc_L - L;
     add_unit(u, T, fz, contention, L);
     return c;
   }

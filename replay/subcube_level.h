@@ -188,6 +188,11 @@ class NeedListSteps {
     if (scratch_.size() < nruns) scratch_.resize(nruns);
     SubcubeEvent* a = runs_.data();
     SubcubeEvent* b = scratch_.data();
+    if (bounds_.size() == 3 && nlowered > 0) {  // two runs (P = 2) and the lowered: one pass, not two
+      merge3(a, a + bounds_[1], a + bounds_[1], a + bounds_[2], lowered_.data(), lowered_.data() + nlowered,
+             out->data());
+      return;
+    }
     while (bounds_.size() > 2 + (nlowered == 0)) {  // more than one run (two: the last merge is into out)
       size_t k = 0, kept = 1;
       for (; k + 2 < bounds_.size(); k += 2) {
@@ -208,6 +213,23 @@ class NeedListSteps {
       std::merge(a, a + bounds_[1], a + bounds_[1], a + bounds_[2], o, before);
     else
       std::copy(a, a + nruns, o);
+  }
+
+  // The sorted [x, xe), [y, ye), [z, ze) into o in (step, id) order (the keys are distinct: one event
+  // per sub-cube). z, the lowered events, is the short one: the head of x and y is compared with it.
+  static void merge3(const SubcubeEvent* x, const SubcubeEvent* xe, const SubcubeEvent* y, const SubcubeEvent* ye,
+                     const SubcubeEvent* z, const SubcubeEvent* ze, SubcubeEvent* o) {
+    while (x != xe && y != ye) {
+      const SubcubeEvent*& m = before(*y, *x) ? y : x;
+      if (z != ze && before(*z, *m)) {
+        *o++ = *z++;
+      } else {
+        *o++ = *m++;
+      }
+    }
+    // one of x, y is exhausted: the other with z
+    if (x == xe) x = y, xe = ye;
+    std::merge(x, xe, z, ze, o, before);
   }
 
   std::vector<SubcubeEvent> runs_, lowered_, scratch_;
