@@ -324,48 +324,55 @@ inline UnitReadEstimate simulate_unit_reads(const double step[3], bool have_step
     }
     return miss;
   };
-  if (P == 2 && R == 1) {  // the shipped presets' case: two lanes, one port, over precomputed masks
-    // A lane's masks depend on neither time nor the other lane: both lanes' first, then the cycles
-    // of the loop below for P = 2, R = 1. Each cycle a lane with samples left holds one; the lane
-    // (cycle & 1) is granted first, the other gets the units it did not take; a lane whose units are
-    // all granted completes its sample, else it loses the cycle. Once one lane is done the other is
-    // granted everything each cycle: nothing more is lost.
-    // (next_mask's steps on locals: through the lane's fields every byte stored reloaded them)
-    std::vector<uint8_t> masks(2 * per_pipe);
-    for (uint32_t k = 0; k < 2; ++k) {
-      uint8_t* const out = masks.data() + k * per_pipe;
-      uint64_t in_row = 0, row = 0;
-      double x0 = 0, x1 = 0, x2 = 0;
-      int64_t e0 = 0, o0 = 0, e1 = 0, o1 = 0, e2 = 0, o2 = 0;  // per axis the even and odd candidate
-      const double s0 = step[0], s1 = step[1], s2 = step[2];
-      for (uint64_t i = 0; i < per_pipe; ++i) {
-        const bool row_start = in_row == 0;
-        if (row_start) {
-          const uint64_t r = row++ * P + k;
-          constexpr double kGolden[3] = {0.6180339887498949, 0.7548776662466927, 0.5698402909980532};
-          x0 = std::fmod(double(r + 1) * kGolden[0], 1.0) + 4;
-          x1 = std::fmod(double(r + 1) * kGolden[1], 1.0) + 4;
-          x2 = std::fmod(double(r + 1) * kGolden[2], 1.0) + 4;
-        } else {
-          x0 += s0, x1 += s1, x2 += s2;
-        }
-        in_row = in_row + 1 == row_len ? 0 : in_row + 1;
-        uint8_t miss = row_start || all_eight ? 0xFF : 0;
-        auto axis = [&miss](double x, int64_t& even, int64_t& odd, int a) {
-          const int64_t b = int64_t(x);
-          const int64_t c0 = (b + 1) & ~int64_t{1}, c1 = b | 1;
-          if (c0 != even) miss |= kUnitsOfCandidate[a][0];
-          if (c1 != odd) miss |= kUnitsOfCandidate[a][1];
-          even = c0;
-          odd = c1;
-        };
-        axis(x0, e0, o0, 0);
-        axis(x1, e1, o1, 1);
-        axis(x2, e2, o2, 2);
-        out[i] = miss;
-        reads += kPopcount8[miss];
+  // Lane k's per_pipe masks (into out, unless null) and their read count: next_mask's steps on locals
+  // (through the lane's fields, every byte stored reloaded them). A lane's masks depend on neither
+  // time nor the other lanes.
+  auto lane_masks = [&](uint32_t k, uint8_t* out) -> uint64_t {
+    uint64_t in_row = 0, row = 0, lane_reads = 0;
+    double x0 = 0, x1 = 0, x2 = 0;
+    int64_t e0 = 0, o0 = 0, e1 = 0, o1 = 0, e2 = 0, o2 = 0;  // per axis the even and odd candidate
+    const double s0 = step[0], s1 = step[1], s2 = step[2];
+    for (uint64_t i = 0; i < per_pipe; ++i) {
+      const bool row_start = in_row == 0;
+      if (row_start) {
+        const uint64_t r = row++ * P + k;
+        constexpr double kGolden[3] = {0.6180339887498949, 0.7548776662466927, 0.5698402909980532};
+        x0 = std::fmod(double(r + 1) * kGolden[0], 1.0) + 4;
+        x1 = std::fmod(double(r + 1) * kGolden[1], 1.0) + 4;
+        x2 = std::fmod(double(r + 1) * kGolden[2], 1.0) + 4;
+      } else {
+        x0 += s0, x1 += s1, x2 += s2;
       }
+      in_row = in_row + 1 == row_len ? 0 : in_row + 1;
+      uint8_t miss = row_start || all_eight ? 0xFF : 0;
+      auto axis = [&miss](double x, int64_t& even, int64_t& odd, int a) {
+        const int64_t b = int64_t(x);
+        const int64_t c0 = (b + 1) & ~int64_t{1}, c1 = b | 1;
+        if (c0 != even) miss |= kUnitsOfCandidate[a][0];
+        if (c1 != odd) miss |= kUnitsOfCandidate[a][1];
+        even = c0;
+        odd = c1;
+      };
+      axis(x0, e0, o0, 0);
+      axis(x1, e1, o1, 1);
+      axis(x2, e2, o2, 2);
+      if (out) out[i] = miss;
+      lane_reads += kPopcount8[miss];
     }
+    return lane_reads;
+  };
+  if (P <= R) {  // every read is granted in its cycle: nothing lost, only the reads to count
+    for (uint32_t k = 0; k < P; ++k) reads += lane_masks(k, nullptr);
+    e.reads = double(reads) / double(uint64_t(P) * per_pipe);
+    return e;
+  }
+  if (P == 2 && R == 1) {  // the shipped presets' case: two lanes, one port, over precomputed masks
+    // Both lanes' masks first, then the cycles of the loop below for P = 2, R = 1. Each cycle a lane
+    // with samples left holds one; the lane (cycle & 1) is granted first, the other gets the units it
+    // did not take; a lane whose units are all granted completes its sample, else it loses the cycle.
+    // Once one lane is done the other is granted everything each cycle: nothing more is lost.
+    std::vector<uint8_t> masks(2 * per_pipe);
+    for (uint32_t k = 0; k < 2; ++k) reads += lane_masks(k, masks.data() + k * per_pipe);
     const uint8_t* const m0 = masks.data();
     const uint8_t* const m1 = m0 + per_pipe;
     uint64_t d0 = 0, d1 = 0, lost = 0, cycle = 0;
