@@ -90,7 +90,7 @@ FrameTrace bench_frame(uint32_t slices, bool subcubes) {
               recent[next_slot] = id;  // ring of the 16 latest first touches
               next_slot = (next_slot + 1) % 16;
               n_recent = std::min(n_recent + 1, 16);
-              t.touches.push_back(SubcubeTouch{id, ordinal});
+              t.touches.push_back(SubcubeTouch{uint32_t(id), ordinal});
             }
             std::copy(b, b + 3, last_base);
           }

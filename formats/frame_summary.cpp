@@ -29,6 +29,10 @@ class NeedHistory {
   std::unordered_map<uint64_t, Entry> hashed_;
 };
 
+}  // namespace
+
+namespace summary_detail {
+
 uint32_t floor_log2(uint64_t d) { return 63 - uint32_t(__builtin_clzll(d)); }
 
 // Changes of the even-parity voxel (b+1)>>1 and the odd one b>>1 along one axis over one run of
@@ -48,6 +52,12 @@ void add_parity_changes(int64_t first, int64_t step, uint32_t length, uint64_t* 
   *even += dist((b0 + 1) >> 1, (b1 + 1) >> 1);
   *odd += dist(b0 >> 1, b1 >> 1);
 }
+
+}  // namespace summary_detail
+
+namespace {
+using summary_detail::add_parity_changes;
+using summary_detail::floor_log2;
 
 // Rows of each work unit in render order: slices (contiguous row ranges), or (segment, slice) pairs
 // segment-major (a stable counting sort by segment keeps slice-major, v-ascending order within one).
@@ -78,7 +88,7 @@ pb::FrameSummary compute_frame_summary(const FrameTrace& t, uint32_t segment_row
   s.set_segment_rows(segment_rows);
   s.set_age_bins(kSummaryAgeBins);
   uint64_t id_count = 0;
-  for (const SubcubeTouch& touch : t.touches) id_count = std::max(id_count, touch.id + 1);
+  for (const SubcubeTouch& touch : t.touches) id_count = std::max(id_count, uint64_t(touch.id) + 1);
   NeedHistory history(id_count);
   const std::vector<uint32_t> order = rows_in_unit_order(t, segment_rows);
 

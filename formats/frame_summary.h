@@ -22,7 +22,14 @@ inline constexpr uint32_t kSummaryStrideBins = 12;  // need_stride bins per unit
 inline constexpr uint32_t kSummaryParityCounts = 6; // parity_changes per unit
 
 // Requires frame.has_subcubes; uses the voxel rows (p0, step, runs) when frame.has_voxels.
+// (compute_need_lists, need_lists.h, also gives the summary cut for slices, from the same pass.)
 pb::FrameSummary compute_frame_summary(const FrameTrace& frame, uint32_t segment_rows);
+
+namespace summary_detail {  // pieces compute_need_lists shares
+uint32_t floor_log2(uint64_t d);
+// Adds one run's parity changes along one axis (even and odd voxel candidates) to *even and *odd.
+void add_parity_changes(int64_t first, int64_t step, uint32_t length, uint64_t* even, uint64_t* odd);
+}  // namespace summary_detail
 
 // Checks the recorded summaries (`summary` and each of `segment_summaries`) against their frame's counts
 // (sample_count, row_count, subcube_touch_count) and their own shape, and that the segment summaries

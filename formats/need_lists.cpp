@@ -33,7 +33,7 @@ static_assert(nf::kEntryLast <= trace_detail::wire::Message::kMaxField);
 }  // namespace
 
 // Per sub-cube id: the unit that last listed it (stamp) and its entry there. A flat array over the ids
-// seen so far while they stay below 2^26 (slots of 12 bytes: 768 MiB), else a hash map (grids far beyond what volmem
+// seen so far while they stay below 2^26 (slots of 16 bytes: 1 GiB), else a hash map (grids far beyond what volmem
 // renders), as frame_summary.cpp's NeedHistory. The array grows to the largest id on its first touch,
 // so no pass over the touches sizes it; stamps only increase (stamp_base), so a kept array needs no
 // clearing between frames.
@@ -43,6 +43,7 @@ class NeedListsScratch::Stamps {
     uint32_t stamp = 0;  // stamp_base + unit + 1 of the unit that listed the id last (<= stamp_base: none)
     uint32_t entry = 0;  // index into the frame's entries
     uint32_t row = 0;    // the unit row of its last touch so far
+    uint32_t run_start = 0;  // the summary's: stamp of the first unit of the id's run of consecutive units
   };
   Slot& at(uint64_t id) {
     if (id < flat_size_) [[likely]] return flat_data_[size_t(id)];
@@ -87,23 +88,37 @@ uint64_t subcube_grid_count(const pb::TraceHeader& header, uint32_t edge) {
   return cells;
 }
 
-void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch) {
+void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSummary* summary) {
   NeedListsScratch local;
   NeedListsScratch::Stamps& stamps = *(scratch ? scratch : &local)->stamps_;
   t.need_units.clear();
   t.need.clear();
-  // The summary cut for slices (when the frame has one) counts the lists' units and entries exactly:
-  // the vectors are sized once instead of growing (and copying) through the frame.
-  if (t.info.has_summary() && t.info.summary().segment_rows() == 0) {
-    const pb::FrameSummary& s = t.info.summary();
+  // Sized once instead of growing (and copying, into fresh pages) through the frame: exactly, from the
+  // summary cut for slices when the frame has one; else from the bounds (a unit per row at most, an
+  // entry per touch), with room for a larger next frame. Room never written costs nothing (a large
+  // allocation is its own mapping, its untouched pages are never faulted in).
+  const pb::FrameSummary* counted = t.info.has_summary() && t.info.summary().segment_rows() == 0 ? &t.info.summary() : nullptr;
+  if (counted) {
     uint64_t entries = 0;
-    for (uint32_t n : s.unit_need()) entries += n;
-    t.need_units.reserve(size_t(summary_unit_count(s)));
+    for (uint32_t n : counted->unit_need()) entries += n;
+    t.need_units.reserve(size_t(summary_unit_count(*counted)));
     t.need.reserve(size_t(entries));
+  } else {
+    auto reserve_room = [](auto& v, size_t n) {
+      if (v.capacity() < n) v.reserve(n + n / 2);
+    };
+    reserve_room(t.need_units, t.rows.size());
+    reserve_room(t.need, t.touches.size());
+  }
+  if (summary) {
+    summary->Clear();
+    summary->set_segment_rows(0);
+    summary->set_age_bins(kSummaryAgeBins);
   }
   // Units are the slices with samples; the rows' slices never decrease, so a frame has at most as
   // many units as distinct slices, and at most as many as rows.
   const uint32_t base = stamps.begin_frame(t.rows.size());
+  uint64_t distinct = 0;
   size_t r = 0;
   while (r < t.rows.size()) {
     if (t.rows[r].sample_count == 0) {  // rows without samples belong to no unit (as in the summary)
@@ -116,21 +131,76 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch) {
     unit.entry_begin = uint32_t(t.need.size());
     uint64_t ord = 0;    // unit ordinal of the row's first sample
     uint32_t row = 0;    // the row's index among the unit's rows with samples
+    // The summary's counts of the unit (compute_frame_summary's, from the same entries: a unit's entries
+    // are its touches that are the first of their sub-cube in the unit, in touch order)
+    uint64_t touches = 0, parity[kSummaryParityCounts] = {0, 0, 0, 0, 0, 0};
+    uint32_t new_groups = 0, runs = 0;
+    uint32_t age[kSummaryAgeBins] = {}, stride[kSummaryStrideBins] = {};
+    bool have_new = false;
+    uint64_t previous_new = 0;
+    uint64_t group_first = UINT64_MAX;  // new sample groups: bin-0 needs of one sample (unit ordinal)
     for (; r < t.rows.size() && t.rows[r].slice == slice; ++r) {
       const RowRecord& rec = t.rows[r];
       if (rec.sample_count == 0) continue;
       const SubcubeTouch* touch = t.touches.data() + rec.touch_begin;
-      for (uint32_t k = 0; k < rec.touch_count; ++k) {
-        NeedListsScratch::Stamps::Slot& s = stamps.at(touch[k].id);
-        const uint64_t at = ord + touch[k].ordinal;
-        if (s.stamp != stamp) {
-          s = {stamp, uint32_t(t.need.size()), row};
-          t.need.push_back(NeedEntry{touch[k].id, at, 0, 0});
-        } else if (s.row != row) {  // a row lists a sub-cube once, at its first touch in the row
-          NeedEntry& e = t.need[s.entry];
-          e.row_span += row - s.row;
-          e.last = at - e.first;
-          s.row = row;
+      if (!summary) {
+        for (uint32_t k = 0; k < rec.touch_count; ++k) {
+          NeedListsScratch::Stamps::Slot& s = stamps.at(touch[k].id);
+          const uint64_t at = ord + touch[k].ordinal;
+          if (s.stamp != stamp) {
+            s.stamp = stamp, s.entry = uint32_t(t.need.size()), s.row = row;
+            t.need.push_back(NeedEntry{touch[k].id, at, 0, 0});
+          } else if (s.row != row) {  // a row lists a sub-cube once, at its first touch in the row
+            NeedEntry& e = t.need[s.entry];
+            e.row_span += row - s.row;
+            e.last = at - e.first;
+            s.row = row;
+          }
+        }
+      } else {
+        for (uint32_t k = 0; k < rec.touch_count; ++k) {
+          NeedListsScratch::Stamps::Slot& s = stamps.at(touch[k].id);
+          const uint64_t at = ord + touch[k].ordinal;
+          if (s.stamp != stamp) {
+            // The summary's history of the sub-cube: units of this frame are stamps above base, the
+            // previous unit's stamp is stamp - 1; a run of consecutive units began at run_start.
+            const uint32_t previous = s.stamp;
+            if (previous <= base) ++distinct;
+            if (!(previous > base && previous == stamp - 1)) s.run_start = stamp;
+            const uint32_t a = stamp - s.run_start;
+            ++age[std::min(a, kSummaryAgeBins - 1)];
+            if (a == 0) {
+              const uint64_t id = touch[k].id;
+              if (at != group_first) {
+                ++new_groups;
+                group_first = at;
+              }
+              if (have_new) {
+                const uint64_t d = id > previous_new ? id - previous_new : previous_new - id;
+                ++stride[std::min(summary_detail::floor_log2(d), kSummaryStrideBins - 1)];
+              }
+              have_new = true;
+              previous_new = id;
+            }
+            s.stamp = stamp, s.entry = uint32_t(t.need.size()), s.row = row;
+            t.need.push_back(NeedEntry{touch[k].id, at, 0, 0});
+          } else if (s.row != row) {
+            NeedEntry& e = t.need[s.entry];
+            e.row_span += row - s.row;
+            e.last = at - e.first;
+            s.row = row;
+          }
+        }
+        touches += rec.touch_count;
+        if (t.has_voxels) {
+          for (uint32_t k = 0; k < rec.run_count; ++k) {
+            const ColumnRun& run = t.runs[rec.run_begin + k];
+            for (int a = 0; a < 3; ++a) {
+              const int64_t first = rec.p0[a] + int64_t(run.begin) * rec.step[a];
+              summary_detail::add_parity_changes(first, rec.step[a], run.length, &parity[2 * a], &parity[2 * a + 1]);
+            }
+          }
+          runs += rec.run_count;
         }
       }
       ord += rec.sample_count;
@@ -138,7 +208,22 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch) {
     }
     unit.entry_count = uint32_t(t.need.size()) - unit.entry_begin;
     t.need_units.push_back(unit);
+    if (summary) {
+      summary->add_unit_slice(slice);
+      summary->add_unit_samples(ord);
+      summary->add_unit_rows(row);
+      summary->add_unit_touches(touches);
+      summary->add_unit_need(unit.entry_count);
+      summary->add_unit_new_groups(new_groups);
+      for (uint32_t b : age) summary->add_need_age(b);
+      for (uint32_t b : stride) summary->add_need_stride(b);
+      if (t.has_voxels) {
+        for (uint64_t c : parity) summary->add_parity_changes(c);
+        summary->add_unit_runs(runs);
+      }
+    }
   }
+  if (summary) summary->set_distinct_subcubes(distinct);
   t.has_need = true;
 }
 

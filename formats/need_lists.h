@@ -28,7 +28,7 @@ class NeedListsScratch {
   class Stamps;
 
  private:
-  friend void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch);
+  friend void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSummary* summary);
   std::unique_ptr<Stamps> stamps_;
 };
 
@@ -36,7 +36,9 @@ class NeedListsScratch {
 // Work units are the slices with samples, in render order (segment_rows 0), as the FRAME_INFO summary's.
 // The vectors keep their capacity (a recycled frame's); with a summary cut for slices in t.info they
 // are reserved to its exact unit and entry counts. scratch: kept by callers that compute many frames.
-void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch = nullptr);
+// summary: when given, also set to the FRAME_INFO summary cut for slices, the one compute_frame_summary(t,
+// 0) gives (frame_summary.h), from the same pass: a unit's Need entries are the touches that summary counts.
+void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch = nullptr, pb::FrameSummary* summary = nullptr);
 
 // The Need lists' unit and entry counts against FRAME_INFO, before anything is sized from them: with a
 // summary cut for slices, units = its units and entries = the sum of its unit_need; without one, units

@@ -195,7 +195,9 @@ void FrameBuilder::emit_row(const Pending* s, size_t count) {
       for (int64_t sy = cell[2]; sy <= cell[3]; ++sy)
         for (int64_t sx = cell[0]; sx <= cell[1]; ++sx) {
           const uint64_t id = uint64_t(sx) + grid_[0] * (uint64_t(sy) + grid_[1] * uint64_t(sz));
-          if (!touched_in_row(id)) out_.touches.push_back(SubcubeTouch{id, static_cast<uint32_t>(i)});
+          if (id >= kMaxSubcubeIds)
+            throw Error("", "sub-cube " + std::to_string(id), "beyond 32 bits (FrameTrace holds grids of up to 2^32 sub-cubes)");
+          if (!touched_in_row(id)) out_.touches.push_back(SubcubeTouch{uint32_t(id), static_cast<uint32_t>(i)});
         }
   }
   r.touch_count = static_cast<uint32_t>(out_.touches.size()) - r.touch_begin;

@@ -206,7 +206,9 @@ void decode_subcubes(Bytes bytes, FrameTrace& t, uint32_t* frame) {
       id += uint64_t(wire::unzigzag64(ids.next()));
       ordinal += u32(ordinals.next(), K, "touch ordinal delta");
       if (ordinal > std::numeric_limits<uint32_t>::max()) problem(K, "row " + num(i) + ": touch ordinal out of range");
-      *out = SubcubeTouch{id, uint32_t(ordinal)};
+      if (id >= kMaxSubcubeIds)
+        problem(K, "row " + num(i) + ": sub-cube id " + num(id) + " beyond 32 bits (this reader holds grids of up to 2^32 sub-cubes)");
+      *out = SubcubeTouch{uint32_t(id), uint32_t(ordinal)};
     }
   }
   t.has_subcubes = true;

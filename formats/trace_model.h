@@ -26,10 +26,16 @@ struct ColumnRun {
 
 // First touch of a sub-cube within a row: which sub-cube, and the ordinal (0-based, counting only the
 // row's active samples) of the first sample whose 2x2x2 neighbourhood reaches into it.
+// 8 bytes: a 512^3 frame holds ~54 M of them (a 64-bit id, 16 bytes with padding, doubled the memory a
+// recording touches and every pass over the stream reads). The id is 32 bits: grids up to 2^32 sub-cubes
+// (with 4^3 sub-cubes a 6500^3 volume); the wire format's ids are 64-bit, and a reader refuses a stream
+// with a larger id (trace_codec.cpp), tracegen a volume whose grid is larger.
 struct SubcubeTouch {
-  uint64_t id = 0;       // x + gx*(y + gy*z) over the sub-cube grid (ceil(dim/n) per axis)
+  uint32_t id = 0;       // x + gx*(y + gy*z) over the sub-cube grid (ceil(dim/n) per axis)
   uint32_t ordinal = 0;
 };
+static_assert(sizeof(SubcubeTouch) == 8);
+inline constexpr uint64_t kMaxSubcubeIds = uint64_t{1} << 32;  // ids SubcubeTouch holds: 0..2^32-1
 
 // One scanline row of one slice, in render order.
 struct RowRecord {

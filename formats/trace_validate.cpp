@@ -110,14 +110,14 @@ void validate_voxels(const FrameTrace& t, const pb::FrameInfo& info, const Volum
   if (run_index != t.runs.size()) problem(K, "run list longer than the rows' run counts");
 }
 
-void validate_hashes(const FrameTrace& t, const pb::FrameInfo& info) {
-  if (t.has_subcubes && info.has_subcube_hash()) {
+void validate_hashes(const FrameTrace& t, const pb::FrameInfo& info, bool check_subcube, bool check_voxel) {
+  if (check_subcube && t.has_subcubes && info.has_subcube_hash()) {
     const uint64_t h = hash_subcube_stream(t);
     if (h != info.subcube_hash())
       problem(ChunkKind::kSubcube, "sub-cube stream hash mismatch (recorded " + hex64(info.subcube_hash()) +
                                        ", decoded " + hex64(h) + ")");
   }
-  if (t.has_voxels && info.has_voxel_hash()) {
+  if (check_voxel && t.has_voxels && info.has_voxel_hash()) {
     const uint64_t h = hash_voxel_stream(t);
     if (h != info.voxel_hash())
       problem(ChunkKind::kVoxel, "voxel stream hash mismatch (recorded " + hex64(info.voxel_hash()) + ", decoded " +
@@ -129,7 +129,7 @@ void validate_hashes(const FrameTrace& t, const pb::FrameInfo& info) {
 
 // Everything FORMAT.md §Validation lists; info is passed apart so the writer can check a completed copy.
 void validate_frame_against(const FrameTrace& t, const pb::FrameInfo& info, const pb::TraceHeader& header,
-                            bool check_begins) {
+                            bool check_begins, bool check_subcube_hash, bool check_voxel_hash) {
   if (!t.has_subcubes && !t.has_voxels) return;
   const ChunkKind K = t.has_subcubes ? ChunkKind::kSubcube : ChunkKind::kVoxel;
   const VolumeLimits lim = volume_limits(header, t.subcube_edge);
@@ -138,7 +138,7 @@ void validate_frame_against(const FrameTrace& t, const pb::FrameInfo& info, cons
   const uint32_t header_edge = header.renderer().has_subcube_edge() ? header.renderer().subcube_edge() : 0;
   if (t.has_subcubes) validate_subcubes(t, info, lim, header_edge);
   if (t.has_voxels) validate_voxels(t, info, lim);
-  validate_hashes(t, info);
+  validate_hashes(t, info, check_subcube_hash, check_voxel_hash);
   if (info.has_summary() || info.segment_summaries_size() > 0) {  // shape and sums only: a recomputation would cost a pass per read
     try {
       validate_frame_summary(info, "");

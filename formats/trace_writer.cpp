@@ -6,6 +6,7 @@
 
 #include <bit>
 #include <cstring>
+#include <future>
 
 #include "chunk_format.h"
 #include "need_lists.h"
@@ -32,6 +33,10 @@ struct TraceWriter::Impl {
   std::string raw;       // serialized payload, reused
   std::string need_raw;  // serialized Need lists of the frame (FORMAT.md §5), reused
   Buffer compressed;     // reused
+  // The voxel stream's, encoded and compressed on a second thread while the sub-cube stream is (add_frame)
+  ZSTD_CCtx* voxel_cctx = nullptr;
+  std::string voxel_raw;
+  Buffer voxel_compressed;
   bool finished = false;
   bool broken = false;   // a write failed: the temporary file is inconsistent, refuse further work
 
@@ -40,6 +45,7 @@ struct TraceWriter::Impl {
   ~Impl() {
     // out's destructor removes an uncommitted temporary file
     ZSTD_freeCCtx(cctx);
+    ZSTD_freeCCtx(voxel_cctx);
   }
 
   [[noreturn]] void fail(const std::string& place, const std::string& what) const { throw Error(path, place, what); }
@@ -62,34 +68,48 @@ struct TraceWriter::Impl {
   // "Need lists"), follows the stream's zstd frame inside a zstd skippable frame: a decompressor skips
   // it, so the chunk's raw_length and its decompressed bytes are the stream's alone, as for 1.0 readers.
   void write_raw_chunk(ChunkKind kind, uint32_t frame, const std::string* trailer = nullptr) {
-    if (raw.size() > kMaxRawBytes) fail(chunk_place(next_ordinal, frame), "chunk larger than 2 GiB");
-    if (trailer && trailer->size() > kMaxRawBytes) fail(chunk_place(next_ordinal, frame), "Need lists larger than 2 GiB");
-    const size_t bound = ZSTD_compressBound(raw.size());
+    const size_t n = compress_chunk(raw, trailer, cctx, compressed, chunk_place(next_ordinal, frame));
+    write_compressed_chunk(kind, frame, compressed.bytes.get(), n, raw.size());
+  }
+  // Compresses `in` (and the trailer) into `into` with `context`; returns the payload's size. Touches no
+  // other member (add_frame runs it for two streams at once); `place` names the chunk in errors.
+  size_t compress_chunk(const std::string& in, const std::string* trailer, ZSTD_CCtx* context, Buffer& into,
+                        const std::string& place) const {
+    if (in.size() > kMaxRawBytes) fail(place, "chunk larger than 2 GiB");
+    if (trailer && trailer->size() > kMaxRawBytes) fail(place, "Need lists larger than 2 GiB");
+    const size_t bound = ZSTD_compressBound(in.size());
     const size_t trailer_bound = trailer ? 8 + ZSTD_compressBound(trailer->size()) : 0;
-    char* out = compressed.get(bound + trailer_bound);
-    size_t n = ZSTD_compressCCtx(cctx, out, bound, raw.data(), raw.size(), kZstdLevel);
-    if (ZSTD_isError(n)) fail(chunk_place(next_ordinal, frame), std::string("zstd: ") + ZSTD_getErrorName(n));
+    // Room for a larger next frame: a buffer that grows is new memory, every page of it faulted in again
+    // (room never written costs nothing)
+    if (into.capacity < bound + trailer_bound) into.get((bound + trailer_bound) + (bound + trailer_bound) / 2);
+    char* out = into.bytes.get();
+    size_t n = ZSTD_compressCCtx(context, out, bound, in.data(), in.size(), kZstdLevel);
+    if (ZSTD_isError(n)) fail(place, std::string("zstd: ") + ZSTD_getErrorName(n));
     if (trailer) {
-      const size_t m = ZSTD_compressCCtx(cctx, out + n + 8, trailer_bound - 8, trailer->data(), trailer->size(), kZstdLevel);
-      if (ZSTD_isError(m)) fail(chunk_place(next_ordinal, frame), std::string("zstd: ") + ZSTD_getErrorName(m));
+      const size_t m = ZSTD_compressCCtx(context, out + n + 8, trailer_bound - 8, trailer->data(), trailer->size(), kZstdLevel);
+      if (ZSTD_isError(m)) fail(place, std::string("zstd: ") + ZSTD_getErrorName(m));
       unsigned char* skip = reinterpret_cast<unsigned char*>(out + n);
       put_le(skip, kNeedSkippableMagic, 4);
       put_le(skip + 4, m, 4);
       n += 8 + m;
     }
+    return n;
+  }
+  // Writes a compressed payload of n bytes (raw_size before compression) as the next chunk.
+  void write_compressed_chunk(ChunkKind kind, uint32_t frame, const char* out, size_t n, size_t raw_size) {
     ChunkHeader h;
     h.kind = uint8_t(kind);
     h.codec = kCodecZstd;
     h.ordinal = next_ordinal;
     h.frame = frame;
     h.stored = n;
-    h.raw = raw.size();
+    h.raw = raw_size;
     h.payload_hash = XXH3_64bits(out, n);
     unsigned char head[kChunkHeaderBytes];
     encode_chunk_header(h, head);
     write_all(head, sizeof head);
     write_all(out, n);
-    chunks.push_back(ChunkLocation{kind, frame, offset, n, raw.size(), next_ordinal});
+    chunks.push_back(ChunkLocation{kind, frame, offset, n, raw_size, next_ordinal});
     offset += sizeof head + n;
     ++next_ordinal;
   }
@@ -118,7 +138,8 @@ TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl
   if (v.dim_x() < 2 || v.dim_y() < 2 || v.dim_z() < 2)
     w.fail("header", "volume dimensions missing (dim_x, dim_y, dim_z must each be >= 2)");
   w.cctx = ZSTD_createCCtx();
-  if (!w.cctx) throw std::bad_alloc();
+  w.voxel_cctx = ZSTD_createCCtx();
+  if (!w.cctx || !w.voxel_cctx) throw std::bad_alloc();
   w.out = std::make_unique<OutputFile>(w.path, /*durable=*/true);
   unsigned char fh[kFileHeaderBytes];
   std::memcpy(fh, kFileMagic, 8);
@@ -150,9 +171,16 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference, Nee
   if (!info.has_row_count() && (frame.has_subcubes || frame.has_voxels)) info.set_row_count(uint32_t(frame.rows.size()));
   if (frame.has_subcubes && !info.has_subcube_touch_count()) info.set_subcube_touch_count(frame.touches.size());
   try {
-    if (frame.has_subcubes && !info.has_subcube_hash()) info.set_subcube_hash(hash_subcube_stream(frame));
-    if (frame.has_voxels && !info.has_voxel_hash()) info.set_voxel_hash(hash_voxel_stream(frame));
-    validate_frame_against(frame, info, w.header, false);
+    // A hash computed here from the frame itself needs no second computation to check it; one the caller
+    // gave is checked against the frame (validate_frame_against).
+    // The two hashes are computed at once (two threads: each is one sequential pass over its stream).
+    const bool given_subcube_hash = info.has_subcube_hash(), given_voxel_hash = info.has_voxel_hash();
+    std::future<uint64_t> voxel_hash;
+    if (frame.has_voxels && !given_voxel_hash)
+      voxel_hash = std::async(std::launch::async, [&frame] { return hash_voxel_stream(frame); });
+    if (frame.has_subcubes && !given_subcube_hash) info.set_subcube_hash(hash_subcube_stream(frame));
+    if (voxel_hash.valid()) info.set_voxel_hash(voxel_hash.get());
+    validate_frame_against(frame, info, w.header, false, given_subcube_hash, given_voxel_hash);
     w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
     if (frame.has_need) {
       if (!frame.has_subcubes) w.fail(place, "Need lists without the sub-cube stream (they ride in its chunk)");
@@ -177,14 +205,32 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference, Nee
       reserve_room(w.need_raw, 8 * frame.need.size() + 8 * frame.need_units.size());
       encode_need_lists(frame, w.need_raw);
     }
-    if (frame.has_subcubes) {
-      reserve_room(w.raw, 6 * frame.touches.size() + 16 * frame.rows.size());
-      encode_subcubes(frame, w.raw);
-      w.write_raw_chunk(ChunkKind::kSubcube, w.frames, frame.has_need ? &w.need_raw : nullptr);
-    }
+    // The voxel stream is encoded and compressed on a second thread while the sub-cube stream is; the
+    // chunks are written in the same order (sub-cube, voxel) with the same bytes (zstd's output depends
+    // only on the input and the level).
+    const uint32_t voxel_ordinal = w.next_ordinal + (frame.has_subcubes ? 1 : 0);
+    std::future<size_t> voxel_payload;
     if (frame.has_voxels) {
-      encode_voxels(frame, w.raw);
-      w.write_raw_chunk(ChunkKind::kVoxel, w.frames);
+      voxel_payload = std::async(std::launch::async, [&w, &frame, voxel_ordinal] {
+        reserve_room(w.voxel_raw, 40 * frame.rows.size() + 4 * frame.runs.size());
+        encode_voxels(frame, w.voxel_raw);
+        return w.compress_chunk(w.voxel_raw, nullptr, w.voxel_cctx, w.voxel_compressed,
+                                chunk_place(voxel_ordinal, w.frames));
+      });
+    }
+    try {
+      if (frame.has_subcubes) {
+        reserve_room(w.raw, 6 * frame.touches.size() + 16 * frame.rows.size());
+        encode_subcubes(frame, w.raw);
+        w.write_raw_chunk(ChunkKind::kSubcube, w.frames, frame.has_need ? &w.need_raw : nullptr);
+      }
+    } catch (...) {
+      if (voxel_payload.valid()) voxel_payload.wait();  // it uses w's buffers: never leave it running
+      throw;
+    }
+    if (voxel_payload.valid()) {
+      const size_t n = voxel_payload.get();
+      w.write_compressed_chunk(ChunkKind::kVoxel, w.frames, w.voxel_compressed.bytes.get(), n, w.voxel_raw.size());
     }
     w.total_samples += info.sample_count();
   } catch (const StreamProblem& p) {

@@ -205,16 +205,18 @@ RecordSummary run_recording(const RecordRequest& req) {
   // rendering instead of leaving the other cores idle; frames are still written in order.
   auto write_frame = [&](RenderedFrame& rf) {
     if (writer) {
-      fill_hashes(&rf.trace);
-      // The analytic level's per-slice counts (formats/frame_summary.h), so replay needs no stream decode.
+      // The stream hashes are the writer's to fill in (add_frame): computed there once, not computed here
+      // and recomputed there to check them.
+      // The sub-cube level's per-slice Need lists (formats/need_lists.h) and, from the same pass, the
+      // analytic level's per-slice counts (formats/frame_summary.h), so replay needs no stream decode.
       if (rf.trace.has_subcubes) {
-        *rf.trace.info.mutable_summary() = compute_frame_summary(rf.trace, 0);
+        pb::FrameSummary summary;
+        compute_need_lists(rf.trace, &need_scratch, &summary);
+        *rf.trace.info.mutable_summary() = std::move(summary);
         for (const uint32_t rows : req.segment_summaries)
           if (segments_cut_slices(rf.trace.info, rows))
             *rf.trace.info.add_segment_summaries() = compute_frame_summary(rf.trace, rows);
       }
-      // The sub-cube level's per-slice Need lists (formats/need_lists.h), so it needs no stream decode.
-      if (rf.trace.has_subcubes) compute_need_lists(rf.trace, &need_scratch);
       writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr, TraceWriter::NeedListsFrom::kComputed);
     }
     if (!req.png_dir.empty()) {

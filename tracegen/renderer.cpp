@@ -13,15 +13,6 @@
 namespace volmem::tracegen {
 namespace {
 
-// A first touch as a chunk keeps it when every sub-cube id of the volume fits in 32 bits (any volume up
-// to 6500^3 with 4^3 sub-cubes): half the 16 bytes of a SubcubeTouch. The chunks hold a frame's touches
-// until the merge copies them into the frame's own vector, so this halves the second copy of the
-// largest stream (54 M touches, 870 MB at 16 bytes, per 512^3 paper frame): less fresh memory for the
-// kernel to clear and less to read back in the merge.
-struct NarrowTouch {
-  uint32_t id, ordinal;
-};
-
 // An append-only buffer in fixed 256 KiB blocks, kept from frame to frame. Unlike a growing vector it
 // never copies what it holds into a bigger buffer: a vector doubling from empty to a chunk's ~7 MB of
 // touches copies all of it once more on the way, and a chunk that outgrows last frame's capacity would
@@ -74,8 +65,7 @@ class BlockBuffer {
 // its rows (slice by slice, v ascending within a slice); merged into render order at the end of the frame.
 struct ChunkState {
   std::vector<RowRecord> rows;           // touch_begin/run_begin index the vectors below
-  BlockBuffer<NarrowTouch> narrow_touches;  // when the sub-cube ids fit in 32 bits
-  BlockBuffer<SubcubeTouch> touches;        // otherwise
+  BlockBuffer<SubcubeTouch> touches;
   BlockBuffer<ColumnRun> runs;
   std::vector<size_t> slice_rows_end;    // rows.size() at the end of each slice
   uint64_t sample_total = 0;
@@ -119,6 +109,11 @@ FrameRenderer::FrameRenderer(const BrickedVolume& volume, const pb::TraceHeader&
     subcube_of_[a].resize(dim);
     for (uint32_t i = 0; i < dim; ++i) subcube_of_[a][i] = i / n;
   }
+  if (uint64_t(subcube_grid_[0]) * subcube_grid_[1] * subcube_grid_[2] > kMaxSubcubeIds)
+    throw Error(volume.info().spec, "--subcube-edge " + std::to_string(n),
+                "the sub-cube grid " + std::to_string(subcube_grid_[0]) + "x" + std::to_string(subcube_grid_[1]) + "x" +
+                    std::to_string(subcube_grid_[2]) + " has more than 2^32 sub-cubes (the most a trace's "
+                    "sub-cube ids hold in memory); use a larger --subcube-edge");
 }
 
 FrameRenderer::~FrameRenderer() = default;
@@ -148,7 +143,6 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   if (chunk_states.size() < chunks) chunk_states.resize(chunks);
   for (ChunkState& cs : chunk_states) {
     cs.rows.clear();
-    cs.narrow_touches.clear();
     cs.touches.clear();
     cs.runs.clear();
     cs.slice_rows_end.clear();
@@ -161,10 +155,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   const bool shade = opt.shade || early;  // early termination needs the opacities
   const bool want_footprint = leap || opt.record_subcubes;
   const uint32_t gx = subcube_grid_[0], gy = subcube_grid_[1];
-  const bool narrow = opt.compact_touches && uint64_t(gx) * gy * subcube_grid_[2] <= (uint64_t{1} << 32);
-  auto touch_count = [narrow](const ChunkState& st) {
-    return narrow ? st.narrow_touches.size() : st.touches.size();
-  };
+  auto touch_count = [](const ChunkState& st) { return st.touches.size(); };
   const uint32_t* scx = subcube_of_[0].data();
   const uint32_t* scy = subcube_of_[1].data();
   const uint32_t* scz = subcube_of_[2].data();
@@ -246,9 +237,8 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
             if (sx >= fp_last.x0 && sx <= fp_last.x1 && sy >= fp_last.y0 && sy <= fp_last.y1 &&
                 sz >= fp_last.z0 && sz <= fp_last.z1)
               continue;
-            const uint64_t id = uint64_t(sx) + uint64_t(gx) * (uint64_t(sy) + uint64_t(gy) * sz);
-            if (narrow) st.narrow_touches.push_back(NarrowTouch{uint32_t(id), ordinal});
-            else st.touches.push_back(SubcubeTouch{id, ordinal});
+            const uint32_t id = sx + gx * (sy + gy * sz);  // below 2^32 (the constructor checked the grid)
+            st.touches.push_back(SubcubeTouch{id, ordinal});
           }
           fp_inserted = true;
           fp_last = fp;
@@ -296,8 +286,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     if (run.length) st.runs.push_back(run);
     if (ordinal == 0) {  // every column terminated or leapt: the row takes no samples and is not recorded
       st.runs.truncate(row.run_begin);
-      if (narrow) st.narrow_touches.truncate(row.touch_begin);
-      else st.touches.truncate(row.touch_begin);
+      st.touches.truncate(row.touch_begin);
       return;
     }
     row.sample_count = ordinal;
@@ -375,16 +364,9 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
         const RowRecord& r = ft.rows[i];
         const ChunkState& cs = chunk_states[sources[i].chunk];
         SubcubeTouch* to = ft.touches.data() + r.touch_begin;
-        if (narrow) {
-          cs.narrow_touches.for_each_span(sources[i].touch_begin, r.touch_count, [&](const NarrowTouch* from, size_t n) {
-            for (size_t k = 0; k < n; ++k) to[k] = SubcubeTouch{from[k].id, from[k].ordinal};
-            to += n;
-          });
-        } else {
-          cs.touches.for_each_span(sources[i].touch_begin, r.touch_count, [&](const SubcubeTouch* from, size_t n) {
-            to = std::copy_n(from, n, to);
-          });
-        }
+        cs.touches.for_each_span(sources[i].touch_begin, r.touch_count, [&](const SubcubeTouch* from, size_t n) {
+          to = std::copy_n(from, n, to);
+        });
         ColumnRun* run_to = ft.runs.data() + r.run_begin;
         cs.runs.for_each_span(sources[i].run_begin, r.run_count, [&](const ColumnRun* from, size_t n) {
           run_to = std::copy_n(from, n, run_to);

@@ -34,10 +34,6 @@ struct RenderOptions {
   // Shade and composite (the image). false: no voxel is read and nothing is shaded unless early ray
   // termination needs the opacities; the streams are the same, the image is left empty.
   bool shade = true;
-  // Keep the row chunks' sub-cube touches in 8 bytes (id, ordinal as 32 bits) when every id of the
-  // volume fits in 32 bits, widened by the merge; false: always the 16-byte SubcubeTouch. The streams are
-  // the same either way (tests compare the two); true needs half the memory.
-  bool compact_touches = true;
   // Called from one thread at a time with (work done, work total, samples so far in the frame): row
   // chunks done of the frame's chunks, or with shadows slices done of its slices.
   std::function<void(uint32_t, uint32_t, uint64_t)> progress;

@@ -89,7 +89,7 @@ inline FrameTrace make_frame(uint32_t frame, uint32_t seed, uint32_t slices = 3,
         const int64_t bx = x >> kFracBits, by = y >> kFracBits, bz = z >> kFracBits;
         for (int c = 0; c < 8; ++c) {
           const uint64_t id = subcube_of(bx + (c & 1), by + ((c >> 1) & 1), bz + ((c >> 2) & 1));
-          if (seen.insert(id).second) t.touches.push_back(SubcubeTouch{id, ordinal});
+          if (seen.insert(id).second) t.touches.push_back(SubcubeTouch{uint32_t(id), ordinal});
         }
         ++ordinal;
       });

@@ -185,6 +185,52 @@ TEST(NeedLists, AKeptScratchAndRecycledVectorsGiveEachFrameItsOwnLists) {
   expect_matches_stream(again, again);
 }
 
+// compute_need_lists' summary (the record path's: one pass for both) is compute_frame_summary's cut for
+// slices, byte for byte: with and without the voxel stream, frame after frame with one kept scratch (whose
+// stamps from earlier frames must not count as this frame's history) and on the hand-made frame.
+TEST(NeedLists, TheSummaryFromTheSamePassIsTheFrameSummary) {
+  volmem::testing::TempDir tmp;
+  const std::string path = (tmp.path() / "plain.vtr").string();
+  const uint32_t dims[3] = {40, 40, 40};
+  testscene::write_synthetic_trace(path, "marschner-lobb:size=40", dims, 4,
+                                   testscene::make_path(testscene::PathKind::kFlyThrough, true, 40, 3, 32));
+  TraceReader r(path);
+  ASSERT_GE(r.frame_count(), 3u);
+  NeedListsScratch scratch;
+  uint64_t compared = 0;
+  for (const bool voxels : {true, false})
+    for (uint32_t pass = 0; pass < 2; ++pass)
+      for (uint32_t f = 0; f < r.frame_count(); ++f) {
+        FrameTrace t = r.read_frame(f, StreamSelection{true, voxels});
+        t.info.clear_summary();  // as the recorder has it: no summary yet
+        const pb::FrameSummary expected = compute_frame_summary(t, 0);
+        pb::FrameSummary got;
+        got.add_unit_slice(99);  // cleared first
+        compute_need_lists(t, &scratch, &got);
+        ASSERT_EQ(got.SerializeAsString(), expected.SerializeAsString()) << "frame " << f << " voxels " << voxels;
+        EXPECT_EQ(got.parity_changes_size() > 0, voxels);
+        ASSERT_GT(expected.distinct_subcubes(), 0u);
+        compared += got.unit_slice_size();
+        FrameTrace lists_only = r.read_frame(f, StreamSelection{true, voxels});
+        lists_only.info.clear_summary();
+        compute_need_lists(lists_only);
+        ASSERT_EQ(lists_only.need.size(), t.need.size());
+        for (size_t i = 0; i < t.need.size(); ++i) {
+          ASSERT_EQ(lists_only.need[i].id, t.need[i].id);
+          ASSERT_EQ(lists_only.need[i].first, t.need[i].first);
+          ASSERT_EQ(lists_only.need[i].last, t.need[i].last);
+          ASSERT_EQ(lists_only.need[i].row_span, t.need[i].row_span);
+        }
+      }
+  EXPECT_GT(compared, 30u);
+  FrameTrace known = known_frame();
+  const pb::FrameSummary expected = known.info.summary();
+  known.info.clear_summary();
+  pb::FrameSummary got;
+  compute_need_lists(known, &scratch, &got);
+  EXPECT_EQ(got.SerializeAsString(), expected.SerializeAsString());
+}
+
 // Lists handed over as computed (NeedListsFrom::kComputed) skip the writer's check in release builds
 // only; a damaged list still never gets past a reader.
 TEST(NeedLists, ComputedListsAreStillCheckedByEveryReader) {

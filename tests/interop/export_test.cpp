@@ -267,7 +267,7 @@ TEST_F(Export, SubcubeCsvRebuildsTheRecordedStreamHash) {
         rebuilt.rows.push_back(row);
       }
       rebuilt.rows.back().touch_count++;
-      rebuilt.touches.push_back(SubcubeTouch{uint64_t(l[6]), uint32_t(l[4])});
+      rebuilt.touches.push_back(SubcubeTouch{uint32_t(l[6]), uint32_t(l[4])});
       ASSERT_EQ(l[10], l[6] * int64_t(kN * kN * kN * 2)) << "address = id * bytes per sub-cube";
     }
     EXPECT_EQ(count, orig.info.subcube_touch_count());

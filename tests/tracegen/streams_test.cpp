@@ -208,21 +208,6 @@ TEST(Streams, ReusedBuffersLeaveNoTraceOfEarlierFrames) {
     }
 }
 
-// The chunks' 8-byte touches (ids that fit in 32 bits) widen to the same stream as 16-byte ones.
-TEST(Streams, CompactChunkTouchesGiveTheSameStreams) {
-  const Scene sc(request("shepp-logan:size=28", "walkthrough", 32, 32));
-  for (uint32_t f : {0u, 12u}) {
-    vt::RenderOptions o;
-    o.threads = 2;
-    o.compact_touches = false;
-    const vt::RenderedFrame wide = sc.renderer->render(f, sc.cameras[f], o);
-    o.compact_touches = true;
-    const vt::RenderedFrame compact = sc.renderer->render(f, sc.cameras[f], o);
-    ASSERT_GT(wide.trace.touches.size(), 100u);
-    expect_same_frame(wide, compact, "frame " + std::to_string(f));
-  }
-}
-
 TEST(Streams, RecordedTraceReadsBackWithMatchingHashes) {
   const auto dir = temp_dir("readback");
   vt::RecordRequest r = request("spheres:size=24", "orbit:frames=2", 32, 32);
