@@ -27,6 +27,7 @@ class BlockBuffer {
     *cur_++ = x;
   }
   size_t size() const { return used_ ? (used_ - 1) * kBlock + size_t(cur_ - blocks_[used_ - 1].get()) : 0; }
+  const T& operator[](size_t i) const { return blocks_[i / kBlock][i % kBlock]; }  // i < size()
   void clear() {  // keeps the blocks
     used_ = 0;
     cur_ = end_ = nullptr;
@@ -61,11 +62,60 @@ class BlockBuffer {
   T* end_ = nullptr;
 };
 
+// A chunk's first touches, packed while they wait for the merge: one 32-bit word per touch, the steps of
+// its id and ordinal from the row's previous touch ((id step + 2^15) << 16 | ordinal step), when the id
+// step lies in -2^15..2^15-1 and the ordinal step below 0xffff; else the escape word (low half 0xffff)
+// and then the id and the ordinal in full (a row's first touch, a jump across the grid). Along a row the
+// touches move by a sub-cube or a footprint at a time, so nearly every touch takes one word: half the
+// 8 bytes of a SubcubeTouch, i.e. ~220 MB less fresh memory per 512^3 paper frame (54 M touches), which
+// the chunks hold besides the merged frame's own copy.
+class PackedTouches {
+ public:
+  void begin_row() { prev_id_ = prev_ordinal_ = 0; }
+  void push(uint32_t id, uint32_t ordinal) {
+    const int64_t step = int64_t(id) - int64_t(prev_id_);
+    const uint32_t ordinal_step = ordinal - prev_ordinal_;  // ordinals never decrease along a row
+    if (step >= -32768 && step <= 32767 && ordinal_step < 0xffff) {
+      words_.push_back(uint32_t(step + 32768) << 16 | ordinal_step);
+    } else {
+      words_.push_back(0xffff);
+      words_.push_back(id);
+      words_.push_back(ordinal);
+    }
+    prev_id_ = id;
+    prev_ordinal_ = ordinal;
+  }
+  size_t words() const { return words_.size(); }
+  void truncate(size_t words) { words_.truncate(words); }
+  void clear() { words_.clear(); }
+  // The n touches of the row whose words start at `word`, into out.
+  void decode(size_t word, uint32_t n, SubcubeTouch* out) const {
+    uint32_t id = 0, ordinal = 0;
+    for (uint32_t k = 0; k < n; ++k) {
+      const uint32_t x = words_[word++];
+      if ((x & 0xffff) != 0xffff) {
+        id += (x >> 16) - 32768u;  // modulo 2^32: the signed step
+        ordinal += x & 0xffff;
+      } else {
+        id = words_[word];
+        ordinal = words_[word + 1];
+        word += 2;
+      }
+      out[k] = SubcubeTouch{id, ordinal};
+    }
+  }
+
+ private:
+  BlockBuffer<uint32_t> words_;
+  uint32_t prev_id_ = 0, prev_ordinal_ = 0;
+};
+
 // What one row chunk (kRowChunk consecutive rows) produces over the frame, in the order the chunk renders
 // its rows (slice by slice, v ascending within a slice); merged into render order at the end of the frame.
 struct ChunkState {
-  std::vector<RowRecord> rows;           // touch_begin/run_begin index the vectors below
-  BlockBuffer<SubcubeTouch> touches;
+  std::vector<RowRecord> rows;           // run_begin indexes runs; touch_begin is the row's first word in touches
+  PackedTouches touches;
+  uint64_t touch_total = 0;              // touches (not words) in `touches`
   BlockBuffer<ColumnRun> runs;
   std::vector<size_t> slice_rows_end;    // rows.size() at the end of each slice
   uint64_t sample_total = 0;
@@ -144,6 +194,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   for (ChunkState& cs : chunk_states) {
     cs.rows.clear();
     cs.touches.clear();
+    cs.touch_total = 0;
     cs.runs.clear();
     cs.slice_rows_end.clear();
     cs.sample_total = 0;
@@ -155,7 +206,6 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
   const bool shade = opt.shade || early;  // early termination needs the opacities
   const bool want_footprint = leap || opt.record_subcubes;
   const uint32_t gx = subcube_grid_[0], gy = subcube_grid_[1];
-  auto touch_count = [](const ChunkState& st) { return st.touches.size(); };
   const uint32_t* scx = subcube_of_[0].data();
   const uint32_t* scy = subcube_of_[1].data();
   const uint32_t* scz = subcube_of_[2].data();
@@ -193,7 +243,9 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
       row.step[i] = step[i];
     }
     row.run_begin = uint32_t(st.runs.size());
-    row.touch_begin = uint32_t(touch_count(st));
+    row.touch_begin = uint32_t(st.touches.words());
+    st.touches.begin_row();
+    uint32_t row_touches = 0;
     // fp_last: the row's last footprint whose sub-cubes were recorded (at first the default, an empty
     // box: x0 > x1)
     Footprint fp_cur, fp_last;
@@ -238,7 +290,8 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
                 sz >= fp_last.z0 && sz <= fp_last.z1)
               continue;
             const uint32_t id = sx + gx * (sy + gy * sz);  // below 2^32 (the constructor checked the grid)
-            st.touches.push_back(SubcubeTouch{id, ordinal});
+            st.touches.push(id, ordinal);
+            ++row_touches;
           }
           fp_inserted = true;
           fp_last = fp;
@@ -292,7 +345,8 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     row.sample_count = ordinal;
     st.sample_total += ordinal;
     row.run_count = uint32_t(st.runs.size()) - row.run_begin;
-    row.touch_count = uint32_t(touch_count(st)) - row.touch_begin;
+    row.touch_count = row_touches;
+    st.touch_total += row_touches;
     st.rows.push_back(row);
   };
   auto render_chunk_slice = [&](uint32_t j, uint32_t s, ThreadScratch& ts) {
@@ -309,7 +363,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     size_t rows = 0, touches = 0, runs = 0;
     for (uint32_t j = 0; j < chunks; ++j) {
       rows += chunk_states[j].rows.size();
-      touches += touch_count(chunk_states[j]);
+      touches += chunk_states[j].touch_total;
       runs += chunk_states[j].runs.size();
     }
     ft.rows = std::move(scratch_->spare.rows);
@@ -363,10 +417,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
       for (size_t i = part * kRowsPerPart; i < end; ++i) {
         const RowRecord& r = ft.rows[i];
         const ChunkState& cs = chunk_states[sources[i].chunk];
-        SubcubeTouch* to = ft.touches.data() + r.touch_begin;
-        cs.touches.for_each_span(sources[i].touch_begin, r.touch_count, [&](const SubcubeTouch* from, size_t n) {
-          to = std::copy_n(from, n, to);
-        });
+        cs.touches.decode(sources[i].touch_begin, r.touch_count, ft.touches.data() + r.touch_begin);
         ColumnRun* run_to = ft.runs.data() + r.run_begin;
         cs.runs.for_each_span(sources[i].run_begin, r.run_count, [&](const ColumnRun* from, size_t n) {
           run_to = std::copy_n(from, n, run_to);

@@ -139,7 +139,10 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(Case{"marschner-lobb:size=24", "orbit:frames=3,elevation=25", 32, 32, 1, 4},
                       Case{"spheres:size=30", "orbit:frames=5,elevation=-15,parallel=1", 28, 24, 2, 6},
                       Case{"shepp-logan:size=28", "walkthrough", 32, 32, 12, 4},
-                      Case{"shepp-logan:dims=30x22x26", "flythrough", 30, 30, 7, 2}));
+                      Case{"shepp-logan:dims=30x22x26", "flythrough", 30, 30, 7, 2},
+                      // a z step of the sub-cube id of 256*256 = 2^16: beyond the 16-bit steps the row chunks
+                      // pack their touches in (renderer.cpp PackedTouches), so every such touch is escaped
+                      Case{"marschner-lobb:dims=512x512x4", "orbit:frames=2,elevation=60", 24, 24, 1, 2}));
 
 TEST(Streams, ByteIdenticalTraceForAnyThreadCount) {
   const auto dir = temp_dir("threads");
