@@ -6,6 +6,7 @@
 #include <xxhash.h>
 
 #include <algorithm>
+#include <bit>
 #include <cstring>
 #include <string>
 
@@ -49,12 +50,22 @@ class BlockHasher {
   unsigned char buf_[kBlock];
 };
 
+// Little-endian stores: one plain store on a little-endian machine (the byte loop is what the compiler
+// does not always merge, e.g. for a 32-bit value widened to the 64-bit field of a touch record).
 inline unsigned char* put_u32(unsigned char* p, uint32_t v) {
-  for (int i = 0; i < 4; ++i) p[i] = static_cast<unsigned char>(v >> (8 * i));
+  if constexpr (std::endian::native == std::endian::little) {
+    std::memcpy(p, &v, 4);
+  } else {
+    for (int i = 0; i < 4; ++i) p[i] = static_cast<unsigned char>(v >> (8 * i));
+  }
   return p + 4;
 }
 inline unsigned char* put_u64(unsigned char* p, uint64_t v) {
-  for (int i = 0; i < 8; ++i) p[i] = static_cast<unsigned char>(v >> (8 * i));
+  if constexpr (std::endian::native == std::endian::little) {
+    std::memcpy(p, &v, 8);
+  } else {
+    for (int i = 0; i < 8; ++i) p[i] = static_cast<unsigned char>(v >> (8 * i));
+  }
   return p + 8;
 }
 
@@ -80,7 +91,7 @@ uint64_t hash_subcube_stream(const FrameTrace& t) {
       const uint32_t n = std::min<uint32_t>(left, BlockHasher::kMaxRecord / 12);
       unsigned char* q = h.reserve(12 * size_t(n));
       for (uint32_t k = 0; k < n; ++k) {
-        q = put_u64(q, touch[k].id);
+        q = put_u64(q, uint64_t(touch[k].id));  // 64 bits on the wire and in the hash
         q = put_u32(q, touch[k].ordinal);
       }
       touch += n;

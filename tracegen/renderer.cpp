@@ -71,10 +71,11 @@ class BlockBuffer {
 // the chunks hold besides the merged frame's own copy.
 class PackedTouches {
  public:
-  void begin_row() { prev_id_ = prev_ordinal_ = 0; }
-  void push(uint32_t id, uint32_t ordinal) {
-    const int64_t step = int64_t(id) - int64_t(prev_id_);
-    const uint32_t ordinal_step = ordinal - prev_ordinal_;  // ordinals never decrease along a row
+  // prev_id / prev_ordinal: the row's previous touch (0, 0 at the row's start), kept by the caller (in
+  // registers: members would be reloaded after every store of a word, which may alias them)
+  [[gnu::always_inline]] void push(uint32_t id, uint32_t ordinal, uint32_t& prev_id, uint32_t& prev_ordinal) {
+    const int64_t step = int64_t(id) - int64_t(prev_id);
+    const uint32_t ordinal_step = ordinal - prev_ordinal;  // ordinals never decrease along a row
     if (step >= -32768 && step <= 32767 && ordinal_step < 0xffff) {
       words_.push_back(uint32_t(step + 32768) << 16 | ordinal_step);
     } else {
@@ -82,8 +83,8 @@ class PackedTouches {
       words_.push_back(id);
       words_.push_back(ordinal);
     }
-    prev_id_ = id;
-    prev_ordinal_ = ordinal;
+    prev_id = id;
+    prev_ordinal = ordinal;
   }
   size_t words() const { return words_.size(); }
   void truncate(size_t words) { words_.truncate(words); }
@@ -107,7 +108,6 @@ class PackedTouches {
 
  private:
   BlockBuffer<uint32_t> words_;
-  uint32_t prev_id_ = 0, prev_ordinal_ = 0;
 };
 
 // What one row chunk (kRowChunk consecutive rows) produces over the frame, in the order the chunk renders
@@ -244,8 +244,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
     }
     row.run_begin = uint32_t(st.runs.size());
     row.touch_begin = uint32_t(st.touches.words());
-    st.touches.begin_row();
-    uint32_t row_touches = 0;
+    uint32_t row_touches = 0, prev_id = 0, prev_ordinal = 0;  // the row's touches so far, its last
     // fp_last: the row's last footprint whose sub-cubes were recorded (at first the default, an empty
     // box: x0 > x1)
     Footprint fp_cur, fp_last;
@@ -290,7 +289,7 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
                 sz >= fp_last.z0 && sz <= fp_last.z1)
               continue;
             const uint32_t id = sx + gx * (sy + gy * sz);  // below 2^32 (the constructor checked the grid)
-            st.touches.push(id, ordinal);
+            st.touches.push(id, ordinal, prev_id, prev_ordinal);
             ++row_touches;
           }
           fp_inserted = true;
