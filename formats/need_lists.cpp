@@ -149,7 +149,7 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSumma
           const uint64_t at = ord + touch[k].ordinal;
           if (s.stamp != stamp) {
             s.stamp = stamp, s.entry = uint32_t(t.need.size()), s.row = row;
-            t.need.push_back(NeedEntry{touch[k].id, at, 0, 0});
+            t.need.push_back(NeedEntry{.first = at, .last = 0, .id = touch[k].id, .row_span = 0});
           } else if (s.row != row) {  // a row lists a sub-cube once, at its first touch in the row
             NeedEntry& e = t.need[s.entry];
             e.row_span += row - s.row;
@@ -183,7 +183,7 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSumma
               previous_new = id;
             }
             s.stamp = stamp, s.entry = uint32_t(t.need.size()), s.row = row;
-            t.need.push_back(NeedEntry{touch[k].id, at, 0, 0});
+            t.need.push_back(NeedEntry{.first = at, .last = 0, .id = touch[k].id, .row_span = 0});
           } else if (s.row != row) {
             NeedEntry& e = t.need[s.entry];
             e.row_span += row - s.row;
@@ -443,9 +443,14 @@ const char* decode_need_lists(Bytes bytes, const pb::FrameInfo& info, const std:
   t.need.resize(size_t(entries));
   NeedEntry* const e = t.need.data();
   {
-    uint64_t id = 0;
+    uint64_t id = 0, wide = 0;
     NeedEntry* x = e;
-    for_each_varint(m.column[nf::kEntryId], [&](uint64_t z) { (x++)->id = id += uint64_t(wire::unzigzag64(z)); });
+    for_each_varint(m.column[nf::kEntryId], [&](uint64_t z) {
+      id += uint64_t(wire::unzigzag64(z));
+      wide |= id >> 32;
+      (x++)->id = uint32_t(id);
+    });
+    if (wide) return "entry_id beyond 32 bits (this reader holds grids of up to 2^32 sub-cubes)";
   }
   {
     // first is a delta within its unit: restart at each unit's first entry

@@ -53,12 +53,15 @@ struct RowRecord {
 // Since format 1.2 (FORMAT.md §5 "Need lists", formats/need_lists.h): per work unit (slice, render
 // order) its distinct sub-cubes in first-touch order, each with where its first touch lies and how
 // far its touches reach, so that the sub-cube fidelity level needs no stream decode.
+// 24 bytes (a 64-bit id made it 32 with padding: ~12 M entries per 512^3 paper frame); the id is 32 bits
+// as SubcubeTouch's (a reader refuses larger ones, need_lists.cpp).
 struct NeedEntry {
-  uint64_t id = 0;
   uint64_t first = 0;     // unit ordinal of the first touch (earlier rows' samples + touch ordinal)
   uint64_t last = 0;      // unit ordinal of the first touch in the last touching row, minus first
+  uint32_t id = 0;
   uint32_t row_span = 0;  // last touching row - first touching row (rows with samples; 0: one row)
 };
+static_assert(sizeof(NeedEntry) == 24);
 struct NeedUnit {
   uint32_t slice = 0;
   uint32_t entry_begin = 0, entry_count = 0;  // into FrameTrace::need

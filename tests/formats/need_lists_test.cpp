@@ -651,6 +651,13 @@ TEST(NeedListsReader, MalformedTrailersAreClearErrors) {
     expect_need_error(crafted_trace(tmp, need_trailer(lists.SerializeAsString())), place + "entry_first overflows");
   }
   {
+    // an entry id beyond 32 bits (NeedEntry holds 32, as SubcubeTouch): refused, not truncated
+    pb::NeedLists lists;
+    ASSERT_TRUE(lists.ParseFromString(good));
+    lists.set_entry_id(0, int64_t{1} << 32);  // the first entry's delta from 0: its id
+    expect_need_error(crafted_trace(tmp, need_trailer(lists.SerializeAsString())), place + "entry_id beyond 32 bits");
+  }
+  {
     // entry_row_span beyond 32 bits (trace.proto declares it uint32; the wire carries any varint)
     pb::NeedLists lists;
     ASSERT_TRUE(lists.ParseFromString(good));
