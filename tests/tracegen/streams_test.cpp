@@ -230,6 +230,24 @@ TEST(Streams, RecordedTraceReadsBackWithMatchingHashes) {
   std::filesystem::remove_all(dir);
 }
 
+// A sub-cube grid beyond 2^32 cells (the 32-bit ids of SubcubeTouch) is refused with a clear error
+// before anything is rendered (procedural: no voxel is evaluated; the brick table takes ~270 MB).
+TEST(Streams, ASubcubeGridBeyond32BitIdsIsRefused) {
+  const auto dir = temp_dir("grid");
+  vt::RecordRequest r = request("spheres:dims=65535x65535x10", "orbit:frames=1", 4, 4);
+  r.subcube_edge = 2;  // 32768 x 32768 x 5 sub-cubes
+  r.out = (dir / "big.trace").string();
+  try {
+    vt::run_recording(r);
+    ADD_FAILURE() << "a grid of 5 * 2^30 sub-cubes was accepted";
+  } catch (const volmem::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("more than 2^32 sub-cubes"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--subcube-edge"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(r.out));
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Streams, FailedRecordLeavesNoFile) {
   const auto dir = temp_dir("fail");
   vt::RecordRequest r = request("spheres:size=16", "orbit:frames=1", 16, 16);
