@@ -297,7 +297,7 @@ inline FrameCheck check_frame(const Scene& scene, const vt::RenderedFrame& rf, b
         const uint64_t id = sx + gx * (sy + gy * sz);
         if (std::find(seen.begin(), seen.end(), id) == seen.end()) {
           seen.push_back(id);
-          derived.push_back({id, ordinal});
+          derived.push_back({uint32_t(id), ordinal});  // the test grids are far below 2^32 sub-cubes
         }
       }
       ++ordinal;
