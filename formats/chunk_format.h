@@ -5,10 +5,12 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 #include <optional>
 #include <string>
 
+#include "huge_pages.h"
 #include "trace_io.h"
 
 namespace volmem::trace_detail {
@@ -55,12 +57,16 @@ std::string hex64(uint64_t v);
 // A growable byte buffer that keeps its memory and never zero-fills: chunks are read, decompressed
 // and compressed into buffers reused from frame to frame, so a long replay does not pay page faults
 // and memsets for every frame's tens of megabytes.
+// Large ones on huge pages where the kernel has them (huge_pages.h).
 struct Buffer {
-  std::unique_ptr<char[]> bytes;
+  struct Free {
+    void operator()(char* p) const noexcept { std::free(p); }
+  };
+  std::unique_ptr<char[], Free> bytes;
   size_t capacity = 0;
   char* get(size_t n) {
     if (n > capacity) {
-      bytes.reset(new char[n]);
+      bytes.reset(static_cast<char*>(allocate_huge_if_large(n)));
       capacity = n;
     }
     return bytes.get();

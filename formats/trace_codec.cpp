@@ -101,7 +101,7 @@ void encode_row_order(const FrameTrace& t, wire::Encoder& e, int slice_field, in
   });
 }
 
-void decode_row_order(const wire::Column& slice_col, const wire::Column& v_col, std::vector<RowRecord>& rows,
+void decode_row_order(const wire::Column& slice_col, const wire::Column& v_col, FrameVector<RowRecord>& rows,
                       bool compare, ChunkKind kind) {
   wire::ColumnReader slices(slice_col), vs(v_col);
   uint64_t slice = 0;
@@ -124,7 +124,7 @@ void decode_row_order(const wire::Column& slice_col, const wire::Column& v_col, 
 }
 
 // p0 prediction: linear from the two previous rows of the same slice (FORMAT.md §Voxel stream).
-inline int64_t predict_p0(const std::vector<RowRecord>& rows, size_t i, int axis) {
+inline int64_t predict_p0(const FrameVector<RowRecord>& rows, size_t i, int axis) {
   if (i == 0) return 0;
   const RowRecord& a = rows[i - 1];
   if (a.slice != rows[i].slice || i < 2 || rows[i - 2].slice != rows[i].slice) return a.p0[axis];

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "huge_pages.h"
 #include "trace.pb.h"
 
 namespace volmem {
@@ -67,17 +68,21 @@ struct NeedUnit {
   uint32_t entry_begin = 0, entry_count = 0;  // into FrameTrace::need
 };
 
+// A frame's arrays, hundreds of megabytes at 512^3: on huge pages where the kernel has them.
+template <class T>
+using FrameVector = std::vector<T, HugePageAllocator<T>>;
+
 struct FrameTrace {
   pb::FrameInfo info;
   uint32_t subcube_edge = 0;
   bool has_subcubes = false;
   bool has_voxels = false;
-  std::vector<RowRecord> rows;          // render order: slice-major, then v ascending
-  std::vector<SubcubeTouch> touches;
-  std::vector<ColumnRun> runs;
+  FrameVector<RowRecord> rows;          // render order: slice-major, then v ascending
+  FrameVector<SubcubeTouch> touches;
+  FrameVector<ColumnRun> runs;
   bool has_need = false;               // need_units/need hold the frame's Need lists
   std::vector<NeedUnit> need_units;
-  std::vector<NeedEntry> need;
+  FrameVector<NeedEntry> need;
 
   uint64_t sample_count() const { return info.sample_count(); }
 };

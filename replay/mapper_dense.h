@@ -2,6 +2,7 @@
 #pragma once
 #include <vector>
 
+#include "huge_pages.h"
 #include "models.h"
 
 namespace volmem::replay {
@@ -17,8 +18,9 @@ class DenseMapper {
   uint64_t memory_bytes() const { return entries_.size() * (sizeof(MapperEntry) + 1); }
 
  private:
-  std::vector<MapperEntry> entries_;
-  std::vector<uint8_t> present_;
+  // one entry per sub-cube of the grid, made per frame (67 MB at 512^3): huge pages where the kernel has them
+  std::vector<MapperEntry, HugePageAllocator<MapperEntry>> entries_;
+  std::vector<uint8_t, HugePageAllocator<uint8_t>> present_;
 };
 static_assert(Mapper<DenseMapper>);
 

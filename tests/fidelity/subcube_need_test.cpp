@@ -136,7 +136,7 @@ void copy_with_empty_rows(const std::string& from, const std::string& to) {
   TraceWriter w(to, r.header());
   for (uint32_t f = 0; f < r.frame_count(); ++f) {
     FrameTrace t = r.read_frame(f, StreamSelection{true, true});
-    std::vector<RowRecord> rows;
+    FrameVector<RowRecord> rows;
     for (size_t i = 0; i < t.rows.size(); ++i) {
       rows.push_back(t.rows[i]);
       if (i % 3 != 2) continue;

@@ -4,6 +4,8 @@ volmem_gtest(formats_procedural_test LABEL formats SOURCES procedural_test.cpp L
 volmem_gtest(formats_frame_summary_test LABEL formats SOURCES frame_summary_test.cpp LIBS volmem_formats)
 volmem_gtest(formats_need_lists_test LABEL formats SOURCES need_lists_test.cpp LIBS volmem_reference_sim volmem_formats)
 volmem_gtest(formats_image_test LABEL formats SOURCES image_test.cpp LIBS volmem_formats)
+# the allocator of the frames' large arrays (huge pages where the kernel has them)
+volmem_gtest(formats_huge_pages_test LABEL formats SOURCES huge_pages_test.cpp LIBS volmem_formats)
 volmem_gtest(formats_config_test LABEL formats SOURCES config_test.cpp LIBS volmem_formats)
 # randomised mutation of every file kind read here; also runs under the extremes label (issue 7, bad input)
 volmem_gtest(formats_mutation_test LABEL formats EXTRA_LABELS extremes SOURCES mutation_test.cpp LIBS volmem_formats)

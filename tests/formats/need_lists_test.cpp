@@ -172,7 +172,7 @@ TEST(NeedLists, AKeptScratchAndRecycledVectorsGiveEachFrameItsOwnLists) {
   for (uint32_t pass = 0; pass < 2; ++pass)
     for (uint32_t f = 0; f < r.frame_count(); ++f) {
       FrameTrace t = r.read_frame(f, StreamSelection{true, false});
-      t.need = stale;  // as a recycled frame's vectors
+      t.need.assign(stale.begin(), stale.end());  // as a recycled frame's vectors
       t.need_units.assign(3, NeedUnit{9, 9, 9});
       compute_need_lists(t, &scratch);
       expect_matches_stream(t, t);
