@@ -24,6 +24,7 @@ inline void* allocate_huge_if_large(size_t bytes) {
   if (bytes < kHugePageThreshold) {
     p = std::malloc(bytes == 0 ? 1 : bytes);
   } else {
+    if (bytes > size_t(-1) - kHugePageBytes) throw std::bad_alloc();  // the rounding would wrap
     const size_t rounded = (bytes + kHugePageBytes - 1) / kHugePageBytes * kHugePageBytes;
     p = std::aligned_alloc(kHugePageBytes, rounded);
     if (p != nullptr) (void)::madvise(p, rounded, MADV_HUGEPAGE);  // advice only: without THP, 4 KiB pages

@@ -338,6 +338,24 @@ void put_varint(std::string* out, uint64_t v) {
   out->push_back(char(v));
 }
 
+// A FrameSummary's fields walked as protobuf fields (what a parse would refuse, this refuses too),
+// its segment_rows (field 1; 0 when absent) into *rows. False if malformed.
+bool walk_summary(const uint8_t* data, uint64_t length, uint32_t* rows) {
+  namespace wfl = google::protobuf::internal;
+  google::protobuf::io::CodedInputStream in(data, int(length));
+  *rows = 0;
+  for (;;) {
+    const int start = in.CurrentPosition();
+    const uint32_t tag = in.ReadTag();
+    if (tag == 0) return uint64_t(start) == length;  // the end, or a malformed tag before it
+    if (tag == wfl::WireFormatLite::MakeTag(pb::FrameSummary::kSegmentRowsFieldNumber, wfl::WireFormatLite::WIRETYPE_VARINT)) {
+      if (!in.ReadVarint32(rows)) return false;
+    } else if (!wfl::WireFormatLite::SkipField(&in, tag)) {
+      return false;
+    }
+  }
+}
+
 // FRAME_INFO's payload without the summaries the caller does not want: its top-level fields copied
 // as they are, a field 9 (summary) only if with_summary, a field 10 (a segment cut) whole only if its
 // segment_rows (FrameSummary field 1) is `keep_rows`, else reduced to that segment_rows. False if the
@@ -358,21 +376,17 @@ bool frame_info_without_summaries(Bytes raw, bool with_summary, uint32_t keep_ro
                                wfl::WireFormatLite::GetTagWireType(tag) == wfl::WireFormatLite::WIRETYPE_LENGTH_DELIMITED;
     bool keep = true;
     if (summary_field) {
-      uint32_t length = 0;
-      if (!in.ReadVarint32(&length) || length > raw.size - size_t(in.CurrentPosition())) return false;
+      uint64_t length = 0;
+      if (!in.ReadVarint64(&length) || length > raw.size - size_t(in.CurrentPosition())) return false;
       const int body = in.CurrentPosition();
+      uint32_t rows = 0;  // FrameSummary.segment_rows
+      // a summary parsed below is checked by the parse; one left out is walked, so that a malformed
+      // one is refused here as read_frame_info(frame) refuses it
       if (field == kSummary) {
         keep = with_summary;
+        if (!keep && !walk_summary(data + body, length, &rows)) return false;
       } else {
-        uint32_t rows = 0;  // FrameSummary.segment_rows, 0 when absent
-        CodedInputStream cut(data + body, int(length));
-        for (uint32_t t; (t = cut.ReadTag()) != 0;) {
-          if (t == wfl::WireFormatLite::MakeTag(pb::FrameSummary::kSegmentRowsFieldNumber, wfl::WireFormatLite::WIRETYPE_VARINT)) {
-            if (!cut.ReadVarint32(&rows)) return false;
-          } else if (!wfl::WireFormatLite::SkipField(&cut, t)) {
-            return false;
-          }
-        }
+        if (!walk_summary(data + body, length, &rows)) return false;
         keep = rows != 0 && rows == keep_rows;
         if (!keep) {  // the cut's place and height only
           std::string stub;

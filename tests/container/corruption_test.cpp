@@ -464,6 +464,31 @@ TEST_F(ImpossibleValues, OversizedThirtyTwoBitValue) {
   }
 }
 
+// A malformed segment cut in FRAME_INFO: the partial read of the analytic level (only the summary it
+// uses parsed, TraceReader::read_frame_info(frame, with_summary, segment_rows)) refuses what the full
+// parse refuses, whichever cut it keeps.
+TEST_F(ImpossibleValues, MalformedSegmentCutIsRefusedByThePartialRead) {
+  const std::string cuts[] = {std::string("\x52\x03\x08\x05\xff", 5),               // a cut-off tag inside
+                              std::string("\x52\x82\x80\x80\x80\x10\x08\x05", 8)};  // length 2^32 + 2
+  for (const std::string& cut : cuts) {
+    RawTrace r = *raw_;
+    const size_t i = r.find(ChunkKind::kFrameInfo, 1);
+    r.chunks[i].raw += cut;
+    write_bytes(dir_.file("cut.trace"), r.serialize());
+    TraceReader reader(dir_.file("cut.trace"));
+    EXPECT_THROW((void)reader.read_frame_info(1), Error);
+    for (const uint32_t rows : {0u, 5u}) {
+      try {
+        (void)reader.read_frame_info(1, true, rows);
+        ADD_FAILURE() << "segment_rows " << rows << ": the malformed cut was accepted";
+      } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("not a valid frame_info message"), std::string::npos) << e.what();
+      }
+    }
+    EXPECT_NO_THROW((void)reader.read_frame_info(0, true, 0));  // the other frames are intact
+  }
+}
+
 // Thousands of random mutations (bit flips, byte overwrites, truncations, insertions, deletions) of
 // small traces, plus mutations of chunk payloads re-sealed with valid checksums so the decoders and
 // validators see hostile data too. The reader must throw volmem::Error or succeed; anything else
