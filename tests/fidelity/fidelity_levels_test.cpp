@@ -117,7 +117,8 @@ TEST_F(FidelityLevels, DataImageIsTheSameWithAndWithoutTheVolumeCopy) {
   const std::string paper = (fs::path(VOLMEM_SOURCE_DIR) / "configs" / "memory" / "paper.pbtxt").string();
   const std::vector<std::vector<std::string>> cases = {
       {}, {"cache.bank_size_voxels=1024"}, {"post_cache.entries=3", "post_cache.replacement=FIFO", "cache.bank_size_voxels=1024"},
-      {"post_cache.entries=0"}};
+      {"post_cache.entries=0"}, {"post_cache.entries=0", "cache.bank_size_voxels=1024"}};  // the last: chunks with
+                                                  // wrong reads between ones straight from the volume copy
   int n = 0;
   for (const std::string& trace : {orbit_, walk_}) {
     std::map<std::string, std::string> correct;  // the paper memory's images (first case)
