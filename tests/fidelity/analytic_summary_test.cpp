@@ -31,6 +31,15 @@ void copy_with_summary(const std::string& from, const std::string& to, const std
   w.finish();
 }
 
+// A `frames`-frame orbit of a kEdge^3 Marschner-Lobb volume written into tmp as plain.vtr: its path.
+std::string orbit_trace(const volmem::testing::TempDir& tmp, uint32_t frames) {
+  const std::string plain = (tmp.path() / "plain.vtr").string();
+  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
+  testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
+                                   testscene::make_path(testscene::PathKind::kOrbit, true, kEdge, frames, 40));
+  return plain;
+}
+
 pb::ReplayReport analytic(const std::string& path, const pb::MemoryConfig& config) {
   TraceReader reader(path);
   replay::ReplayOptions o;
@@ -41,10 +50,7 @@ pb::ReplayReport analytic(const std::string& path, const pb::MemoryConfig& confi
 
 TEST(AnalyticSummary, RecordedAndComputedOnTheFlyAgree) {
   volmem::testing::TempDir tmp;
-  const std::string plain = (tmp.path() / "plain.vtr").string(), with = (tmp.path() / "with.vtr").string();
-  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
-  testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
-                                   testscene::make_path(testscene::PathKind::kOrbit, true, kEdge, 2, 40));
+  const std::string plain = orbit_trace(tmp, 2), with = (tmp.path() / "with.vtr").string();
   copy_with_summary(plain, with, {16});
   const uint32_t grid_height = TraceReader(plain).read_frame_info(0).geometry().grid_height();
   ASSERT_GT(grid_height, 16u);
@@ -85,10 +91,7 @@ TEST(AnalyticSummary, RecordedAndComputedOnTheFlyAgree) {
 // cuts keep their place and height, and the chosen one is the whole recorded cut.
 TEST(AnalyticSummary, FrameInfoReadsOnlyTheSummariesAskedFor) {
   volmem::testing::TempDir tmp;
-  const std::string plain = (tmp.path() / "plain.vtr").string(), with = (tmp.path() / "with.vtr").string();
-  const uint32_t dims[3] = {kEdge, kEdge, kEdge};
-  testscene::write_synthetic_trace(plain, "marschner-lobb:size=48", dims, 4,
-                                   testscene::make_path(testscene::PathKind::kOrbit, true, kEdge, 1, 40));
+  const std::string plain = orbit_trace(tmp, 1), with = (tmp.path() / "with.vtr").string();
   copy_with_summary(plain, with, {16, 8});
   TraceReader r(with);
   const pb::FrameInfo full = r.read_frame_info(0);

@@ -120,12 +120,18 @@ pb::TraceHeader header_for(const uint32_t dims[3]) {
   return h;
 }
 
+// A `frames`-frame fly-through of a 40^3 Marschner-Lobb volume written into tmp as plain.vtr: its path.
+std::string fly_through_trace(const volmem::testing::TempDir& tmp, uint32_t frames) {
+  const std::string path = (tmp.path() / "plain.vtr").string();
+  const uint32_t dims[3] = {40, 40, 40};
+  testscene::write_synthetic_trace(path, "marschner-lobb:size=40", dims, 4,
+                                   testscene::make_path(testscene::PathKind::kFlyThrough, true, 40, frames, 32));
+  return path;
+}
+
 TEST(NeedLists, RecordedListsReadBackWithoutAStreamAndEqualTheStream) {
   volmem::testing::TempDir tmp;
-  const std::string plain = (tmp.path() / "plain.vtr").string(), path = (tmp.path() / "need.vtr").string();
-  const uint32_t dims[3] = {40, 40, 40};
-  testscene::write_synthetic_trace(plain, "marschner-lobb:size=40", dims, 4,
-                                   testscene::make_path(testscene::PathKind::kFlyThrough, true, 40, 2, 32));
+  const std::string plain = fly_through_trace(tmp, 2), path = (tmp.path() / "need.vtr").string();
   testscene::copy_as_recorded(plain, path);
   TraceReader r(path);
   EXPECT_EQ(r.header().format_minor(), kFormatMinor);
@@ -159,11 +165,7 @@ TEST(NeedLists, RecordedListsReadBackWithoutAStreamAndEqualTheStream) {
 // recycled frame's stale entries: each frame gets exactly its stream's lists.
 TEST(NeedLists, AKeptScratchAndRecycledVectorsGiveEachFrameItsOwnLists) {
   volmem::testing::TempDir tmp;
-  const std::string path = (tmp.path() / "plain.vtr").string();
-  const uint32_t dims[3] = {40, 40, 40};
-  testscene::write_synthetic_trace(path, "marschner-lobb:size=40", dims, 4,
-                                   testscene::make_path(testscene::PathKind::kFlyThrough, true, 40, 3, 32));
-  TraceReader r(path);
+  TraceReader r(fly_through_trace(tmp, 3));
   ASSERT_GE(r.frame_count(), 3u);
   NeedListsScratch scratch;
   FrameTrace small = known_frame();  // ids below 10: the array starts small and grows in later frames
@@ -190,11 +192,7 @@ TEST(NeedLists, AKeptScratchAndRecycledVectorsGiveEachFrameItsOwnLists) {
 // stamps from earlier frames must not count as this frame's history) and on the hand-made frame.
 TEST(NeedLists, TheSummaryFromTheSamePassIsTheFrameSummary) {
   volmem::testing::TempDir tmp;
-  const std::string path = (tmp.path() / "plain.vtr").string();
-  const uint32_t dims[3] = {40, 40, 40};
-  testscene::write_synthetic_trace(path, "marschner-lobb:size=40", dims, 4,
-                                   testscene::make_path(testscene::PathKind::kFlyThrough, true, 40, 3, 32));
-  TraceReader r(path);
+  TraceReader r(fly_through_trace(tmp, 3));
   ASSERT_GE(r.frame_count(), 3u);
   NeedListsScratch scratch;
   uint64_t compared = 0;
