@@ -26,7 +26,8 @@ uint32_t edge() {
 
 // The trace at $env (default: default_path), recorded once (2 threads) if the file does not exist.
 std::string recorded_once(const char* env, const std::string& default_path, const std::string& volume,
-                          const std::string& camera_path, uint32_t image_edge) {
+                          const std::string& camera_path, uint32_t image_edge,
+                          std::vector<uint32_t> segment_summaries = {}) {
   const char* given = std::getenv(env);
   std::string p = given ? given : default_path;
   if (!std::filesystem::exists(p)) {
@@ -37,6 +38,7 @@ std::string recorded_once(const char* env, const std::string& default_path, cons
     req.threads = 2;
     req.out = p;
     req.quiet = true;
+    req.segment_summaries = std::move(segment_summaries);
     volmem::tracegen::run_recording(req);
   }
   return p;
@@ -129,8 +131,29 @@ void BM_AnalyticReplay(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(volmem::replay::run_replay(trace, config, o).totals().cycles());
   state.SetItemsProcessed(int64_t(trace.frame_count()) * int64_t(state.iterations()));  // frames/s from wall time
 }
+// The paper's segmented sweep (paper-segments-128, S_z = 128) on the 512^3 paper scene recorded with that
+// cut (--segment-summaries 128): 4 segments per slice, the largest FRAME_INFO summary a shipped preset
+// reads (2,048 units per frame). Cached at $VOLMEM_BENCH_SEG_TRACE (default /tmp/volmem-bench-paper512-seg128.trace).
+void BM_AnalyticReplaySegments(benchmark::State& state) {
+  static const std::string path =
+      recorded_once("VOLMEM_BENCH_SEG_TRACE", "/tmp/volmem-bench-paper512-seg128.trace", "shepp-logan:size=512",
+                    "paper", 512, {128});
+  volmem::TraceReader trace(path);
+  const volmem::pb::MemoryConfig config = volmem::replay::load_memory_config(preset("paper-segments-128"), {});
+  volmem::replay::ReplayOptions o;
+  o.fidelity = volmem::replay::Fidelity::kAnalytic;
+  if (!has_recorded_summaries(trace, state)) return;
+  for (uint32_t f = 0; f < trace.frame_count(); ++f)
+    if (trace.read_frame_info(f).segment_summaries_size() == 0) {
+      state.SkipWithError((path + ": no recorded segment cut (record it with --segment-summaries 128)").c_str());
+      return;
+    }
+  for (auto _ : state) benchmark::DoNotOptimize(volmem::replay::run_replay(trace, config, o).totals().cycles());
+  state.SetItemsProcessed(int64_t(trace.frame_count()) * int64_t(state.iterations()));  // frames/s from wall time
+}
 BENCHMARK(BM_AnalyticEstimate)->Arg(0)->Arg(1)->ArgName("fly")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_AnalyticReplay)->Arg(0)->Arg(1)->ArgName("fly")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_AnalyticReplaySegments)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One run per preset: fps and the share of cycles of each stall cause.
 void BM_Preset(benchmark::State& state, const std::string& name) {
