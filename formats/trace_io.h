@@ -43,8 +43,9 @@ class TraceWriter {
   // Streams absent from the frame (has_subcubes/has_voxels false) are not written; reference may be null.
   // need_lists: where the frame's Need lists (if any) come from. kGiven: they are checked as a reader
   // checks them (validate_need_lists), so a trace the reader would refuse is never written.
-  // kComputed: the caller filled them with compute_need_lists from this frame's own sub-cube stream
-  // and summary (compute_frame_summary), which satisfy those checks by construction; they are checked in
+  // kComputed: the caller filled them (and the FRAME_INFO summary, from the same pass) with
+  // compute_need_lists from this frame's own sub-cube stream, which satisfies those checks by
+  // construction; they are checked in
   // debug builds only (a reader checks them again on every read, tests/formats/need_lists_test.cpp).
   enum class NeedListsFrom { kGiven, kComputed };
   void add_frame(const FrameTrace& frame, const Image* reference, NeedListsFrom need_lists = NeedListsFrom::kGiven);
