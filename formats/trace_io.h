@@ -14,6 +14,8 @@
 
 namespace volmem {
 
+class NeedListsScratch;  // need_lists.h
+
 enum class ChunkKind : uint8_t {
   kHeader = 1,
   kFrameInfo = 2,
@@ -49,6 +51,13 @@ class TraceWriter {
   // debug builds only (a reader checks them again on every read, tests/formats/need_lists_test.cpp).
   enum class NeedListsFrom { kGiven, kComputed };
   void add_frame(const FrameTrace& frame, const Image* reference, NeedListsFrom need_lists = NeedListsFrom::kGiven);
+  // add_frame for a recorder: the writer computes the frame's Need lists and FRAME_INFO summary itself
+  // (compute_need_lists, as kComputed) and the segment cuts of segment_rows that cut its slices
+  // (compute_frame_summary, segments_cut_slices), on a second thread while it hashes and encodes the
+  // streams, and stores them in `frame` too. The file's bytes are those of computing them first and
+  // calling add_frame(frame, reference, kComputed). Nothing is computed for a frame without sub-cubes.
+  void add_frame_with_need_lists(FrameTrace& frame, const Image* reference, NeedListsScratch& scratch,
+                                 const std::vector<uint32_t>& segment_rows);
   void finish();  // writes the index and footer, fsyncs, renames; throws volmem::Error on I/O failure
 
   struct Impl;

@@ -6,9 +6,11 @@
 
 #include <bit>
 #include <cstring>
+#include <functional>
 #include <future>
 
 #include "chunk_format.h"
+#include "frame_summary.h"
 #include "need_lists.h"
 #include "output_file.h"
 #include "status.h"
@@ -19,6 +21,14 @@
 namespace volmem {
 
 using namespace trace_detail;
+
+// What add_frame_with_need_lists's job computed: the slice summary (has_slices: the frame has the
+// sub-cube stream) and the segment cuts.
+struct ComputedSummaries {
+  bool has_slices = false;
+  pb::FrameSummary slices;
+  std::vector<pb::FrameSummary> cuts;
+};
 
 struct TraceWriter::Impl {
   std::string path;
@@ -31,6 +41,7 @@ struct TraceWriter::Impl {
   std::vector<ChunkLocation> chunks;
   ZSTD_CCtx* cctx = nullptr;
   std::string raw;       // serialized payload, reused
+  std::string subcube_raw;  // the frame's encoded sub-cube stream (encoded before FRAME_INFO is written), reused
   std::string need_raw;  // serialized Need lists of the frame (FORMAT.md §5), reused
   Buffer compressed;     // reused
   // The voxel stream's, encoded and compressed on a second thread while the sub-cube stream is (add_frame)
@@ -38,7 +49,12 @@ struct TraceWriter::Impl {
   std::string voxel_raw;
   Buffer voxel_compressed;
   bool finished = false;
-  bool broken = false;   // a write failed: the temporary file is inconsistent, refuse further work
+  bool broken = false;
+  ComputedSummaries last_summaries;  // add_frame_with_need_lists's, of the last frame
+
+  // add_frame's work; need_job (may be empty) computes the frame's Need lists and summaries meanwhile.
+  void add(const FrameTrace& frame, const Image* reference, NeedListsFrom need_lists,
+           const std::function<ComputedSummaries()>& need_job);   // a write failed: the temporary file is inconsistent, refuse further work
 
   // Runs on destruction of the writer and when its constructor throws: an unfinished recording
   // never leaves its temporary file behind.
@@ -62,14 +78,14 @@ struct TraceWriter::Impl {
 
   void write_chunk(ChunkKind kind, uint32_t frame, const google::protobuf::MessageLite& msg) {
     if (!msg.SerializeToString(&raw)) fail(chunk_place(next_ordinal, frame), "cannot serialise chunk");
-    write_raw_chunk(kind, frame);
+    write_raw_chunk(raw, kind, frame);
   }
-  // Writes `raw` as the next chunk. `trailer`, when given (the Need lists of a SUBCUBE chunk, FORMAT.md §5
+  // Writes `in` as the next chunk. `trailer`, when given (the Need lists of a SUBCUBE chunk, FORMAT.md §5
   // "Need lists"), follows the stream's zstd frame inside a zstd skippable frame: a decompressor skips
   // it, so the chunk's raw_length and its decompressed bytes are the stream's alone, as for 1.0 readers.
-  void write_raw_chunk(ChunkKind kind, uint32_t frame, const std::string* trailer = nullptr) {
-    const size_t n = compress_chunk(raw, trailer, cctx, compressed, chunk_place(next_ordinal, frame));
-    write_compressed_chunk(kind, frame, compressed.bytes.get(), n, raw.size());
+  void write_raw_chunk(const std::string& in, ChunkKind kind, uint32_t frame, const std::string* trailer = nullptr) {
+    const size_t n = compress_chunk(in, trailer, cctx, compressed, chunk_place(next_ordinal, frame));
+    write_compressed_chunk(kind, frame, compressed.bytes.get(), n, in.size());
   }
   // Compresses `in` (and the trailer) into `into` with `context`; returns the payload's size. Touches no
   // other member (add_frame runs it for two streams at once); `place` names the chunk in errors.
@@ -154,7 +170,32 @@ TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl
 TraceWriter::~TraceWriter() = default;  // Impl::~Impl removes an unfinished temporary file
 
 void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference, NeedListsFrom need_lists) {
-  Impl& w = *impl_;
+  impl_->add(frame, reference, need_lists, nullptr);
+}
+
+void TraceWriter::add_frame_with_need_lists(FrameTrace& frame, const Image* reference, NeedListsScratch& scratch,
+                                            const std::vector<uint32_t>& segment_rows) {
+  // Reads the frame's rows, touches, runs and info; writes only its need, need_units and has_need,
+  // which Impl::add reads after the job is done.
+  impl_->add(frame, reference, NeedListsFrom::kComputed, [&frame, &scratch, &segment_rows] {
+    ComputedSummaries s;
+    if (!frame.has_subcubes) return s;
+    compute_need_lists(frame, &scratch, &s.slices);
+    s.has_slices = true;
+    for (const uint32_t rows : segment_rows)
+      if (segments_cut_slices(frame.info, rows)) s.cuts.push_back(compute_frame_summary(frame, rows));
+    return s;
+  });
+  // The caller's frame carries what was written, as if it had computed the summaries itself.
+  if (frame.has_need) {
+    *frame.info.mutable_summary() = impl_->last_summaries.slices;
+    for (pb::FrameSummary& cut : impl_->last_summaries.cuts) *frame.info.add_segment_summaries() = std::move(cut);
+  }
+}
+
+void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, NeedListsFrom need_lists,
+                            const std::function<ComputedSummaries()>& need_job) {
+  Impl& w = *this;
   const std::string place = "frame " + std::to_string(w.frames);
   if (w.finished || !w.out) w.fail(place, "add_frame after finish");
   if (w.broken) w.fail(place, "an earlier write failed; the recording cannot continue");
@@ -170,6 +211,17 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference, Nee
   if (!info.has_sample_count()) info.set_sample_count(samples);
   if (!info.has_row_count() && (frame.has_subcubes || frame.has_voxels)) info.set_row_count(uint32_t(frame.rows.size()));
   if (frame.has_subcubes && !info.has_subcube_touch_count()) info.set_subcube_touch_count(frame.touches.size());
+  // The Need lists and summaries (need_job) are computed on a thread of their own while this one hashes,
+  // validates and encodes the sub-cube stream: both only read the rows and touches. The job's future is
+  // waited for on every path out of this function (it reads the frame).
+  std::future<ComputedSummaries> need_summaries;
+  if (need_job) need_summaries = std::async(std::launch::async, need_job);
+  struct WaitFor {
+    std::future<ComputedSummaries>& f;
+    ~WaitFor() {
+      if (f.valid()) f.wait();
+    }
+  } wait_for_need_job{need_summaries};
   try {
     // A hash computed here from the frame itself needs no second computation to check it; one the caller
     // gave is checked against the frame (validate_frame_against).
@@ -181,6 +233,20 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference, Nee
     if (frame.has_subcubes && !given_subcube_hash) info.set_subcube_hash(hash_subcube_stream(frame));
     if (voxel_hash.valid()) info.set_voxel_hash(voxel_hash.get());
     validate_frame_against(frame, info, w.header, false, given_subcube_hash, given_voxel_hash);
+    // The sub-cube stream is encoded before the Need lists are waited for (its chunk comes after
+    // FRAME_INFO, which carries their summary).
+    if (frame.has_subcubes) {
+      reserve_room(w.subcube_raw, 6 * frame.touches.size() + 16 * frame.rows.size());
+      encode_subcubes(frame, w.subcube_raw);
+    }
+    if (need_summaries.valid()) {
+      w.last_summaries = need_summaries.get();
+      if (w.last_summaries.has_slices) {
+        *info.mutable_summary() = w.last_summaries.slices;
+        for (const pb::FrameSummary& cut : w.last_summaries.cuts) *info.add_segment_summaries() = cut;
+        validate_frame_summary(info, "");  // as validate_frame_against checks a summary the caller gave
+      }
+    }
     w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
     if (frame.has_need) {
       if (!frame.has_subcubes) w.fail(place, "Need lists without the sub-cube stream (they ride in its chunk)");
@@ -220,9 +286,7 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference, Nee
     }
     try {
       if (frame.has_subcubes) {
-        reserve_room(w.raw, 6 * frame.touches.size() + 16 * frame.rows.size());
-        encode_subcubes(frame, w.raw);
-        w.write_raw_chunk(ChunkKind::kSubcube, w.frames, frame.has_need ? &w.need_raw : nullptr);
+        w.write_raw_chunk(w.subcube_raw, ChunkKind::kSubcube, w.frames, frame.has_need ? &w.need_raw : nullptr);
       }
     } catch (...) {
       if (voxel_payload.valid()) voxel_payload.wait();  // it uses w's buffers: never leave it running

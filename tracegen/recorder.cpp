@@ -209,15 +209,9 @@ RecordSummary run_recording(const RecordRequest& req) {
       // and recomputed there to check them.
       // The sub-cube level's per-slice Need lists (formats/need_lists.h) and, from the same pass, the
       // analytic level's per-slice counts (formats/frame_summary.h), so replay needs no stream decode.
-      if (rf.trace.has_subcubes) {
-        pb::FrameSummary summary;
-        compute_need_lists(rf.trace, &need_scratch, &summary);
-        *rf.trace.info.mutable_summary() = std::move(summary);
-        for (const uint32_t rows : req.segment_summaries)
-          if (segments_cut_slices(rf.trace.info, rows))
-            *rf.trace.info.add_segment_summaries() = compute_frame_summary(rf.trace, rows);
-      }
-      writer->add_frame(rf.trace, req.reference_image ? &rf.image : nullptr, TraceWriter::NeedListsFrom::kComputed);
+      // The writer computes them on a thread of its own while it encodes the streams.
+      writer->add_frame_with_need_lists(rf.trace, req.reference_image ? &rf.image : nullptr, need_scratch,
+                                        req.segment_summaries);
     }
     if (!req.png_dir.empty()) {
       write_png(frame_file_path(req.png_dir, rf.trace.info.frame(), "png"), render::flatten_over(rf.image, background));
