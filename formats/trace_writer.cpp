@@ -26,6 +26,7 @@ using namespace trace_detail;
 // sub-cube stream) and the segment cuts.
 struct ComputedSummaries {
   bool has_slices = false;
+  bool need_encoded = false;  // the frame's Need lists are in Impl::need_raw already
   pb::FrameSummary slices;
   std::vector<pb::FrameSummary> cuts;
 };
@@ -177,11 +178,16 @@ void TraceWriter::add_frame_with_need_lists(FrameTrace& frame, const Image* refe
                                             const std::vector<uint32_t>& segment_rows) {
   // Reads the frame's rows, touches, runs and info; writes only its need, need_units and has_need,
   // which Impl::add reads after the job is done.
-  impl_->add(frame, reference, NeedListsFrom::kComputed, [&frame, &scratch, &segment_rows] {
+  Impl& w = *impl_;
+  impl_->add(frame, reference, NeedListsFrom::kComputed, [&w, &frame, &scratch, &segment_rows] {
     ComputedSummaries s;
     if (!frame.has_subcubes) return s;
     compute_need_lists(frame, &scratch, &s.slices);
     s.has_slices = true;
+    // Their payload too (Impl::add does not touch need_raw until this job is done)
+    reserve_room(w.need_raw, 8 * frame.need.size() + 8 * frame.need_units.size());
+    encode_need_lists(frame, w.need_raw);
+    s.need_encoded = true;
     for (const uint32_t rows : segment_rows)
       if (segments_cut_slices(frame.info, rows)) s.cuts.push_back(compute_frame_summary(frame, rows));
     return s;
@@ -196,6 +202,7 @@ void TraceWriter::add_frame_with_need_lists(FrameTrace& frame, const Image* refe
 void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, NeedListsFrom need_lists,
                             const std::function<ComputedSummaries()>& need_job) {
   Impl& w = *this;
+  w.last_summaries = ComputedSummaries{};
   const std::string place = "frame " + std::to_string(w.frames);
   if (w.finished || !w.out) w.fail(place, "add_frame after finish");
   if (w.broken) w.fail(place, "an earlier write failed; the recording cannot continue");
@@ -268,8 +275,10 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
 #endif
       if (need_lists == NeedListsFrom::kGiven || kCheckComputed)
         validate_need_lists(frame, info, subcube_grid_count(w.header, r.subcube_edge()), w.path);
-      reserve_room(w.need_raw, 8 * frame.need.size() + 8 * frame.need_units.size());
-      encode_need_lists(frame, w.need_raw);
+      if (!w.last_summaries.need_encoded) {
+        reserve_room(w.need_raw, 8 * frame.need.size() + 8 * frame.need_units.size());
+        encode_need_lists(frame, w.need_raw);
+      }
     }
     // The voxel stream is encoded and compressed on a second thread while the sub-cube stream is; the
     // chunks are written in the same order (sub-cube, voxel) with the same bytes (zstd's output depends
