@@ -229,6 +229,63 @@ TEST(NeedLists, TheSummaryFromTheSamePassIsTheFrameSummary) {
   EXPECT_EQ(got.SerializeAsString(), expected.SerializeAsString());
 }
 
+// add_frame_with_need_lists (the recorder's: the lists, the slice summary and the segment cuts computed
+// on the writer's second thread while it encodes the streams) writes the file that computing them first
+// and add_frame(kComputed) writes, byte for byte, and leaves them in the caller's frame; a frame whose
+// sub-cube stream is absent gets none. Fails if the job's results are dropped, reordered or raced.
+TEST(NeedLists, TheWriterComputingTheListsWritesTheSameFile) {
+  volmem::testing::TempDir tmp;
+  TraceReader r(fly_through_trace(tmp, 3));
+  ASSERT_GE(r.frame_count(), 3u);
+  const std::vector<uint32_t> cuts = {4, 1000};  // 1000 is above the grid: no cut (segments_cut_slices)
+  const std::string first = (tmp.path() / "first.vtr").string(), inside = (tmp.path() / "inside.vtr").string();
+  {
+    TraceWriter a(first, r.header()), b(inside, r.header());
+    NeedListsScratch scratch_a, scratch_b;
+    for (uint32_t f = 0; f < r.frame_count(); ++f) {
+      FrameTrace t = r.read_frame(f, StreamSelection{true, true});
+      t.info.clear_summary();  // as the recorder has it
+      t.info.clear_subcube_hash();
+      t.info.clear_voxel_hash();
+      FrameTrace u = t;
+      pb::FrameSummary summary;
+      compute_need_lists(t, &scratch_a, &summary);
+      *t.info.mutable_summary() = summary;
+      for (const uint32_t rows : cuts)
+        if (segments_cut_slices(t.info, rows)) *t.info.add_segment_summaries() = compute_frame_summary(t, rows);
+      a.add_frame(t, nullptr, TraceWriter::NeedListsFrom::kComputed);
+      b.add_frame_with_need_lists(u, nullptr, scratch_b, cuts);
+      EXPECT_TRUE(u.has_need);
+      EXPECT_EQ(u.info.SerializeAsString(), t.info.SerializeAsString()) << "frame " << f;
+      EXPECT_EQ(u.info.segment_summaries_size(), 1);
+      ASSERT_EQ(u.need.size(), t.need.size());
+    }
+    a.finish();
+    b.finish();
+  }
+  std::ifstream fa(first, std::ios::binary), fb(inside, std::ios::binary);
+  const std::string bytes_a{std::istreambuf_iterator<char>(fa), {}}, bytes_b{std::istreambuf_iterator<char>(fb), {}};
+  EXPECT_GT(bytes_a.size(), 1000u);
+  EXPECT_TRUE(bytes_a == bytes_b);
+  TraceReader back(inside);
+  FrameTrace lists;
+  EXPECT_TRUE(back.read_frame_need_lists(1, lists));
+  EXPECT_EQ(back.read_frame_info(1).segment_summaries_size(), 1);
+
+  // Without the sub-cube stream: no lists, no summary.
+  pb::TraceHeader voxels_only = r.header();
+  voxels_only.clear_levels();
+  voxels_only.add_levels("voxel");
+  TraceWriter c((tmp.path() / "voxels.vtr").string(), voxels_only);
+  NeedListsScratch scratch_c;
+  FrameTrace v = r.read_frame(0, StreamSelection{false, true});
+  v.info.clear_summary();
+  v.info.clear_voxel_hash();
+  c.add_frame_with_need_lists(v, nullptr, scratch_c, cuts);
+  EXPECT_FALSE(v.has_need);
+  EXPECT_FALSE(v.info.has_summary());
+}
+
 // Lists handed over as computed (NeedListsFrom::kComputed) skip the writer's check in release builds
 // only; a damaged list still never gets past a reader.
 TEST(NeedLists, ComputedListsAreStillCheckedByEveryReader) {
