@@ -1,6 +1,8 @@
 #include "renderer.h"
 
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <atomic>
 #include <barrier>
 #include <exception>
@@ -148,6 +150,16 @@ struct Footprint {
   bool operator==(const Footprint&) const = default;
 };
 
+// kDistinctCorners[d]: the corners (bit i = corner i) of a footprint whose axes with two distinct
+// sub-cubes are the set bits of d (bit 0 x, 1 y, 2 z): those that take the upper sub-cube only on such axes.
+constexpr std::array<uint8_t, 8> kDistinctCorners = [] {
+  std::array<uint8_t, 8> t{};
+  for (uint32_t d = 0; d < 8; ++d)
+    for (uint32_t i = 0; i < 8; ++i)
+      if ((i & ~d) == 0) t[d] |= uint8_t(1u << i);
+  return t;
+}();
+
 }  // namespace
 
 FrameRenderer::FrameRenderer(const BrickedVolume& volume, const pb::TraceHeader& header)
@@ -267,11 +279,21 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
       const uint32_t bx = uint32_t(x >> kFracBits), by = uint32_t(y >> kFracBits), bz = uint32_t(z >> kFracBits);
       if (want_footprint) {
         if (bx != last_b[0] || by != last_b[1] || bz != last_b[2]) {  // same base, same footprint
-          last_b[0] = bx, last_b[1] = by, last_b[2] = bz;
-          const Footprint fp{scx[bx], scx[bx + 1], scy[by], scy[by + 1], scz[bz], scz[bz + 1]};
-          if (!(fp == fp_cur)) {
-            fp_cur = fp;
-            fp_transparent = leap && footprint_transparent(fp);
+          // Per axis whose base moved (along a row mostly one): its two sub-cubes, and whether they changed
+          bool moved = false;
+          auto follow = [&moved](uint32_t b, uint32_t& last, const uint32_t* of, uint32_t& lo, uint32_t& hi) {
+            if (b == last) return;
+            last = b;
+            const uint32_t new_lo = of[b], new_hi = of[b + 1];
+            moved |= new_lo != lo || new_hi != hi;
+            lo = new_lo;
+            hi = new_hi;
+          };
+          follow(bx, last_b[0], scx, fp_cur.x0, fp_cur.x1);
+          follow(by, last_b[1], scy, fp_cur.y0, fp_cur.y1);
+          follow(bz, last_b[2], scz, fp_cur.z0, fp_cur.z1);
+          if (moved) {
+            fp_transparent = leap && footprint_transparent(fp_cur);
             fp_inserted = false;
           }
         }
@@ -281,13 +303,20 @@ RenderedFrame FrameRenderer::render(uint32_t frame, const pb::Camera& camera, co
           continue;
         }
         if (opt.record_subcubes && !fp_inserted) {
-          // The footprint's distinct sub-cubes in corner order, except those of the last recorded one.
-          for (int i = 0; i < 8; ++i) {
-            if (((i & 1) && fp.x1 == fp.x0) || ((i & 2) && fp.y1 == fp.y0) || ((i & 4) && fp.z1 == fp.z0)) continue;
+          // The footprint's distinct sub-cubes in corner order, except those of the last recorded one, as
+          // bit masks over the 8 corners (corner i takes x1 if i & 1, y1 if i & 2, z1 if i & 4): a corner
+          // is a copy of a lower one where its axis's two sub-cubes coincide, and was recorded before iff
+          // each of its coordinates lies in the last recorded footprint.
+          const uint32_t distinct = kDistinctCorners[uint32_t(fp.x1 != fp.x0) | uint32_t(fp.y1 != fp.y0) << 1 |
+                                                     uint32_t(fp.z1 != fp.z0) << 2];
+          auto in = [](uint32_t v, uint32_t lo, uint32_t hi) { return v >= lo && v <= hi; };
+          const uint32_t recorded =
+              ((in(fp.x0, fp_last.x0, fp_last.x1) ? 0x55u : 0u) | (in(fp.x1, fp_last.x0, fp_last.x1) ? 0xAAu : 0u)) &
+              ((in(fp.y0, fp_last.y0, fp_last.y1) ? 0x33u : 0u) | (in(fp.y1, fp_last.y0, fp_last.y1) ? 0xCCu : 0u)) &
+              ((in(fp.z0, fp_last.z0, fp_last.z1) ? 0x0Fu : 0u) | (in(fp.z1, fp_last.z0, fp_last.z1) ? 0xF0u : 0u));
+          for (uint32_t m = distinct & ~recorded; m; m &= m - 1) {
+            const uint32_t i = uint32_t(std::countr_zero(m));
             const uint32_t sx = i & 1 ? fp.x1 : fp.x0, sy = i & 2 ? fp.y1 : fp.y0, sz = i & 4 ? fp.z1 : fp.z0;
-            if (sx >= fp_last.x0 && sx <= fp_last.x1 && sy >= fp_last.y0 && sy <= fp_last.y1 &&
-                sz >= fp_last.z0 && sz <= fp_last.z1)
-              continue;
             const uint32_t id = sx + gx * (sy + gy * sz);  // below 2^32 (the constructor checked the grid)
             st.touches.push(id, ordinal, prev_id, prev_ordinal);
             ++row_touches;
