@@ -88,6 +88,60 @@ uint64_t subcube_grid_count(const pb::TraceHeader& header, uint32_t edge) {
   return cells;
 }
 
+namespace {
+
+// Where need_pass puts a unit's entries: `entries` holds them from entry_begin() on while the unit is
+// passed (the pass updates an entry through its index there); end_unit(slice) then takes the unit.
+// Into the frame's vectors (compute_need_lists):
+struct IntoFrame {
+  FrameTrace& t;
+  FrameVector<NeedEntry>& entries;
+  explicit IntoFrame(FrameTrace& frame) : t(frame), entries(frame.need) {}
+  size_t entry_begin() const { return entries.size(); }
+  void end_unit(uint32_t slice, size_t begin) {
+    t.need_units.push_back(NeedUnit{slice, uint32_t(begin), uint32_t(entries.size() - begin)});
+  }
+};
+
+// Straight into the columns of the NeedLists message (compute_encoded_need_lists): a unit's entries
+// live in a small reused vector only until the unit ends, so the frame's entries (24 bytes each, ~280 MB
+// for a 512^3 paper frame) never exist at once. The columns' values are encode_need_lists's.
+struct IntoColumns {
+  FrameVector<NeedEntry>& entries;  // the unit's
+  std::string *unit_slice, *unit_entries, *id, *first, *row_span, *last;
+  trace_detail::wire::VarintWriter w_slice{*unit_slice}, w_entries{*unit_entries}, w_id{*id}, w_first{*first},
+      w_row_span{*row_span}, w_last{*last};
+  uint32_t previous_slice = 0;
+  uint64_t previous_id = 0;
+  size_t entry_begin() {
+    entries.clear();
+    return 0;
+  }
+  void end_unit(uint32_t slice, size_t) {
+    w_slice.put(slice - previous_slice);
+    previous_slice = slice;
+    w_entries.put(entries.size());
+    uint64_t previous_first = 0;  // restarts per unit
+    for (const NeedEntry& n : entries) {
+      w_id.put(trace_detail::wire::zigzag64(int64_t(n.id - previous_id)));
+      previous_id = n.id;
+      w_first.put(n.first - previous_first);
+      previous_first = n.first;
+      w_row_span.put(n.row_span);
+      w_last.put(n.last);
+    }
+  }
+  void flush() {
+    for (trace_detail::wire::VarintWriter* w : {&w_slice, &w_entries, &w_id, &w_first, &w_row_span, &w_last}) w->flush();
+  }
+};
+
+// The one pass of compute_need_lists and compute_encoded_need_lists over t's rows and touches.
+template <class Sink>
+void need_pass(const FrameTrace& t, NeedListsScratch::Stamps& stamps, pb::FrameSummary* summary, Sink& sink);
+
+}  // namespace
+
 void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSummary* summary) {
   NeedListsScratch local;
   NeedListsScratch::Stamps& stamps = *(scratch ? scratch : &local)->stamps_;
@@ -110,6 +164,48 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSumma
     reserve_room(t.need_units, t.rows.size());
     reserve_room(t.need, t.touches.size());
   }
+  IntoFrame sink(t);
+  need_pass(t, stamps, summary, sink);
+  t.has_need = true;
+}
+
+void compute_encoded_need_lists(const FrameTrace& t, NeedListsScratch* scratch, pb::FrameSummary* summary,
+                                std::string& out) {
+  NeedListsScratch local;
+  NeedListsScratch& k = scratch ? *scratch : local;
+  std::string* c = k.columns_;
+  // Room for the bounds (an entry per touch, a unit per row; a few bytes per value), kept for the next
+  // frame: a column that grows by doubling would copy itself into fresh pages at every step, while room
+  // never written costs nothing (a large allocation is its own mapping).
+  const size_t touches = t.touches.size(), rows = t.rows.size();
+  const size_t room[6] = {2 * rows, 3 * rows, 3 * touches, 3 * touches, touches, 3 * touches};
+  for (int i = 0; i < 6; ++i) {
+    c[i].clear();
+    if (c[i].capacity() < room[i]) c[i].reserve(room[i]);
+  }
+  {
+    IntoColumns sink{k.unit_entries_, &c[0], &c[1], &c[2], &c[3], &c[4], &c[5]};
+    need_pass(t, *k.stamps_, summary, sink);
+    sink.flush();
+  }
+  size_t bytes = 32;
+  for (int i = 0; i < 6; ++i) bytes += c[i].size() + 16;
+  if (out.capacity() < bytes) {  // one buffer for the frame, room for a larger next one
+    out.clear();
+    out.reserve(bytes + bytes / 2);
+  }
+  // As encode_need_lists: the frame number, then the columns in field-number order (an empty one absent)
+  trace_detail::wire::Encoder e(out);
+  e.scalar(nf::kFrame, t.info.frame());
+  const int fields[6] = {nf::kUnitSlice, nf::kUnitEntries, nf::kEntryId, nf::kEntryFirst, nf::kEntryRowSpan, nf::kEntryLast};
+  for (int i = 0; i < 6; ++i) e.encoded_column(fields[i], c[i]);
+}
+
+namespace {
+
+template <class Sink>
+void need_pass(const FrameTrace& t, NeedListsScratch::Stamps& stamps, pb::FrameSummary* summary, Sink& sink) {
+  FrameVector<NeedEntry>& entries = sink.entries;
   if (summary) {
     summary->Clear();
     summary->set_segment_rows(0);
@@ -119,16 +215,16 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSumma
   // many units as distinct slices, and at most as many as rows.
   const uint32_t base = stamps.begin_frame(t.rows.size());
   uint64_t distinct = 0;
+  uint32_t units = 0;
   size_t r = 0;
   while (r < t.rows.size()) {
     if (t.rows[r].sample_count == 0) {  // rows without samples belong to no unit (as in the summary)
       ++r;
       continue;
     }
-    const uint32_t slice = t.rows[r].slice, stamp = base + uint32_t(t.need_units.size()) + 1;
-    NeedUnit unit;
-    unit.slice = slice;
-    unit.entry_begin = uint32_t(t.need.size());
+    const uint32_t slice = t.rows[r].slice, stamp = base + units + 1;
+    ++units;
+    const size_t entry_begin = sink.entry_begin();
     uint64_t ord = 0;    // unit ordinal of the row's first sample
     uint32_t row = 0;    // the row's index among the unit's rows with samples
     // The summary's counts of the unit (compute_frame_summary's, from the same entries: a unit's entries
@@ -148,10 +244,10 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSumma
           NeedListsScratch::Stamps::Slot& s = stamps.at(touch[k].id);
           const uint64_t at = ord + touch[k].ordinal;
           if (s.stamp != stamp) {
-            s.stamp = stamp, s.entry = uint32_t(t.need.size()), s.row = row;
-            t.need.push_back(NeedEntry{.first = at, .last = 0, .id = touch[k].id, .row_span = 0});
+            s.stamp = stamp, s.entry = uint32_t(entries.size()), s.row = row;
+            entries.push_back(NeedEntry{.first = at, .last = 0, .id = touch[k].id, .row_span = 0});
           } else if (s.row != row) {  // a row lists a sub-cube once, at its first touch in the row
-            NeedEntry& e = t.need[s.entry];
+            NeedEntry& e = entries[s.entry];
             e.row_span += row - s.row;
             e.last = at - e.first;
             s.row = row;
@@ -182,10 +278,10 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSumma
               have_new = true;
               previous_new = id;
             }
-            s.stamp = stamp, s.entry = uint32_t(t.need.size()), s.row = row;
-            t.need.push_back(NeedEntry{.first = at, .last = 0, .id = touch[k].id, .row_span = 0});
+            s.stamp = stamp, s.entry = uint32_t(entries.size()), s.row = row;
+            entries.push_back(NeedEntry{.first = at, .last = 0, .id = touch[k].id, .row_span = 0});
           } else if (s.row != row) {
-            NeedEntry& e = t.need[s.entry];
+            NeedEntry& e = entries[s.entry];
             e.row_span += row - s.row;
             e.last = at - e.first;
             s.row = row;
@@ -206,14 +302,14 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSumma
       ord += rec.sample_count;
       ++row;
     }
-    unit.entry_count = uint32_t(t.need.size()) - unit.entry_begin;
-    t.need_units.push_back(unit);
+    const uint32_t entry_count = uint32_t(entries.size() - entry_begin);
+    sink.end_unit(slice, entry_begin);
     if (summary) {
       summary->add_unit_slice(slice);
       summary->add_unit_samples(ord);
       summary->add_unit_rows(row);
       summary->add_unit_touches(touches);
-      summary->add_unit_need(unit.entry_count);
+      summary->add_unit_need(entry_count);
       summary->add_unit_new_groups(new_groups);
       for (uint32_t b : age) summary->add_need_age(b);
       for (uint32_t b : stride) summary->add_need_stride(b);
@@ -224,8 +320,9 @@ void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSumma
     }
   }
   if (summary) summary->set_distinct_subcubes(distinct);
-  t.has_need = true;
 }
+
+}  // namespace
 
 namespace {
 // The FRAME_INFO summary when it is cut for slices (the Need lists' work units), else null.

@@ -29,7 +29,12 @@ class NeedListsScratch {
 
  private:
   friend void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch, pb::FrameSummary* summary);
+  friend void compute_encoded_need_lists(const FrameTrace& t, NeedListsScratch* scratch, pb::FrameSummary* summary,
+                                         std::string& out);
   std::unique_ptr<Stamps> stamps_;
+  // compute_encoded_need_lists's: one unit's entries and the message's six columns
+  FrameVector<NeedEntry> unit_entries_;
+  std::string columns_[6];
 };
 
 // Fills t.need_units / t.need and sets t.has_need from t's sub-cube stream (requires t.has_subcubes).
@@ -39,6 +44,13 @@ class NeedListsScratch {
 // summary: when given, also set to the FRAME_INFO summary cut for slices, the one compute_frame_summary(t,
 // 0) gives (frame_summary.h), from the same pass: a unit's Need entries are the touches that summary counts.
 void compute_need_lists(FrameTrace& t, NeedListsScratch* scratch = nullptr, pb::FrameSummary* summary = nullptr);
+
+// The same pass, for a writer that stores the lists without using them: out is set to the NeedLists
+// message trace_detail::encode_need_lists writes after compute_need_lists (the same bytes), built
+// unit by unit, so the frame's entries are never held at once; t is not changed (its need vectors are
+// left as they are). summary as compute_need_lists's.
+void compute_encoded_need_lists(const FrameTrace& t, NeedListsScratch* scratch, pb::FrameSummary* summary,
+                                std::string& out);
 
 // The Need lists' unit and entry counts against FRAME_INFO, before anything is sized from them: with a
 // summary cut for slices, units = its units and entries = the sum of its unit_need; without one, units

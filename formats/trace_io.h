@@ -54,8 +54,10 @@ class TraceWriter {
   // add_frame for a recorder: the writer computes the frame's Need lists and FRAME_INFO summary itself
   // (compute_need_lists, as kComputed) and the segment cuts of segment_rows that cut its slices
   // (compute_frame_summary, segments_cut_slices), on a second thread while it hashes and encodes the
-  // streams, and stores them in `frame` too. The file's bytes are those of computing them first and
-  // calling add_frame(frame, reference, kComputed). Nothing is computed for a frame without sub-cubes.
+  // streams; the lists go straight into their wire form (compute_encoded_need_lists: the frame's
+  // entries are never held at once, frame.need stays as it is), the summaries into frame.info too. The
+  // file's bytes are those of compute_need_lists first and add_frame(frame, reference, kComputed).
+  // Nothing is computed for a frame without sub-cubes.
   void add_frame_with_need_lists(FrameTrace& frame, const Image* reference, NeedListsScratch& scratch,
                                  const std::vector<uint32_t>& segment_rows);
   void finish();  // writes the index and footer, fsyncs, renames; throws volmem::Error on I/O failure

@@ -113,6 +113,14 @@ class Encoder {
     if (n != gap) out_.replace(gap_begin, gap, prefix, n);  // slides the column by n - gap
     else out_.replace(gap_begin, n, prefix, n);             // same size: overwrites the gap in place
   }
+  // A packed column whose values were encoded elsewhere (compute_encoded_need_lists), as column() would
+  // write it: tag, length, the values; absent when empty.
+  void encoded_column(int field, const std::string& values) {
+    if (values.empty()) return;
+    put_varint(out_, uint64_t(field) << 3 | kLengthDelimited);
+    put_varint(out_, values.size());
+    out_.append(values);
+  }
 
  private:
   static constexpr size_t kGuessedLengthBytes = 4;  // varint_size of 2^21..2^28-1

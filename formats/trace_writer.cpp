@@ -176,24 +176,21 @@ void TraceWriter::add_frame(const FrameTrace& frame, const Image* reference, Nee
 
 void TraceWriter::add_frame_with_need_lists(FrameTrace& frame, const Image* reference, NeedListsScratch& scratch,
                                             const std::vector<uint32_t>& segment_rows) {
-  // Reads the frame's rows, touches, runs and info; writes only its need, need_units and has_need,
-  // which Impl::add reads after the job is done.
+  // Reads the frame's rows, touches, runs and info and writes need_raw (encoded unit by unit: the frame's
+  // Need entries are never held at once), which Impl::add touches only after the job is done.
   Impl& w = *impl_;
   impl_->add(frame, reference, NeedListsFrom::kComputed, [&w, &frame, &scratch, &segment_rows] {
     ComputedSummaries s;
     if (!frame.has_subcubes) return s;
-    compute_need_lists(frame, &scratch, &s.slices);
+    compute_encoded_need_lists(frame, &scratch, &s.slices, w.need_raw);
     s.has_slices = true;
-    // Their payload too (Impl::add does not touch need_raw until this job is done)
-    reserve_room(w.need_raw, 8 * frame.need.size() + 8 * frame.need_units.size());
-    encode_need_lists(frame, w.need_raw);
     s.need_encoded = true;
     for (const uint32_t rows : segment_rows)
       if (segments_cut_slices(frame.info, rows)) s.cuts.push_back(compute_frame_summary(frame, rows));
     return s;
   });
-  // The caller's frame carries what was written, as if it had computed the summaries itself.
-  if (frame.has_need) {
+  // The caller's frame carries the summaries that were written, as if it had computed them itself.
+  if (impl_->last_summaries.has_slices) {
     *frame.info.mutable_summary() = impl_->last_summaries.slices;
     for (pb::FrameSummary& cut : impl_->last_summaries.cuts) *frame.info.add_segment_summaries() = std::move(cut);
   }
@@ -255,7 +252,8 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
       }
     }
     w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
-    if (frame.has_need) {
+    const bool has_need = frame.has_need || w.last_summaries.need_encoded;
+    if (has_need) {
       if (!frame.has_subcubes) w.fail(place, "Need lists without the sub-cube stream (they ride in its chunk)");
       // The reader checks the lists' ids against the grid of the header's edge (it reads them without the
       // stream, so it knows no other): without it, or with another, the file would be refused.
@@ -273,11 +271,18 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
 #else
       constexpr bool kCheckComputed = true;
 #endif
-      if (need_lists == NeedListsFrom::kGiven || kCheckComputed)
-        validate_need_lists(frame, info, subcube_grid_count(w.header, r.subcube_edge()), w.path);
+      const uint64_t grid = subcube_grid_count(w.header, r.subcube_edge());
       if (!w.last_summaries.need_encoded) {
+        if (need_lists == NeedListsFrom::kGiven || kCheckComputed) validate_need_lists(frame, info, grid, w.path);
         reserve_room(w.need_raw, 8 * frame.need.size() + 8 * frame.need_units.size());
         encode_need_lists(frame, w.need_raw);
+      } else if (kCheckComputed) {  // debug builds: the encoded lists read back as a reader reads them
+        FrameTrace lists;
+        uint64_t named = 0;
+        if (const char* why = decode_need_lists(Bytes{w.need_raw.data(), w.need_raw.size()}, info, w.path, lists, &named))
+          w.fail(place, std::string("encoded Need lists do not read back: ") + why);
+        if (named != w.frames) w.fail(place, "encoded Need lists name frame " + std::to_string(named));
+        validate_need_lists(lists, info, grid, w.path);
       }
     }
     // The voxel stream is encoded and compressed on a second thread while the sub-cube stream is; the
@@ -295,7 +300,7 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
     }
     try {
       if (frame.has_subcubes) {
-        w.write_raw_chunk(w.subcube_raw, ChunkKind::kSubcube, w.frames, frame.has_need ? &w.need_raw : nullptr);
+        w.write_raw_chunk(w.subcube_raw, ChunkKind::kSubcube, w.frames, has_need ? &w.need_raw : nullptr);
       }
     } catch (...) {
       if (voxel_payload.valid()) voxel_payload.wait();  // it uses w's buffers: never leave it running

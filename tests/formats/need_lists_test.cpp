@@ -255,10 +255,11 @@ TEST(NeedLists, TheWriterComputingTheListsWritesTheSameFile) {
         if (segments_cut_slices(t.info, rows)) *t.info.add_segment_summaries() = compute_frame_summary(t, rows);
       a.add_frame(t, nullptr, TraceWriter::NeedListsFrom::kComputed);
       b.add_frame_with_need_lists(u, nullptr, scratch_b, cuts);
-      EXPECT_TRUE(u.has_need);
+      EXPECT_FALSE(u.has_need);  // the lists went straight into the file
+      EXPECT_TRUE(u.need.empty());
       EXPECT_EQ(u.info.SerializeAsString(), t.info.SerializeAsString()) << "frame " << f;
       EXPECT_EQ(u.info.segment_summaries_size(), 1);
-      ASSERT_EQ(u.need.size(), t.need.size());
+      ASSERT_GT(t.need.size(), 0u);
     }
     a.finish();
     b.finish();
@@ -284,6 +285,38 @@ TEST(NeedLists, TheWriterComputingTheListsWritesTheSameFile) {
   c.add_frame_with_need_lists(v, nullptr, scratch_c, cuts);
   EXPECT_FALSE(v.has_need);
   EXPECT_FALSE(v.info.has_summary());
+}
+
+// compute_encoded_need_lists (the recorder's: unit by unit into the wire form) gives encode_need_lists's
+// bytes after compute_need_lists, and the same summary: frame after frame with one kept scratch (its
+// columns and unit buffer reused, its stamps from earlier frames not this frame's history), with and
+// without the voxel stream, and on the hand-made frame; the frame itself is left unchanged.
+TEST(NeedLists, EncodedListsAreTheEncodingOfTheComputedLists) {
+  volmem::testing::TempDir tmp;
+  TraceReader r(fly_through_trace(tmp, 3));
+  ASSERT_GE(r.frame_count(), 3u);
+  NeedListsScratch kept, kept_plain;
+  uint64_t bytes = 0;
+  auto expect_same = [&](FrameTrace t, const std::string& what) {
+    t.info.clear_summary();
+    FrameTrace plain = t;
+    pb::FrameSummary summary_plain, summary_encoded;
+    compute_need_lists(plain, &kept_plain, &summary_plain);
+    std::string expected, got = "stale bytes";
+    trace_detail::encode_need_lists(plain, expected);
+    compute_encoded_need_lists(t, &kept, &summary_encoded, got);
+    ASSERT_EQ(got, expected) << what;
+    EXPECT_EQ(summary_encoded.SerializeAsString(), summary_plain.SerializeAsString()) << what;
+    EXPECT_FALSE(t.has_need);
+    EXPECT_TRUE(t.need.empty() && t.need_units.empty());
+    bytes += got.size();
+  };
+  for (uint32_t pass = 0; pass < 2; ++pass)
+    for (const bool voxels : {true, false})
+      for (uint32_t f = 0; f < r.frame_count(); ++f)
+        expect_same(r.read_frame(f, StreamSelection{true, voxels}), "frame " + std::to_string(f));
+  expect_same(known_frame(), "the hand-made frame");
+  EXPECT_GT(bytes, 1000u);
 }
 
 // Lists handed over as computed (NeedListsFrom::kComputed) skip the writer's check in release builds
