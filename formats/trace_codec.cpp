@@ -4,6 +4,8 @@
 // that must track trace.proto's field numbers (checked at compile time below).
 #include "trace_codec.h"
 
+#include <functional>
+
 #include <initializer_list>
 #include <limits>
 
@@ -77,8 +79,9 @@ static_assert(all_in({sf::kRowSlice, sf::kRowV, sf::kRowSamples, sf::kRowTouches
                      3, wire::Message::kMaxField));
 
 // Row slice/v columns shared by both streams.
-void encode_row_order(const FrameTrace& t, wire::Encoder& e, int slice_field, int v_field, ChunkKind kind) {
-  e.column(slice_field, [&](wire::VarintWriter& slices) {
+template <class EncoderT>
+void encode_row_order(const FrameTrace& t, EncoderT& e, int slice_field, int v_field, ChunkKind kind) {
+  e.column(slice_field, [&](auto& slices) {
     uint32_t prev_slice = 0;
     for (size_t i = 0; i < t.rows.size(); ++i) {
       const RowRecord& r = t.rows[i];
@@ -87,7 +90,7 @@ void encode_row_order(const FrameTrace& t, wire::Encoder& e, int slice_field, in
       prev_slice = r.slice;
     }
   });
-  e.column(v_field, [&](wire::VarintWriter& vs) {
+  e.column(v_field, [&](auto& vs) {
     uint32_t prev_slice = 0;
     int64_t prev_v = 0;
     for (size_t i = 0; i < t.rows.size(); ++i) {
@@ -133,18 +136,21 @@ inline int64_t predict_p0(const FrameVector<RowRecord>& rows, size_t i, int axis
 
 }  // namespace
 
-void encode_subcubes(const FrameTrace& t, std::string& out) {
-  wire::Encoder e(out);
+namespace {
+// The SUBCUBE message through any encoder with scalar() and column() (wire::Encoder into a string,
+// wire::StreamEncoder in pieces): one body, so the streamed message holds the same values.
+template <class EncoderT>
+void encode_subcubes_with(const FrameTrace& t, EncoderT& e) {
   e.scalar(sf::kFrame, t.info.frame());
   e.scalar(sf::kEdge, t.subcube_edge);
   encode_row_order(t, e, sf::kRowSlice, sf::kRowV, ChunkKind::kSubcube);
-  e.column(sf::kRowSamples, [&](wire::VarintWriter& c) {
+  e.column(sf::kRowSamples, [&](auto& c) {
     for (const RowRecord& r : t.rows) c.put(r.sample_count);
   });
-  e.column(sf::kRowTouches, [&](wire::VarintWriter& c) {
+  e.column(sf::kRowTouches, [&](auto& c) {
     for (const RowRecord& r : t.rows) c.put(r.touch_count);
   });
-  e.column(sf::kTouchId, [&](wire::VarintWriter& c) {
+  e.column(sf::kTouchId, [&](auto& c) {
     uint64_t prev_id = 0;
     for (const RowRecord& r : t.rows) {
       const SubcubeTouch* touch = t.touches.data() + r.touch_begin;
@@ -155,7 +161,7 @@ void encode_subcubes(const FrameTrace& t, std::string& out) {
       }
     }
   });
-  e.column(sf::kTouchOrdinal, [&](wire::VarintWriter& c) {
+  e.column(sf::kTouchOrdinal, [&](auto& c) {
     for (const RowRecord& r : t.rows) {
       const SubcubeTouch* touch = t.touches.data() + r.touch_begin;
       uint32_t prev = 0;
@@ -166,6 +172,24 @@ void encode_subcubes(const FrameTrace& t, std::string& out) {
       }
     }
   });
+}
+}  // namespace
+
+void encode_subcubes(const FrameTrace& t, std::string& out) {
+  wire::Encoder e(out);
+  encode_subcubes_with(t, e);
+}
+
+uint64_t encode_subcubes_streamed(const FrameTrace& t, const std::function<void(uint64_t)>& begin,
+                                  const std::function<void(const char*, size_t)>& sink) {
+  wire::SizingEncoder sizes;
+  encode_subcubes_with(t, sizes);
+  begin(sizes.bytes());
+  wire::StreamEncoder e(sink, sizes.column_bytes());
+  encode_subcubes_with(t, e);
+  const uint64_t n = e.finish();
+  if (n != sizes.bytes()) throw std::logic_error("encode_subcubes_streamed: the message differs from its sizing run");
+  return n;
 }
 
 // Decodes the stream's frame number into *frame and the rows/touches into t.

@@ -4,6 +4,7 @@
 // the chunk and turns one into a volmem::Error there.
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <utility>
 
@@ -26,6 +27,11 @@ std::string num(T v) { return std::to_string(v); }
 // Serialises the stream into out (cleared first). Rows must be in render order and touches/runs
 // sorted within each row (validate_frame_against checks both before the writer encodes).
 void encode_subcubes(const FrameTrace& t, std::string& out);
+// The same bytes without holding them: begin(length) first (the message's exact length, from a sizing
+// pass over the same values), then the message to sink(bytes, n) in order, 64 KiB at a time. Returns
+// the length.
+uint64_t encode_subcubes_streamed(const FrameTrace& t, const std::function<void(uint64_t)>& begin,
+                                  const std::function<void(const char*, size_t)>& sink);
 void encode_voxels(const FrameTrace& t, std::string& out);
 
 // Decodes the stream's frame number into *frame and the rows/touches into t.

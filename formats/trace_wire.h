@@ -5,6 +5,9 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <memory>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -125,6 +128,95 @@ class Encoder {
  private:
   static constexpr size_t kGuessedLengthBytes = 4;  // varint_size of 2^21..2^28-1
   std::string& out_;
+};
+
+// The exact length of the message Encoder would build, from the same scalar()/column() calls (the
+// column fills run with a writer that only counts), and each column's length: StreamEncoder writes the
+// same message from them without holding it.
+class SizingEncoder {
+ public:
+  void scalar(int field, uint64_t v) { bytes_ += uint64_t(varint_size(uint64_t(field) << 3 | kVarint) + varint_size(v)); }
+  struct Column {
+    uint64_t bytes = 0;
+    void put(uint64_t v) { bytes += uint64_t(varint_size(v)); }  // the loop: most values take one byte
+  };
+  template <class Fill>
+  void column(int field, Fill&& fill) {
+    Column c;
+    fill(c);
+    columns_.push_back(c.bytes);
+    if (c.bytes) bytes_ += uint64_t(varint_size(uint64_t(field) << 3 | kLengthDelimited) + varint_size(c.bytes)) + c.bytes;
+  }
+  uint64_t bytes() const { return bytes_; }
+  const std::vector<uint64_t>& column_bytes() const { return columns_; }
+
+ private:
+  uint64_t bytes_ = 0;
+  std::vector<uint64_t> columns_;
+};
+
+// Writes the message Encoder would build, byte for byte, to sink(bytes, n) as it goes, through a 64 KiB
+// buffer instead of the whole message (~170 MB for a 512^3 frame's sub-cube stream): each column's
+// length comes from a SizingEncoder run of the same calls (column_bytes, in call order).
+class StreamEncoder {
+ public:
+  static constexpr size_t kBufferBytes = 64 << 10;
+  using Sink = std::function<void(const char*, size_t)>;
+  StreamEncoder(const Sink& sink, const std::vector<uint64_t>& column_bytes)
+      : sink_(sink), column_bytes_(column_bytes), buf_(std::make_unique<char[]>(kBufferBytes)) {}
+  void scalar(int field, uint64_t v) {
+    put_raw(uint64_t(field) << 3 | kVarint);
+    put_raw(v);
+  }
+  // The values of one column: put() as VarintWriter's.
+  class Column {
+   public:
+    explicit Column(StreamEncoder& e) : e_(e) {}
+    void put(uint64_t v) { e_.put_raw(v); }
+
+   private:
+    StreamEncoder& e_;
+  };
+  template <class Fill>
+  void column(int field, Fill&& fill) {
+    if (next_ >= column_bytes_.size()) throw std::logic_error("StreamEncoder: more columns than sized");
+    const uint64_t length = column_bytes_[next_++];
+    if (length) {
+      put_raw(uint64_t(field) << 3 | kLengthDelimited);
+      put_raw(length);
+    }
+    const uint64_t start = bytes_ + p_;
+    Column c(*this);
+    fill(c);
+    if (bytes_ + p_ - start != length) throw std::logic_error("StreamEncoder: a column's values differ from its sizing run");
+  }
+  // Hands the rest of the buffer to the sink; returns the message's length.
+  uint64_t finish() {
+    flush();
+    return bytes_;
+  }
+
+ private:
+  void put_raw(uint64_t v) {
+    if (p_ > kBufferBytes - 10) [[unlikely]] flush();
+    char* b = buf_.get();
+    while (v >= 0x80) {
+      b[p_++] = char(uint8_t(v) | 0x80);
+      v >>= 7;
+    }
+    b[p_++] = char(uint8_t(v));
+  }
+  void flush() {
+    if (!p_) return;
+    bytes_ += p_;
+    sink_(buf_.get(), p_);
+    p_ = 0;
+  }
+  const Sink& sink_;
+  const std::vector<uint64_t>& column_bytes_;
+  std::unique_ptr<char[]> buf_;
+  size_t p_ = 0, next_ = 0;
+  uint64_t bytes_ = 0;
 };
 
 // Byte ranges holding a column's varints (one per packed occurrence or unpacked value, in order).

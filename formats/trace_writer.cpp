@@ -42,7 +42,9 @@ struct TraceWriter::Impl {
   std::vector<ChunkLocation> chunks;
   ZSTD_CCtx* cctx = nullptr;
   std::string raw;       // serialized payload, reused
-  std::string subcube_raw;  // the frame's encoded sub-cube stream (encoded before FRAME_INFO is written), reused
+  // The sub-cube stream's, compressed while it is encoded (before FRAME_INFO is written), reused
+  ZSTD_CCtx* subcube_cctx = nullptr;
+  Buffer subcube_compressed;
   std::string need_raw;  // serialized Need lists of the frame (FORMAT.md §5), reused
   Buffer compressed;     // reused
   // The voxel stream's, encoded and compressed on a second thread while the sub-cube stream is (add_frame)
@@ -63,6 +65,7 @@ struct TraceWriter::Impl {
     // out's destructor removes an uncommitted temporary file
     ZSTD_freeCCtx(cctx);
     ZSTD_freeCCtx(voxel_cctx);
+    ZSTD_freeCCtx(subcube_cctx);
   }
 
   [[noreturn]] void fail(const std::string& place, const std::string& what) const { throw Error(path, place, what); }
@@ -99,18 +102,67 @@ struct TraceWriter::Impl {
     // Room for a larger next frame: a buffer that grows is new memory, every page of it faulted in again
     // (room never written costs nothing)
     if (into.capacity < bound + trailer_bound) into.get((bound + trailer_bound) + (bound + trailer_bound) / 2);
-    char* out = into.bytes.get();
-    size_t n = ZSTD_compressCCtx(context, out, bound, in.data(), in.size(), kZstdLevel);
+    const size_t n = ZSTD_compressCCtx(context, into.bytes.get(), bound, in.data(), in.size(), kZstdLevel);
     if (ZSTD_isError(n)) fail(place, std::string("zstd: ") + ZSTD_getErrorName(n));
-    if (trailer) {
-      const size_t m = ZSTD_compressCCtx(context, out + n + 8, trailer_bound - 8, trailer->data(), trailer->size(), kZstdLevel);
-      if (ZSTD_isError(m)) fail(place, std::string("zstd: ") + ZSTD_getErrorName(m));
-      unsigned char* skip = reinterpret_cast<unsigned char*>(out + n);
-      put_le(skip, kNeedSkippableMagic, 4);
-      put_le(skip + 4, m, 4);
-      n += 8 + m;
-    }
-    return n;
+    return trailer ? append_trailer(*trailer, context, into, n, place) : n;
+  }
+  // Appends `trailer` to the n payload bytes in `into` as FORMAT.md §5 lays out Need lists: a zstd
+  // skippable frame holding its zstd frame. Returns the payload's new size.
+  size_t append_trailer(const std::string& trailer, ZSTD_CCtx* context, Buffer& into, size_t n,
+                        const std::string& place) const {
+    if (trailer.size() > kMaxRawBytes) fail(place, "Need lists larger than 2 GiB");
+    const size_t bound = 8 + ZSTD_compressBound(trailer.size());
+    reserve_keeping(into, n, n + bound);
+    char* out = into.bytes.get();
+    const size_t m = ZSTD_compressCCtx(context, out + n + 8, bound - 8, trailer.data(), trailer.size(), kZstdLevel);
+    if (ZSTD_isError(m)) fail(place, std::string("zstd: ") + ZSTD_getErrorName(m));
+    unsigned char* skip = reinterpret_cast<unsigned char*>(out + n);
+    put_le(skip, kNeedSkippableMagic, 4);
+    put_le(skip + 4, m, 4);
+    return n + 8 + m;
+  }
+  // Room for `need` bytes in `into`, keeping its first `used` (with room for a larger next frame).
+  static void reserve_keeping(Buffer& into, size_t used, size_t need) {
+    if (into.capacity >= need) return;
+    Buffer bigger;
+    char* p = bigger.get(need + need / 2);
+    if (used) std::memcpy(p, into.bytes.get(), used);
+    std::swap(into, bigger);
+  }
+  // The frame's sub-cube stream, encoded and compressed as it is produced (encode_subcubes_streamed):
+  // no buffer holds the whole message (~170 MB for a 512^3 paper frame), only its zstd frame, which is
+  // small; the message is encode_subcubes's, its length pledged, so the frame carries its content size
+  // (FORMAT.md §1). Into subcube_compressed with subcube_cctx; returns the frame's size, *raw the
+  // message's.
+  size_t compress_streamed_subcubes(const FrameTrace& frame, uint64_t* raw, const std::string& place) {
+    ZSTD_CCtx* z = subcube_cctx;
+    ZSTD_CCtx_reset(z, ZSTD_reset_session_and_parameters);
+    ZSTD_CCtx_setParameter(z, ZSTD_c_compressionLevel, kZstdLevel);
+    const std::function<void(uint64_t)> begin = [&](uint64_t length) {
+      if (length > kMaxRawBytes) fail(place, "chunk larger than 2 GiB");
+      const size_t r = ZSTD_CCtx_setPledgedSrcSize(z, length);
+      if (ZSTD_isError(r)) fail(place, std::string("zstd: ") + ZSTD_getErrorName(r));
+    };
+    Buffer& into = subcube_compressed;
+    size_t used = 0;
+    auto run = [&](ZSTD_inBuffer& in, ZSTD_EndDirective mode) {
+      for (;;) {
+        reserve_keeping(into, used, used + ZSTD_CStreamOutSize());
+        ZSTD_outBuffer out{into.bytes.get(), into.capacity, used};
+        const size_t left = ZSTD_compressStream2(z, &out, &in, mode);
+        if (ZSTD_isError(left)) fail(place, std::string("zstd: ") + ZSTD_getErrorName(left));
+        used = out.pos;
+        if (mode == ZSTD_e_end ? left == 0 : in.pos == in.size) return;
+      }
+    };
+    const std::function<void(const char*, size_t)> sink = [&](const char* p, size_t n) {
+      ZSTD_inBuffer in{p, n, 0};
+      run(in, ZSTD_e_continue);
+    };
+    *raw = encode_subcubes_streamed(frame, begin, sink);
+    ZSTD_inBuffer none{nullptr, 0, 0};
+    run(none, ZSTD_e_end);
+    return used;
   }
   // Writes a compressed payload of n bytes (raw_size before compression) as the next chunk.
   void write_compressed_chunk(ChunkKind kind, uint32_t frame, const char* out, size_t n, size_t raw_size) {
@@ -156,7 +208,8 @@ TraceWriter::TraceWriter(std::string path, const pb::TraceHeader& header) : impl
     w.fail("header", "volume dimensions missing (dim_x, dim_y, dim_z must each be >= 2)");
   w.cctx = ZSTD_createCCtx();
   w.voxel_cctx = ZSTD_createCCtx();
-  if (!w.cctx || !w.voxel_cctx) throw std::bad_alloc();
+  w.subcube_cctx = ZSTD_createCCtx();
+  if (!w.cctx || !w.voxel_cctx || !w.subcube_cctx) throw std::bad_alloc();
   w.out = std::make_unique<OutputFile>(w.path, /*durable=*/true);
   unsigned char fh[kFileHeaderBytes];
   std::memcpy(fh, kFileMagic, 8);
@@ -226,6 +279,8 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
       if (f.valid()) f.wait();
     }
   } wait_for_need_job{need_summaries};
+  size_t subcube_payload = 0;      // bytes of the sub-cube stream's zstd frame in subcube_compressed
+  uint64_t subcube_raw_bytes = 0;  // of its message
   try {
     // A hash computed here from the frame itself needs no second computation to check it; one the caller
     // gave is checked against the frame (validate_frame_against).
@@ -240,8 +295,7 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
     // The sub-cube stream is encoded before the Need lists are waited for (its chunk comes after
     // FRAME_INFO, which carries their summary).
     if (frame.has_subcubes) {
-      reserve_room(w.subcube_raw, 6 * frame.touches.size() + 16 * frame.rows.size());
-      encode_subcubes(frame, w.subcube_raw);
+      subcube_payload = w.compress_streamed_subcubes(frame, &subcube_raw_bytes, chunk_place(w.next_ordinal + 1, w.frames));
     }
     if (need_summaries.valid()) {
       w.last_summaries = need_summaries.get();
@@ -300,7 +354,10 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
     }
     try {
       if (frame.has_subcubes) {
-        w.write_raw_chunk(w.subcube_raw, ChunkKind::kSubcube, w.frames, has_need ? &w.need_raw : nullptr);
+        const std::string chunk = chunk_place(w.next_ordinal, w.frames);
+        const size_t n = has_need ? w.append_trailer(w.need_raw, w.subcube_cctx, w.subcube_compressed, subcube_payload, chunk)
+                                  : subcube_payload;
+        w.write_compressed_chunk(ChunkKind::kSubcube, w.frames, w.subcube_compressed.bytes.get(), n, subcube_raw_bytes);
       }
     } catch (...) {
       if (voxel_payload.valid()) voxel_payload.wait();  // it uses w's buffers: never leave it running

@@ -4,11 +4,17 @@
 #include <google/protobuf/util/json_util.h>
 #include <gtest/gtest.h>
 
+#include <random>
 #include <thread>
 #include <utility>
 
+#include <zstd.h>
+
 #include "synthetic.h"
+#include "trace_builder.h"
+#include "trace_codec.h"
 #include "trace_info.h"
+#include "trace_wire.h"
 
 namespace volmem::test {
 namespace {
@@ -196,6 +202,70 @@ TEST(Container, StreamDecoderAcceptsAnyValidProtobufEncoding) {
   write_bytes(rewritten, raw.serialize());
   TraceReader r(rewritten);
   for (uint32_t f = 0; f < 2; ++f) expect_same_frame(make_frame(f, 15), r.read_frame(f, StreamSelection{true, true}));
+}
+
+// A frame of slices x rows x columns samples at random positions in the kDims volume: a row and
+// up to 8 first touches per sample, so its messages are large for a test (~1 MB at 16 x 40 x 64).
+FrameTrace scattered_frame(uint32_t frame, uint32_t slices, uint32_t rows, uint32_t columns) {
+  std::mt19937 rng(frame * 31u + 7u);
+  FrameBuilder b(frame, kDims, kEdge);
+  auto coordinate = [&](uint32_t dim) { return int64_t(rng() % uint32_t((dim - 1) * kFixedOne)); };
+  for (uint32_t s = 0; s < slices; ++s)
+    for (uint32_t v = 0; v < rows; ++v)
+      for (uint32_t c = 0; c < columns; ++c) b.add_sample(s, v, c, coordinate(kDims[0]), coordinate(kDims[1]), coordinate(kDims[2]));
+  return b.finish();
+}
+
+// The writer compresses each SUBCUBE message while it encodes it, so no buffer holds a frame's message
+// (trace_writer.cpp, encode_subcubes_streamed): what it stores must still decompress to the message
+// encode_subcubes builds, byte for byte, in one zstd frame that carries its content size (FORMAT.md §1),
+// also for frames whose message spans many of the encoder's 64 KiB buffers.
+TEST(Container, StreamedSubcubeChunkIsTheEncodedMessage) {
+  TempDir dir;
+  const std::string path = dir.file("streamed.trace");
+  std::vector<FrameTrace> frames = {make_frame(0, 4), scattered_frame(1, 16, 40, 64)};
+  {
+    TraceWriter w(path, make_header(2));
+    for (const FrameTrace& t : frames) w.add_frame(t, nullptr);
+    w.finish();
+  }
+  const std::string bytes = read_bytes(path);
+  RawTrace raw(bytes);
+  size_t largest = 0;
+  for (uint32_t f = 0; f < 2; ++f) {
+    const size_t sc = raw.find(ChunkKind::kSubcube, f);
+    std::string expected;
+    trace_detail::encode_subcubes(frames[f], expected);
+    EXPECT_EQ(raw.chunks[sc].raw, expected) << "frame " << f;
+    largest = std::max(largest, expected.size());
+    const std::string& stored = raw.chunks[sc].stored_as_read;
+    EXPECT_EQ(ZSTD_getFrameContentSize(stored.data(), stored.size()), expected.size());
+    EXPECT_EQ(ZSTD_findFrameCompressedSize(stored.data(), stored.size()), stored.size());  // one frame, no trailer
+  }
+  EXPECT_GT(largest, 4u * trace_detail::wire::StreamEncoder::kBufferBytes);
+  TraceReader r(path);
+  for (uint32_t f = 0; f < 2; ++f) expect_same_frame(frames[f], r.read_frame(f, StreamSelection{true, true}));
+}
+
+// encode_subcubes_streamed hands out encode_subcubes's bytes (in pieces) after the exact length.
+TEST(Container, StreamedEncodingIsTheEncoding) {
+  for (const FrameTrace& t : {make_frame(0, 9), scattered_frame(3, 8, 20, 64), FrameTrace{}}) {
+    std::string expected, got;
+    trace_detail::encode_subcubes(t, expected);
+    uint64_t announced = ~uint64_t{0};
+    size_t pieces = 0;
+    const uint64_t n = trace_detail::encode_subcubes_streamed(
+        t, [&](uint64_t length) { announced = length; },
+        [&](const char* p, size_t k) {
+          EXPECT_EQ(announced, expected.size());  // before the first byte
+          got.append(p, k);
+          ++pieces;
+        });
+    EXPECT_EQ(got, expected);
+    EXPECT_EQ(n, expected.size());
+    EXPECT_EQ(announced, expected.size());
+    EXPECT_GE(pieces, expected.size() / trace_detail::wire::StreamEncoder::kBufferBytes);
+  }
 }
 
 TEST(Container, SeekToFrameReadsOnlyThatFramesChunks) {

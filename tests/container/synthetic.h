@@ -155,6 +155,9 @@ struct RawTrace {
     uint8_t kind;
     uint32_t ordinal, frame;
     std::string raw;  // decompressed payload
+    // as read: serialize() writes an unchanged chunk's payload as it was stored (the writer may have
+    // compressed it otherwise than one-shot ZSTD_compress, e.g. the streamed SUBCUBE chunks)
+    std::string raw_as_read, stored_as_read;
   };
   std::string file_header;
   std::vector<Chunk> chunks;  // including the index chunk (last)
@@ -173,6 +176,8 @@ struct RawTrace {
       EXPECT_EQ(le(bytes, pos + 32, 8), XXH3_64bits(bytes.data() + pos + kChunkHeaderBytes, stored));
       c.raw.resize(raw);
       EXPECT_EQ(ZSTD_decompress(c.raw.data(), raw, bytes.data() + pos + kChunkHeaderBytes, stored), raw);
+      c.raw_as_read = c.raw;
+      c.stored_as_read = bytes.substr(pos + kChunkHeaderBytes, stored);
       chunks.push_back(c);
       pos += kChunkHeaderBytes + stored;
     }
@@ -198,7 +203,8 @@ struct RawTrace {
     chunks[i].raw = m.SerializeAsString();
   }
 
-  // Re-encodes every chunk with fresh checksums; the index entries are rebuilt (offsets, lengths)
+  // Re-encodes every changed chunk (one-shot zstd) with fresh checksums, an unchanged one as it was
+  // stored (its trailer, e.g. a SUBCUBE chunk's Need lists, included); the index entries are rebuilt (offsets, lengths)
   // unless keep_index is set, in which case the index payload is written as stored in chunks.back().
   std::string serialize(bool keep_index = false) const {
     std::string out = file_header;
@@ -209,8 +215,13 @@ struct RawTrace {
       const bool is_index = c.kind == uint8_t(ChunkKind::kIndex);
       std::string raw = c.raw;
       if (is_index && !keep_index) raw = index.SerializeAsString();
-      std::string stored(ZSTD_compressBound(raw.size()), '\0');
-      stored.resize(ZSTD_compress(stored.data(), stored.size(), raw.data(), raw.size(), 3));
+      std::string stored;
+      if (raw == c.raw_as_read) {
+        stored = c.stored_as_read;
+      } else {
+        stored.resize(ZSTD_compressBound(raw.size()));
+        stored.resize(ZSTD_compress(stored.data(), stored.size(), raw.data(), raw.size(), 3));
+      }
       if (!is_index && !keep_index && int(i) < index.chunks_size()) {
         index.mutable_chunks(int(i))->set_offset(out.size());
         index.mutable_chunks(int(i))->set_stored_bytes(stored.size());
