@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <mutex>
 #include <vector>
 
 #include "models.h"
@@ -329,7 +330,11 @@ class AffineScan {
   // computing it once per ib changes no bit (-ffp-contract=off); the scan's fields are held in locals
   // (per column they were reloaded after every push_back, whose stores the compiler cannot tell apart
   // from them). counts: one increment per decision (GeometricScanCounts, models.h).
-  void columns(uint32_t ib, uint32_t ic_lo, uint32_t ic_hi, std::vector<Keyed>& found, GeometricScanCounts& counts) const {
+  // kKeys false (parallel projection with a RankOrder): the sub-cubes' keys are not computed, each
+  // listed id goes to mark(id) instead (an unsure column still goes to exact_column, into found).
+  template <bool kKeys = true, class Mark = void (*)(uint64_t)>
+  void columns(uint32_t ib, uint32_t ic_lo, uint32_t ic_hi, std::vector<Keyed>& found, GeometricScanCounts& counts,
+               Mark mark = nullptr) const {
     const double n = s_.n, pb = ib * n;
     const double U_b = U_.q0 + U_.qb * pb, V_b = V_.q0 + V_.qb * pb, A_b = pa_.q0 + pa_.qb * pb;
     const double Uc = U_.qc, Vc = V_.qc, Ac = pa_.qc;
@@ -373,6 +378,10 @@ class AffineScan {
       idx[s_.c] = ic;
       idx[a] = 0;
       const uint64_t id_bc = subcube_id(grid_, idx);
+      if constexpr (!kKeys) {
+        for (int64_t ia = s_lo; ia <= s_hi; ++ia) mark(id_bc + uint64_t(ia) * stride[a]);
+        continue;
+      }
       for (int64_t ia = s_lo; ia <= s_hi; ++ia) {
         const double row = row_bc + row_a * double(ia), col = col_bc + col_a * double(ia);
         if (!(std::fabs(row) < 1e14) || !(std::fabs(col) < 1e14) || near_integer(row, key_tol) ||
@@ -420,6 +429,79 @@ struct ScanScratch {
   std::vector<uint64_t> packed;
   std::vector<uint32_t> start, next;
 };
+
+// Parallel projection: a sub-cube's centre key (row, col) is that of centre_key(), which depends on the
+// frame's geometry but not on the slice (scale = 1, the eye, u, v and the image are the frame's), so the
+// (row, col, id) order of every slice's list is one order of all sub-cubes. RankOrder holds it, built
+// once per frame (one centre_key per sub-cube and one sort); a slice's list is then its sub-cubes
+// marked in a bitset over their ranks and read back in rank order: no key and no sort per slice. The
+// same list, bit for bit, as the keyed scan (tests/replay/replay_test.cpp,
+// RestrictedScanEqualsTheWholeGridScan compares the prefetcher's lists with the whole-grid scan).
+struct RankOrder {
+  std::vector<uint32_t> rank;   // by sub-cube id
+  std::vector<uint32_t> id_of;  // by rank
+};
+// Up to 2^24 sub-cubes (1024^3 voxels at n = 4): two 64 MiB tables at most; larger grids keep the
+// keyed scan.
+constexpr uint64_t kRankOrderMaxSubcubes = uint64_t{1} << 24;
+
+void build_rank_order(const GridInfo& grid, const pb::SliceGeometry& geometry, RankOrder* r) {
+  const Scan s = scan_setup(grid, geometry, 0, 0, geometry.grid_height());
+  std::vector<Keyed> all;
+  all.reserve(grid.subcube_count());
+  uint32_t idx[3];
+  for (idx[2] = 0; idx[2] < grid.grid[2]; ++idx[2])
+    for (idx[1] = 0; idx[1] < grid.grid[1]; ++idx[1])
+      for (idx[0] = 0; idx[0] < grid.grid[0]; ++idx[0]) all.push_back(centre_key(grid, s, idx));
+  ScanScratch scratch;
+  std::vector<uint64_t> ids;
+  append_sorted_ids(all, scratch.sorted, scratch.packed, scratch.start, scratch.next, &ids);
+  r->rank.resize(ids.size());
+  r->id_of.resize(ids.size());
+  for (size_t k = 0; k < ids.size(); ++k) {
+    r->rank[ids[k]] = uint32_t(k);
+    r->id_of[k] = uint32_t(ids[k]);
+  }
+}
+
+// scan_need's restricted scan for a parallel view, ordered through `order` (RankOrder).
+void scan_need_ranked(const GridInfo& grid, const pb::SliceGeometry& geometry, const RankOrder& order,
+                      uint32_t slice, uint32_t v_begin, uint32_t v_end, std::vector<uint64_t>* out) {
+  if (v_begin >= v_end) return;
+  const Scan s = scan_setup(grid, geometry, slice, v_begin, v_end);
+  thread_local ScanScratch scratch;
+  thread_local std::vector<uint64_t> bits;  // all clear between calls
+  const size_t words = (order.id_of.size() + 63) / 64;
+  if (bits.size() < words) bits.assign(words, 0);
+  uint64_t* const b = bits.data();
+  const uint32_t* const rank = order.rank.data();
+  uint32_t lo = UINT32_MAX, hi = 0;
+  auto mark = [b, rank, &lo, &hi](uint64_t id) {
+    const uint32_t r = rank[id];
+    b[r >> 6] |= uint64_t{1} << (r & 63);
+    lo = std::min(lo, r), hi = std::max(hi, r);
+  };
+  std::vector<Keyed>& found = scratch.found;
+  found.clear();
+  GeometricScanCounts counts;
+  const ColumnRange cols = column_range(grid, s.P, s.d, s.scale, s.b, s.c, {s.u_lo - s.slack, s.u_hi + s.slack},
+                                        {s.v_lo - s.slack, s.v_hi + s.slack});
+  const AffineScan fast(grid, s);
+  for (uint32_t ib = cols.lo[0]; ib < cols.hi[0]; ++ib) {
+    if (fast.usable()) {
+      fast.columns<false>(ib, cols.lo[1], cols.hi[1], found, counts, mark);
+      continue;
+    }
+    for (uint32_t ic = cols.lo[1]; ic < cols.hi[1]; ++ic) exact_column(grid, s, ib, ic, found);
+  }
+  for (const Keyed& k : found) mark(k.id);
+  if (lo > hi) return;
+  const uint32_t* const id_of = order.id_of.data();
+  for (uint32_t w = lo >> 6; w <= hi >> 6; ++w) {
+    for (uint64_t x = b[w]; x != 0; x &= x - 1) out->push_back(id_of[uint64_t(w) * 64 + uint32_t(std::countr_zero(x))]);
+    b[w] = 0;
+  }
+}
 
 // whole_grid: the definition over every column (the plain form); otherwise only the columns near the
 // rectangle (column_range), each by AffineScan — the same list, bit for bit. Appends it to *out.
@@ -481,10 +563,15 @@ std::vector<uint64_t> geometric_need_whole_grid(const GridInfo& grid, const pb::
 namespace {
 class GeometricPrefetcher final : public IPrefetcher {
  public:
-  GeometricPrefetcher(const GridInfo& grid, const pb::SliceGeometry& g) : grid_(grid), geometry_(g) {
+  GeometricPrefetcher(const GridInfo& grid, const pb::SliceGeometry& g)
+      : grid_(grid), geometry_(g), ranked_(!g.perspective() && grid.subcube_count() <= kRankOrderMaxSubcubes) {
     plane_from(g);  // fail early on incomplete geometry
   }
   void need(const FrameTrace&, const WorkUnit& u, std::vector<uint64_t>* out) override {
+    if (ranked_) {  // built on the first call (possibly on either of two threads)
+      std::call_once(order_once_, [this] { build_rank_order(grid_, geometry_, &order_); });
+      return scan_need_ranked(grid_, geometry_, order_, u.slice, u.v_begin, u.v_end, out);
+    }
     GeometricScanCounts unused;
     scan_need(grid_, geometry_, u.slice, u.v_begin, u.v_end, false, unused, out);  // appended, no copy
   }
@@ -492,6 +579,9 @@ class GeometricPrefetcher final : public IPrefetcher {
  private:
   GridInfo grid_;
   pb::SliceGeometry geometry_;
+  bool ranked_;
+  std::once_flag order_once_;
+  RankOrder order_;
 };
 }  // namespace
 

@@ -451,6 +451,10 @@ TEST(ReplayGeometric, RestrictedScanEqualsTheWholeGridScan) {
     geo.set_parallel_half_width(15 + cam % 11);
     geo.set_first_slice_depth(inside ? 0.5 : radius - 35);
     geo.set_slice_spacing(1);
+    // the prefetcher itself: in parallel projection it orders each list through the frame's rank
+    // order of all sub-cubes (RankOrder) instead of the keyed scan's per-list sort
+    const std::unique_ptr<replay::IPrefetcher> prefetcher = replay::make_prefetch_geometric(g, geo);
+    const FrameTrace no_frame;
     for (uint32_t slice = 0; slice < 70; slice += 3) {
       for (uint32_t seg : {0u, 8u}) {
         const uint32_t H = geo.grid_height();
@@ -459,6 +463,13 @@ TEST(ReplayGeometric, RestrictedScanEqualsTheWholeGridScan) {
           const std::vector<uint64_t> fast = replay::geometric_need(g, geo, slice, v0, v1);
           const std::vector<uint64_t> whole = replay::geometric_need_whole_grid(g, geo, slice, v0, v1);
           ASSERT_EQ(fast, whole) << "camera " << cam << " slice " << slice << " rows " << v0 << ".." << v1;
+          replay::WorkUnit unit;
+          unit.slice = slice, unit.v_begin = v0, unit.v_end = v1;
+          std::vector<uint64_t> listed{12345};  // need() appends
+          prefetcher->need(no_frame, unit, &listed);
+          ASSERT_EQ(listed.front(), 12345u);
+          listed.erase(listed.begin());
+          ASSERT_EQ(listed, whole) << "prefetcher, camera " << cam << " slice " << slice << " rows " << v0 << ".." << v1;
           ++compared;
           restricted_total += fast.size();
           cut += fast.empty();
