@@ -323,6 +323,18 @@ class AffineScan {
   }
   bool usable() const { return usable_; }
 
+  // The centre key of sub-cube (ia, ib, ic) (indices along the scan's axes a, b, c) from the affine
+  // values, as columns() takes it; false when a floor is too close to call (then centre_key decides).
+  bool key(uint32_t ia, uint32_t ib, uint32_t ic, int64_t* row, int64_t* col) const {
+    const double r = row0_ + row_[1] * ib + row_[2] * ic + row_[0] * double(ia);
+    const double c = col0_ + col_[1] * ib + col_[2] * ic + col_[0] * double(ia);
+    if (!(std::fabs(r) < 1e14) || !(std::fabs(c) < 1e14) || near_integer(r, key_tol_) || near_integer(c, key_tol_))
+      return false;
+    *row = int64_t(floor_of(r));
+    *col = int64_t(floor_of(c));
+    return true;
+  }
+
   // Columns (ib, ic), ic in [ic_lo, ic_hi): per column the overlap test and the a-range from the
   // affine values (a clear miss is rejected, an unsure decision goes to exact_column), then per
   // sub-cube of the range its centre's row and column (an unsure floor goes to centre_key). Each
@@ -348,16 +360,58 @@ class AffineScan {
     const double row_c = row_[2], col_c = col_[2], row_a = row_[0], col_a = col_[0];
     const uint64_t stride[3] = {1, uint64_t(grid_.grid[0]), uint64_t(grid_.grid[0]) * grid_.grid[1]};
     uint64_t aff = 0, exact = 0, k_aff = 0, k_exact = 0;
-    for (uint32_t ic = ic_lo; ic < ic_hi; ++ic) {
+    // The overlap test's four margins of column ic, as the loop computes them.
+    auto margins = [&](uint32_t ic, double* t) {
       const double pc = ic * n;
       const double U = U_b + Uc * pc, V = V_b + Vc * pc;
       const double umin = U + u0, umax = U + u1, vmin = V + v0, vmax = V + v1;
-      const double t[4] = {umax - t0, t1 - umin, vmax - t2, t3 - vmin};
-      bool out = false, unsure = false;
-      for (double x : t) out |= x < -uv_tol, unsure |= std::fabs(x) <= uv_tol;
-      if (out) {
-        ++aff;
-        continue;
+      t[0] = umax - t0, t[1] = t1 - umin, t[2] = vmax - t2, t[3] = t3 - vmin;
+    };
+    // [in_lo, in_hi): columns whose margins all clear 2 uv_tol, so that the test below finds each of them
+    // neither out nor unsure: each margin is affine in ic, so the bound holds between two columns where
+    // the computed margins hold it (rounding is ~1e-6 of uv_tol); the ends are found from the margins'
+    // slopes, shrunk by one column, and checked.
+    uint32_t in_lo = ic_lo, in_hi = ic_lo;
+    if (ic_lo < ic_hi) {
+      double t_lo[4], t_hi[4];
+      margins(ic_lo, t_lo);
+      margins(ic_hi - 1, t_hi);
+      double lo = ic_lo, hi = double(ic_hi) - 1;  // candidate closed range
+      for (int k = 0; k < 4 && lo <= hi; ++k) {
+        const double slope = ic_hi - 1 > ic_lo ? (t_hi[k] - t_lo[k]) / (double(ic_hi - 1) - ic_lo) : 0;
+        const double need = 2 * uv_tol;
+        if (slope > 0) {
+          lo = std::max(lo, std::ceil(ic_lo + (need - t_lo[k]) / slope) + 1);
+        } else if (slope < 0) {
+          hi = std::min(hi, std::floor(ic_lo + (need - t_lo[k]) / slope) - 1);
+        } else if (!(t_lo[k] >= need)) {
+          hi = lo - 1;
+        }
+      }
+      if (std::isfinite(lo) && std::isfinite(hi) && lo <= hi) {
+        const uint32_t a_end = uint32_t(lo), b_end = uint32_t(hi);
+        double ta[4], tb[4];
+        margins(a_end, ta);
+        margins(b_end, tb);
+        bool ok = true;
+        for (int k = 0; k < 4; ++k)
+          ok &= ta[k] >= 2 * uv_tol && tb[k] >= 2 * uv_tol && std::isfinite(ta[k]) && std::isfinite(tb[k]);
+        if (ok) in_lo = a_end, in_hi = b_end + 1;
+      }
+    }
+    const uint64_t id_b = uint64_t(ib) * stride[s_.b], stride_c = stride[s_.c];
+    for (uint32_t ic = ic_lo; ic < ic_hi; ++ic) {
+      const double pc = ic * n;
+      bool unsure = false;
+      if (ic - in_lo >= in_hi - in_lo) {  // outside [in_lo, in_hi): the test
+        double t[4];
+        margins(ic, t);
+        bool out = false;
+        for (double x : t) out |= x < -uv_tol, unsure |= std::fabs(x) <= uv_tol;
+        if (out) {
+          ++aff;
+          continue;
+        }
       }
       const double A = A_b + Ac * pc;
       const double lo_arg = A + a0 - eps, hi_arg = A + a1 + eps;
@@ -372,16 +426,15 @@ class AffineScan {
       if (vox_hi < 0 || vox_lo > limit) continue;
       const int64_t s_lo = int64_t(std::max(0.0, vox_lo) / n);
       const int64_t s_hi = std::min<int64_t>(int64_t(std::min(limit, vox_hi) / n), last_a);
-      const double row_bc = row_b + row_c * ic, col_bc = col_b + col_c * ic;
-      uint32_t idx[3];
-      idx[s_.b] = ib;
-      idx[s_.c] = ic;
-      idx[a] = 0;
-      const uint64_t id_bc = subcube_id(grid_, idx);
+      const uint64_t id_bc = id_b + ic * stride_c;  // subcube_id of (ib, ic, ia = 0)
       if constexpr (!kKeys) {
         for (int64_t ia = s_lo; ia <= s_hi; ++ia) mark(id_bc + uint64_t(ia) * stride[a]);
         continue;
       }
+      const double row_bc = row_b + row_c * ic, col_bc = col_b + col_c * ic;
+      uint32_t idx[3];
+      idx[s_.b] = ib;
+      idx[s_.c] = ic;
       for (int64_t ia = s_lo; ia <= s_hi; ++ia) {
         const double row = row_bc + row_a * double(ia), col = col_bc + col_a * double(ia);
         if (!(std::fabs(row) < 1e14) || !(std::fabs(col) < 1e14) || near_integer(row, key_tol) ||
@@ -447,21 +500,54 @@ constexpr uint64_t kRankOrderMaxSubcubes = uint64_t{1} << 24;
 
 void build_rank_order(const GridInfo& grid, const pb::SliceGeometry& geometry, RankOrder* r) {
   const Scan s = scan_setup(grid, geometry, 0, 0, geometry.grid_height());
-  std::vector<Keyed> all;
-  all.reserve(grid.subcube_count());
-  uint32_t idx[3];
-  for (idx[2] = 0; idx[2] < grid.grid[2]; ++idx[2])
-    for (idx[1] = 0; idx[1] < grid.grid[1]; ++idx[1])
-      for (idx[0] = 0; idx[0] < grid.grid[0]; ++idx[0]) all.push_back(centre_key(grid, s, idx));
-  ScanScratch scratch;
-  std::vector<uint64_t> ids;
-  append_sorted_ids(all, scratch.sorted, scratch.packed, scratch.start, scratch.next, &ids);
-  r->rank.resize(ids.size());
-  r->id_of.resize(ids.size());
-  for (size_t k = 0; k < ids.size(); ++k) {
-    r->rank[ids[k]] = uint32_t(k);
-    r->id_of[k] = uint32_t(ids[k]);
+  const AffineScan fast(grid, s);
+  const size_t count = size_t(grid.subcube_count());
+  // every sub-cube's key, by id (the affine value where its floors are clear, else the definition)
+  std::vector<int64_t> rows(count), cols(count);
+  int64_t row_lo = INT64_MAX, row_hi = INT64_MIN, col_lo = INT64_MAX, col_hi = INT64_MIN;
+  {
+    uint32_t idx[3];
+    size_t id = 0;
+    for (idx[2] = 0; idx[2] < grid.grid[2]; ++idx[2])
+      for (idx[1] = 0; idx[1] < grid.grid[1]; ++idx[1])
+        for (idx[0] = 0; idx[0] < grid.grid[0]; ++idx[0], ++id) {
+          int64_t row, col;
+          if (!fast.usable() || !fast.key(idx[s.a], idx[s.b], idx[s.c], &row, &col)) {
+            const Keyed k = centre_key(grid, s, idx);
+            row = k.row, col = k.col;
+          }
+          rows[id] = row, cols[id] = col;
+          row_lo = std::min(row_lo, row), row_hi = std::max(row_hi, row);
+          col_lo = std::min(col_lo, col), col_hi = std::max(col_hi, col);
+        }
   }
+  r->rank.resize(count);
+  r->id_of.resize(count);
+  if (count == 0) return;
+  const uint64_t spread_limit = 4 * uint64_t(count) + 1024;
+  if (uint64_t(row_hi - row_lo) >= spread_limit || uint64_t(col_hi - col_lo) >= spread_limit) {
+    // far-spread keys (extreme geometry): the keyed scan's sort
+    std::vector<Keyed> all(count);
+    for (size_t id = 0; id < count; ++id) all[id] = {rows[id], cols[id], id};
+    ScanScratch scratch;
+    std::vector<uint64_t> ids;
+    append_sorted_ids(all, scratch.sorted, scratch.packed, scratch.start, scratch.next, &ids);
+    for (size_t k = 0; k < count; ++k) r->id_of[k] = uint32_t(ids[k]);
+  } else {
+    // (row, col, id) order by two stable counting sorts of the ids in increasing order: by column,
+    // then by row
+    std::vector<uint32_t> by_col(count), pos(size_t(std::max(row_hi - row_lo, col_hi - col_lo)) + 2);
+    std::fill(pos.begin(), pos.begin() + (col_hi - col_lo) + 2, 0);
+    for (size_t id = 0; id < count; ++id) ++pos[size_t(cols[id] - col_lo) + 1];
+    for (size_t k = 1; k < size_t(col_hi - col_lo) + 2; ++k) pos[k] += pos[k - 1];
+    for (size_t id = 0; id < count; ++id) by_col[pos[size_t(cols[id] - col_lo)]++] = uint32_t(id);
+    std::fill(pos.begin(), pos.begin() + (row_hi - row_lo) + 2, 0);
+    for (size_t id = 0; id < count; ++id) ++pos[size_t(rows[id] - row_lo) + 1];
+    for (size_t k = 1; k < size_t(row_hi - row_lo) + 2; ++k) pos[k] += pos[k - 1];
+    uint32_t* const id_of = r->id_of.data();
+    for (uint32_t id : by_col) id_of[pos[size_t(rows[id] - row_lo)]++] = id;
+  }
+  for (size_t k = 0; k < count; ++k) r->rank[r->id_of[k]] = uint32_t(k);
 }
 
 // scan_need's restricted scan for a parallel view, ordered through `order` (RankOrder).
@@ -476,10 +562,12 @@ void scan_need_ranked(const GridInfo& grid, const pb::SliceGeometry& geometry, c
   uint64_t* const b = bits.data();
   const uint32_t* const rank = order.rank.data();
   uint32_t lo = UINT32_MAX, hi = 0;
-  auto mark = [b, rank, &lo, &hi](uint64_t id) {
+  size_t marked = 0;  // each sub-cube is met once (one column, one ia)
+  auto mark = [b, rank, &lo, &hi, &marked](uint64_t id) {
     const uint32_t r = rank[id];
     b[r >> 6] |= uint64_t{1} << (r & 63);
     lo = std::min(lo, r), hi = std::max(hi, r);
+    ++marked;
   };
   std::vector<Keyed>& found = scratch.found;
   found.clear();
@@ -497,10 +585,14 @@ void scan_need_ranked(const GridInfo& grid, const pb::SliceGeometry& geometry, c
   for (const Keyed& k : found) mark(k.id);
   if (lo > hi) return;
   const uint32_t* const id_of = order.id_of.data();
+  const size_t at = out->size();
+  out->resize(at + marked);
+  uint64_t* o = out->data() + at;
   for (uint32_t w = lo >> 6; w <= hi >> 6; ++w) {
-    for (uint64_t x = b[w]; x != 0; x &= x - 1) out->push_back(id_of[uint64_t(w) * 64 + uint32_t(std::countr_zero(x))]);
+    for (uint64_t x = b[w]; x != 0; x &= x - 1) *o++ = id_of[uint64_t(w) * 64 + uint32_t(std::countr_zero(x))];
     b[w] = 0;
   }
+  if (o != out->data() + out->size()) throw Error("", "geometric prefetch", "a sub-cube was listed twice");
 }
 
 // whole_grid: the definition over every column (the plain form); otherwise only the columns near the
