@@ -558,6 +558,61 @@ TEST(ReplayGeometric, TheAffinePathTakesMostDecisions) {
   }
 }
 
+// The geometric prefetcher orders a parallel view's lists through one rank order of all sub-cubes per
+// frame (prefetch_geometric.cpp, RankOrder). Its lists must be the scan's, also where a column is too
+// close to a decision's threshold for the affine values and goes to the definition (exact_column):
+// here an axis-aligned parallel view whose slice planes lie 1e-3 voxel past integer positions (the
+// scan's footprint epsilon), so that every column's a-range floor is too close to call (the test
+// fails if those columns are left out of the ranked lists); and a view tilted by 45 degrees, whose
+// slices cross several sub-cubes per column.
+TEST(ReplayGeometric, RankedParallelListsEqualTheScanAtExactColumns) {
+  replay::GridInfo g;
+  g.n = 4;
+  g.dims[0] = 40, g.dims[1] = 36, g.dims[2] = 44;
+  for (int a = 0; a < 3; ++a) g.grid[a] = (g.dims[a] + g.n - 1) / g.n;
+  struct View {
+    double dir[3], u[3], v[3], depth;
+  };
+  const double s = std::sqrt(0.5);
+  const View views[] = {{{0, 0, 1}, {1, 0, 0}, {0, 1, 0}, 50.001}, {{0, s, s}, {1, 0, 0}, {0, s, -s}, 50.001}};
+  const FrameTrace no_frame;
+  for (const View& view : views) {
+    pb::SliceGeometry geo;
+    for (int i = 0; i < 3; ++i) {
+      geo.add_eye(20 + 0 * i - 50 * view.dir[i]);
+      geo.add_view_dir(view.dir[i]);
+      geo.add_u_axis(view.u[i]);
+      geo.add_v_axis(view.v[i]);
+    }
+    geo.set_grid_width(48);
+    geo.set_grid_height(48);
+    geo.set_perspective(false);
+    geo.set_parallel_half_width(24);
+    geo.set_first_slice_depth(view.depth);
+    geo.set_slice_spacing(1);
+    const std::unique_ptr<replay::IPrefetcher> prefetcher = replay::make_prefetch_geometric(g, geo);
+    replay::GeometricScanCounts counts;
+    uint64_t listed = 0;
+    for (uint32_t slice = 0; slice < 60; ++slice) {
+      for (uint32_t seg : {0u, 8u}) {
+        for (uint32_t v0 = 0; v0 < 48; v0 += seg ? seg : 48) {
+          const uint32_t v1 = seg ? std::min(48u, v0 + seg) : 48;
+          const std::vector<uint64_t> scan = replay::geometric_need(g, geo, slice, v0, v1, &counts);
+          ASSERT_EQ(scan, replay::geometric_need_whole_grid(g, geo, slice, v0, v1)) << "slice " << slice;
+          replay::WorkUnit unit;
+          unit.slice = slice, unit.v_begin = v0, unit.v_end = v1;
+          std::vector<uint64_t> ranked;
+          prefetcher->need(no_frame, unit, &ranked);
+          ASSERT_EQ(ranked, scan) << "view " << (&view - views) << " slice " << slice << " rows " << v0 << ".." << v1;
+          listed += ranked.size();
+        }
+      }
+    }
+    if (&view == views) EXPECT_GT(counts.columns_exact, 100u) << "columns must reach the definition";
+    EXPECT_GT(listed, 1000u);
+  }
+}
+
 }  // namespace
 }  // namespace volmem
 
