@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <memory>
 #include <mutex>
 #include <vector>
 
@@ -323,15 +324,17 @@ class AffineScan {
   }
   bool usable() const { return usable_; }
 
-  // The centre key of sub-cube (ia, ib, ic) (indices along the scan's axes a, b, c) from the affine
-  // values, as columns() takes it; false when a floor is too close to call (then centre_key decides).
-  bool key(uint32_t ia, uint32_t ib, uint32_t ic, int64_t* row, int64_t* col) const {
-    const double r = row0_ + row_[1] * ib + row_[2] * ic + row_[0] * double(ia);
-    const double c = col0_ + col_[1] * ib + col_[2] * ic + col_[0] * double(ia);
-    if (!(std::fabs(r) < 1e14) || !(std::fabs(c) < 1e14) || near_integer(r, key_tol_) || near_integer(c, key_tol_))
-      return false;
-    *row = int64_t(floor_of(r));
-    *col = int64_t(floor_of(c));
+  // The centre's row and column as affine functions of the grid indices (x, y, z), for the rank order:
+  // row = row0 + sum_g row_per[g] idx[g], likewise col; key_tol as columns() uses it.
+  void key_form(double* row0, double* col0, double (&row_per)[3], double (&col_per)[3], double* key_tol) const {
+    *row0 = row0_, *col0 = col0_, *key_tol = key_tol_;
+    const int axes[3] = {s_.a, s_.b, s_.c};
+    for (int k = 0; k < 3; ++k) row_per[axes[k]] = row_[k], col_per[axes[k]] = col_[k];
+  }
+  // The floor of a key value when it is clear (true), as columns() takes it.
+  static bool clear_floor(double x, double tol, int64_t* out) {
+    if (!(std::fabs(x) < 1e14) || near_integer(x, tol)) return false;
+    *out = int64_t(floor_of(x));
     return true;
   }
 
@@ -491,8 +494,9 @@ struct ScanScratch {
 // same list, bit for bit, as the keyed scan (tests/replay/replay_test.cpp,
 // RestrictedScanEqualsTheWholeGridScan compares the prefetcher's lists with the whole-grid scan).
 struct RankOrder {
-  std::vector<uint32_t> rank;   // by sub-cube id
-  std::vector<uint32_t> id_of;  // by rank
+  size_t count = 0;
+  std::unique_ptr<uint32_t[]> rank;   // by sub-cube id
+  std::unique_ptr<uint32_t[]> id_of;  // by rank
 };
 // Up to 2^24 sub-cubes (1024^3 voxels at n = 4): two 64 MiB tables at most; larger grids keep the
 // keyed scan.
@@ -502,17 +506,26 @@ void build_rank_order(const GridInfo& grid, const pb::SliceGeometry& geometry, R
   const Scan s = scan_setup(grid, geometry, 0, 0, geometry.grid_height());
   const AffineScan fast(grid, s);
   const size_t count = size_t(grid.subcube_count());
-  // every sub-cube's key, by id (the affine value where its floors are clear, else the definition)
-  std::vector<int64_t> rows(count), cols(count);
+  // Every sub-cube's key, by id: the affine value where its floor is clear (as columns() decides it;
+  // evaluated as a sum of per-axis terms, which differs from columns()'s sum by rounding far below the
+  // tolerance), else the definition. The arrays are filled completely: not value-initialised.
+  std::unique_ptr<int64_t[]> rows(new int64_t[count]), cols(new int64_t[count]);
   int64_t row_lo = INT64_MAX, row_hi = INT64_MIN, col_lo = INT64_MAX, col_hi = INT64_MIN;
   {
+    double row0 = 0, col0 = 0, row_per[3] = {0, 0, 0}, col_per[3] = {0, 0, 0}, tol = 0;
+    fast.key_form(&row0, &col0, row_per, col_per, &tol);
+    std::vector<double> row_x(grid.grid[0]), col_x(grid.grid[0]);
+    for (uint32_t x = 0; x < grid.grid[0]; ++x) row_x[x] = row_per[0] * double(x), col_x[x] = col_per[0] * double(x);
     uint32_t idx[3];
     size_t id = 0;
     for (idx[2] = 0; idx[2] < grid.grid[2]; ++idx[2])
-      for (idx[1] = 0; idx[1] < grid.grid[1]; ++idx[1])
+      for (idx[1] = 0; idx[1] < grid.grid[1]; ++idx[1]) {
+        const double row_yz = row0 + row_per[1] * double(idx[1]) + row_per[2] * double(idx[2]);
+        const double col_yz = col0 + col_per[1] * double(idx[1]) + col_per[2] * double(idx[2]);
         for (idx[0] = 0; idx[0] < grid.grid[0]; ++idx[0], ++id) {
           int64_t row, col;
-          if (!fast.usable() || !fast.key(idx[s.a], idx[s.b], idx[s.c], &row, &col)) {
+          if (!fast.usable() || !AffineScan::clear_floor(row_yz + row_x[idx[0]], tol, &row) ||
+              !AffineScan::clear_floor(col_yz + col_x[idx[0]], tol, &col)) {
             const Keyed k = centre_key(grid, s, idx);
             row = k.row, col = k.col;
           }
@@ -520,10 +533,13 @@ void build_rank_order(const GridInfo& grid, const pb::SliceGeometry& geometry, R
           row_lo = std::min(row_lo, row), row_hi = std::max(row_hi, row);
           col_lo = std::min(col_lo, col), col_hi = std::max(col_hi, col);
         }
+      }
   }
-  r->rank.resize(count);
-  r->id_of.resize(count);
+  r->count = count;
+  r->rank.reset(new uint32_t[count]);
+  r->id_of.reset(new uint32_t[count]);
   if (count == 0) return;
+  uint32_t* const id_of = r->id_of.get();
   const uint64_t spread_limit = 4 * uint64_t(count) + 1024;
   if (uint64_t(row_hi - row_lo) >= spread_limit || uint64_t(col_hi - col_lo) >= spread_limit) {
     // far-spread keys (extreme geometry): the keyed scan's sort
@@ -532,11 +548,12 @@ void build_rank_order(const GridInfo& grid, const pb::SliceGeometry& geometry, R
     ScanScratch scratch;
     std::vector<uint64_t> ids;
     append_sorted_ids(all, scratch.sorted, scratch.packed, scratch.start, scratch.next, &ids);
-    for (size_t k = 0; k < count; ++k) r->id_of[k] = uint32_t(ids[k]);
+    for (size_t k = 0; k < count; ++k) id_of[k] = uint32_t(ids[k]);
   } else {
     // (row, col, id) order by two stable counting sorts of the ids in increasing order: by column,
     // then by row
-    std::vector<uint32_t> by_col(count), pos(size_t(std::max(row_hi - row_lo, col_hi - col_lo)) + 2);
+    std::unique_ptr<uint32_t[]> by_col(new uint32_t[count]);
+    std::vector<uint32_t> pos(size_t(std::max(row_hi - row_lo, col_hi - col_lo)) + 2);
     std::fill(pos.begin(), pos.begin() + (col_hi - col_lo) + 2, 0);
     for (size_t id = 0; id < count; ++id) ++pos[size_t(cols[id] - col_lo) + 1];
     for (size_t k = 1; k < size_t(col_hi - col_lo) + 2; ++k) pos[k] += pos[k - 1];
@@ -544,10 +561,13 @@ void build_rank_order(const GridInfo& grid, const pb::SliceGeometry& geometry, R
     std::fill(pos.begin(), pos.begin() + (row_hi - row_lo) + 2, 0);
     for (size_t id = 0; id < count; ++id) ++pos[size_t(rows[id] - row_lo) + 1];
     for (size_t k = 1; k < size_t(row_hi - row_lo) + 2; ++k) pos[k] += pos[k - 1];
-    uint32_t* const id_of = r->id_of.data();
-    for (uint32_t id : by_col) id_of[pos[size_t(rows[id] - row_lo)]++] = id;
+    for (size_t k = 0; k < count; ++k) {
+      const uint32_t id = by_col[k];
+      id_of[pos[size_t(rows[id] - row_lo)]++] = id;
+    }
   }
-  for (size_t k = 0; k < count; ++k) r->rank[r->id_of[k]] = uint32_t(k);
+  uint32_t* const rank = r->rank.get();
+  for (size_t k = 0; k < count; ++k) rank[id_of[k]] = uint32_t(k);
 }
 
 // scan_need's restricted scan for a parallel view, ordered through `order` (RankOrder).
@@ -557,10 +577,10 @@ void scan_need_ranked(const GridInfo& grid, const pb::SliceGeometry& geometry, c
   const Scan s = scan_setup(grid, geometry, slice, v_begin, v_end);
   thread_local ScanScratch scratch;
   thread_local std::vector<uint64_t> bits;  // all clear between calls
-  const size_t words = (order.id_of.size() + 63) / 64;
+  const size_t words = (order.count + 63) / 64;
   if (bits.size() < words) bits.assign(words, 0);
   uint64_t* const b = bits.data();
-  const uint32_t* const rank = order.rank.data();
+  const uint32_t* const rank = order.rank.get();
   uint32_t lo = UINT32_MAX, hi = 0;
   size_t marked = 0;  // each sub-cube is met once (one column, one ia)
   auto mark = [b, rank, &lo, &hi, &marked](uint64_t id) {
@@ -584,15 +604,14 @@ void scan_need_ranked(const GridInfo& grid, const pb::SliceGeometry& geometry, c
   }
   for (const Keyed& k : found) mark(k.id);
   if (lo > hi) return;
-  const uint32_t* const id_of = order.id_of.data();
+  const uint32_t* const id_of = order.id_of.get();
   const size_t at = out->size();
-  out->resize(at + marked);
-  uint64_t* o = out->data() + at;
+  out->reserve(at + marked);  // push_back below: a resize would first zero what is written
   for (uint32_t w = lo >> 6; w <= hi >> 6; ++w) {
-    for (uint64_t x = b[w]; x != 0; x &= x - 1) *o++ = id_of[uint64_t(w) * 64 + uint32_t(std::countr_zero(x))];
+    for (uint64_t x = b[w]; x != 0; x &= x - 1) out->push_back(id_of[uint64_t(w) * 64 + uint32_t(std::countr_zero(x))]);
     b[w] = 0;
   }
-  if (o != out->data() + out->size()) throw Error("", "geometric prefetch", "a sub-cube was listed twice");
+  if (out->size() != at + marked) throw Error("", "geometric prefetch", "a sub-cube was listed twice");
 }
 
 // whole_grid: the definition over every column (the plain form); otherwise only the columns near the
