@@ -498,9 +498,10 @@ struct RankOrder {
   std::unique_ptr<uint32_t[]> rank;   // by sub-cube id
   std::unique_ptr<uint32_t[]> id_of;  // by rank
 };
-// Up to 2^24 sub-cubes (1024^3 voxels at n = 4): two 64 MiB tables at most; larger grids keep the
-// keyed scan.
-constexpr uint64_t kRankOrderMaxSubcubes = uint64_t{1} << 24;
+// Up to 2^23 sub-cubes (about 800^3 voxels at n = 4): 8 bytes per sub-cube kept for the frame (rank
+// and id_of, 64 MiB at most) and 28 more while the order is built (keys and a counting-sort buffer;
+// the frame's dense mapper takes 33 per sub-cube); larger grids keep the keyed scan.
+constexpr uint64_t kRankOrderMaxSubcubes = uint64_t{1} << 23;
 
 void build_rank_order(const GridInfo& grid, const pb::SliceGeometry& geometry, RankOrder* r) {
   const Scan s = scan_setup(grid, geometry, 0, 0, geometry.grid_height());
