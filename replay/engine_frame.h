@@ -304,7 +304,7 @@ class FrameEngine {
     e.units = wrong;
     for (uint32_t m = wrong; m; m &= m - 1) {
       const uint32_t u = uint32_t(std::countr_zero(m));
-      e.held[u] = mem_.slots[p.reads.cached_slot[u]].current;  // check_reads brought it to cycle c
+      e.held[u] = mem_.slots[p.reads.unit[u].slot].current;  // check_reads brought it to cycle c
     }
     p.data.wrong.push_back(e);
   }

@@ -26,16 +26,25 @@ struct SampleInFlight {
   uint32_t bx = 0, by = 0, bz = 0;
 };
 
-// Per memory unit: the sub-cube its last read resolved to and the cached slot check of that read
-// (MODEL.md §9.2, §10 facts 3 and 4). Valid for one work unit (epoch).
+// One memory unit's resolved sub-cube and the cached slot check of that read (MODEL.md §9.2, §10
+// facts 3 and 4), valid for one work unit (epoch); also the entry of the resolution's per-work-unit
+// table of resolved sub-cubes (sample_resolution.h), so that taking an entry is one copy. Slot
+// check: it holds while no fill is timed (verified_timed) and before cycle verified_until.
+struct UnitRead {
+  uint64_t id = 0;
+  uint32_t epoch = 0, gen = 0, slot = 0;
+  uint64_t verified_timed = 0, verified_until = 0;
+};
+
+// Per memory unit: the sub-cube its last read resolved to and the cached slot check of that read.
 struct UnitReads {
-  uint64_t read_id[8] = {};  // the sub-cube each missing unit reads for the sample in progress
-  uint64_t cached_id[8] = {};
-  uint32_t cached_slot[8] = {}, cached_gen[8] = {}, cached_epoch[8] = {};
-  // Slot checks: unit u's check holds while no fill is timed (verified_timed) and before
-  // verified_until. Summary: every unit in ok_mask was verified at timed count ok_timed and stays
-  // verified before cycle ok_until, so a sample missing only those units needs no slot check.
-  uint64_t verified_timed[8] = {}, verified_until[8] = {};
+  // The sample in progress: the missing units whose read needs resolution (known_reads) and the
+  // sub-cube each of them reads.
+  uint8_t read_pending = 0;
+  uint64_t read_id[8] = {};
+  UnitRead unit[8];
+  // Summary: every unit in ok_mask was verified at timed count ok_timed and stays verified before
+  // cycle ok_until, so a sample missing only those units needs no slot check.
   uint8_t ok_mask = 0;
   uint64_t ok_timed = 0, ok_until = 0;
 };

@@ -32,7 +32,7 @@ inline uint64_t first_busy(const GeneratedBlock* a, uint32_t pa, uint8_t oka, co
 
 // A generated sample's cache work when it needs nothing from the memory system; false if it does.
 template <class PipeT, class ResolutionT>
-bool known_action(PipeT& p, uint32_t at, ResolutionT& res) {
+[[gnu::always_inline]] inline bool known_action(PipeT& p, uint32_t at, ResolutionT& res) {
   const Generated g = p.gen.blk->at(at);
   if (g.action == kMerge) {
     res.merge_from_siblings(p.reads, g.units, g.merge_xor);

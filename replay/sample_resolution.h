@@ -112,18 +112,16 @@ class SampleResolution {
     std::sort(pending, pending + npending);
     Assignment a[8];
     resolve(pending, npending, w, c, a, fz);
-    if (s_.prefetcher)
-      for (int i = 0; i < npending; ++i)
-        recent_[recent_index(pending[i])] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
-    for (uint32_t m = units; m; m &= m - 1) {
+    UnitRead done[8];
+    for (int i = 0; i < npending; ++i) {
+      done[i] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
+      if (s_.prefetcher) recent_[recent_index(pending[i])] = done[i];
+    }
+    for (uint32_t m = r.read_pending; m; m &= m - 1) {
       const uint32_t u = uint32_t(std::countr_zero(m));
       for (int i = 0; i < npending; ++i) {
         if (pending[i] != r.read_id[u]) continue;
-        r.cached_id[u] = pending[i];
-        r.cached_gen[u] = a[i].gen;
-        r.cached_slot[u] = mem_.slot_index(a[i]);
-        r.cached_epoch[u] = epoch_;
-        r.verified_timed[u] = ~uint64_t{0};
+        r.unit[u] = done[i];
         r.ok_mask &= uint8_t(~(1u << u));
       }
     }
@@ -135,54 +133,55 @@ class SampleResolution {
   // `units`: the missing units to look at (the others are known to hit their cached sub-cube).
   int known_reads(const SampleInFlight& s, UnitReads& r, uint8_t units, uint64_t* pending) {
     const UnitSubcubes sc = unit_subcubes(t_, s.bx, s.by, s.bz);
+    const uint32_t epoch = epoch_;
+    const bool prefetch = s_.prefetcher != nullptr;
+    // the summary in locals (r.unit's stores may alias it), written back at the end
+    uint8_t ok_mask = r.ok_mask, pend = 0;
+    const uint64_t ok_timed = r.ok_timed;
+    uint64_t ok_until = r.ok_until;
     int npending = 0;
     for (uint32_t m = units; m; m &= m - 1) {
       const uint32_t u = uint32_t(std::countr_zero(m));
+      const uint8_t bit = uint8_t(1u << u);
       const uint64_t id = sc.id(u);
-      r.read_id[u] = id;
-      if (r.cached_id[u] == id && r.cached_epoch[u] == epoch_ &&
-          (s_.prefetcher || mem_.valid(Assignment{r.cached_gen[u], 0, 0})))
-        continue;
-      if (s_.prefetcher) {
+      UnitRead& cu = r.unit[u];
+      if (cu.id == id && cu.epoch == epoch && (prefetch || mem_.valid(Assignment{cu.gen, 0, 0}))) continue;
+      if (prefetch) {
         // With a prefetcher, a sub-cube resolved once in this work unit keeps its assignment for the
         // rest of it (the prefetcher runs only at unit starts, a demand fill happens only to an
         // unassigned sub-cube) and needs no rotation again: reuse it, with its slot check.
-        const Resolved& e = recent_[recent_index(id)];
-        if (e.id == id && e.epoch == epoch_) {
-          r.cached_id[u] = id;
-          r.cached_gen[u] = e.gen;
-          r.cached_slot[u] = e.slot;
-          r.cached_epoch[u] = epoch_;
-          r.verified_timed[u] = e.verified_timed;
-          r.verified_until[u] = e.verified_until;
-          if (e.verified_timed == r.ok_timed) {  // keeps the summary's invariant (verify_reads)
-            r.ok_mask |= uint8_t(1u << u);
-            r.ok_until = std::min(r.ok_until, e.verified_until);
+        const UnitRead* e = &recent_[recent_index(id)];
+        if (e->id == id && e->epoch == epoch) {
+          cu = *e;
+          if (e->verified_timed == ok_timed) {  // keeps the summary's invariant (verify_reads)
+            ok_mask |= bit;
+            ok_until = std::min(ok_until, e->verified_until);
           } else {
-            r.ok_mask &= uint8_t(~(1u << u));
+            ok_mask &= uint8_t(~bit);
           }
           continue;
         }
       }
+      r.read_id[u] = id;
+      pend |= bit;
       bool seen = false;
       for (int i = 0; i < npending; ++i) seen |= pending[i] == id;
       if (!seen) pending[npending++] = id;
     }
+    r.ok_mask = ok_mask;
+    r.ok_until = ok_until;
+    r.read_pending = pend;
     return npending;
   }
 
   // The units in `units` moved into the sub-cube their sibling (u ^ x) holds, resolved in this work
   // unit: resolve_reads() would find the sibling's assignment (stable within the unit, MODEL.md
   // §9.2) and no rotation to wait for, so copy it with the sibling's slot check.
-  void merge_from_siblings(UnitReads& r, uint8_t units, uint8_t x) const {
+  [[gnu::always_inline]] void merge_from_siblings(UnitReads& r, uint8_t units, uint8_t x) const {
     for (uint32_t m = units; m; m &= m - 1) {
       const uint32_t u = uint32_t(std::countr_zero(m)), v = u ^ x;
-      r.cached_id[u] = r.cached_id[v];
-      r.cached_gen[u] = r.cached_gen[v];
-      r.cached_slot[u] = r.cached_slot[v];
-      r.cached_epoch[u] = epoch_;
-      r.verified_timed[u] = r.verified_timed[v];
-      r.verified_until[u] = r.verified_until[v];
+      r.unit[u] = r.unit[v];
+      r.unit[u].epoch = epoch_;
     }
     // each moved unit takes its sibling's summary bit: siblings sit x below (odd side) or above
     const bool odd_side = (std::countr_zero(units) & x) != 0;
@@ -193,7 +192,7 @@ class SampleResolution {
   // The slot checks of a sample completing in cycle c with post-cache misses `miss`, unless the
   // summary says every one is still verified. Returns the missing units whose slot does not hold
   // the sub-cube they read (the sample's hazards; what the slot holds instead is
-  // mem.slots[r.cached_slot[u]].current): data mode reads their voxels from that sub-cube.
+  // mem.slots[r.unit[u].slot].current): data mode reads their voxels from that sub-cube.
   uint8_t check_reads(uint8_t miss, UnitReads& r, uint64_t c, uint32_t slice) {
     if (miss && ((miss & ~r.ok_mask) || r.ok_timed != mem_.timed_count() || c >= r.ok_until))
       return verify_reads(miss, r, c, slice);
@@ -208,26 +207,27 @@ class SampleResolution {
     uint8_t wrong = 0;
     for (uint32_t u = 0; u < 8; ++u) {
       if (!(miss >> u & 1)) continue;
-      if (r.verified_timed[u] == timed && c < r.verified_until[u]) continue;
-      check_read(r.cached_id[u], r.cached_slot[u], c, slice);
-      const SlotState& st = mem_.slots[r.cached_slot[u]];
-      const bool holds = st.current == r.cached_id[u];
+      UnitRead& cu = r.unit[u];
+      if (cu.verified_timed == timed && c < cu.verified_until) continue;
+      check_read(cu.id, cu.slot, c, slice);
+      const SlotState& st = mem_.slots[cu.slot];
+      const bool holds = st.current == cu.id;
       wrong |= uint8_t(!holds) << u;
-      r.verified_timed[u] = holds ? timed : ~uint64_t{0};
-      r.verified_until[u] = !holds ? 0 : st.pending == kNoSubcube ? UINT64_MAX : st.pending_done;
+      cu.verified_timed = holds ? timed : ~uint64_t{0};
+      cu.verified_until = !holds ? 0 : st.pending == kNoSubcube ? UINT64_MAX : st.pending_done;
       if (s_.prefetcher) {
-        Resolved& e = recent_[recent_index(r.cached_id[u])];
-        if (e.id == r.cached_id[u] && e.epoch == epoch_ && e.slot == r.cached_slot[u])
-          e.verified_timed = r.verified_timed[u], e.verified_until = r.verified_until[u];
+        UnitRead& e = recent_[recent_index(cu.id)];
+        if (e.id == cu.id && e.epoch == epoch_ && e.slot == cu.slot)
+          e.verified_timed = cu.verified_timed, e.verified_until = cu.verified_until;
       }
     }
     r.ok_mask = 0;
     r.ok_timed = timed;
     r.ok_until = UINT64_MAX;
     for (uint32_t u = 0; u < 8; ++u) {
-      if (r.verified_timed[u] != timed) continue;
+      if (r.unit[u].verified_timed != timed) continue;
       r.ok_mask |= uint8_t(1u << u);
-      r.ok_until = std::min(r.ok_until, r.verified_until[u]);
+      r.ok_until = std::min(r.ok_until, r.unit[u].verified_until);
     }
     return wrong;
   }
@@ -235,18 +235,14 @@ class SampleResolution {
   // Sub-cubes resolved in the current work unit (prefetch mode), a direct-mapped table shared by
   // the pipelines: a unit that moves into a sub-cube a neighbouring unit, row or pipeline already
   // read in this work unit copies its assignment and slot check instead of resolving it again.
-  struct Resolved {
-    uint64_t id = kNoSubcube;
-    uint32_t epoch = 0, gen = 0, slot = 0;
-    uint64_t verified_timed = ~uint64_t{0}, verified_until = 0;
-  };
+  // (UnitRead: one unit's resolution, so that a unit takes an entry by one copy.)
   static constexpr int kRecentBits = 11;
   static size_t recent_index(uint64_t id) { return size_t((id * 0x9E3779B97F4A7C15ull) >> (64 - kRecentBits)); }
 
   const SetupT& s_;
   MemorySystem<MapperT>& mem_;
   const GridTables& t_;
-  std::vector<Resolved> recent_ = std::vector<Resolved>(size_t{1} << kRecentBits);
+  std::vector<UnitRead> recent_ = std::vector<UnitRead>(size_t{1} << kRecentBits, UnitRead{kNoSubcube, 0, 0, 0, ~uint64_t{0}, 0});
   uint32_t epoch_ = 0;
   uint64_t hazards_ = 0, touched_ = 0;
   std::vector<pb::HazardEvent> hazard_log_;  // the first kHazardLog
