@@ -240,6 +240,7 @@ class FrameEngine {
       r.last_done = start;
       r.in_progress = false;
       assert(pipes_[k].gen.consumed());  // the previous chunk was consumed to its end
+      res_.start_pipe(pipes_[k].reads);
       if (!ahead_) inline_[k].start_unit(u, first, r.todo);
       if constexpr (kData) pipes_[k].data.wrong.clear();
       active += r.todo > 0;
@@ -304,7 +305,7 @@ class FrameEngine {
     e.units = wrong;
     for (uint32_t m = wrong; m; m &= m - 1) {
       const uint32_t u = uint32_t(std::countr_zero(m));
-      e.held[u] = mem_.slots[p.reads.unit[u].slot].current;  // check_reads brought it to cycle c
+      e.held[u] = mem_.slots[p.reads.rec[u]->slot].current;  // check_reads brought it to cycle c
     }
     p.data.wrong.push_back(e);
   }

@@ -26,27 +26,31 @@ struct SampleInFlight {
   uint32_t bx = 0, by = 0, bz = 0;
 };
 
-// One memory unit's resolved sub-cube and the cached slot check of that read (MODEL.md §9.2, §10
-// facts 3 and 4), valid for one work unit (epoch); also the entry of the resolution's per-work-unit
-// table of resolved sub-cubes (sample_resolution.h), so that taking an entry is one copy. Slot
-// check: it holds while no fill is timed (verified_timed) and before cycle verified_until.
+// A resolved read of a sub-cube: its assignment (generation, slot) in work unit `epoch` and the cached
+// slot check of that read (MODEL.md §9.2, §10 facts 3 and 4): the check holds while no fill is timed
+// (verified_timed) and before cycle verified_until.
 struct UnitRead {
   uint64_t id = 0;
   uint32_t epoch = 0, gen = 0, slot = 0;
   uint64_t verified_timed = 0, verified_until = 0;
 };
 
-// Per memory unit: the sub-cube its last read resolved to and the cached slot check of that read.
+// Per memory unit: the resolved read its last read used. With a prefetcher that is a record of the
+// resolution's per-work-unit pool (sample_resolution.h), shared by every unit and pipeline that reads
+// the same sub-cube in the work unit (its assignment does not change within the unit, §10 fact 3,
+// and a slot check is a function of slot, sub-cube and time, so one check serves them all); taking
+// a resolution or a sibling's (merge) is one pointer copy. Without one, each unit has its own (own[]).
 struct UnitReads {
-  // The sample in progress: the missing units whose read needs resolution (known_reads) and the
-  // sub-cube each of them reads.
-  uint8_t read_pending = 0;
-  uint64_t read_id[8] = {};
-  UnitRead unit[8];
+  UnitRead* rec[8] = {};
   // Summary: every unit in ok_mask was verified at timed count ok_timed and stays verified before
   // cycle ok_until, so a sample missing only those units needs no slot check.
   uint8_t ok_mask = 0;
   uint64_t ok_timed = 0, ok_until = 0;
+  // The sample in progress: the missing units whose read needs resolution (known_reads) and the
+  // sub-cube each of them reads.
+  uint8_t read_pending = 0;
+  uint64_t read_id[8] = {};
+  UnitRead own[8];  // no prefetcher: each unit's own resolution
 };
 
 // The generated block being consumed (sample_generator.h, MODEL.md §10.1).

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <bit>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "memory_system.h"
@@ -29,9 +30,20 @@ template <Mapper MapperT, class SetupT>
 class SampleResolution {
  public:
   SampleResolution(const SetupT& s, MemorySystem<MapperT>& mem, const GridTables& t) : s_(s), mem_(mem), t_(t) {}
+  SampleResolution(const SampleResolution&) = delete;  // recent_ and UnitReads point into it
+  SampleResolution& operator=(const SampleResolution&) = delete;
 
-  // A new work unit: every per-unit cached resolution (UnitReads, the recent table) expires.
-  void start_work_unit() { ++epoch_; }
+  // A new work unit: every per-unit cached resolution (UnitReads, the recent table) expires, and the
+  // records of the last one are reused (start_pipe() has let go of them).
+  void start_work_unit() {
+    ++epoch_;
+    pool_used_ = 0;
+    pool_next_ = pool_end_ = nullptr;
+  }
+  // A pipeline's reads at the start of a work unit: no unit holds a resolution of it yet.
+  void start_pipe(UnitReads& r) {
+    for (UnitRead*& p : r.rec) p = &null_;
+  }
   uint32_t epoch() const { return epoch_; }
   uint64_t hazards() const { return hazards_; }
   uint64_t touched() const { return touched_; }
@@ -112,19 +124,31 @@ class SampleResolution {
     std::sort(pending, pending + npending);
     Assignment a[8];
     resolve(pending, npending, w, c, a, fz);
-    UnitRead done[8];
-    for (int i = 0; i < npending; ++i) {
-      done[i] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
-      if (s_.prefetcher) recent_[recent_index(pending[i])] = done[i];
-    }
-    for (uint32_t m = r.read_pending; m; m &= m - 1) {
-      const uint32_t u = uint32_t(std::countr_zero(m));
+    uint8_t resolved = 0;
+    if (s_.prefetcher) {  // one shared record per sub-cube, found again through the recent table
+      UnitRead* done[8];
       for (int i = 0; i < npending; ++i) {
-        if (pending[i] != r.read_id[u]) continue;
-        r.unit[u] = done[i];
-        r.ok_mask &= uint8_t(~(1u << u));
+        done[i] = new_record();
+        *done[i] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
+        recent_[recent_index(pending[i])] = done[i];
+      }
+      for (uint32_t m = r.read_pending; m; m &= m - 1) {
+        const uint32_t u = uint32_t(std::countr_zero(m));
+        for (int i = 0; i < npending; ++i)
+          if (pending[i] == r.read_id[u]) r.rec[u] = done[i], resolved |= uint8_t(1u << u);
+      }
+    } else {  // each unit its own
+      for (uint32_t m = r.read_pending; m; m &= m - 1) {
+        const uint32_t u = uint32_t(std::countr_zero(m));
+        for (int i = 0; i < npending; ++i) {
+          if (pending[i] != r.read_id[u]) continue;
+          r.own[u] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
+          r.rec[u] = &r.own[u];
+          resolved |= uint8_t(1u << u);
+        }
       }
     }
+    r.ok_mask &= uint8_t(~resolved);
   }
 
   // The part of resolve_reads() that needs no memory-system action: reads served by the unit's
@@ -135,7 +159,7 @@ class SampleResolution {
     const UnitSubcubes sc = unit_subcubes(t_, s.bx, s.by, s.bz);
     const uint32_t epoch = epoch_;
     const bool prefetch = s_.prefetcher != nullptr;
-    // the summary in locals (r.unit's stores may alias it), written back at the end
+    // the summary in locals (stores through r.rec may alias it), written back at the end
     uint8_t ok_mask = r.ok_mask, pend = 0;
     const uint64_t ok_timed = r.ok_timed;
     uint64_t ok_until = r.ok_until;
@@ -144,15 +168,15 @@ class SampleResolution {
       const uint32_t u = uint32_t(std::countr_zero(m));
       const uint8_t bit = uint8_t(1u << u);
       const uint64_t id = sc.id(u);
-      UnitRead& cu = r.unit[u];
+      const UnitRead& cu = *r.rec[u];
       if (cu.id == id && cu.epoch == epoch && (prefetch || mem_.valid(Assignment{cu.gen, 0, 0}))) continue;
       if (prefetch) {
         // With a prefetcher, a sub-cube resolved once in this work unit keeps its assignment for the
         // rest of it (the prefetcher runs only at unit starts, a demand fill happens only to an
         // unassigned sub-cube) and needs no rotation again: reuse it, with its slot check.
-        const UnitRead* e = &recent_[recent_index(id)];
+        UnitRead* e = recent_[recent_index(id)];
         if (e->id == id && e->epoch == epoch) {
-          cu = *e;
+          r.rec[u] = e;
           if (e->verified_timed == ok_timed) {  // keeps the summary's invariant (verify_reads)
             ok_mask |= bit;
             ok_until = std::min(ok_until, e->verified_until);
@@ -180,8 +204,7 @@ class SampleResolution {
   [[gnu::always_inline]] void merge_from_siblings(UnitReads& r, uint8_t units, uint8_t x) const {
     for (uint32_t m = units; m; m &= m - 1) {
       const uint32_t u = uint32_t(std::countr_zero(m)), v = u ^ x;
-      r.unit[u] = r.unit[v];
-      r.unit[u].epoch = epoch_;
+      r.rec[u] = r.rec[v];
     }
     // each moved unit takes its sibling's summary bit: siblings sit x below (odd side) or above
     const bool odd_side = (std::countr_zero(units) & x) != 0;
@@ -192,7 +215,7 @@ class SampleResolution {
   // The slot checks of a sample completing in cycle c with post-cache misses `miss`, unless the
   // summary says every one is still verified. Returns the missing units whose slot does not hold
   // the sub-cube they read (the sample's hazards; what the slot holds instead is
-  // mem.slots[r.unit[u].slot].current): data mode reads their voxels from that sub-cube.
+  // mem.slots[r.rec[u]->slot].current): data mode reads their voxels from that sub-cube.
   uint8_t check_reads(uint8_t miss, UnitReads& r, uint64_t c, uint32_t slice) {
     if (miss && ((miss & ~r.ok_mask) || r.ok_timed != mem_.timed_count() || c >= r.ok_until))
       return verify_reads(miss, r, c, slice);
@@ -207,7 +230,7 @@ class SampleResolution {
     uint8_t wrong = 0;
     for (uint32_t u = 0; u < 8; ++u) {
       if (!(miss >> u & 1)) continue;
-      UnitRead& cu = r.unit[u];
+      UnitRead& cu = *r.rec[u];
       if (cu.verified_timed == timed && c < cu.verified_until) continue;
       check_read(cu.id, cu.slot, c, slice);
       const SlotState& st = mem_.slots[cu.slot];
@@ -215,19 +238,14 @@ class SampleResolution {
       wrong |= uint8_t(!holds) << u;
       cu.verified_timed = holds ? timed : ~uint64_t{0};
       cu.verified_until = !holds ? 0 : st.pending == kNoSubcube ? UINT64_MAX : st.pending_done;
-      if (s_.prefetcher) {
-        UnitRead& e = recent_[recent_index(cu.id)];
-        if (e.id == cu.id && e.epoch == epoch_ && e.slot == cu.slot)
-          e.verified_timed = cu.verified_timed, e.verified_until = cu.verified_until;
-      }
     }
     r.ok_mask = 0;
     r.ok_timed = timed;
     r.ok_until = UINT64_MAX;
     for (uint32_t u = 0; u < 8; ++u) {
-      if (r.unit[u].verified_timed != timed) continue;
+      if (r.rec[u]->verified_timed != timed) continue;
       r.ok_mask |= uint8_t(1u << u);
-      r.ok_until = std::min(r.ok_until, r.unit[u].verified_until);
+      r.ok_until = std::min(r.ok_until, r.rec[u]->verified_until);
     }
     return wrong;
   }
@@ -235,14 +253,29 @@ class SampleResolution {
   // Sub-cubes resolved in the current work unit (prefetch mode), a direct-mapped table shared by
   // the pipelines: a unit that moves into a sub-cube a neighbouring unit, row or pipeline already
   // read in this work unit copies its assignment and slot check instead of resolving it again.
-  // (UnitRead: one unit's resolution, so that a unit takes an entry by one copy.)
+  // The pool of this work unit's resolved records (prefetch mode), in blocks that never move.
+  UnitRead* new_record() {
+    if (pool_next_ == pool_end_) [[unlikely]] {
+      const size_t b = pool_used_ / kPoolBlock;
+      if (b == pool_.size()) pool_.push_back(std::make_unique<UnitRead[]>(kPoolBlock));
+      pool_next_ = pool_[b].get();
+      pool_end_ = pool_next_ + kPoolBlock;
+    }
+    ++pool_used_;
+    return pool_next_++;
+  }
+  static constexpr size_t kPoolBlock = 1024;
   static constexpr int kRecentBits = 11;
   static size_t recent_index(uint64_t id) { return size_t((id * 0x9E3779B97F4A7C15ull) >> (64 - kRecentBits)); }
 
   const SetupT& s_;
   MemorySystem<MapperT>& mem_;
   const GridTables& t_;
-  std::vector<UnitRead> recent_ = std::vector<UnitRead>(size_t{1} << kRecentBits, UnitRead{kNoSubcube, 0, 0, 0, ~uint64_t{0}, 0});
+  UnitRead null_{kNoSubcube, 0, 0, 0, ~uint64_t{0}, 0};  // no resolution (epoch 0 is never current)
+  std::vector<std::unique_ptr<UnitRead[]>> pool_;
+  size_t pool_used_ = 0;  // records taken in this work unit (whole blocks before pool_next_'s)
+  UnitRead *pool_next_ = nullptr, *pool_end_ = nullptr;
+  std::vector<UnitRead*> recent_ = std::vector<UnitRead*>(size_t{1} << kRecentBits, &null_);
   uint32_t epoch_ = 0;
   uint64_t hazards_ = 0, touched_ = 0;
   std::vector<pb::HazardEvent> hazard_log_;  // the first kHazardLog
