@@ -5,6 +5,7 @@
 // assignment) live here too, in known_reads(), because they are exact only next to the full rule.
 #pragma once
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cstdint>
 #include <memory>
@@ -157,40 +158,43 @@ class SampleResolution {
   // `units`: the missing units to look at (the others are known to hit their cached sub-cube).
   int known_reads(const SampleInFlight& s, UnitReads& r, uint8_t units, uint64_t* pending) {
     const UnitSubcubes sc = unit_subcubes(t_, s.bx, s.by, s.bz);
+    if (!s_.prefetcher) return known_reads_own(sc, r, units, pending);
+    // With a prefetcher, a sub-cube resolved once in this work unit keeps its assignment for the
+    // rest of it (the prefetcher runs only at unit starts, a demand fill happens only to an
+    // unassigned sub-cube) and needs no rotation again: reuse its record, with its slot check. The
+    // units are taken a sub-cube at a time: units that differ only on axes whose two candidates lie
+    // in one sub-cube read the same one (and units of different groups read different ones), and
+    // any record of that sub-cube in this work unit is as good as another.
     const uint32_t epoch = epoch_;
-    const bool prefetch = s_.prefetcher != nullptr;
+    const uint32_t one = uint32_t(sc.ix[0] == sc.ix[1]) | uint32_t(sc.iy[0] == sc.iy[1]) << 1 |
+                         uint32_t(sc.iz[0] == sc.iz[1]) << 2;  // axes within one sub-cube
     // the summary in locals (stores through r.rec may alias it), written back at the end
     uint8_t ok_mask = r.ok_mask, pend = 0;
     const uint64_t ok_timed = r.ok_timed;
     uint64_t ok_until = r.ok_until;
     int npending = 0;
-    for (uint32_t m = units; m; m &= m - 1) {
+    for (uint32_t m = units; m;) {
       const uint32_t u = uint32_t(std::countr_zero(m));
-      const uint8_t bit = uint8_t(1u << u);
+      const uint8_t group = uint8_t(kSameSubcube[one][u] & m);
+      m &= ~uint32_t(group);
       const uint64_t id = sc.id(u);
-      const UnitRead& cu = *r.rec[u];
-      if (cu.id == id && cu.epoch == epoch && (prefetch || mem_.valid(Assignment{cu.gen, 0, 0}))) continue;
-      if (prefetch) {
-        // With a prefetcher, a sub-cube resolved once in this work unit keeps its assignment for the
-        // rest of it (the prefetcher runs only at unit starts, a demand fill happens only to an
-        // unassigned sub-cube) and needs no rotation again: reuse it, with its slot check.
-        UnitRead* e = recent_[recent_index(id)];
-        if (e->id == id && e->epoch == epoch) {
-          r.rec[u] = e;
-          if (e->verified_timed == ok_timed) {  // keeps the summary's invariant (verify_reads)
-            ok_mask |= bit;
-            ok_until = std::min(ok_until, e->verified_until);
-          } else {
-            ok_mask &= uint8_t(~bit);
-          }
+      UnitRead* e = r.rec[u];
+      if (e->id != id || e->epoch != epoch) {
+        e = recent_[recent_index(id)];
+        if (e->id != id || e->epoch != epoch) {
+          for (uint32_t g = group; g; g &= g - 1) r.read_id[std::countr_zero(g)] = id;
+          pend |= group;
+          pending[npending++] = id;  // distinct: one per group
           continue;
         }
       }
-      r.read_id[u] = id;
-      pend |= bit;
-      bool seen = false;
-      for (int i = 0; i < npending; ++i) seen |= pending[i] == id;
-      if (!seen) pending[npending++] = id;
+      for (uint32_t g = group; g; g &= g - 1) r.rec[std::countr_zero(g)] = e;
+      if (e->verified_timed == ok_timed) {  // keeps the summary's invariant (verify_reads)
+        ok_mask |= group;
+        ok_until = std::min(ok_until, e->verified_until);
+      } else {
+        ok_mask &= uint8_t(~group);
+      }
     }
     r.ok_mask = ok_mask;
     r.ok_until = ok_until;
@@ -253,6 +257,38 @@ class SampleResolution {
   // Sub-cubes resolved in the current work unit (prefetch mode), a direct-mapped table shared by
   // the pipelines: a unit that moves into a sub-cube a neighbouring unit, row or pipeline already
   // read in this work unit copies its assignment and slot check instead of resolving it again.
+  // known_reads() without a prefetcher: a unit's cached sub-cube serves it while valid (§7), the
+  // others are pending.
+  int known_reads_own(const UnitSubcubes& sc, UnitReads& r, uint8_t units, uint64_t* pending) {
+    const uint32_t epoch = epoch_;
+    uint8_t pend = 0;
+    int npending = 0;
+    for (uint32_t m = units; m; m &= m - 1) {
+      const uint32_t u = uint32_t(std::countr_zero(m));
+      const uint64_t id = sc.id(u);
+      const UnitRead& cu = *r.rec[u];
+      if (cu.id == id && cu.epoch == epoch && mem_.valid(Assignment{cu.gen, 0, 0})) continue;
+      r.read_id[u] = id;
+      pend |= uint8_t(1u << u);
+      bool seen = false;
+      for (int i = 0; i < npending; ++i) seen |= pending[i] == id;
+      if (!seen) pending[npending++] = id;
+    }
+    r.read_pending = pend;
+    return npending;
+  }
+
+  // kSameSubcube[one][u]: the units that read the sub-cube unit u reads when the axes in `one` (bit
+  // a: axis a) have both candidates in one sub-cube, i.e. those that differ from u only on them.
+  static constexpr auto kSameSubcube = [] {
+    std::array<std::array<uint8_t, 8>, 8> t{};
+    for (uint32_t one = 0; one < 8; ++one)
+      for (uint32_t u = 0; u < 8; ++u)
+        for (uint32_t v = 0; v < 8; ++v)
+          if (((u ^ v) & ~one) == 0) t[one][u] |= uint8_t(1u << v);
+    return t;
+  }();
+
   // The pool of this work unit's resolved records (prefetch mode), in blocks that never move.
   UnitRead* new_record() {
     if (pool_next_ == pool_end_) [[unlikely]] {
