@@ -156,7 +156,7 @@ class SampleResolution {
   // cached sub-cube or by one resolved earlier in this work unit. Puts the distinct rest in
   // pending[] and returns how many; idempotent, so it may run again on the same sample.
   // `units`: the missing units to look at (the others are known to hit their cached sub-cube).
-  int known_reads(const SampleInFlight& s, UnitReads& r, uint8_t units, uint64_t* pending) {
+  [[gnu::always_inline]] int known_reads(const SampleInFlight& s, UnitReads& r, uint8_t units, uint64_t* pending) {
     const UnitSubcubes sc = unit_subcubes(t_, s.bx, s.by, s.bz);
     if (!s_.prefetcher) return known_reads_own(sc, r, units, pending);
     // With a prefetcher, a sub-cube resolved once in this work unit keeps its assignment for the
@@ -232,8 +232,8 @@ class SampleResolution {
   uint8_t verify_reads(uint8_t miss, UnitReads& r, uint64_t c, uint32_t slice) {
     const uint64_t timed = mem_.timed_count();
     uint8_t wrong = 0;
-    for (uint32_t u = 0; u < 8; ++u) {
-      if (!(miss >> u & 1)) continue;
+    for (uint32_t m = miss; m; m &= m - 1) {
+      const uint32_t u = uint32_t(std::countr_zero(m));
       UnitRead& cu = *r.rec[u];
       if (cu.verified_timed == timed && c < cu.verified_until) continue;
       check_read(cu.id, cu.slot, c, slice);
@@ -243,14 +243,17 @@ class SampleResolution {
       cu.verified_timed = holds ? timed : ~uint64_t{0};
       cu.verified_until = !holds ? 0 : st.pending == kNoSubcube ? UINT64_MAX : st.pending_done;
     }
-    r.ok_mask = 0;
-    r.ok_timed = timed;
-    r.ok_until = UINT64_MAX;
+    uint8_t ok = 0;
+    uint64_t until = UINT64_MAX;
     for (uint32_t u = 0; u < 8; ++u) {
-      if (r.rec[u]->verified_timed != timed) continue;
-      r.ok_mask |= uint8_t(1u << u);
-      r.ok_until = std::min(r.ok_until, r.rec[u]->verified_until);
+      const UnitRead& cu = *r.rec[u];
+      if (cu.verified_timed != timed) continue;
+      ok |= uint8_t(1u << u);
+      until = std::min(until, cu.verified_until);
     }
+    r.ok_mask = ok;
+    r.ok_timed = timed;
+    r.ok_until = until;
     return wrong;
   }
 
