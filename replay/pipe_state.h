@@ -51,6 +51,13 @@ struct UnitReads {
   uint8_t read_pending = 0;
   uint64_t read_id[8] = {};
   UnitRead own[8];  // no prefetcher: each unit's own resolution
+  // known_reads()'s answer for the sample it last left reads pending on (the quiet-cycle scan
+  // stops there and the cycle loop asks again): valid while memo_stamp is the resolution's stamp.
+  uint64_t memo_stamp = 0;
+  uint32_t memo_base[3] = {};
+  uint8_t memo_units = 0;
+  int memo_n = 0;
+  uint64_t memo_pending[8] = {};
 };
 
 // The generated block being consumed (sample_generator.h, MODEL.md §10.1).

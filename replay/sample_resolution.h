@@ -38,12 +38,14 @@ class SampleResolution {
   // records of the last one are reused (start_pipe() has let go of them).
   void start_work_unit() {
     ++epoch_;
+    ++stamp_;
     pool_used_ = 0;
     pool_next_ = pool_end_ = nullptr;
   }
   // A pipeline's reads at the start of a work unit: no unit holds a resolution of it yet.
   void start_pipe(UnitReads& r) {
     for (UnitRead*& p : r.rec) p = &null_;
+    r.memo_stamp = 0;
   }
   uint32_t epoch() const { return epoch_; }
   uint64_t hazards() const { return hazards_; }
@@ -128,6 +130,8 @@ class SampleResolution {
     uint8_t resolved = 0;
     if (s_.prefetcher) {  // one shared record per sub-cube, found again through the recent table
       UnitRead* done[8];
+      ++stamp_;  // the recent table changes: known_reads() may answer otherwise
+      r.memo_stamp = 0;
       for (int i = 0; i < npending; ++i) {
         done[i] = new_record();
         *done[i] = {pending[i], epoch_, a[i].gen, mem_.slot_index(a[i]), ~uint64_t{0}, 0};
@@ -157,8 +161,13 @@ class SampleResolution {
   // pending[] and returns how many; idempotent, so it may run again on the same sample.
   // `units`: the missing units to look at (the others are known to hit their cached sub-cube).
   [[gnu::always_inline]] int known_reads(const SampleInFlight& s, UnitReads& r, uint8_t units, uint64_t* pending) {
+    if (!s_.prefetcher) return known_reads_own(unit_subcubes(t_, s.bx, s.by, s.bz), r, units, pending);
+    if (r.memo_stamp == stamp_ && s.bx == r.memo_base[0] && s.by == r.memo_base[1] && s.bz == r.memo_base[2] &&
+        units == r.memo_units) {  // asked again, nothing changed since: the same answer
+      for (int i = 0; i < r.memo_n; ++i) pending[i] = r.memo_pending[i];
+      return r.memo_n;
+    }
     const UnitSubcubes sc = unit_subcubes(t_, s.bx, s.by, s.bz);
-    if (!s_.prefetcher) return known_reads_own(sc, r, units, pending);
     // With a prefetcher, a sub-cube resolved once in this work unit keeps its assignment for the
     // rest of it (the prefetcher runs only at unit starts, a demand fill happens only to an
     // unassigned sub-cube) and needs no rotation again: reuse its record, with its slot check. The
@@ -199,6 +208,13 @@ class SampleResolution {
     r.ok_mask = ok_mask;
     r.ok_until = ok_until;
     r.read_pending = pend;
+    r.memo_stamp = npending ? stamp_ : 0;  // the memo holds only the last sample asked about
+    if (npending) {
+      r.memo_base[0] = s.bx, r.memo_base[1] = s.by, r.memo_base[2] = s.bz;
+      r.memo_units = units;
+      r.memo_n = npending;
+      for (int i = 0; i < npending; ++i) r.memo_pending[i] = pending[i];
+    }
     return npending;
   }
 
@@ -206,6 +222,7 @@ class SampleResolution {
   // unit: resolve_reads() would find the sibling's assignment (stable within the unit, MODEL.md
   // §9.2) and no rotation to wait for, so copy it with the sibling's slot check.
   [[gnu::always_inline]] void merge_from_siblings(UnitReads& r, uint8_t units, uint8_t x) const {
+    r.memo_stamp = 0;
     for (uint32_t m = units; m; m &= m - 1) {
       const uint32_t u = uint32_t(std::countr_zero(m)), v = u ^ x;
       r.rec[u] = r.rec[v];
@@ -316,6 +333,7 @@ class SampleResolution {
   UnitRead *pool_next_ = nullptr, *pool_end_ = nullptr;
   std::vector<UnitRead*> recent_ = std::vector<UnitRead*>(size_t{1} << kRecentBits, &null_);
   uint32_t epoch_ = 0;
+  uint64_t stamp_ = 1;  // changes whenever known_reads() may answer otherwise (UnitReads::memo_stamp)
   uint64_t hazards_ = 0, touched_ = 0;
   std::vector<pb::HazardEvent> hazard_log_;  // the first kHazardLog
 };
