@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "models.h"
+#include "render_core.h"
 #include "trace_model.h"
 
 namespace volmem::replay {
@@ -218,7 +219,8 @@ template <class PostCacheT, bool kSingle>
 class SampleGenerator {
  public:
   SampleGenerator(const FrameTrace& f, const GridTables& t, bool prefetch, uint32_t post_entries)
-      : f_(&f), t_(&t), prefetch_(prefetch), post_entries_(post_entries) {
+      : f_(&f), t_(&t), prefetch_(prefetch), post_entries_(post_entries),
+        avx2_(render::simd_path() != render::SimdPath::kBaseline) {
     for (auto& pc : pc_) pc = PostCacheT(std::max<uint32_t>(1, post_entries));
   }
 
@@ -235,6 +237,17 @@ class SampleGenerator {
   // own copy, which sees the same reads in the same order; without a prefetcher that test also
   // depends on time (the valid flag), so every sample with a miss is resolved.
   void fill(GeneratedBlock& b) {
+    if (avx2_) fill_avx2(b);
+    else fill_body<false>(b);
+  }
+
+ private:
+  // fill() compiled twice, for the baseline and for AVX2 (its vectorised passes take 8 samples a
+  // step instead of 4): the same integer arithmetic, so the same bytes on either path. The path is
+  // tracegen's (render::simd_path(): the best the CPU has, VOLMEM_SIMD=baseline forces the baseline).
+  [[gnu::target("avx2")]] void fill_avx2(GeneratedBlock& b) { fill_body<true>(b); }
+  template <bool kAvx2>
+  [[gnu::always_inline]] void fill_body(GeneratedBlock& b) {
     uint32_t k = 0;
     const bool narrow_single = kSingle && t_->narrow;
     while (k < kGenBlock && cur_.left > 0) {
@@ -248,12 +261,16 @@ class SampleGenerator {
     }
     b.len = k;
     if (narrow_single && k) {
-      if (t_->subcube_shift) classify<true>(b, k);
-      else classify<false>(b, k);
+      if constexpr (kAvx2) {  // inlined, so compiled for AVX2
+        if (t_->subcube_shift) classify_body<true>(b, k);
+        else classify_body<false>(b, k);
+      } else {  // a function of its own (inlined into fill() it costs more instructions)
+        if (t_->subcube_shift) classify<true>(b, k);
+        else classify<false>(b, k);
+      }
     }
   }
 
- private:
   // Single-entry post-caches, per axis from the base b and the previous base pb: the even
   // candidate (b+1)&~1 changes iff (b+1)^(pb+1) > 1, the odd one b|1 iff b^pb > 1 (so a unit misses
   // iff one of its coordinates changed); for even n the even candidate lies in sub-cube (b+1)/n and
@@ -276,7 +293,7 @@ class SampleGenerator {
 
   // The base voxels of a run's samples, per axis in 32-bit arithmetic (positions < 2^31:
   // GridTables::narrow; mod 2^32 the products are exact), one vectorised pass per axis.
-  void bases_of_run(GeneratedBlock& blk, const RowRecord& row, uint32_t count, uint32_t at) {
+  [[gnu::always_inline]] void bases_of_run(GeneratedBlock& blk, const RowRecord& row, uint32_t count, uint32_t at) {
     const int64_t pos[3] = {cur_.x, cur_.y, cur_.z};
     for (int a = 0; a < 3; ++a) {
       uint32_t* __restrict base = blk.base[a] + at;
@@ -290,6 +307,10 @@ class SampleGenerator {
   // previous block), in whole vectors of samples but for the few at a work unit's start.
   template <bool kPow2>
   void classify(GeneratedBlock& blk, uint32_t count) {
+    classify_body<kPow2>(blk, count);
+  }
+  template <bool kPow2>
+  [[gnu::always_inline]] void classify_body(GeneratedBlock& blk, uint32_t count) {
     uint32_t* __restrict bits = scratch_bits_;
     const uint32_t sub = t_->subcube_shift;
     const uint32_t* q = t_->subcube_of.data();
@@ -353,7 +374,7 @@ class SampleGenerator {
 
   // Main-cache reads per unit: the samples whose miss mask has the unit's bit, eight samples at a
   // time (one byte lane each; a lane counts at most kGenBlock / 8 = 32, so no carry).
-  void count_reads(const uint8_t* miss, uint32_t count) {
+  [[gnu::always_inline]] void count_reads(const uint8_t* miss, uint32_t count) {
     constexpr uint64_t kLaneOnes = 0x0101010101010101ull;
     uint64_t lanes[8] = {};
     uint32_t i = 0;
@@ -437,6 +458,7 @@ class SampleGenerator {
   const GridTables* t_;
   bool prefetch_;
   uint32_t post_entries_;
+  bool avx2_;  // fill() on the AVX2 path
   SampleCursor cur_;
   bool started_ = false;        // the pipeline generated a sample in this frame
   uint8_t valid_ = 0;           // units whose gen_id_ is valid in this work unit

@@ -2,7 +2,8 @@
 # Data fidelity shades through tracegen's batch kernel (tracegen/render_kernel.h, run-time SIMD dispatch):
 # every instruction-set path (VOLMEM_SIMD=baseline|avx2|avx512; those the CPU lacks are skipped) must
 # give the same image bytes (the frame_NNNNN.exact files) on the CI trace, equal to the reference with
-# the paper's memory and corrupted the same way with undersized banks; and one frame on 1 and 2 threads
+# the paper's memory and corrupted the same way with undersized banks, and the same report (the timing
+# level's sample generator is compiled for the same paths); and one frame on 1 and 2 threads
 # (data mode then adds a sample-generator thread) gives the same report and image.
 # Usage: data_simd_paths_cli_test.sh BIN_DIR SOURCE_DIR
 set -u
@@ -37,6 +38,13 @@ for path in baseline avx2 avx512; do
     done
   done
   [ "$(differing "$work/$path-bad")" = "$(differing "$work/baseline-bad")" ] || fail "$path: differing pixels differ from baseline's"
+  # the sample generator takes the same path (replay/sample_generator.h): the same report
+  for r in "$path" "$path-bad"; do
+    b=$(echo "$r" | sed "s/^$path/baseline/")
+    grep -v "replay speed" "$work/$r.txt" >"$work/$r.table"
+    grep -v "replay speed" "$work/$b.txt" >"$work/$b.table"
+    cmp -s "$work/$r.table" "$work/$b.table" || fail "$r: the report differs from the baseline path's"
+  done
   ran=$((ran + 1))
 done
 [ $ran -ge 1 ] || fail "no SIMD path ran"
