@@ -162,8 +162,8 @@ class StreamEncoder {
  public:
   static constexpr size_t kBufferBytes = 64 << 10;
   using Sink = std::function<void(const char*, size_t)>;
-  StreamEncoder(const Sink& sink, const std::vector<uint64_t>& column_bytes)
-      : sink_(sink), column_bytes_(column_bytes), buf_(std::make_unique<char[]>(kBufferBytes)) {}
+  StreamEncoder(Sink sink, std::vector<uint64_t> column_bytes)
+      : sink_(std::move(sink)), column_bytes_(std::move(column_bytes)), buf_(std::make_unique<char[]>(kBufferBytes)) {}
   void scalar(int field, uint64_t v) {
     put_raw(uint64_t(field) << 3 | kVarint);
     put_raw(v);
@@ -212,8 +212,8 @@ class StreamEncoder {
     sink_(buf_.get(), p_);
     p_ = 0;
   }
-  const Sink& sink_;
-  const std::vector<uint64_t>& column_bytes_;
+  Sink sink_;
+  std::vector<uint64_t> column_bytes_;
   std::unique_ptr<char[]> buf_;
   size_t p_ = 0, next_ = 0;
   uint64_t bytes_ = 0;

@@ -6,6 +6,7 @@
 
 #include <bit>
 #include <cstring>
+#include <exception>
 #include <functional>
 #include <future>
 
@@ -52,12 +53,12 @@ struct TraceWriter::Impl {
   std::string voxel_raw;
   Buffer voxel_compressed;
   bool finished = false;
-  bool broken = false;
+  bool broken = false;   // a write failed: the temporary file is inconsistent, refuse further work
   ComputedSummaries last_summaries;  // add_frame_with_need_lists's, of the last frame
 
   // add_frame's work; need_job (may be empty) computes the frame's Need lists and summaries meanwhile.
   void add(const FrameTrace& frame, const Image* reference, NeedListsFrom need_lists,
-           const std::function<ComputedSummaries()>& need_job);   // a write failed: the temporary file is inconsistent, refuse further work
+           const std::function<ComputedSummaries()>& need_job);
 
   // Runs on destruction of the writer and when its constructor throws: an unfinished recording
   // never leaves its temporary file behind.
@@ -136,8 +137,9 @@ struct TraceWriter::Impl {
   // message's.
   size_t compress_streamed_subcubes(const FrameTrace& frame, uint64_t* raw, const std::string& place) {
     ZSTD_CCtx* z = subcube_cctx;
-    ZSTD_CCtx_reset(z, ZSTD_reset_session_and_parameters);
-    ZSTD_CCtx_setParameter(z, ZSTD_c_compressionLevel, kZstdLevel);
+    for (const size_t r : {ZSTD_CCtx_reset(z, ZSTD_reset_session_and_parameters),
+                           ZSTD_CCtx_setParameter(z, ZSTD_c_compressionLevel, kZstdLevel)})
+      if (ZSTD_isError(r)) fail(place, std::string("zstd: ") + ZSTD_getErrorName(r));
     const std::function<void(uint64_t)> begin = [&](uint64_t length) {
       if (length > kMaxRawBytes) fail(place, "chunk larger than 2 GiB");
       const size_t r = ZSTD_CCtx_setPledgedSrcSize(z, length);
@@ -243,8 +245,9 @@ void TraceWriter::add_frame_with_need_lists(FrameTrace& frame, const Image* refe
     return s;
   });
   // The caller's frame carries the summaries that were written, as if it had computed them itself.
-  if (impl_->last_summaries.has_slices) {
+  if (impl_->last_summaries.has_slices) {  // replacing any the frame carried (as the file's FRAME_INFO does)
     *frame.info.mutable_summary() = impl_->last_summaries.slices;
+    frame.info.clear_segment_summaries();
     for (pb::FrameSummary& cut : impl_->last_summaries.cuts) *frame.info.add_segment_summaries() = std::move(cut);
   }
 }
@@ -260,6 +263,8 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
     w.fail(place, "frame info says frame " + std::to_string(frame.info.frame()) + " (frames must be added in order)");
   if (header_lists(w.header, "subcube") && !frame.has_subcubes) w.fail(place, "header lists the sub-cube stream but the frame has none");
   if (header_lists(w.header, "voxel") && !frame.has_voxels) w.fail(place, "header lists the voxel stream but the frame has none");
+  if (reference && reference->rgba.size() != uint64_t(reference->width) * reference->height * 4)
+    w.fail(place, "reference image has the wrong number of values");
   // Fill what the caller left unset (counts, hashes) from the frame itself, then validate everything:
   // a trace the reader would refuse is never written.
   pb::FrameInfo info = frame.info;
@@ -268,6 +273,20 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
   if (!info.has_sample_count()) info.set_sample_count(samples);
   if (!info.has_row_count() && (frame.has_subcubes || frame.has_voxels)) info.set_row_count(uint32_t(frame.rows.size()));
   if (frame.has_subcubes && !info.has_subcube_touch_count()) info.set_subcube_touch_count(frame.touches.size());
+  if (need_job) {  // its summaries replace any the frame carried
+    info.clear_summary();
+    info.clear_segment_summaries();
+  }
+  // A frame is written whole or, once one of its chunks is in the file, never: a failure after that
+  // point breaks the recording (a retried frame would follow a stray chunk), one before it writes nothing.
+  struct BreakIfUnwinding {
+    Impl& w;
+    uint32_t first_ordinal;
+    int exceptions = std::uncaught_exceptions();
+    ~BreakIfUnwinding() {
+      if (std::uncaught_exceptions() > exceptions && w.next_ordinal != first_ordinal) w.broken = true;
+    }
+  } break_if_unwinding{w, w.next_ordinal};
   // The Need lists and summaries (need_job) are computed on a thread of their own while this one hashes,
   // validates and encodes the sub-cube stream: both only read the rows and touches. The job's future is
   // waited for on every path out of this function (it reads the frame).
@@ -305,7 +324,6 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
         validate_frame_summary(info, "");  // as validate_frame_against checks a summary the caller gave
       }
     }
-    w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
     const bool has_need = frame.has_need || w.last_summaries.need_encoded;
     if (has_need) {
       if (!frame.has_subcubes) w.fail(place, "Need lists without the sub-cube stream (they ride in its chunk)");
@@ -339,6 +357,12 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
         validate_need_lists(lists, info, grid, w.path);
       }
     }
+    // Every check and the SUBCUBE payload (stream and Need lists) before the frame's first chunk is written
+    size_t subcube_bytes = subcube_payload;
+    if (has_need)
+      subcube_bytes = w.append_trailer(w.need_raw, w.subcube_cctx, w.subcube_compressed, subcube_payload,
+                                       chunk_place(w.next_ordinal + 1, w.frames));
+    w.write_chunk(ChunkKind::kFrameInfo, w.frames, info);
     // The voxel stream is encoded and compressed on a second thread while the sub-cube stream is; the
     // chunks are written in the same order (sub-cube, voxel) with the same bytes (zstd's output depends
     // only on the input and the level).
@@ -353,12 +377,9 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
       });
     }
     try {
-      if (frame.has_subcubes) {
-        const std::string chunk = chunk_place(w.next_ordinal, w.frames);
-        const size_t n = has_need ? w.append_trailer(w.need_raw, w.subcube_cctx, w.subcube_compressed, subcube_payload, chunk)
-                                  : subcube_payload;
-        w.write_compressed_chunk(ChunkKind::kSubcube, w.frames, w.subcube_compressed.bytes.get(), n, subcube_raw_bytes);
-      }
+      if (frame.has_subcubes)
+        w.write_compressed_chunk(ChunkKind::kSubcube, w.frames, w.subcube_compressed.bytes.get(), subcube_bytes,
+                                 subcube_raw_bytes);
     } catch (...) {
       if (voxel_payload.valid()) voxel_payload.wait();  // it uses w's buffers: never leave it running
       throw;
@@ -375,8 +396,7 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
     w.fail(place + (e.place().empty() ? "" : ", " + e.place()), e.problem());
   }
   if (reference) {
-    const uint64_t values = uint64_t(reference->width) * reference->height * 4;
-    if (reference->rgba.size() != values) w.fail(place, "reference image has the wrong number of values");
+    const uint64_t values = uint64_t(reference->width) * reference->height * 4;  // checked above
     pb::ImageData img;
     img.set_frame(w.frames);
     img.set_width(reference->width);

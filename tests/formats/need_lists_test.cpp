@@ -432,6 +432,55 @@ TEST(NeedLists, EveryCorruptionIsAClearError) {
 
 // The reader checks Need-list ids against the header's renderer.subcube_edge, so the writer requires
 // it when a frame carries lists: without it the file would be written and then refused on read.
+// A frame the writer refuses for its Need lists leaves nothing of itself in the file: the checks run
+// before its first chunk is written, so the caller can add the frame again (here without the lists)
+// and finish a trace every reader accepts. Fails if FRAME_INFO goes out before the lists are checked
+// (the retried frame's FRAME_INFO would follow a stray one: "frame info out of order").
+TEST(NeedLists, ARefusedFrameCanBeAddedAgain) {
+  volmem::testing::TempDir tmp;
+  const std::string path = (tmp.path() / "retry.vtr").string();
+  FrameTrace bad = known_frame();
+  compute_need_lists(bad);
+  bad.need[0].id = 1u << 30;  // outside the 8^3 grid
+  {
+    TraceWriter w(path, header_for(kDims));
+    EXPECT_THROW(w.add_frame(bad, nullptr), Error);
+    w.add_frame(known_frame(), nullptr);  // frame 0 again, without lists
+    w.finish();
+  }
+  TraceReader r(path);
+  r.require_intact();
+  ASSERT_EQ(r.frame_count(), 1u);
+  EXPECT_EQ(r.read_frame(0, StreamSelection{true, false}).touches.size(), known_frame().touches.size());
+}
+
+// add_frame_with_need_lists replaces the summaries a frame already carries (a frame read back from a
+// trace with cuts, or handed to a second writer) instead of appending to them: the same frame through
+// two writers gives two readable files with one cut each.
+TEST(NeedLists, TheWriterReplacesTheSummariesAFrameCarries) {
+  volmem::testing::TempDir tmp;
+  TraceReader r(fly_through_trace(tmp, 2));
+  const std::vector<uint32_t> cuts = {4};
+  FrameTrace t = r.read_frame(0, StreamSelection{true, true});
+  *t.info.add_segment_summaries() = compute_frame_summary(t, 4);  // as a trace recorded with that cut has it
+  NeedListsScratch scratch;
+  for (const char* name : {"a.vtr", "b.vtr"}) {
+    const std::string path = (tmp.path() / name).string();
+    pb::TraceHeader h = r.header();
+    h.set_frame_count(1);
+    {
+      TraceWriter w(path, h);
+      w.add_frame_with_need_lists(t, nullptr, scratch, cuts);
+      w.finish();
+    }
+    EXPECT_EQ(t.info.segment_summaries_size(), 1) << name;
+    TraceReader back(path);
+    EXPECT_EQ(back.read_frame_info(0).segment_summaries_size(), 1) << name;
+    FrameTrace lists;
+    EXPECT_TRUE(back.read_frame_need_lists(0, lists)) << name;
+  }
+}
+
 TEST(NeedLists, TheWriterRequiresTheHeaderEdgeTheReaderChecksAgainst) {
   FrameTrace t = known_frame();
   compute_need_lists(t);
