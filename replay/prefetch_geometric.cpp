@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -583,6 +584,16 @@ void scan_need_ranked(const GridInfo& grid, const pb::SliceGeometry& geometry, c
   uint64_t* const b = bits.data();
   const uint32_t* const rank = order.rank.get();
   uint32_t lo = UINT32_MAX, hi = 0;
+  // The bits must be clear for this thread's next call also when this one throws (an allocation in
+  // the scan or the output) after marking some.
+  struct ClearIfUnwinding {
+    uint64_t* b;
+    const uint32_t &lo, &hi;
+    int exceptions = std::uncaught_exceptions();
+    ~ClearIfUnwinding() {
+      if (std::uncaught_exceptions() > exceptions && lo <= hi) std::fill(b + (lo >> 6), b + (hi >> 6) + 1, uint64_t{0});
+    }
+  } clear_if_unwinding{b, lo, hi};
   size_t marked = 0;  // each sub-cube is met once (one column, one ia)
   auto mark = [b, rank, &lo, &hi, &marked](uint64_t id) {
     const uint32_t r = rank[id];
