@@ -23,11 +23,10 @@ namespace volmem {
 
 using namespace trace_detail;
 
-// What add_frame_with_need_lists's job computed: the slice summary (has_slices: the frame has the
-// sub-cube stream) and the segment cuts.
+// What add_frame_with_need_lists's job computed: nothing for a frame without the sub-cube stream, else
+// (computed) the Need lists, encoded into Impl::need_raw, the slice summary and the segment cuts.
 struct ComputedSummaries {
-  bool has_slices = false;
-  bool need_encoded = false;  // the frame's Need lists are in Impl::need_raw already
+  bool computed = false;
   pb::FrameSummary slices;
   std::vector<pb::FrameSummary> cuts;
 };
@@ -82,33 +81,27 @@ struct TraceWriter::Impl {
   }
 
   void write_chunk(ChunkKind kind, uint32_t frame, const google::protobuf::MessageLite& msg) {
-    if (!msg.SerializeToString(&raw)) fail(chunk_place(next_ordinal, frame), "cannot serialise chunk");
-    write_raw_chunk(raw, kind, frame);
+    const std::string place = chunk_place(next_ordinal, frame);
+    if (!msg.SerializeToString(&raw)) fail(place, "cannot serialise chunk");
+    const size_t n = compress_chunk(raw, cctx, compressed, place);
+    write_compressed_chunk(kind, frame, compressed.bytes.get(), n, raw.size());
   }
-  // Writes `in` as the next chunk. `trailer`, when given (the Need lists of a SUBCUBE chunk, FORMAT.md §5
-  // "Need lists"), follows the stream's zstd frame inside a zstd skippable frame: a decompressor skips
-  // it, so the chunk's raw_length and its decompressed bytes are the stream's alone, as for 1.0 readers.
-  void write_raw_chunk(const std::string& in, ChunkKind kind, uint32_t frame, const std::string* trailer = nullptr) {
-    const size_t n = compress_chunk(in, trailer, cctx, compressed, chunk_place(next_ordinal, frame));
-    write_compressed_chunk(kind, frame, compressed.bytes.get(), n, in.size());
-  }
-  // Compresses `in` (and the trailer) into `into` with `context`; returns the payload's size. Touches no
-  // other member (add_frame runs it for two streams at once); `place` names the chunk in errors.
-  size_t compress_chunk(const std::string& in, const std::string* trailer, ZSTD_CCtx* context, Buffer& into,
-                        const std::string& place) const {
+  // Compresses `in` into `into` with `context`; returns the payload's size. Touches no other member
+  // (add_frame runs it for two streams at once); `place` names the chunk in errors.
+  size_t compress_chunk(const std::string& in, ZSTD_CCtx* context, Buffer& into, const std::string& place) const {
     if (in.size() > kMaxRawBytes) fail(place, "chunk larger than 2 GiB");
-    if (trailer && trailer->size() > kMaxRawBytes) fail(place, "Need lists larger than 2 GiB");
     const size_t bound = ZSTD_compressBound(in.size());
-    const size_t trailer_bound = trailer ? 8 + ZSTD_compressBound(trailer->size()) : 0;
     // Room for a larger next frame: a buffer that grows is new memory, every page of it faulted in again
     // (room never written costs nothing)
-    if (into.capacity < bound + trailer_bound) into.get((bound + trailer_bound) + (bound + trailer_bound) / 2);
+    if (into.capacity < bound) into.get(bound + bound / 2);
     const size_t n = ZSTD_compressCCtx(context, into.bytes.get(), bound, in.data(), in.size(), kZstdLevel);
     if (ZSTD_isError(n)) fail(place, std::string("zstd: ") + ZSTD_getErrorName(n));
-    return trailer ? append_trailer(*trailer, context, into, n, place) : n;
+    return n;
   }
-  // Appends `trailer` to the n payload bytes in `into` as FORMAT.md §5 lays out Need lists: a zstd
-  // skippable frame holding its zstd frame. Returns the payload's new size.
+  // Appends `trailer` (the Need lists of a SUBCUBE chunk, FORMAT.md §5 "Need lists") to the n payload
+  // bytes in `into`: a zstd skippable frame holding its zstd frame, which a decompressor skips, so the
+  // chunk's raw_length and decompressed bytes stay the stream's, as for 1.0 readers. Returns the
+  // payload's new size.
   size_t append_trailer(const std::string& trailer, ZSTD_CCtx* context, Buffer& into, size_t n,
                         const std::string& place) const {
     if (trailer.size() > kMaxRawBytes) fail(place, "Need lists larger than 2 GiB");
@@ -238,14 +231,13 @@ void TraceWriter::add_frame_with_need_lists(FrameTrace& frame, const Image* refe
     ComputedSummaries s;
     if (!frame.has_subcubes) return s;
     compute_encoded_need_lists(frame, &scratch, &s.slices, w.need_raw);
-    s.has_slices = true;
-    s.need_encoded = true;
+    s.computed = true;
     for (const uint32_t rows : segment_rows)
       if (segments_cut_slices(frame.info, rows)) s.cuts.push_back(compute_frame_summary(frame, rows));
     return s;
   });
   // The caller's frame carries the summaries that were written, as if it had computed them itself.
-  if (impl_->last_summaries.has_slices) {  // replacing any the frame carried (as the file's FRAME_INFO does)
+  if (impl_->last_summaries.computed) {  // replacing any the frame carried (as the file's FRAME_INFO does)
     *frame.info.mutable_summary() = impl_->last_summaries.slices;
     frame.info.clear_segment_summaries();
     for (pb::FrameSummary& cut : impl_->last_summaries.cuts) *frame.info.add_segment_summaries() = std::move(cut);
@@ -318,13 +310,13 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
     }
     if (need_summaries.valid()) {
       w.last_summaries = need_summaries.get();
-      if (w.last_summaries.has_slices) {
+      if (w.last_summaries.computed) {
         *info.mutable_summary() = w.last_summaries.slices;
         for (const pb::FrameSummary& cut : w.last_summaries.cuts) *info.add_segment_summaries() = cut;
         validate_frame_summary(info, "");  // as validate_frame_against checks a summary the caller gave
       }
     }
-    const bool has_need = frame.has_need || w.last_summaries.need_encoded;
+    const bool has_need = frame.has_need || w.last_summaries.computed;
     if (has_need) {
       if (!frame.has_subcubes) w.fail(place, "Need lists without the sub-cube stream (they ride in its chunk)");
       // The reader checks the lists' ids against the grid of the header's edge (it reads them without the
@@ -344,7 +336,7 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
       constexpr bool kCheckComputed = true;
 #endif
       const uint64_t grid = subcube_grid_count(w.header, r.subcube_edge());
-      if (!w.last_summaries.need_encoded) {
+      if (!w.last_summaries.computed) {
         if (need_lists == NeedListsFrom::kGiven || kCheckComputed) validate_need_lists(frame, info, grid, w.path);
         reserve_room(w.need_raw, 8 * frame.need.size() + 8 * frame.need_units.size());
         encode_need_lists(frame, w.need_raw);
@@ -372,7 +364,7 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
       voxel_payload = std::async(std::launch::async, [&w, &frame, voxel_ordinal] {
         reserve_room(w.voxel_raw, 40 * frame.rows.size() + 4 * frame.runs.size());
         encode_voxels(frame, w.voxel_raw);
-        return w.compress_chunk(w.voxel_raw, nullptr, w.voxel_cctx, w.voxel_compressed,
+        return w.compress_chunk(w.voxel_raw, w.voxel_cctx, w.voxel_compressed,
                                 chunk_place(voxel_ordinal, w.frames));
       });
     }

@@ -1,6 +1,5 @@
 #include "recorder.h"
 
-#include "frame_summary.h"
 #include "need_lists.h"
 
 #include <unistd.h>

@@ -147,7 +147,6 @@ namespace {
 
 struct Footprint {
   uint32_t x0 = ~0u, x1 = 0, y0 = 0, y1 = 0, z0 = 0, z1 = 0;
-  bool operator==(const Footprint&) const = default;
 };
 
 // kDistinctCorners[d]: the corners (bit i = corner i) of a footprint whose axes with two distinct
