@@ -103,37 +103,62 @@ struct IntoFrame {
   }
 };
 
-// Straight into the columns of the NeedLists message (compute_encoded_need_lists): a unit's entries
-// live in a small reused vector only until the unit ends, so the frame's entries (24 bytes each, ~280 MB
-// for a 512^3 paper frame) never exist at once. The columns' values are encode_need_lists's.
+// The NeedLists message's six columns, unit by unit: the one statement of their coding (FORMAT.md §5
+// "Need lists"; trace.proto NeedLists), for encode_need_lists and compute_encoded_need_lists.
+class NeedColumns {
+ public:
+  explicit NeedColumns(std::string (&c)[6])
+      : columns_(c), slice_(c[0]), count_(c[1]), id_(c[2]), first_(c[3]), row_span_(c[4]), last_(c[5]) {
+    for (std::string& column : c) column.clear();
+  }
+  void add_unit(uint32_t slice, const NeedEntry* entries, size_t n) {
+    slice_.put(slice - previous_slice_);
+    previous_slice_ = slice;
+    count_.put(n);
+    uint64_t previous_first = 0;  // restarts per unit (first is nondecreasing within one)
+    for (const NeedEntry* e = entries; e != entries + n; ++e) {
+      id_.put(trace_detail::wire::zigzag64(int64_t(e->id - previous_id_)));  // across units
+      previous_id_ = e->id;
+      first_.put(e->first - previous_first);
+      previous_first = e->first;
+      row_span_.put(e->row_span);
+      last_.put(e->last);
+    }
+  }
+  // The message into out: the frame number, then the columns in field-number order (an empty one is
+  // absent; segment_rows 0 is the default and absent too).
+  void finish(uint64_t frame, std::string& out) {
+    for (trace_detail::wire::VarintWriter* w : {&slice_, &count_, &id_, &first_, &row_span_, &last_}) w->flush();
+    size_t bytes = 32;
+    for (const std::string& c : columns_) bytes += c.size() + 16;
+    if (out.capacity() < bytes) {  // one buffer for the frame, room for a larger next one
+      out.clear();
+      out.reserve(bytes + bytes / 2);
+    }
+    trace_detail::wire::Encoder e(out);
+    e.scalar(nf::kFrame, frame);
+    const int fields[6] = {nf::kUnitSlice, nf::kUnitEntries, nf::kEntryId, nf::kEntryFirst, nf::kEntryRowSpan, nf::kEntryLast};
+    for (int i = 0; i < 6; ++i) e.encoded_column(fields[i], columns_[i]);
+  }
+
+ private:
+  std::string (&columns_)[6];
+  trace_detail::wire::VarintWriter slice_, count_, id_, first_, row_span_, last_;
+  uint32_t previous_slice_ = 0;
+  uint64_t previous_id_ = 0;
+};
+
+// Straight into the columns (compute_encoded_need_lists): a unit's entries live in a small reused vector
+// only until the unit ends, so the frame's entries (24 bytes each, ~280 MB for a 512^3 paper frame)
+// never exist at once.
 struct IntoColumns {
   FrameVector<NeedEntry>& entries;  // the unit's
-  std::string *unit_slice, *unit_entries, *id, *first, *row_span, *last;
-  trace_detail::wire::VarintWriter w_slice{*unit_slice}, w_entries{*unit_entries}, w_id{*id}, w_first{*first},
-      w_row_span{*row_span}, w_last{*last};
-  uint32_t previous_slice = 0;
-  uint64_t previous_id = 0;
+  NeedColumns& columns;
   size_t entry_begin() {
     entries.clear();
     return 0;
   }
-  void end_unit(uint32_t slice, size_t) {
-    w_slice.put(slice - previous_slice);
-    previous_slice = slice;
-    w_entries.put(entries.size());
-    uint64_t previous_first = 0;  // restarts per unit
-    for (const NeedEntry& n : entries) {
-      w_id.put(trace_detail::wire::zigzag64(int64_t(n.id - previous_id)));
-      previous_id = n.id;
-      w_first.put(n.first - previous_first);
-      previous_first = n.first;
-      w_row_span.put(n.row_span);
-      w_last.put(n.last);
-    }
-  }
-  void flush() {
-    for (trace_detail::wire::VarintWriter* w : {&w_slice, &w_entries, &w_id, &w_first, &w_row_span, &w_last}) w->flush();
-  }
+  void end_unit(uint32_t slice, size_t) { columns.add_unit(slice, entries.data(), entries.size()); }
 };
 
 // The one pass of compute_need_lists and compute_encoded_need_lists over t's rows and touches.
@@ -173,32 +198,18 @@ void compute_encoded_need_lists(const FrameTrace& t, NeedListsScratch* scratch, 
                                 std::string& out) {
   NeedListsScratch local;
   NeedListsScratch& k = scratch ? *scratch : local;
-  std::string* c = k.columns_;
+  std::string (&c)[6] = k.columns_;
+  NeedColumns columns(c);
   // Room for the bounds (an entry per touch, a unit per row; a few bytes per value), kept for the next
   // frame: a column that grows by doubling would copy itself into fresh pages at every step, while room
   // never written costs nothing (a large allocation is its own mapping).
   const size_t touches = t.touches.size(), rows = t.rows.size();
   const size_t room[6] = {2 * rows, 3 * rows, 3 * touches, 3 * touches, touches, 3 * touches};
-  for (int i = 0; i < 6; ++i) {
-    c[i].clear();
+  for (int i = 0; i < 6; ++i)
     if (c[i].capacity() < room[i]) c[i].reserve(room[i]);
-  }
-  {
-    IntoColumns sink{k.unit_entries_, &c[0], &c[1], &c[2], &c[3], &c[4], &c[5]};
-    need_pass(t, *k.stamps_, summary, sink);
-    sink.flush();
-  }
-  size_t bytes = 32;
-  for (int i = 0; i < 6; ++i) bytes += c[i].size() + 16;
-  if (out.capacity() < bytes) {  // one buffer for the frame, room for a larger next one
-    out.clear();
-    out.reserve(bytes + bytes / 2);
-  }
-  // As encode_need_lists: the frame number, then the columns in field-number order (an empty one absent)
-  trace_detail::wire::Encoder e(out);
-  e.scalar(nf::kFrame, t.info.frame());
-  const int fields[6] = {nf::kUnitSlice, nf::kUnitEntries, nf::kEntryId, nf::kEntryFirst, nf::kEntryRowSpan, nf::kEntryLast};
-  for (int i = 0; i < 6; ++i) e.encoded_column(fields[i], c[i]);
+  IntoColumns sink{k.unit_entries_, columns};
+  need_pass(t, *k.stamps_, summary, sink);
+  columns.finish(t.info.frame(), out);
 }
 
 namespace {
@@ -433,36 +444,10 @@ void validate_need_lists(const FrameTrace& t, const pb::FrameInfo& info, uint64_
 namespace trace_detail {
 
 void encode_need_lists(const FrameTrace& t, std::string& out) {
-  wire::Encoder e(out);
-  e.scalar(nf::kFrame, t.info.frame());
-  // segment_rows 0 is the default and absent on the wire
-  e.column(nf::kUnitSlice, [&](wire::VarintWriter& c) {
-    uint32_t previous = 0;
-    for (const NeedUnit& u : t.need_units) c.put(u.slice - previous), previous = u.slice;
-  });
-  e.column(nf::kUnitEntries, [&](wire::VarintWriter& c) {
-    for (const NeedUnit& u : t.need_units) c.put(u.entry_count);
-  });
-  e.column(nf::kEntryId, [&](wire::VarintWriter& c) {
-    uint64_t previous = 0;
-    for (const NeedEntry& n : t.need) c.put(wire::zigzag64(int64_t(n.id - previous))), previous = n.id;
-  });
-  e.column(nf::kEntryFirst, [&](wire::VarintWriter& c) {
-    for (const NeedUnit& u : t.need_units) {
-      uint64_t previous = 0;
-      const NeedEntry* entry = t.need.data() + u.entry_begin;
-      for (uint32_t k = 0; k < u.entry_count; ++k) {
-        c.put(entry[k].first - previous);  // first is nondecreasing within a unit
-        previous = entry[k].first;
-      }
-    }
-  });
-  e.column(nf::kEntryRowSpan, [&](wire::VarintWriter& c) {
-    for (const NeedEntry& n : t.need) c.put(n.row_span);
-  });
-  e.column(nf::kEntryLast, [&](wire::VarintWriter& c) {
-    for (const NeedEntry& n : t.need) c.put(n.last);
-  });
+  std::string c[6];
+  NeedColumns columns(c);
+  for (const NeedUnit& u : t.need_units) columns.add_unit(u.slice, t.need.data() + u.entry_begin, u.entry_count);
+  columns.finish(t.info.frame(), out);
 }
 
 namespace {

@@ -338,8 +338,7 @@ void TraceWriter::Impl::add(const FrameTrace& frame, const Image* reference, Nee
       const uint64_t grid = subcube_grid_count(w.header, r.subcube_edge());
       if (!w.last_summaries.computed) {
         if (need_lists == NeedListsFrom::kGiven || kCheckComputed) validate_need_lists(frame, info, grid, w.path);
-        reserve_room(w.need_raw, 8 * frame.need.size() + 8 * frame.need_units.size());
-        encode_need_lists(frame, w.need_raw);
+        encode_need_lists(frame, w.need_raw);  // sizes need_raw itself
       } else if (kCheckComputed) {  // debug builds: the encoded lists read back as a reader reads them
         FrameTrace lists;
         uint64_t named = 0;
