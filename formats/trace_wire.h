@@ -24,19 +24,22 @@ namespace wire {
 
 constexpr int kVarint = 0, kFixed64 = 1, kLengthDelimited = 2, kFixed32 = 5;
 
+// Writes v's varint at p (at most 10 bytes); returns the end. The one byte loop of the encoders below.
+inline char* write_varint(char* p, uint64_t v) {
+  while (v >= 0x80) {
+    *p++ = char(uint8_t(v) | 0x80);
+    v >>= 7;
+  }
+  *p++ = char(uint8_t(v));
+  return p;
+}
 inline void put_varint(std::string& out, uint64_t v) {
   if (v < 0x80) {  // most deltas of the streams: one byte
     out.push_back(char(v));
     return;
   }
   char buf[10];
-  int n = 0;
-  while (v >= 0x80) {
-    buf[n++] = char(uint8_t(v) | 0x80);
-    v >>= 7;
-  }
-  buf[n++] = char(uint8_t(v));
-  out.append(buf, size_t(n));
+  out.append(buf, size_t(write_varint(buf, v) - buf));
 }
 inline uint64_t zigzag64(int64_t v) { return (uint64_t(v) << 1) ^ uint64_t(v >> 63); }
 inline int64_t unzigzag64(uint64_t z) { return int64_t(z >> 1) ^ -int64_t(z & 1); }
@@ -57,11 +60,7 @@ class VarintWriter {
   VarintWriter& operator=(const VarintWriter&) = delete;
   void put(uint64_t v) {
     if (p_ > buf_ + kBuf - 10) [[unlikely]] flush();
-    while (v >= 0x80) {
-      *p_++ = char(uint8_t(v) | 0x80);
-      v >>= 7;
-    }
-    *p_++ = char(uint8_t(v));
+    p_ = write_varint(p_, v);
   }
   void flush() {
     out_.append(buf_, size_t(p_ - buf_));
@@ -104,15 +103,7 @@ class Encoder {
       return;
     }
     char prefix[20];
-    size_t n = 0;
-    for (uint64_t v : {tag, uint64_t(length)})
-      for (;; v >>= 7) {
-        if (v < 0x80) {
-          prefix[n++] = char(uint8_t(v));
-          break;
-        }
-        prefix[n++] = char(uint8_t(v) | 0x80);
-      }
+    const size_t n = size_t(write_varint(write_varint(prefix, tag), uint64_t(length)) - prefix);
     if (n != gap) out_.replace(gap_begin, gap, prefix, n);  // slides the column by n - gap
     else out_.replace(gap_begin, n, prefix, n);             // same size: overwrites the gap in place
   }
@@ -199,12 +190,7 @@ class StreamEncoder {
  private:
   void put_raw(uint64_t v) {
     if (p_ > kBufferBytes - 10) [[unlikely]] flush();
-    char* b = buf_.get();
-    while (v >= 0x80) {
-      b[p_++] = char(uint8_t(v) | 0x80);
-      v >>= 7;
-    }
-    b[p_++] = char(uint8_t(v));
+    p_ = size_t(write_varint(buf_.get() + p_, v) - buf_.get());
   }
   void flush() {
     if (!p_) return;
