@@ -274,9 +274,6 @@ class SampleResolution {
     return wrong;
   }
 
-  // Sub-cubes resolved in the current work unit (prefetch mode), a direct-mapped table shared by
-  // the pipelines: a unit that moves into a sub-cube a neighbouring unit, row or pipeline already
-  // read in this work unit copies its assignment and slot check instead of resolving it again.
   // known_reads() without a prefetcher: a unit's cached sub-cube serves it while valid (§7), the
   // others are pending.
   int known_reads_own(const UnitSubcubes& sc, UnitReads& r, uint8_t units, uint64_t* pending) {
@@ -321,6 +318,10 @@ class SampleResolution {
     return pool_next_++;
   }
   static constexpr size_t kPoolBlock = 1024;
+  // Sub-cubes resolved in the current work unit (prefetch mode), a direct-mapped table of records
+  // shared by the pipelines: a unit that moves into a sub-cube a neighbouring unit, row or pipeline
+  // already read in this work unit takes its record (assignment and slot check) instead of resolving
+  // it again.
   static constexpr int kRecentBits = 11;
   static size_t recent_index(uint64_t id) { return size_t((id * 0x9E3779B97F4A7C15ull) >> (64 - kRecentBits)); }
 
